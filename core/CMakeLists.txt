@@ -1,0 +1,19 @@
+# itorl_core: configuration, randomness, errors, demos and their HDF5 files, drawing, metrics,
+# progress. No torch here (ARCHITECTURE.md).
+add_library(itorl_core
+  atomic_file.cpp
+  canvas.cpp
+  config.cpp
+  demo.cpp
+  demo_file.cpp
+  error.cpp
+  metrics.cpp
+  progress.cpp
+  rng.cpp
+  thread_pool.cpp)
+itorl_target_settings(itorl_core)
+target_include_directories(itorl_core SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
+target_link_libraries(itorl_core
+  PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
+  PRIVATE ${HDF5_C_LIBRARIES} PkgConfig::CAIRO)
+target_compile_definitions(itorl_core PRIVATE ${HDF5_C_DEFINITIONS})

@@ -1,0 +1,211 @@
+#include "core/config.h"
+
+#include <algorithm>
+
+#include "core/atomic_file.h"
+
+namespace itorl::core {
+using nlohmann::json;
+
+namespace {
+
+std::string type_name(const json& v) {
+  switch (v.type()) {
+    case json::value_t::boolean:
+      return "a boolean";
+    case json::value_t::number_integer:
+    case json::value_t::number_unsigned:
+      return "an integer";
+    case json::value_t::number_float:
+      return "a number";
+    case json::value_t::string:
+      return "a string";
+    case json::value_t::array:
+      return "an array";
+    case json::value_t::object:
+      return "an object";
+    default:
+      return "null";
+  }
+}
+
+// Whether `value` may replace `schema`'s default: same JSON type, except that an integer may
+// stand for a number and a float with an integral value for an integer.
+bool compatible(const json& schema, const json& value) {
+  if (schema.is_null()) return true;
+  if (schema.is_number_float()) return value.is_number();
+  if (schema.is_number_integer()) {
+    if (value.is_number_integer()) return true;
+    return value.is_number_float() && value.get<double>() == static_cast<double>(value.get<int64_t>());
+  }
+  if (schema.is_array()) {
+    if (!value.is_array()) return false;
+    if (schema.empty()) return true;
+    return std::all_of(value.begin(), value.end(),
+                       [&](const json& e) { return compatible(schema.front(), e); });
+  }
+  return schema.type() == value.type();
+}
+
+void collect_keys(const json& node, const std::string& prefix, std::vector<std::string>& out) {
+  for (auto it = node.begin(); it != node.end(); ++it) {
+    const std::string key = prefix.empty() ? it.key() : prefix + "." + it.key();
+    out.push_back(key);
+    if (it->is_object()) collect_keys(*it, key, out);
+  }
+}
+
+std::vector<std::string> split_dots(const std::string& key) {
+  std::vector<std::string> parts;
+  size_t start = 0;
+  while (true) {
+    const size_t dot = key.find('.', start);
+    parts.push_back(key.substr(start, dot - start));
+    if (dot == std::string::npos) break;
+    start = dot + 1;
+  }
+  return parts;
+}
+
+}  // namespace
+
+size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<size_t> row(b.size() + 1);
+  for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (size_t i = 1; i <= a.size(); ++i) {
+    size_t diagonal = row[0];
+    row[0] = i;
+    for (size_t j = 1; j <= b.size(); ++j) {
+      const size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] != b[j - 1] ? 1 : 0)});
+      diagonal = up;
+    }
+  }
+  return row[b.size()];
+}
+
+Config::Config(json defaults) : schema_(std::move(defaults)), values_(schema_) {
+  if (!schema_.is_object()) throw Error("config defaults must be a JSON object");
+}
+
+std::vector<std::string> Config::keys() const {
+  std::vector<std::string> out;
+  collect_keys(schema_, "", out);
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+std::string Config::nearest_key(const std::string& key) const {
+  std::string best;
+  size_t best_distance = SIZE_MAX;
+  for (const auto& candidate : keys()) {
+    // Compare whole paths, and also the last part alone so "view_lenght" finds "maze.view_length".
+    const std::string last = candidate.substr(candidate.rfind('.') + 1);
+    const size_t d = std::min(edit_distance(key, candidate), edit_distance(key, last) + 1);
+    if (d < best_distance) {
+      best_distance = d;
+      best = candidate;
+    }
+  }
+  return best;
+}
+
+void Config::merge_into(json& target, const json& schema, const json& values,
+                        const std::string& prefix, const std::string& source, bool preset) {
+  if (!values.is_object())
+    throw Error(source, prefix, "expected a JSON object, got " + type_name(values));
+  for (auto it = values.begin(); it != values.end(); ++it) {
+    const std::string key = prefix.empty() ? it.key() : prefix + "." + it.key();
+    if (!schema.contains(it.key()))
+      throw Error(source, key, "unknown key (did you mean '" + nearest_key(key) + "'?)");
+    const json& expected = schema.at(it.key());
+    if (expected.is_object()) {
+      merge_into(target[it.key()], expected, *it, key, source, preset);
+      continue;
+    }
+    if (!compatible(expected, *it))
+      throw Error(source, key,
+                  "expected " + type_name(expected) + " (default " + expected.dump() + "), got " +
+                      it->dump());
+    if (preset && user_keys_.count(key)) continue;
+    target[it.key()] = expected.is_number_integer() && it->is_number_float()
+                           ? json(it->get<int64_t>())
+                           : *it;
+    if (!preset) user_keys_.insert(key);
+  }
+}
+
+void Config::merge(const json& values, const std::string& source) {
+  json copy = values_;  // all or nothing: a failed merge leaves the config unchanged
+  const auto keys_before = user_keys_;
+  try {
+    merge_into(copy, schema_, values, "", source, false);
+  } catch (...) {
+    user_keys_ = keys_before;
+    throw;
+  }
+  values_ = std::move(copy);
+}
+
+void Config::apply_preset(const json& values, const std::string& source) {
+  json copy = values_;
+  merge_into(copy, schema_, values, "", source, true);
+  values_ = std::move(copy);
+}
+
+void Config::merge_file(const std::string& path) {
+  const std::string text = read_file(path);
+  json parsed;
+  try {
+    parsed = json::parse(text);
+  } catch (const json::parse_error& e) {
+    // e.byte is the offset of the error; turn it into line:column.
+    size_t line = 1, column = 1;
+    for (size_t i = 0; i + 1 < e.byte && i < text.size(); ++i) {
+      if (text[i] == '\n') {
+        ++line;
+        column = 1;
+      } else {
+        ++column;
+      }
+    }
+    throw Error(path, "", "invalid JSON at line " + std::to_string(line) + ", column " +
+                              std::to_string(column) + ": " + e.what());
+  }
+  merge(parsed, path);
+}
+
+void Config::set(const std::string& assignment) {
+  const size_t eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0)
+    throw Error("--set", assignment, "expected key=value, for example maze.view_length=5");
+  const std::string key = assignment.substr(0, eq);
+  const std::string text = assignment.substr(eq + 1);
+  json value;
+  try {
+    value = json::parse(text);
+  } catch (const json::parse_error&) {
+    value = text;  // a bare word: a string
+  }
+  json nested = value;
+  const auto parts = split_dots(key);
+  for (auto it = parts.rbegin(); it != parts.rend(); ++it) {
+    if (it->empty()) throw Error("--set", key, "empty part in a dotted key");
+    nested = json{{*it, nested}};
+  }
+  merge(nested, "--set");
+}
+
+bool Config::user_set(const std::string& key) const { return user_keys_.count(key) > 0; }
+
+const json& Config::at(const std::string& key) const {
+  const json* node = &values_;
+  for (const auto& part : split_dots(key)) {
+    if (!node->is_object() || !node->contains(part))
+      throw Error("", key, "unknown key (did you mean '" + nearest_key(key) + "'?)");
+    node = &node->at(part);
+  }
+  return *node;
+}
+
+}  // namespace itorl::core

@@ -1,0 +1,118 @@
+#include "core/metrics.h"
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "core/error.h"
+
+namespace itorl::core {
+namespace {
+
+std::string number(double v) {
+  if (!std::isfinite(v)) return std::isnan(v) ? "nan" : (v > 0 ? "inf" : "-inf");
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.9g", v);
+  return buffer;
+}
+
+std::vector<std::string> split_csv(const std::string& line) {
+  std::vector<std::string> out;
+  std::stringstream in(line);
+  std::string cell;
+  while (std::getline(in, cell, ',')) out.push_back(cell);
+  if (!line.empty() && line.back() == ',') out.emplace_back();
+  return out;
+}
+
+}  // namespace
+
+MetricsWriter::MetricsWriter(std::string path, Format format, bool append)
+    : path_(std::move(path)), format_(format) {
+  if (format_ == Format::kCsv && append) {
+    std::ifstream existing(path_);
+    std::string header;
+    if (existing && std::getline(existing, header) && !header.empty()) columns_ = split_csv(header);
+  }
+  file_ = std::fopen(path_.c_str(), append ? "a" : "w");
+  if (!file_) throw Error(path_, "", "cannot open for writing");
+}
+
+MetricsWriter::~MetricsWriter() {
+  if (file_) std::fclose(file_);
+}
+
+void MetricsWriter::write(const std::map<std::string, double>& row) {
+  std::string text;
+  if (format_ == Format::kJsonLines) {
+    text = "{";
+    bool first = true;
+    for (const auto& [key, value] : row) {
+      text += (first ? "\"" : ",\"") + key + "\":" + (std::isfinite(value) ? number(value) : "null");
+      first = false;
+    }
+    text += "}\n";
+  } else {
+    if (columns_.empty()) {
+      for (const auto& entry : row) columns_.push_back(entry.first);
+      for (size_t i = 0; i < columns_.size(); ++i) text += (i ? "," : "") + columns_[i];
+      text += "\n";
+    }
+    for (const auto& entry : row) {
+      bool known = false;
+      for (const auto& c : columns_) known = known || c == entry.first;
+      if (!known) throw Error(path_, entry.first, "metric is not a column of this file");
+    }
+    for (size_t i = 0; i < columns_.size(); ++i) {
+      const auto it = row.find(columns_[i]);
+      text += (i ? "," : "") + (it == row.end() ? std::string() : number(it->second));
+    }
+    text += "\n";
+  }
+  if (std::fwrite(text.data(), 1, text.size(), file_) != text.size() || std::fflush(file_) != 0)
+    throw Error(path_, "", "write failed");
+}
+
+std::vector<double> MetricsTable::column(const std::string& name) const {
+  for (size_t c = 0; c < columns.size(); ++c)
+    if (columns[c] == name) {
+      std::vector<double> out;
+      for (const auto& row : rows) out.push_back(c < row.size() ? row[c] : NAN);
+      return out;
+    }
+  throw Error("", name, "no such metrics column");
+}
+
+MetricsTable read_metrics_csv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(path, "", "cannot open");
+  MetricsTable table;
+  std::string line;
+  if (!std::getline(in, line)) return table;
+  table.columns = split_csv(line);
+  int line_number = 1;
+  while (std::getline(in, line)) {
+    ++line_number;
+    if (line.empty()) continue;
+    std::vector<double> row;
+    for (const auto& cell : split_csv(line)) {
+      if (cell.empty()) {
+        row.push_back(NAN);
+        continue;
+      }
+      char* end = nullptr;
+      const double v = std::strtod(cell.c_str(), &end);
+      if (end == cell.c_str() || *end != '\0')
+        throw Error(path, "line " + std::to_string(line_number), "not a number: '" + cell + "'");
+      row.push_back(v);
+    }
+    if (row.size() != table.columns.size())
+      throw Error(path, "line " + std::to_string(line_number),
+                  "expected " + std::to_string(table.columns.size()) + " cells, got " +
+                      std::to_string(row.size()));
+    table.rows.push_back(std::move(row));
+  }
+  return table;
+}
+
+}  // namespace itorl::core

@@ -1,0 +1,105 @@
+#include "envs/task_suite.h"
+
+#include "core/error.h"
+#include "envs/maze_suite.h"
+
+namespace itorl::envs {
+
+void to_json(nlohmann::json& j, const SuiteOptions& o) {
+  j = {{"name", o.name},
+       {"preset", o.preset},
+       {"maps", o.maps},
+       {"train_demos_per_map", o.train_demos_per_map},
+       {"new_demos_per_map", o.new_demos_per_map},
+       {"new_maps", o.new_maps},
+       {"new_map_demos", o.new_map_demos},
+       {"goal_offset", o.goal_offset},
+       {"max_goal_distance", o.max_goal_distance}};
+}
+
+void from_json(const nlohmann::json& j, SuiteOptions& o) {
+  auto read = [&](const char* key, auto& out) {
+    if (j.contains(key)) out = j.at(key).get<std::decay_t<decltype(out)>>();
+  };
+  read("name", o.name);
+  read("preset", o.preset);
+  read("maps", o.maps);
+  read("train_demos_per_map", o.train_demos_per_map);
+  read("new_demos_per_map", o.new_demos_per_map);
+  read("new_maps", o.new_maps);
+  read("new_map_demos", o.new_map_demos);
+  read("goal_offset", o.goal_offset);
+  read("max_goal_distance", o.max_goal_distance);
+}
+
+const std::vector<std::string>& suite_names() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> out;
+    for (const char* maps : {"single", "multi"})
+      for (const char* obstacles : {"noobs", "obs"})
+        for (const char* coords : {"coord", "nocoord"})
+          out.push_back(std::string("maze/") + maps + "/" + obstacles + "/" + coords);
+    return out;
+  }();
+  return names;
+}
+
+bool is_suite(const std::string& name) {
+  for (const auto& n : suite_names())
+    if (n == name) return true;
+  return false;
+}
+
+namespace {
+
+[[noreturn]] void unknown_suite(const std::string& name) {
+  std::string list;
+  for (const auto& n : suite_names()) list += (list.empty() ? "" : ", ") + n;
+  throw core::Error("", "suite", "unknown suite '" + name + "' (known: " + list + ")");
+}
+
+}  // namespace
+
+nlohmann::json suite_preset(const std::string& name, const std::string& preset) {
+  bool multi = false, obstacles = false, coordinates = false;
+  if (!parse_maze_name(name, &multi, &obstacles, &coordinates)) unknown_suite(name);
+  nlohmann::json sizes;
+  // {maps, train per map, new_demo per map, new maps, demos per new map}
+  if (preset == "paper") {
+    // Paper App. D.1: one map with 290 demos (90 % train); 240 maps with 10 training demos
+    // each plus held-out demos, and 10 new maps.
+    sizes = multi ? nlohmann::json{240, 10, 2, 10, 10} : nlohmann::json{1, 261, 29, 0, 0};
+  } else if (preset == "small") {
+    sizes = multi ? nlohmann::json{12, 5, 1, 2, 5} : nlohmann::json{1, 45, 5, 0, 0};
+  } else if (preset == "tiny") {
+    sizes = multi ? nlohmann::json{3, 3, 1, 1, 2} : nlohmann::json{1, 8, 2, 0, 0};
+  } else {
+    throw core::Error("", "suite.preset", "unknown preset '" + preset + "' (known: paper, small, tiny)");
+  }
+  return {{"suite",
+           {{"maps", sizes[0]},
+            {"train_demos_per_map", sizes[1]},
+            {"new_demos_per_map", sizes[2]},
+            {"new_maps", sizes[3]},
+            {"new_map_demos", sizes[4]}}},
+          // Paper App. D.1: view length 1.5 for the coordinate task without obstacles, else 5.
+          {"maze", {{"view_length", (coordinates && !obstacles) ? 1.5 : 5.0}}}};
+}
+
+std::unique_ptr<TaskSuite> make_suite(const SuiteOptions& suite, const nlohmann::json& env) {
+  if (!is_suite(suite.name)) unknown_suite(suite.name);
+  return std::make_unique<MazeSuite>(suite, env.get<MazeOptions>());
+}
+
+std::unique_ptr<TaskSuite> make_suite(const core::DemoSetSpec& spec) {
+  SuiteOptions suite;
+  suite.name = spec.suite;
+  if (!is_suite(spec.suite)) unknown_suite(spec.suite);
+  try {
+    return make_suite(suite, spec.env_options);
+  } catch (const nlohmann::json::exception& e) {
+    throw core::Error("", "env_options", std::string("not valid maze options: ") + e.what());
+  }
+}
+
+}  // namespace itorl::envs

@@ -1,0 +1,8 @@
+# itorl_cli: the subcommands (a library, so tests can call them); itorl: the executable.
+add_library(itorl_cli commands.cpp config_schema.cpp)
+itorl_target_settings(itorl_cli)
+target_link_libraries(itorl_cli PUBLIC itorl_envs itorl_core PRIVATE cxxopts::cxxopts)
+
+add_executable(itorl main.cpp)
+itorl_target_settings(itorl)
+target_link_libraries(itorl PRIVATE itorl_cli)

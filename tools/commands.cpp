@@ -1,0 +1,221 @@
+#include "tools/commands.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <iostream>
+#include <numeric>
+
+#include <cxxopts.hpp>
+
+#include "core/atomic_file.h"
+#include "core/canvas.h"
+#include "core/demo_file.h"
+#include "core/error.h"
+#include "core/progress.h"
+#include "envs/maze_env.h"
+#include "envs/task_suite.h"
+#include "tools/config_schema.h"
+
+namespace itorl::tools {
+namespace {
+
+// cxxopts wants argc/argv; `args` excludes the program and command names.
+cxxopts::ParseResult parse(cxxopts::Options& options, const std::string& command,
+                           const std::vector<std::string>& args) {
+  std::vector<const char*> argv{command.c_str()};
+  for (const auto& a : args) argv.push_back(a.c_str());
+  try {
+    return options.parse(static_cast<int>(argv.size()), argv.data());
+  } catch (const cxxopts::exceptions::exception& e) {
+    throw core::Error("", command, std::string(e.what()) + " (see itorl " + command + " --help)");
+  }
+}
+
+template <class T>
+T required(const cxxopts::ParseResult& r, const std::string& name, const std::string& command) {
+  if (!r.count(name))
+    throw core::Error("", command, "missing --" + name + " (see itorl " + command + " --help)");
+  return r[name].as<T>();
+}
+
+struct Lengths {
+  int count = 0, min = 0, max = 0;
+  double mean = 0;
+};
+
+Lengths lengths(const core::DemoSet& set, const std::vector<int>& indices) {
+  Lengths l;
+  l.count = static_cast<int>(indices.size());
+  if (indices.empty()) return l;
+  l.min = INT32_MAX;
+  for (int i : indices) {
+    const int T = set.demos[static_cast<size_t>(i)].length();
+    l.min = std::min(l.min, T);
+    l.max = std::max(l.max, T);
+    l.mean += T;
+  }
+  l.mean /= l.count;
+  return l;
+}
+
+void print_summary(const core::DemoSet& set, const std::string& source) {
+  const auto& s = set.spec;
+  int maps = 0;
+  for (const auto& d : set.demos) maps = std::max(maps, d.task.map_id + 1);
+  std::printf("%s\n  suite            %s\n", source.c_str(), s.suite.c_str());
+  std::printf("  observation_dim  %d\n  action_dim       %d\n  feature_dim      %d (", s.observation_dim,
+              s.action_dim, s.feature_dim);
+  for (size_t i = 0; i < s.feature_names.size(); ++i)
+    std::printf("%s%s", i ? ", " : "", s.feature_names[i].c_str());
+  std::printf(")\n  task_param_dim   %d\n  maps             %d\n  demos            %zu\n",
+              s.task_param_dim, maps, set.demos.size());
+  std::printf("  %-10s %6s %6s %6s %8s\n", "split", "demos", "min T", "max T", "mean T");
+  for (const auto& split : core::split_names()) {
+    const Lengths l = lengths(set, set.indices(split));
+    if (l.count == 0) continue;
+    std::printf("  %-10s %6d %6d %6d %8.1f\n", split.c_str(), l.count, l.min, l.max, l.mean);
+  }
+}
+
+}  // namespace
+
+int command_demos(const std::vector<std::string>& args) {
+  cxxopts::Options options("itorl demos", "Generate the expert demonstrations of a task suite.");
+  options.add_options()("suite", "suite name, e.g. maze/single/obs/coord", cxxopts::value<std::string>())(
+      "out", "output demo file (HDF5)", cxxopts::value<std::string>())(
+      "preset", "sizes: paper, small or tiny", cxxopts::value<std::string>())(
+      "config", "JSON config file", cxxopts::value<std::string>())(
+      "set", "override a config key: key=value (repeatable)", cxxopts::value<std::vector<std::string>>())(
+      "h,help", "show this help");
+  const auto r = parse(options, "demos", args);
+  if (r.count("help")) {
+    std::cout << options.help() << "\nSuites:\n";
+    for (const auto& n : envs::suite_names()) std::cout << "  " << n << "\n";
+    return 0;
+  }
+  const auto out = required<std::string>(r, "out", "demos");
+  std::vector<std::string> sets;
+  if (r.count("suite")) sets.push_back("suite.name=" + r["suite"].as<std::string>());
+  if (r.count("preset")) sets.push_back("suite.preset=" + r["preset"].as<std::string>());
+  if (r.count("set"))
+    for (const auto& s : r["set"].as<std::vector<std::string>>()) sets.push_back(s);
+  const core::Config config = load_config(r.count("config") ? r["config"].as<std::string>() : "", sets);
+  const auto suite_options = config.at("suite").get<envs::SuiteOptions>();
+  const auto suite = envs::make_suite(suite_options, config.at("maze"));
+  core::AtomicFile check(out);  // fail on an unwritable output before generating anything
+  (void)check;
+
+  const int total = (suite_options.maps * (suite_options.train_demos_per_map + suite_options.new_demos_per_map)) +
+                    suite_options.new_maps * suite_options.new_map_demos;
+  core::Progress progress("demos " + suite->name(), total, "demos");
+  const core::DemoSet set = suite->generate(config.get<uint64_t>("seed"), &progress);
+  progress.finish();
+  write_demo_file(out, set);
+  print_summary(set, out);
+  return 0;
+}
+
+int command_info(const std::vector<std::string>& args) {
+  cxxopts::Options options("itorl info", "Summarise a demo file.");
+  options.add_options()("file", "demo file", cxxopts::value<std::string>())("h,help", "show this help");
+  options.parse_positional({"file"});
+  options.positional_help("FILE");
+  const auto r = parse(options, "info", args);
+  if (r.count("help")) {
+    std::cout << options.help() << "\n";
+    return 0;
+  }
+  const auto file = required<std::string>(r, "file", "info");
+  print_summary(core::read_demo_file(file), file);
+  return 0;
+}
+
+int command_render(const std::vector<std::string>& args) {
+  cxxopts::Options options("itorl render",
+                           "Draw a demo over its maze: walls (black), obstacles (brown), demo states "
+                           "(gray), start (blue), goal (green), agent path (red).");
+  options.add_options()("demos", "demo file", cxxopts::value<std::string>())(
+      "index", "episode index in the file", cxxopts::value<int>()->default_value("0"))(
+      "out", "output picture (.png or .svg)", cxxopts::value<std::string>())(
+      "obstacles", "draw the obstacles of the episode with this seed (obstacle suites)",
+      cxxopts::value<uint64_t>())("replay",
+                                  "replay the demo's actions in that episode and draw the path (red)")(
+      "size", "picture side in pixels", cxxopts::value<int>()->default_value("640"))("h,help",
+                                                                                   "show this help");
+  const auto r = parse(options, "render", args);
+  if (r.count("help")) {
+    std::cout << options.help() << "\n";
+    return 0;
+  }
+  const auto file = required<std::string>(r, "demos", "render");
+  const auto out = required<std::string>(r, "out", "render");
+  const int index = r["index"].as<int>();
+  const int size = r["size"].as<int>();
+  if (size < 64 || size > 8192) throw core::Error("", "--size", "expected 64..8192 pixels");
+  const core::DemoSet set = core::read_demo_file(file);
+  if (index < 0 || index >= static_cast<int>(set.demos.size()))
+    throw core::Error(file, "--index", "expected 0.." + std::to_string(set.demos.size() - 1) + ", got " +
+                                           std::to_string(index));
+  const core::Demo& demo = set.demos[static_cast<size_t>(index)];
+  const auto suite = envs::make_suite(set.spec);
+  auto env_base = suite->make_env();
+  auto* env = dynamic_cast<envs::MazeEnv*>(env_base.get());
+  if (!env) throw core::Error(file, "suite", "render draws maze suites only");
+
+  envs::Task task;
+  task.info = demo.task;
+  task.demo = r.count("obstacles") ? &demo : nullptr;
+  env->reset(task, r.count("obstacles") ? r["obstacles"].as<uint64_t>() : 0);
+
+  const double h = env->layout().half_extent() + 0.5;
+  core::Canvas canvas(size, size, {-h, -h, h, h + 1.0});  // room for the title
+  canvas.clear();
+  std::vector<core::Point> replay{{env->position().x(), env->position().y()}};
+  bool replay_success = false;
+  if (r.count("replay")) {
+    for (int t = 0; t < demo.length(); ++t) {
+      const auto step = env->step(demo.actions.row(t).transpose());
+      replay.push_back({env->position().x(), env->position().y()});
+      if (step.terminated || step.truncated) {
+        replay_success = step.info.success;
+        break;
+      }
+    }
+  }
+  env->render(canvas);
+  for (Eigen::Index t = 0; t < demo.features.rows(); ++t)
+    canvas.circle({demo.features(t, 0), demo.features(t, 1)}, 2.5, core::colors::kGray);
+  if (replay.size() > 1) canvas.polyline(replay, core::colors::kRed, 2.0);
+  canvas.circle({demo.task.start[0], demo.task.start[1]}, 5.0, core::colors::kBlue);
+  canvas.circle({demo.task.goal[0], demo.task.goal[1]}, 5.0, core::colors::kGreen);
+  std::string title = set.spec.suite + "  episode " + std::to_string(index) + " (" + demo.task.split +
+                      ", map " + std::to_string(demo.task.map_id) + ", T " +
+                      std::to_string(demo.length()) + ")";
+  if (r.count("replay")) title += replay_success ? "  replay: reached goal" : "  replay: failed";
+  canvas.text({-h + 0.1, h + 0.3}, title, std::max(10.0, size / 50.0));
+  canvas.save(out);
+  std::printf("wrote %s (%zu obstacles)\n", out.c_str(), env->obstacles().size());
+  return 0;
+}
+
+int run_cli(int argc, char** argv) {
+  const std::string usage =
+      "usage: itorl <command> [options]\n\n"
+      "commands:\n"
+      "  demos   generate the expert demonstrations of a suite into an HDF5 file\n"
+      "  info    summarise a demo file\n"
+      "  render  draw a demo (and an episode's obstacles) to PNG or SVG\n\n"
+      "itorl <command> --help shows a command's options.\n";
+  if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") {
+    std::cout << usage;
+    return argc < 2 ? 2 : 0;
+  }
+  const std::string command = argv[1];
+  const std::vector<std::string> args(argv + 2, argv + argc);
+  if (command == "demos") return command_demos(args);
+  if (command == "info") return command_info(args);
+  if (command == "render") return command_render(args);
+  throw core::Error("", "", "unknown command '" + command + "'\n" + usage);
+}
+
+}  // namespace itorl::tools

@@ -1,0 +1,19 @@
+#pragma once
+// The itorl subcommands, callable from tests. Each returns the process exit code and throws
+// core::Error for bad input (main prints it as one line).
+
+#include <string>
+#include <vector>
+
+namespace itorl::tools {
+
+/// itorl demos --suite NAME --out FILE [--preset P] [--config FILE] [--set k=v]...
+int command_demos(const std::vector<std::string>& args);
+/// itorl info FILE
+int command_info(const std::vector<std::string>& args);
+/// itorl render --demos FILE --index N --out FILE.png|svg [--obstacles SEED] [--replay]
+int command_render(const std::vector<std::string>& args);
+/// Dispatches argv[1] to a command; prints usage for none or --help.
+int run_cli(int argc, char** argv);
+
+}  // namespace itorl::tools

@@ -1,0 +1,18 @@
+// itorl: the command line (tools/commands.h).
+
+#include <cstdio>
+#include <exception>
+
+#include "core/error.h"
+#include "tools/commands.h"
+
+int main(int argc, char** argv) {
+  try {
+    return itorl::tools::run_cli(argc, argv);
+  } catch (const itorl::core::Error& e) {
+    std::fprintf(stderr, "itorl: error: %s\n", e.what());
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "itorl: internal error: %s\n", e.what());
+  }
+  return 1;
+}

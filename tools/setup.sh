@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Installs every Debian package itorl needs. Idempotent: silent when all is there.
+# Debian's libtorch links the reference BLAS; libopenblas0-openmp makes its matrix
+# products about 9x faster (≈6 → ≈55 GFLOP/s on one core for a 1024² product).
+set -euo pipefail
+
+packages=(
+  g++ cmake make pkg-config clang-format
+  libtorch-dev libopenblas0-openmp
+  libbox2d-dev libode-dev libmujoco-dev libqhull-dev
+  libcxxopts-dev nlohmann-json3-dev libeigen3-dev
+  libgtest-dev libgmock-dev libbenchmark-dev
+  libhdf5-dev libcairo2-dev
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q '^install ok installed$'; then
+    missing+=("$p")
+  fi
+done
+[ ${#missing[@]} -eq 0 ] && exit 0
+
+echo "itorl setup: installing ${missing[*]}"
+sudo_cmd=()
+if [ "$(id -u)" -ne 0 ]; then sudo_cmd=(sudo); fi
+export DEBIAN_FRONTEND=noninteractive
+# One update per machine: apt's lists are empty on a fresh image.
+if [ -z "$(ls -A /var/lib/apt/lists 2>/dev/null | grep -v -e lock -e partial)" ] ||
+  ! apt-cache show "${missing[0]}" >/dev/null 2>&1; then
+  "${sudo_cmd[@]}" apt-get update -qq
+fi
+"${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+echo "itorl setup: done"
