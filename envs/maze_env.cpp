@@ -76,6 +76,15 @@ void MazeEnv::build_walls() {
     edge.SetTwoSided(to_b2(s.a), to_b2(s.b));
     walls_->CreateFixture(&edge, 0.0f);
   }
+  flush_broadphase();
+}
+
+void MazeEnv::flush_broadphase() {
+  // Box2D keeps every new proxy in a move buffer until the next b2World::Step, and scans that
+  // buffer linearly on each DestroyProxy. This world never steps (collisions are ray casts), so
+  // without this the buffer grows by every fixture of every episode: O(episodes) per reset and
+  // unbounded memory. A zero-length step only finds new contacts (none: all bodies are static).
+  world_->Step(0.0f, 0, 0);
 }
 
 void MazeEnv::set_obstacles(std::vector<Obstacle> obstacles) {
@@ -92,6 +101,7 @@ void MazeEnv::set_obstacles(std::vector<Obstacle> obstacles) {
     shape.Set(corners, 4);
     obstacle_body_->CreateFixture(&shape, 0.0f);
   }
+  flush_broadphase();
 }
 
 Eigen::VectorXf MazeEnv::reset(const Task& task, uint64_t seed) {

@@ -64,6 +64,7 @@ class MazeEnv : public Env {
 
  private:
   void build_walls();
+  void flush_broadphase();
 
   MazeOptions options_;
   EnvSpec spec_;

@@ -1,0 +1,98 @@
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "core/atomic_file.h"
+#include "core/demo_file.h"
+#include "tests/test_support.h"
+
+using itorl::testing::count_files;
+using itorl::testing::run_itorl;
+using itorl::testing::TempDir;
+
+namespace {
+int lines(const std::string& s) { return static_cast<int>(std::count(s.begin(), s.end(), '\n')); }
+}  // namespace
+
+TEST(Cli, DemosInfoAndRenderWork) {
+  TempDir dir;
+  const std::string demos = dir.file("demos.h5");
+  auto r = run_itorl("demos --suite maze/multi/obs/coord --preset tiny --out " + demos + " --set seed=3");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("new_map"), std::string::npos) << r.out;
+  r = run_itorl("info " + demos);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("maze/multi/obs/coord"), std::string::npos);
+  EXPECT_NE(r.out.find("train"), std::string::npos);
+  EXPECT_EQ(itorl::core::read_demo_file(demos).demos.size(), 3u * 4 + 2);
+  r = run_itorl("render --demos " + demos + " --index 3 --obstacles 1 --replay --out " + dir.file("d.png"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = run_itorl("render --demos " + demos + " --index 0 --out " + dir.file("d.svg"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_GT(std::filesystem::file_size(dir.file("d.png")), 1000u);
+  EXPECT_NE(itorl::core::read_file(dir.file("d.svg")).find("<svg"), std::string::npos);
+  EXPECT_EQ(count_files(dir.path()), 3);
+}
+
+TEST(Cli, ConfigFileAndSetAreApplied) {
+  TempDir dir;
+  itorl::core::write_file_atomic(dir.file("c.json"),
+                                 R"({"suite": {"name": "maze/single/noobs/nocoord", "preset": "tiny"}})");
+  const auto r = run_itorl("demos --config " + dir.file("c.json") + " --set suite.train_demos_per_map=4 --out " +
+                           dir.file("d.h5"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto set = itorl::core::read_demo_file(dir.file("d.h5"));
+  EXPECT_EQ(set.spec.suite, "maze/single/noobs/nocoord");
+  EXPECT_EQ(set.spec.observation_dim, 8);
+  EXPECT_EQ(set.indices("train").size(), 4u);
+}
+
+TEST(Cli, BadInputGivesOneLineErrorAndNoOutput) {
+  TempDir dir;
+  const std::string out = dir.file("d.h5");
+  struct Case {
+    std::string args, expect;
+  } cases[] = {
+      {"demos --suite maze/single/foo/coord --out " + out, "unknown suite"},
+      {"demos --suite maze/single/obs/coord --set maze.view_lenght=2 --out " + out,
+       "did you mean 'maze.view_length'"},
+      {"demos --suite maze/single/obs/coord --set maze.cells=abc --out " + out, "expected an integer"},
+      {"demos --suite maze/single/obs/coord --preset tiny --out " + dir.file("no/such/dir/d.h5"), "does not exist"},
+      {"demos --suite maze/single/obs/coord", "missing --out"},
+      {"info " + dir.file("missing.h5"), "no such file"},
+      {"frobnicate", "unknown command"},
+      {"demos --bogus 1 --out " + out, "bogus"},
+  };
+  for (const auto& c : cases) {
+    const auto r = run_itorl(c.args);
+    EXPECT_NE(r.code, 0) << c.args;
+    EXPECT_NE(r.out.find(c.expect), std::string::npos) << c.args << " -> " << r.out;
+    EXPECT_EQ(r.out.find("itorl: error: "), 0u) << r.out;
+    if (c.expect != "unknown command") {
+      EXPECT_EQ(lines(r.out), 1) << r.out;
+    }
+  }
+  EXPECT_EQ(count_files(dir.path()), 0);
+}
+
+TEST(Cli, MalformedDemoFileIsReportedWithItsName) {
+  TempDir dir;
+  itorl::core::write_file_atomic(dir.file("bad.h5"), "not hdf5");
+  auto r = run_itorl("info " + dir.file("bad.h5"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find(dir.file("bad.h5") + ": not an HDF5 file"), std::string::npos) << r.out;
+  r = run_itorl("render --demos " + dir.file("bad.h5") + " --out " + dir.file("x.png"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_FALSE(std::filesystem::exists(dir.file("x.png")));
+}
+
+TEST(Cli, RenderRefusesBadIndexAndFormat) {
+  TempDir dir;
+  const std::string demos = dir.file("demos.h5");
+  ASSERT_EQ(run_itorl("demos --suite maze/single/obs/coord --preset tiny --out " + demos).code, 0);
+  auto r = run_itorl("render --demos " + demos + " --index 99 --out " + dir.file("x.png"));
+  EXPECT_NE(r.out.find("--index"), std::string::npos) << r.out;
+  r = run_itorl("render --demos " + demos + " --out " + dir.file("x.gif"));
+  EXPECT_NE(r.out.find("unknown picture format"), std::string::npos) << r.out;
+  EXPECT_EQ(count_files(dir.path()), 1);
+}

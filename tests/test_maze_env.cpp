@@ -1,0 +1,235 @@
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+
+#include "core/error.h"
+#include "core/rng.h"
+#include "envs/maze_env.h"
+#include "envs/maze_expert.h"
+
+using namespace itorl;
+using envs::MazeEnv;
+using envs::MazeOptions;
+using envs::Task;
+
+namespace {
+
+Task task_at(uint64_t map_seed, Eigen::Vector2d start, Eigen::Vector2d goal, int time_limit = 1000) {
+  Task t;
+  t.info.map_seed = map_seed;
+  t.info.start = {start.x(), start.y()};
+  t.info.goal = {goal.x(), goal.y()};
+  t.time_limit = time_limit;
+  return t;
+}
+
+envs::Obstacle box(double x0, double y0, double x1, double y1) {
+  return {{Eigen::Vector2d(x0, y0), Eigen::Vector2d(x1, y0), Eigen::Vector2d(x1, y1), Eigen::Vector2d(x0, y1)}};
+}
+
+MazeOptions options(double view, bool coordinates = true) {
+  MazeOptions o;
+  o.view_length = view;
+  o.coordinates = coordinates;
+  return o;
+}
+
+Eigen::VectorXf action(double x, double y) { return Eigen::Vector2f(static_cast<float>(x), static_cast<float>(y)); }
+
+}  // namespace
+
+TEST(MazeEnv, RaysAtCellCentresMatchTheWalls) {
+  // l = 1.5 from a cell centre: a closed side reads 1 (half a cell), an open side the full 1.5.
+  MazeEnv env(options(1.5));
+  for (uint64_t seed : {1u, 2u, 3u}) {
+    env.reset(task_at(seed, {0, 0}, {11, 11}), 0);
+    const auto& m = env.layout();
+    for (int c = 0; c < m.cell_count(); ++c) {
+      const int cx = c % 12, cy = c / 12;
+      const auto r = env.rays(m.cell_center(c));
+      const bool up = cy < 11 && m.open_north(c), down = cy > 0 && m.open_north(c - 12);
+      const bool right = cx < 11 && m.open_east(c), left = cx > 0 && m.open_east(c - 1);
+      ASSERT_NEAR(r[0], up ? 1.5 : 1.0, 1e-5) << "cell " << c;
+      ASSERT_NEAR(r[1], down ? 1.5 : 1.0, 1e-5);
+      ASSERT_NEAR(r[2], left ? 1.5 : 1.0, 1e-5);
+      ASSERT_NEAR(r[3], right ? 1.5 : 1.0, 1e-5);
+    }
+  }
+}
+
+TEST(MazeEnv, CentreSquareIsOpenInEveryDirection) {
+  MazeEnv env(options(1.5));
+  const auto obs = env.reset(task_at(4, {0, 0}, {11, 11}), 0);
+  ASSERT_EQ(obs.size(), 10);
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(obs[i], 1.5, 1e-5);
+  for (int i = 4; i < 8; ++i) EXPECT_NEAR(obs[i], 1.5 * std::sqrt(2.0), 1e-5);  // diagonals l·√2
+  EXPECT_EQ(obs[8], 0.0f);
+  EXPECT_EQ(obs[9], 0.0f);
+}
+
+TEST(MazeEnv, RayStopsAtObstacle) {
+  MazeEnv env(options(1.5));
+  env.reset(task_at(4, {0, 0}, {11, 11}), 0);
+  env.set_obstacles({box(0.5, -0.25, 1.0, 0.25), box(0.8, 0.8, 1.2, 1.2)});
+  const auto r = env.rays({0, 0});
+  EXPECT_NEAR(r[3], 0.5, 1e-5);                      // right
+  EXPECT_NEAR(r[5], 0.8 * std::sqrt(2.0), 1e-5);     // up-right
+  EXPECT_NEAR(r[2], 1.5, 1e-5);                      // left: open
+  EXPECT_NEAR(env.observation()[3], 0.5, 1e-5);
+}
+
+TEST(MazeEnv, CrossingAWallTerminatesAsDead) {
+  MazeEnv env(options(5));
+  env.reset(task_at(8, {0, 0}, {11, 11}), 0);
+  const auto& m = env.layout();
+  int cell = -1;  // a cell whose north side is closed
+  for (int c = 0; c < m.cell_count() && cell < 0; ++c)
+    if (!m.is_center(c) && c / 12 < 11 && !m.open_north(c)) cell = c;
+  ASSERT_GE(cell, 0);
+  const Eigen::Vector2d centre = m.cell_center(cell);
+  env.reset(task_at(8, centre, {11, 11}), 0);
+  auto r = env.step(action(0, 0.6));
+  EXPECT_FALSE(r.terminated);
+  r = env.step(action(0, 0.6));  // y + 1.2 crosses the wall at y + 1
+  EXPECT_TRUE(r.terminated);
+  EXPECT_TRUE(r.info.dead);
+  EXPECT_FALSE(r.truncated);
+  EXPECT_EQ(r.reward, -1.0);
+  EXPECT_NEAR(env.position().y(), centre.y() + 0.6, 1e-6);  // stays before the wall (float action)
+  EXPECT_THROW(env.step(action(0, 0)), core::Error);
+}
+
+TEST(MazeEnv, CrossingAnObstacleTerminatesAsDead) {
+  MazeEnv env(options(5));
+  env.reset(task_at(8, {0, 0}, {11, 11}), 0);
+  env.set_obstacles({box(0.5, -0.3, 0.7, 0.3)});
+  const auto r = env.step(action(1, 0));
+  EXPECT_TRUE(r.terminated && r.info.dead);
+}
+
+TEST(MazeEnv, ActionsAreClipped) {
+  MazeEnv env(options(5));
+  env.reset(task_at(8, {0, 0}, {11, 11}), 0);
+  env.step(action(7, -0.5));
+  EXPECT_NEAR(env.position().x(), 1.0, 1e-9);
+  EXPECT_NEAR(env.position().y(), -0.5, 1e-9);
+}
+
+TEST(MazeEnv, PointInsideACorridorNeverCollides) {
+  MazeEnv env(options(5));
+  core::Rng rng(3);
+  for (uint64_t seed = 0; seed < 20; ++seed) {
+    env.reset(task_at(seed, {0, 0}, {11, 11}), 0);
+    const auto layout = env.layout();  // a copy: reset() below may regenerate the env's own
+    for (int trial = 0; trial < 20; ++trial) {
+      const int c = static_cast<int>(rng.below(144));
+      const Eigen::Vector2d centre = layout.cell_center(c);
+      auto inside = [&] {
+        const double dx = rng.uniform(-0.95, 0.95), dy = rng.uniform(-0.95, 0.95);
+        return Eigen::Vector2d(centre.x() + dx, centre.y() + dy);
+      };
+      Eigen::Vector2d p = inside();
+      env.reset(task_at(seed, p, {100, 100}), 0);
+      for (int k = 0; k < 10; ++k) {
+        const Eigen::Vector2d q = inside();
+        const Eigen::Vector2d half = (q - p) / 2;  // two moves of at most 0.95 per axis
+        for (int s = 0; s < 2; ++s) {
+          const auto r = env.step(half.cast<float>());
+          ASSERT_FALSE(r.info.dead) << "seed " << seed << " cell " << c;
+        }
+        p = q;
+      }
+    }
+  }
+}
+
+TEST(MazeEnv, ExpertPathNeverCollidesAndReachesTheGoal) {
+  MazeEnv env(options(5));
+  for (uint64_t seed = 0; seed < 30; ++seed) {
+    env.reset(task_at(seed, {0, 0}, {11, 11}), 0);
+    const auto& m = env.layout();
+    const Eigen::Vector2d goal = m.cell_center(m.cell(static_cast<int>(seed % 12), 0)) + Eigen::Vector2d(0.3, -0.4);
+    env.reset(task_at(seed, {0, 0}, goal), 0);
+    const auto actions = envs::maze_expert_actions(m, {0, 0}, goal);
+    bool success = false;
+    for (const auto& a : actions) {
+      ASSERT_LE(a.cwiseAbs().maxCoeff(), 1.0 + 1e-12);
+      const auto r = env.step(a.cast<float>());
+      ASSERT_FALSE(r.info.dead) << "seed " << seed;
+      if (r.terminated) {
+        success = r.info.success;
+        break;
+      }
+    }
+    EXPECT_TRUE(success) << "seed " << seed;
+  }
+}
+
+TEST(MazeEnv, GoalGivesSuccessAndTimeLimitTruncates) {
+  MazeEnv env(options(5));
+  auto t = task_at(8, {0, 0}, {1.0, 0.0}, 3);
+  env.reset(t, 0);
+  auto r = env.step(action(0.6, 0));
+  EXPECT_TRUE(r.terminated && r.info.success);
+  EXPECT_EQ(r.reward, 1.0);
+
+  t.info.goal = {-100, -100};
+  env.reset(t, 0);
+  env.step(action(0.1, 0));
+  r = env.step(action(0.1, 0));
+  EXPECT_FALSE(r.truncated);
+  r = env.step(action(0.1, 0));
+  EXPECT_TRUE(r.truncated);
+  EXPECT_FALSE(r.terminated);
+  EXPECT_EQ(r.reward, 0.0);
+  EXPECT_EQ(env.steps(), 3);
+}
+
+TEST(MazeEnv, TimeLimitFollowsTheDemoLength) {
+  MazeOptions o = options(5);
+  MazeEnv env(o);
+  core::Demo demo;
+  demo.actions = core::MatrixRF::Zero(20, 2);
+  auto t = task_at(8, {0, 0}, {11, 11}, 0);
+  t.demo = &demo;
+  env.reset(t, 0);
+  EXPECT_EQ(env.time_limit(), static_cast<int>(std::ceil(o.time_limit_factor * 20)) + o.time_limit_margin);
+}
+
+TEST(MazeEnv, WithoutCoordinatesThePositionIsHiddenButIsTheFeature) {
+  MazeEnv env(options(5, false));
+  const auto obs = env.reset(task_at(8, {0.5, -0.25}, {11, 11}), 0);
+  EXPECT_EQ(obs.size(), 8);
+  EXPECT_EQ(env.spec().observation_dim, 8);
+  EXPECT_EQ(env.features(), Eigen::Vector2f(0.5f, -0.25f));
+}
+
+TEST(MazeEnv, TaskParamIsGoalThenPassages) {
+  MazeEnv env(options(5));
+  env.reset(task_at(8, {0, 0}, {6, -3}), 0);
+  const auto& w = env.task_param();
+  ASSERT_EQ(static_cast<int>(w.size()), env.spec().task_param_dim);
+  EXPECT_FLOAT_EQ(w[0], 0.5f);
+  EXPECT_FLOAT_EQ(w[1], -0.25f);
+  EXPECT_EQ(std::vector<float>(w.begin() + 2, w.end()), env.layout().passage_bits());
+}
+
+TEST(MazeEnv, ResetCostDoesNotGrowWithEpisodes) {
+  // Box2D buffers every new proxy until the world steps; an env that never drained that buffer
+  // paid O(resets) per reset (and leaked memory) over a long training run.
+  MazeEnv env(options(5));
+  auto t = task_at(0, {0, 0}, {11, 11});
+  auto time_resets = [&](int n) {
+    const auto start = std::chrono::steady_clock::now();
+    for (int i = 0; i < n; ++i) {
+      t.info.map_seed = static_cast<uint64_t>(i % 7);  // new walls on every reset
+      env.reset(t, 0);
+    }
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  };
+  const double first = time_resets(300);
+  time_resets(3000);
+  const double later = time_resets(300);
+  EXPECT_LT(later, 4 * first + 0.005) << "first " << first << " s, later " << later << " s";
+}

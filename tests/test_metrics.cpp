@@ -1,0 +1,55 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "core/metrics.h"
+#include "core/progress.h"
+#include "tests/test_support.h"
+
+using namespace itorl::core;
+
+TEST(Metrics, CsvRoundTripAndAppendKeepsColumns) {
+  itorl::testing::TempDir dir;
+  const std::string path = dir.file("metrics.csv");
+  {
+    MetricsWriter w(path, MetricsWriter::Format::kCsv, false);
+    w.write({{"step", 1}, {"loss", 0.5}});
+    w.write({{"step", 2}});  // loss missing: empty cell
+  }
+  {
+    MetricsWriter w(path, MetricsWriter::Format::kCsv, true);  // a resumed run
+    w.write({{"step", 3}, {"loss", 0.25}});
+    EXPECT_THROW(w.write({{"step", 4}, {"new_metric", 1}}), Error);
+  }
+  const MetricsTable t = read_metrics_csv(path);
+  EXPECT_EQ(t.columns, (std::vector<std::string>{"loss", "step"}));
+  ASSERT_EQ(t.rows.size(), 3u);
+  EXPECT_EQ(t.column("step"), (std::vector<double>{1, 2, 3}));
+  EXPECT_TRUE(std::isnan(t.column("loss")[1]));
+  EXPECT_EQ(t.column("loss")[2], 0.25);
+}
+
+TEST(Metrics, JsonLinesAreOneObjectPerRow) {
+  itorl::testing::TempDir dir;
+  const std::string path = dir.file("m.jsonl");
+  {
+    MetricsWriter w(path, MetricsWriter::Format::kJsonLines, false);
+    w.write({{"a", 1}, {"b", NAN}});
+    w.write({{"a", 2}});
+  }
+  EXPECT_EQ(read_file(path), "{\"a\":1,\"b\":null}\n{\"a\":2}\n");
+}
+
+TEST(Progress, LineShowsCountRateAndEta) {
+  Progress p("demos", 10, "demos", 0.0, nullptr);
+  p.update(5, "note");
+  const std::string line = p.line();
+  EXPECT_NE(line.find("5/10 demos"), std::string::npos) << line;
+  EXPECT_NE(line.find("50.0%"), std::string::npos) << line;
+  EXPECT_NE(line.find("ETA"), std::string::npos) << line;
+  EXPECT_NE(line.find("note"), std::string::npos) << line;
+  EXPECT_EQ(format_duration(3723), "1:02:03");
+  EXPECT_EQ(format_duration(83), "1:23");
+}
