@@ -51,7 +51,8 @@ void BM_MazeStep(benchmark::State& state) {
   core::Rng rng(3);
   std::vector<Eigen::VectorXf> actions;
   for (int i = 0; i < 1024; ++i)
-    actions.push_back(Eigen::Vector2f(static_cast<float>(rng.uniform(-0.2, 0.2)), static_cast<float>(rng.uniform(-0.2, 0.2))));
+    actions.push_back(Eigen::Vector2f(static_cast<float>(rng.uniform(-0.2, 0.2)),
+                                      static_cast<float>(rng.uniform(-0.2, 0.2))));
   size_t i = 0;
   int64_t resets = 0;
   for (auto _ : state) {

@@ -38,8 +38,8 @@ AtomicFile::~AtomicFile() {
 
 void AtomicFile::commit() {
   if (std::rename(temp_.c_str(), path_.c_str()) != 0)
-    throw Error(path_, "", std::string("cannot rename the finished file into place: ") +
-                               std::strerror(errno));
+    throw Error(path_, "",
+                std::string("cannot rename the finished file into place: ") + std::strerror(errno));
   committed_ = true;
 }
 

@@ -136,7 +136,8 @@ void Canvas::heatmap(const MatrixRF& values, Box box) {
 void Canvas::save(const std::string& path) const {
   const auto dot = path.rfind('.');
   std::string ext = dot == std::string::npos ? "" : path.substr(dot + 1);
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char ch) { return std::tolower(ch); });
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char ch) { return std::tolower(ch); });
   if (ext != "png" && ext != "svg")
     throw Error(path, "", "unknown picture format '." + ext + "' (expected .png or .svg)");
   AtomicFile out(path);

@@ -36,7 +36,8 @@ bool compatible(const json& schema, const json& value) {
   if (schema.is_number_float()) return value.is_number();
   if (schema.is_number_integer()) {
     if (value.is_number_integer()) return true;
-    return value.is_number_float() && value.get<double>() == static_cast<double>(value.get<int64_t>());
+    return value.is_number_float() &&
+           value.get<double>() == static_cast<double>(value.get<int64_t>());
   }
   if (schema.is_array()) {
     if (!value.is_array()) return false;
@@ -128,9 +129,8 @@ void Config::merge_into(json& target, const json& schema, const json& values,
                   "expected " + type_name(expected) + " (default " + expected.dump() + "), got " +
                       it->dump());
     if (preset && user_keys_.count(key)) continue;
-    target[it.key()] = expected.is_number_integer() && it->is_number_float()
-                           ? json(it->get<int64_t>())
-                           : *it;
+    target[it.key()] =
+        expected.is_number_integer() && it->is_number_float() ? json(it->get<int64_t>()) : *it;
     if (!preset) user_keys_.insert(key);
   }
 }
@@ -169,8 +169,9 @@ void Config::merge_file(const std::string& path) {
         ++column;
       }
     }
-    throw Error(path, "", "invalid JSON at line " + std::to_string(line) + ", column " +
-                              std::to_string(column) + ": " + e.what());
+    throw Error(path, "",
+                "invalid JSON at line " + std::to_string(line) + ", column " +
+                    std::to_string(column) + ": " + e.what());
   }
   merge(parsed, path);
 }

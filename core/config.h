@@ -56,8 +56,9 @@ class Config {
   std::string nearest_key(const std::string& key) const;
 
  private:
-  void merge_into(nlohmann::json& target, const nlohmann::json& schema, const nlohmann::json& values,
-                  const std::string& prefix, const std::string& source, bool preset);
+  void merge_into(nlohmann::json& target, const nlohmann::json& schema,
+                  const nlohmann::json& values, const std::string& prefix,
+                  const std::string& source, bool preset);
 
   nlohmann::json schema_;
   nlohmann::json values_;

@@ -72,8 +72,8 @@ void DemoSet::validate(const std::string& source) const {
                   "unknown split '" + d.task.split + "' (expected train, new_demo or new_map)");
     if (static_cast<int>(d.task.task_param.size()) != spec.task_param_dim)
       throw Error(source, ep + "/task_param",
-                  "expected " + std::to_string(spec.task_param_dim) + " values (task_param_dim), got " +
-                      std::to_string(d.task.task_param.size()));
+                  "expected " + std::to_string(spec.task_param_dim) +
+                      " values (task_param_dim), got " + std::to_string(d.task.task_param.size()));
     for (float v : d.task.task_param)
       if (!std::isfinite(v)) throw Error(source, ep + "/task_param", "non-finite value");
     for (const auto* vec : {&d.task.start, &d.task.goal})

@@ -37,9 +37,9 @@ struct TaskInfo {
 /// observations has T+1 rows, actions, rewards, terminations and truncations T.
 struct Demo {
   TaskInfo task;
-  MatrixRF observations;  ///< (T+1, S) s_0 ... s_T
-  MatrixRF actions;       ///< (T, A)   a_t taken in s_t
-  MatrixRF features;      ///< (T+1, F) the env's reward feature space (maze: true x, y)
+  MatrixRF observations;              ///< (T+1, S) s_0 ... s_T
+  MatrixRF actions;                   ///< (T, A)   a_t taken in s_t
+  MatrixRF features;                  ///< (T+1, F) the env's reward feature space (maze: true x, y)
   std::vector<double> rewards;        ///< (T) env reward after a_t
   std::vector<uint8_t> terminations;  ///< (T) 1 where the episode ended inside the MDP
   std::vector<uint8_t> truncations;   ///< (T) 1 where the time limit ended it
@@ -50,13 +50,13 @@ struct Demo {
 
 /// What every demo of a set shares: dimensions, names and how the env was configured.
 struct DemoSetSpec {
-  std::string suite;                       ///< task suite name, e.g. "maze/single/obs/coord"
+  std::string suite;  ///< task suite name, e.g. "maze/single/obs/coord"
   nlohmann::json env_options = nlohmann::json::object();  ///< options the env was built with
-  int observation_dim = 0;                 ///< S
-  int action_dim = 0;                      ///< A
-  int feature_dim = 0;                     ///< F
-  int task_param_dim = 0;                  ///< W
-  std::vector<std::string> feature_names;  ///< F names, e.g. {"x", "y"}
+  int observation_dim = 0;                                ///< S
+  int action_dim = 0;                                     ///< A
+  int feature_dim = 0;                                    ///< F
+  int task_param_dim = 0;                                 ///< W
+  std::vector<std::string> feature_names;                 ///< F names, e.g. {"x", "y"}
 };
 
 /// A set of demos with a shared spec.

@@ -49,7 +49,8 @@ struct Writer {
     if (status < 0) throw Error(path, field, "HDF5 write failed");
   }
 
-  void attr_string(hid_t obj, const char* name, const std::string& value, const std::string& where) {
+  void attr_string(hid_t obj, const char* name, const std::string& value,
+                   const std::string& where) {
     Handle type(H5Tcopy(H5T_C_S1), H5Tclose);
     H5Tset_size(type.get(), std::max<size_t>(1, value.size()));
     H5Tset_strpad(type.get(), H5T_STR_NULLTERM);
@@ -83,8 +84,9 @@ struct Writer {
                hsize_t rows, hsize_t cols, int rank, const std::string& where) {
     const hsize_t dims[2] = {rows, cols};
     Handle space(H5Screate_simple(rank, dims, nullptr), H5Sclose);
-    Handle set(H5Dcreate2(group, name, file_type, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
-               H5Dclose);
+    Handle set(
+        H5Dcreate2(group, name, file_type, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+        H5Dclose);
     if (!set.ok()) throw Error(path, where + name, "cannot create dataset");
     if (rows * (rank == 2 ? cols : 1) > 0)
       check(H5Dwrite(set.get(), mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), where + name);
@@ -130,7 +132,8 @@ struct Reader {
     std::string buffer(size + 1, '\0');
     Handle mem(H5Tcopy(H5T_C_S1), H5Tclose);
     H5Tset_size(mem.get(), size + 1);
-    if (H5Aread(attr.get(), mem.get(), buffer.data()) < 0) fail(where + name, "cannot read attribute");
+    if (H5Aread(attr.get(), mem.get(), buffer.data()) < 0)
+      fail(where + name, "cannot read attribute");
     return std::string(buffer.c_str());
   }
 
@@ -164,12 +167,13 @@ struct Reader {
     Handle type(H5Dget_type(set), H5Tclose);
     const H5T_class_t cls = H5Tget_class(type.get());
     if (cls != expected_class && !(expected_class == H5T_INTEGER && cls == H5T_ENUM))
-      fail(field, std::string("expected ") + (expected_class == H5T_FLOAT ? "floating-point" : "integer") +
-                      " data");
+      fail(field, std::string("expected ") +
+                      (expected_class == H5T_FLOAT ? "floating-point" : "integer") + " data");
     Handle space(H5Dget_space(set), H5Sclose);
     const int actual_rank = H5Sget_simple_extent_ndims(space.get());
     if (actual_rank != rank)
-      fail(field, "expected " + std::to_string(rank) + " dimensions, got " + std::to_string(actual_rank));
+      fail(field,
+           "expected " + std::to_string(rank) + " dimensions, got " + std::to_string(actual_rank));
     std::vector<hsize_t> dims(static_cast<size_t>(rank));
     H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr);
     return dims;
@@ -220,7 +224,8 @@ void write_demo_file(const std::string& path, const DemoSet& demos) {
     w.attr_scalar<int>(root, "itorl_format", H5T_STD_I32LE, H5T_NATIVE_INT, kDemoFileFormat, "");
     w.attr_string(root, "suite", s.suite, "");
     w.attr_string(root, "env_options", s.env_options.dump(), "");
-    w.attr_scalar<int>(root, "observation_dim", H5T_STD_I32LE, H5T_NATIVE_INT, s.observation_dim, "");
+    w.attr_scalar<int>(root, "observation_dim", H5T_STD_I32LE, H5T_NATIVE_INT, s.observation_dim,
+                       "");
     w.attr_scalar<int>(root, "action_dim", H5T_STD_I32LE, H5T_NATIVE_INT, s.action_dim, "");
     w.attr_scalar<int>(root, "feature_dim", H5T_STD_I32LE, H5T_NATIVE_INT, s.feature_dim, "");
     w.attr_scalar<int>(root, "task_param_dim", H5T_STD_I32LE, H5T_NATIVE_INT, s.task_param_dim, "");
@@ -241,7 +246,8 @@ void write_demo_file(const std::string& path, const DemoSet& demos) {
       w.attr_scalar<int>(g, "id", H5T_STD_I32LE, H5T_NATIVE_INT, static_cast<int>(i), where);
       w.attr_string(g, "split", d.task.split, where);
       w.attr_scalar<int>(g, "map_id", H5T_STD_I32LE, H5T_NATIVE_INT, d.task.map_id, where);
-      w.attr_scalar<uint64_t>(g, "map_seed", H5T_STD_U64LE, H5T_NATIVE_UINT64, d.task.map_seed, where);
+      w.attr_scalar<uint64_t>(g, "map_seed", H5T_STD_U64LE, H5T_NATIVE_UINT64, d.task.map_seed,
+                              where);
       w.attr_array(g, "start", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, d.task.start.data(),
                    d.task.start.size(), where);
       w.attr_array(g, "goal", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, d.task.goal.data(),
@@ -272,8 +278,7 @@ DemoSet read_demo_file(const std::string& path) {
   silence_hdf5();
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) throw Error(path, "", "no such file");
-  if (H5Fis_hdf5(path.c_str()) <= 0)
-    throw Error(path, "", "not an HDF5 file (or a truncated one)");
+  if (H5Fis_hdf5(path.c_str()) <= 0) throw Error(path, "", "not an HDF5 file (or a truncated one)");
   Handle file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
   if (!file.ok()) throw Error(path, "", "cannot open as HDF5 (truncated or damaged file?)");
   Reader r{path};

@@ -48,7 +48,8 @@ void MetricsWriter::write(const std::map<std::string, double>& row) {
     text = "{";
     bool first = true;
     for (const auto& [key, value] : row) {
-      text += (first ? "\"" : ",\"") + key + "\":" + (std::isfinite(value) ? number(value) : "null");
+      text +=
+          (first ? "\"" : ",\"") + key + "\":" + (std::isfinite(value) ? number(value) : "null");
       first = false;
     }
     text += "}\n";

@@ -24,7 +24,9 @@ Rng::Rng(uint64_t seed) : key_(seed) {
   }
 }
 
-Rng Rng::split(uint64_t stream) const { return Rng(mix64(key_ ^ mix64(stream + 0x5851f42d4c957f2dULL))); }
+Rng Rng::split(uint64_t stream) const {
+  return Rng(mix64(key_ ^ mix64(stream + 0x5851f42d4c957f2dULL)));
+}
 
 uint64_t Rng::next() {
   const uint64_t result = rotl(s_[1] * 5, 7) * 9;

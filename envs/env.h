@@ -18,23 +18,23 @@ namespace itorl::envs {
 
 /// What a learner needs to know of an env: dimensions and names, nothing of its physics.
 struct EnvSpec {
-  std::string name;            ///< suite name, e.g. "maze/single/obs/coord"
-  int observation_dim = 0;     ///< S
-  int action_dim = 0;          ///< A
-  int feature_dim = 0;         ///< F, the reward feature space (maze: x, y)
-  int task_param_dim = 0;      ///< W, the task parameter ω
+  std::string name;                        ///< suite name, e.g. "maze/single/obs/coord"
+  int observation_dim = 0;                 ///< S
+  int action_dim = 0;                      ///< A
+  int feature_dim = 0;                     ///< F, the reward feature space (maze: x, y)
+  int task_param_dim = 0;                  ///< W, the task parameter ω
   std::vector<std::string> feature_names;  ///< F names
-  double action_low = -1.0;    ///< actions are clipped to [action_low, action_high]
+  double action_low = -1.0;                ///< actions are clipped to [action_low, action_high]
   double action_high = 1.0;
 };
 
 /// One task to run: the task a demonstration defines, optionally that demonstration (envs that
 /// change the world along it, such as the maze's obstacles, need it) and another start.
 struct Task {
-  core::TaskInfo info;                ///< map, start, goal, ω
-  const core::Demo* demo = nullptr;   ///< not owned; must outlive the episode; null when recording
-  std::vector<double> start;          ///< empty: info.start
-  int time_limit = 0;                 ///< steps before truncation; 0: the env's rule
+  core::TaskInfo info;               ///< map, start, goal, ω
+  const core::Demo* demo = nullptr;  ///< not owned; must outlive the episode; null when recording
+  std::vector<double> start;         ///< empty: info.start
+  int time_limit = 0;                ///< steps before truncation; 0: the env's rule
 };
 
 /// Why an episode ended, beyond terminated/truncated.

@@ -11,7 +11,9 @@
 namespace itorl::envs {
 namespace {
 
-b2Vec2 to_b2(const Eigen::Vector2d& p) { return {static_cast<float>(p.x()), static_cast<float>(p.y())}; }
+b2Vec2 to_b2(const Eigen::Vector2d& p) {
+  return {static_cast<float>(p.x()), static_cast<float>(p.y())};
+}
 
 // Keeps the closest hit: returning the fraction clips the ray to it.
 class ClosestHit : public b2RayCastCallback {
@@ -29,8 +31,9 @@ class ClosestHit : public b2RayCastCallback {
 
 const std::array<Eigen::Vector2d, 8>& maze_ray_offsets() {
   static const std::array<Eigen::Vector2d, 8> offsets{
-      Eigen::Vector2d(0, 1),  Eigen::Vector2d(0, -1), Eigen::Vector2d(-1, 0), Eigen::Vector2d(1, 0),
-      Eigen::Vector2d(-1, 1), Eigen::Vector2d(1, 1),  Eigen::Vector2d(-1, -1), Eigen::Vector2d(1, -1)};
+      Eigen::Vector2d(0, 1),   Eigen::Vector2d(0, -1), Eigen::Vector2d(-1, 0),
+      Eigen::Vector2d(1, 0),   Eigen::Vector2d(-1, 1), Eigen::Vector2d(1, 1),
+      Eigen::Vector2d(-1, -1), Eigen::Vector2d(1, -1)};
   return offsets;
 }
 
@@ -54,7 +57,9 @@ std::vector<float> maze_task_param(const MazeLayout& layout, const Eigen::Vector
 }
 
 MazeEnv::MazeEnv(MazeOptions options, std::string name)
-    : options_(options), spec_(maze_spec(options, name)), world_(std::make_unique<b2World>(b2Vec2(0, 0))) {
+    : options_(options),
+      spec_(maze_spec(options, name)),
+      world_(std::make_unique<b2World>(b2Vec2(0, 0))) {
   if (!(options_.view_length > 0)) throw core::Error("", "maze.view_length", "must be positive");
   if (!(options_.goal_radius > 0)) throw core::Error("", "maze.goal_radius", "must be positive");
 }
@@ -128,7 +133,8 @@ Eigen::VectorXf MazeEnv::reset(const Task& task, uint64_t seed) {
   std::vector<Obstacle> obstacles;
   if (options_.obstacles && task.demo) {
     if (task.demo->features.cols() < 2 || task.demo->actions.cols() != 2)
-      throw core::Error("", "task.demo", "maze obstacles need a demo with (x, y) features and 2-d actions");
+      throw core::Error("", "task.demo",
+                        "maze obstacles need a demo with (x, y) features and 2-d actions");
     core::Rng rng(seed);
     obstacles = place_obstacles(task.demo->features, task.demo->actions, position_, goal_,
                                 options_.goal_radius, options_.obstacle, rng);
@@ -204,7 +210,8 @@ void MazeEnv::render(core::Canvas& canvas) const {
   for (const Obstacle& o : obstacles_)
     canvas.polygon({pt(o.corners[0]), pt(o.corners[1]), pt(o.corners[2]), pt(o.corners[3])},
                    core::colors::kBrown);
-  for (const Segment& s : layout_->walls()) canvas.line(pt(s.a), pt(s.b), core::colors::kBlack, 2.0);
+  for (const Segment& s : layout_->walls())
+    canvas.line(pt(s.a), pt(s.b), core::colors::kBlack, 2.0);
   const auto r = rays(position_);
   const auto& offsets = maze_ray_offsets();
   for (size_t i = 0; i < 8; ++i)

@@ -24,7 +24,8 @@ void move_axis(std::vector<Eigen::Vector2d>& out, Eigen::Vector2d& at, const Eig
 
 }  // namespace
 
-std::vector<Eigen::Vector2d> maze_expert_actions(const MazeLayout& layout, const Eigen::Vector2d& start,
+std::vector<Eigen::Vector2d> maze_expert_actions(const MazeLayout& layout,
+                                                 const Eigen::Vector2d& start,
                                                  const Eigen::Vector2d& goal) {
   const int goal_cell = layout.cell_at(goal);
   const std::vector<int> to_goal = layout.distances(goal_cell);

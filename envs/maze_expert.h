@@ -13,8 +13,10 @@ namespace itorl::envs {
 /// the start cell (x first, then y), from cell centre to cell centre along the shortest path in
 /// moves of at most 1 per axis, then straight to the goal in clipped moves. At a point shared by
 /// several open cells (the start (0, 0) is the corner of the four centre cells) it leaves
-/// through the one nearest the goal. Every move stays inside open cells, so it never crosses a wall.
-std::vector<Eigen::Vector2d> maze_expert_actions(const MazeLayout& layout, const Eigen::Vector2d& start,
+/// through the one nearest the goal. Every move stays inside open cells, so it never crosses a
+/// wall.
+std::vector<Eigen::Vector2d> maze_expert_actions(const MazeLayout& layout,
+                                                 const Eigen::Vector2d& start,
                                                  const Eigen::Vector2d& goal);
 
 }  // namespace itorl::envs

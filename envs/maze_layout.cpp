@@ -16,7 +16,8 @@ bool MazeLayout::is_center(int c) const {
 
 int MazeLayout::cell_at(const Eigen::Vector2d& p) const {
   const auto index = [&](double v) {
-    return std::clamp(static_cast<int>(std::floor((v + half_extent()) / cell_size_)), 0, cells_ - 1);
+    return std::clamp(static_cast<int>(std::floor((v + half_extent()) / cell_size_)), 0,
+                      cells_ - 1);
   };
   return cell(index(p.x()), index(p.y()));
 }
@@ -38,7 +39,8 @@ std::vector<int> MazeLayout::neighbours(int c) const {
 
 MazeLayout MazeLayout::generate(uint64_t seed, int cells, double cell_size) {
   if (cells < 4 || cells % 2 != 0)
-    throw core::Error("", "maze.cells", "must be even and at least 4, got " + std::to_string(cells));
+    throw core::Error("", "maze.cells",
+                      "must be even and at least 4, got " + std::to_string(cells));
   if (!(cell_size > 0)) throw core::Error("", "maze.cell_size", "must be positive");
   MazeLayout m;
   m.seed_ = seed;
@@ -49,7 +51,8 @@ MazeLayout MazeLayout::generate(uint64_t seed, int cells, double cell_size) {
 
   // The centre square: four cells joined by four passages, visited from the start.
   const int h = cells / 2;
-  const int sw = m.cell(h - 1, h - 1), se = m.cell(h, h - 1), nw = m.cell(h - 1, h), ne = m.cell(h, h);
+  const int sw = m.cell(h - 1, h - 1), se = m.cell(h, h - 1), nw = m.cell(h - 1, h),
+            ne = m.cell(h, h);
   m.east_[sw] = m.east_[nw] = 1;
   m.north_[sw] = m.north_[se] = 1;
   std::vector<uint8_t> visited(static_cast<size_t>(cells * cells), 0);

@@ -6,9 +6,12 @@
 namespace itorl::envs {
 namespace {
 
-double cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
+double cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  return a.x() * b.y() - a.y() * b.x();
+}
 
-double segment_distance(const Eigen::Vector2d& p, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+double segment_distance(const Eigen::Vector2d& p, const Eigen::Vector2d& a,
+                        const Eigen::Vector2d& b) {
   const Eigen::Vector2d ab = b - a;
   const double t = std::clamp((p - a).dot(ab) / std::max(ab.squaredNorm(), 1e-12), 0.0, 1.0);
   return (a + t * ab - p).norm();
@@ -25,13 +28,15 @@ bool Obstacle::contains(const Eigen::Vector2d& p) const {
 double Obstacle::distance(const Eigen::Vector2d& p) const {
   if (contains(p)) return 0.0;
   double d = INFINITY;
-  for (int i = 0; i < 4; ++i) d = std::min(d, segment_distance(p, corners[i], corners[(i + 1) % 4]));
+  for (int i = 0; i < 4; ++i)
+    d = std::min(d, segment_distance(p, corners[i], corners[(i + 1) % 4]));
   return d;
 }
 
 std::vector<Obstacle> place_obstacles(const core::MatrixRF& path, const core::MatrixRF& actions,
                                       const Eigen::Vector2d& start, const Eigen::Vector2d& goal,
-                                      double goal_radius, const ObstacleOptions& o, core::Rng& rng) {
+                                      double goal_radius, const ObstacleOptions& o,
+                                      core::Rng& rng) {
   std::vector<Obstacle> out;
   const Eigen::Index T = actions.rows();
   if (T < 3 || path.rows() != T + 1) return out;

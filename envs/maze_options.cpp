@@ -9,10 +9,14 @@ void read(const nlohmann::json& j, const char* key, T& out) {
 }  // namespace
 
 void to_json(nlohmann::json& j, const ObstacleOptions& o) {
-  j = {{"probability", o.probability},   {"max_count", o.max_count},
-       {"length_min", o.length_min},     {"length_max", o.length_max},
-       {"near_side", o.near_side},       {"far_side", o.far_side},
-       {"block_probability", o.block_probability}, {"start_clearance", o.start_clearance},
+  j = {{"probability", o.probability},
+       {"max_count", o.max_count},
+       {"length_min", o.length_min},
+       {"length_max", o.length_max},
+       {"near_side", o.near_side},
+       {"far_side", o.far_side},
+       {"block_probability", o.block_probability},
+       {"start_clearance", o.start_clearance},
        {"skip_after", o.skip_after}};
 }
 

@@ -9,29 +9,29 @@ namespace itorl::envs {
 /// Where obstacles go (reference `add_extra_static_obstacles`): along straight stretches of the
 /// task's demonstration, drawn anew for every episode, never in the demo when it was recorded.
 struct ObstacleOptions {
-  double probability = 0.1;      ///< chance per candidate demo step (paper p = 0.1)
-  int max_count = 4;             ///< at most this many per episode (paper)
-  double length_min = 1.1;       ///< extent along the path, drawn in [length_min, length_max]
+  double probability = 0.1;  ///< chance per candidate demo step (paper p = 0.1)
+  int max_count = 4;         ///< at most this many per episode (paper)
+  double length_min = 1.1;   ///< extent along the path, drawn in [length_min, length_max]
   double length_max = 1.3;
-  double near_side = 0.35;       ///< one long side this far to one side of the path
-  double far_side = 1.001;       ///< the other this far across it (width 1.351, paper "1.35")
+  double near_side = 0.35;         ///< one long side this far to one side of the path
+  double far_side = 1.001;         ///< the other this far across it (width 1.351, paper "1.35")
   double block_probability = 0.8;  ///< chance the far side crosses the path (blocks it)
-  double start_clearance = 2.0;  ///< no obstacle on demo steps this close to the demo's start
-  int skip_after = 4;            ///< demo steps skipped after one is placed
+  double start_clearance = 2.0;    ///< no obstacle on demo steps this close to the demo's start
+  int skip_after = 4;              ///< demo steps skipped after one is placed
 };
 
 /// The maze env's options. `coordinates` and `obstacles` come from the suite name.
 struct MazeOptions {
-  int cells = 12;                 ///< cells per side (world side = cells · cell_size = 24)
-  double cell_size = 2.0;         ///< path width (paper: 2)
-  bool coordinates = true;        ///< observation ends with (x, y)
-  bool obstacles = false;         ///< obstacles along the demo in every episode
-  double view_length = 5.0;       ///< l: ray length (diagonals l·√2); paper: 1.5 for coord/noobs
-  double goal_radius = 0.5;       ///< success when the new position is this close to the goal
-  double reward = 1.0;            ///< c: +c on success, -c on death, 0 otherwise
+  int cells = 12;            ///< cells per side (world side = cells · cell_size = 24)
+  double cell_size = 2.0;    ///< path width (paper: 2)
+  bool coordinates = true;   ///< observation ends with (x, y)
+  bool obstacles = false;    ///< obstacles along the demo in every episode
+  double view_length = 5.0;  ///< l: ray length (diagonals l·√2); paper: 1.5 for coord/noobs
+  double goal_radius = 0.5;  ///< success when the new position is this close to the goal
+  double reward = 1.0;       ///< c: +c on success, -c on death, 0 otherwise
   double time_limit_factor = 1.5;  ///< truncation after factor · T_demo + margin steps
   int time_limit_margin = 10;
-  int record_time_limit = 1000;   ///< time limit when there is no demo (recording the expert)
+  int record_time_limit = 1000;  ///< time limit when there is no demo (recording the expert)
   ObstacleOptions obstacle;
 };
 

@@ -36,19 +36,22 @@ std::vector<int> goal_cells(const MazeLayout& layout, int max_distance) {
   }
   std::vector<int> out;
   for (int c = 0; c < layout.cell_count(); ++c)
-    if (!layout.is_center(c) && (max_distance <= 0 || nearest[static_cast<size_t>(c)] <= max_distance))
+    if (!layout.is_center(c) &&
+        (max_distance <= 0 || nearest[static_cast<size_t>(c)] <= max_distance))
       out.push_back(c);
   return out;
 }
 
-MazeSuite::MazeSuite(const SuiteOptions& suite, MazeOptions options) : suite_(suite), options_(options) {
+MazeSuite::MazeSuite(const SuiteOptions& suite, MazeOptions options)
+    : suite_(suite), options_(options) {
   bool multi = false;
   if (!parse_maze_name(suite.name, &multi, &options_.obstacles, &options_.coordinates))
     throw core::Error("", "suite.name", "not a maze suite: '" + suite.name + "'");
   auto positive = [](int v, const char* key, bool allow_zero) {
     if (v < (allow_zero ? 0 : 1))
-      throw core::Error("", key, std::string("must be ") + (allow_zero ? ">= 0" : ">= 1") +
-                                     ", got " + std::to_string(v));
+      throw core::Error(
+          "", key,
+          std::string("must be ") + (allow_zero ? ">= 0" : ">= 1") + ", got " + std::to_string(v));
   };
   positive(suite.maps, "suite.maps", false);
   positive(suite.train_demos_per_map, "suite.train_demos_per_map", false);
@@ -61,7 +64,9 @@ MazeSuite::MazeSuite(const SuiteOptions& suite, MazeOptions options) : suite_(su
   spec_ = maze_spec(options_, suite.name);
 }
 
-std::unique_ptr<Env> MazeSuite::make_env() const { return std::make_unique<MazeEnv>(options_, suite_.name); }
+std::unique_ptr<Env> MazeSuite::make_env() const {
+  return std::make_unique<MazeEnv>(options_, suite_.name);
+}
 
 core::Demo MazeSuite::record_expert(MazeEnv& env, std::shared_ptr<const MazeLayout> layout,
                                     const core::TaskInfo& task) const {
@@ -97,8 +102,8 @@ core::Demo MazeSuite::record_expert(MazeEnv& env, std::shared_ptr<const MazeLayo
   }
   if (!success)
     throw core::Error("", "expert",
-                      "the expert did not reach the goal on map seed " + std::to_string(task.map_seed) +
-                          " (a bug: please report it)");
+                      "the expert did not reach the goal on map seed " +
+                          std::to_string(task.map_seed) + " (a bug: please report it)");
   // The goal may be reached before the last planned move (within goal_radius).
   demo.observations.conservativeResize(t_end + 1, Eigen::NoChange);
   demo.actions.conservativeResize(t_end, Eigen::NoChange);
@@ -128,7 +133,8 @@ core::DemoSet MazeSuite::generate(uint64_t seed, core::Progress* progress) const
     auto layout = std::make_shared<const MazeLayout>(
         MazeLayout::generate(map_seed, options_.cells, options_.cell_size));
     const std::vector<int> cells = goal_cells(*layout, suite_.max_goal_distance);
-    const int count = new_map ? suite_.new_map_demos : suite_.train_demos_per_map + suite_.new_demos_per_map;
+    const int count =
+        new_map ? suite_.new_map_demos : suite_.train_demos_per_map + suite_.new_demos_per_map;
     std::vector<int> order = cells;
     size_t next_cell = order.size();
     for (int i = 0; i < count; ++i) {
@@ -138,11 +144,13 @@ core::DemoSet MazeSuite::generate(uint64_t seed, core::Progress* progress) const
       }
       const int cell = order[next_cell++];
       const Eigen::Vector2d goal =
-          layout->cell_center(cell) + Eigen::Vector2d(goals.uniform(-suite_.goal_offset, suite_.goal_offset),
-                                                      goals.uniform(-suite_.goal_offset, suite_.goal_offset));
+          layout->cell_center(cell) +
+          Eigen::Vector2d(goals.uniform(-suite_.goal_offset, suite_.goal_offset),
+                          goals.uniform(-suite_.goal_offset, suite_.goal_offset));
       core::TaskInfo task;
-      task.split = new_map ? core::kSplitNewMap
-                           : (i < suite_.train_demos_per_map ? core::kSplitTrain : core::kSplitNewDemo);
+      task.split = new_map
+                       ? core::kSplitNewMap
+                       : (i < suite_.train_demos_per_map ? core::kSplitTrain : core::kSplitNewDemo);
       task.map_id = m;
       task.map_seed = map_seed;
       task.start = {0.0, 0.0};

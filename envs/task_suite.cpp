@@ -74,7 +74,8 @@ nlohmann::json suite_preset(const std::string& name, const std::string& preset) 
   } else if (preset == "tiny") {
     sizes = multi ? nlohmann::json{3, 3, 1, 1, 2} : nlohmann::json{1, 8, 2, 0, 0};
   } else {
-    throw core::Error("", "suite.preset", "unknown preset '" + preset + "' (known: paper, small, tiny)");
+    throw core::Error("", "suite.preset",
+                      "unknown preset '" + preset + "' (known: paper, small, tiny)");
   }
   return {{"suite",
            {{"maps", sizes[0]},

@@ -23,12 +23,12 @@ namespace itorl::envs {
 struct SuiteOptions {
   std::string name = "maze/single/noobs/coord";  ///< one of suite_names()
   std::string preset = "paper";                  ///< "paper", "small" or "tiny"
-  int maps = 1;                   ///< training maps
-  int train_demos_per_map = 261;  ///< demos per training map in the train split
-  int new_demos_per_map = 29;     ///< further demos per training map, held out (new_demo)
-  int new_maps = 0;               ///< maps never trained on (new_map)
-  int new_map_demos = 0;          ///< demos per new map
-  double goal_offset = 0.5;       ///< goals: a cell centre + U(±goal_offset)² (keeps walls away)
+  int maps = 1;                                  ///< training maps
+  int train_demos_per_map = 261;                 ///< demos per training map in the train split
+  int new_demos_per_map = 29;  ///< further demos per training map, held out (new_demo)
+  int new_maps = 0;            ///< maps never trained on (new_map)
+  int new_map_demos = 0;       ///< demos per new map
+  double goal_offset = 0.5;    ///< goals: a cell centre + U(±goal_offset)² (keeps walls away)
   /// Goal cells at most this many passages from the start square (0: any cell). 20 keeps demos
   /// near 40 steps (2 per cell), as the paper's 50-step horizon and the reference's T = 40 imply.
   int max_goal_distance = 20;

@@ -18,17 +18,21 @@ Eigen::VectorXf VecEnv::reset(int i, const Task& task) {
 
 std::vector<Eigen::VectorXf> VecEnv::reset_all(const std::vector<Task>& tasks) {
   if (tasks.size() != envs_.size())
-    throw core::Error("", "tasks", "expected " + std::to_string(envs_.size()) + " tasks, got " +
-                                       std::to_string(tasks.size()));
+    throw core::Error(
+        "", "tasks",
+        "expected " + std::to_string(envs_.size()) + " tasks, got " + std::to_string(tasks.size()));
   std::vector<Eigen::VectorXf> out(envs_.size());
-  pool_.parallel_for(size(), [&](int i) { out[static_cast<size_t>(i)] = reset(i, tasks[static_cast<size_t>(i)]); });
+  pool_.parallel_for(size(), [&](int i) {
+    out[static_cast<size_t>(i)] = reset(i, tasks[static_cast<size_t>(i)]);
+  });
   return out;
 }
 
 std::vector<StepResult> VecEnv::step(const core::MatrixRF& actions) {
   if (actions.rows() != size())
-    throw core::Error("", "actions", "expected " + std::to_string(size()) + " rows, got " +
-                                         std::to_string(actions.rows()));
+    throw core::Error(
+        "", "actions",
+        "expected " + std::to_string(size()) + " rows, got " + std::to_string(actions.rows()));
   std::vector<StepResult> out(envs_.size());
   pool_.parallel_for(size(), [&](int i) {
     out[static_cast<size_t>(i)] = envs_[static_cast<size_t>(i)]->step(actions.row(i).transpose());

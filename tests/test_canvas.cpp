@@ -17,7 +17,8 @@ std::array<int, 3> pixel(const std::string& png, int x, int y) {
   const int stride = cairo_image_surface_get_stride(s);
   const uint32_t p = *reinterpret_cast<const uint32_t*>(data + y * stride + 4 * x);
   cairo_surface_destroy(s);
-  return {static_cast<int>((p >> 16) & 255), static_cast<int>((p >> 8) & 255), static_cast<int>(p & 255)};
+  return {static_cast<int>((p >> 16) & 255), static_cast<int>((p >> 8) & 255),
+          static_cast<int>(p & 255)};
 }
 }  // namespace
 

@@ -17,7 +17,8 @@ int lines(const std::string& s) { return static_cast<int>(std::count(s.begin(), 
 TEST(Cli, DemosInfoAndRenderWork) {
   TempDir dir;
   const std::string demos = dir.file("demos.h5");
-  auto r = run_itorl("demos --suite maze/multi/obs/coord --preset tiny --out " + demos + " --set seed=3");
+  auto r = run_itorl("demos --suite maze/multi/obs/coord --preset tiny --out " + demos +
+                     " --set seed=3");
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("new_map"), std::string::npos) << r.out;
   r = run_itorl("info " + demos);
@@ -25,7 +26,8 @@ TEST(Cli, DemosInfoAndRenderWork) {
   EXPECT_NE(r.out.find("maze/multi/obs/coord"), std::string::npos);
   EXPECT_NE(r.out.find("train"), std::string::npos);
   EXPECT_EQ(itorl::core::read_demo_file(demos).demos.size(), 3u * 4 + 2);
-  r = run_itorl("render --demos " + demos + " --index 3 --obstacles 1 --replay --out " + dir.file("d.png"));
+  r = run_itorl("render --demos " + demos + " --index 3 --obstacles 1 --replay --out " +
+                dir.file("d.png"));
   ASSERT_EQ(r.code, 0) << r.out;
   r = run_itorl("render --demos " + demos + " --index 0 --out " + dir.file("d.svg"));
   ASSERT_EQ(r.code, 0) << r.out;
@@ -36,10 +38,10 @@ TEST(Cli, DemosInfoAndRenderWork) {
 
 TEST(Cli, ConfigFileAndSetAreApplied) {
   TempDir dir;
-  itorl::core::write_file_atomic(dir.file("c.json"),
-                                 R"({"suite": {"name": "maze/single/noobs/nocoord", "preset": "tiny"}})");
-  const auto r = run_itorl("demos --config " + dir.file("c.json") + " --set suite.train_demos_per_map=4 --out " +
-                           dir.file("d.h5"));
+  itorl::core::write_file_atomic(
+      dir.file("c.json"), R"({"suite": {"name": "maze/single/noobs/nocoord", "preset": "tiny"}})");
+  const auto r = run_itorl("demos --config " + dir.file("c.json") +
+                           " --set suite.train_demos_per_map=4 --out " + dir.file("d.h5"));
   ASSERT_EQ(r.code, 0) << r.out;
   const auto set = itorl::core::read_demo_file(dir.file("d.h5"));
   EXPECT_EQ(set.spec.suite, "maze/single/noobs/nocoord");
@@ -56,8 +58,10 @@ TEST(Cli, BadInputGivesOneLineErrorAndNoOutput) {
       {"demos --suite maze/single/foo/coord --out " + out, "unknown suite"},
       {"demos --suite maze/single/obs/coord --set maze.view_lenght=2 --out " + out,
        "did you mean 'maze.view_length'"},
-      {"demos --suite maze/single/obs/coord --set maze.cells=abc --out " + out, "expected an integer"},
-      {"demos --suite maze/single/obs/coord --preset tiny --out " + dir.file("no/such/dir/d.h5"), "does not exist"},
+      {"demos --suite maze/single/obs/coord --set maze.cells=abc --out " + out,
+       "expected an integer"},
+      {"demos --suite maze/single/obs/coord --preset tiny --out " + dir.file("no/such/dir/d.h5"),
+       "does not exist"},
       {"demos --suite maze/single/obs/coord", "missing --out"},
       {"info " + dir.file("missing.h5"), "no such file"},
       {"frobnicate", "unknown command"},

@@ -12,7 +12,8 @@ using nlohmann::json;
 namespace {
 
 json schema() {
-  return {{"seed", 0}, {"name", "x"}, {"maze", {{"view_length", 5.0}, {"cells", 12}, {"on", true}}}};
+  return {
+      {"seed", 0}, {"name", "x"}, {"maze", {{"view_length", 5.0}, {"cells", 12}, {"on", true}}}};
 }
 
 std::string message_of(const std::function<void()>& f) {
@@ -104,7 +105,8 @@ TEST(ItorlConfig, SuitePresetSetsViewLengthByTask) {
   EXPECT_EQ(a.get<double>("maze.view_length"), 1.5);
   auto b = itorl::tools::load_config("", {"suite.name=maze/single/obs/coord"});
   EXPECT_EQ(b.get<double>("maze.view_length"), 5.0);
-  auto c = itorl::tools::load_config("", {"suite.name=maze/single/noobs/coord", "maze.view_length=3"});
+  auto c =
+      itorl::tools::load_config("", {"suite.name=maze/single/noobs/coord", "maze.view_length=3"});
   EXPECT_EQ(c.get<double>("maze.view_length"), 3.0);
   auto d = itorl::tools::load_config("", {"suite.name=maze/multi/obs/coord", "suite.preset=small"});
   EXPECT_EQ(d.get<int>("suite.maps"), 12);

@@ -57,14 +57,17 @@ std::string error_of(const std::string& path) {
 
 // Opens a written file to damage it.
 struct Editor {
-  explicit Editor(const std::string& path) { file = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT); }
+  explicit Editor(const std::string& path) {
+    file = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  }
   ~Editor() { H5Fclose(file); }
   void remove(const char* link) { H5Ldelete(file, link, H5P_DEFAULT); }
   void replace_float(const char* name, hsize_t rows, hsize_t cols, float value) {
     remove(name);
     const hsize_t dims[2] = {rows, cols};
     hid_t space = H5Screate_simple(2, dims, nullptr);
-    hid_t set = H5Dcreate2(file, name, H5T_IEEE_F32LE, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    hid_t set =
+        H5Dcreate2(file, name, H5T_IEEE_F32LE, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
     std::vector<float> data(rows * cols, value);
     H5Dwrite(set, H5T_NATIVE_FLOAT, H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data());
     H5Dclose(set);

@@ -15,7 +15,8 @@ using envs::Task;
 
 namespace {
 
-Task task_at(uint64_t map_seed, Eigen::Vector2d start, Eigen::Vector2d goal, int time_limit = 1000) {
+Task task_at(uint64_t map_seed, Eigen::Vector2d start, Eigen::Vector2d goal,
+             int time_limit = 1000) {
   Task t;
   t.info.map_seed = map_seed;
   t.info.start = {start.x(), start.y()};
@@ -25,7 +26,8 @@ Task task_at(uint64_t map_seed, Eigen::Vector2d start, Eigen::Vector2d goal, int
 }
 
 envs::Obstacle box(double x0, double y0, double x1, double y1) {
-  return {{Eigen::Vector2d(x0, y0), Eigen::Vector2d(x1, y0), Eigen::Vector2d(x1, y1), Eigen::Vector2d(x0, y1)}};
+  return {{Eigen::Vector2d(x0, y0), Eigen::Vector2d(x1, y0), Eigen::Vector2d(x1, y1),
+           Eigen::Vector2d(x0, y1)}};
 }
 
 MazeOptions options(double view, bool coordinates = true) {
@@ -35,7 +37,9 @@ MazeOptions options(double view, bool coordinates = true) {
   return o;
 }
 
-Eigen::VectorXf action(double x, double y) { return Eigen::Vector2f(static_cast<float>(x), static_cast<float>(y)); }
+Eigen::VectorXf action(double x, double y) {
+  return Eigen::Vector2f(static_cast<float>(x), static_cast<float>(y));
+}
 
 }  // namespace
 
@@ -73,9 +77,9 @@ TEST(MazeEnv, RayStopsAtObstacle) {
   env.reset(task_at(4, {0, 0}, {11, 11}), 0);
   env.set_obstacles({box(0.5, -0.25, 1.0, 0.25), box(0.8, 0.8, 1.2, 1.2)});
   const auto r = env.rays({0, 0});
-  EXPECT_NEAR(r[3], 0.5, 1e-5);                      // right
-  EXPECT_NEAR(r[5], 0.8 * std::sqrt(2.0), 1e-5);     // up-right
-  EXPECT_NEAR(r[2], 1.5, 1e-5);                      // left: open
+  EXPECT_NEAR(r[3], 0.5, 1e-5);                   // right
+  EXPECT_NEAR(r[5], 0.8 * std::sqrt(2.0), 1e-5);  // up-right
+  EXPECT_NEAR(r[2], 1.5, 1e-5);                   // left: open
   EXPECT_NEAR(env.observation()[3], 0.5, 1e-5);
 }
 
@@ -149,7 +153,8 @@ TEST(MazeEnv, ExpertPathNeverCollidesAndReachesTheGoal) {
   for (uint64_t seed = 0; seed < 30; ++seed) {
     env.reset(task_at(seed, {0, 0}, {11, 11}), 0);
     const auto& m = env.layout();
-    const Eigen::Vector2d goal = m.cell_center(m.cell(static_cast<int>(seed % 12), 0)) + Eigen::Vector2d(0.3, -0.4);
+    const Eigen::Vector2d goal =
+        m.cell_center(m.cell(static_cast<int>(seed % 12), 0)) + Eigen::Vector2d(0.3, -0.4);
     env.reset(task_at(seed, {0, 0}, goal), 0);
     const auto actions = envs::maze_expert_actions(m, {0, 0}, goal);
     bool success = false;
@@ -194,7 +199,8 @@ TEST(MazeEnv, TimeLimitFollowsTheDemoLength) {
   auto t = task_at(8, {0, 0}, {11, 11}, 0);
   t.demo = &demo;
   env.reset(t, 0);
-  EXPECT_EQ(env.time_limit(), static_cast<int>(std::ceil(o.time_limit_factor * 20)) + o.time_limit_margin);
+  EXPECT_EQ(env.time_limit(),
+            static_cast<int>(std::ceil(o.time_limit_factor * 20)) + o.time_limit_margin);
 }
 
 TEST(MazeEnv, WithoutCoordinatesThePositionIsHiddenButIsTheFeature) {

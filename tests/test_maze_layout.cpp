@@ -16,7 +16,8 @@ TEST(MazeLayout, EveryCellReachableAndPassagesFormATreeOutsideTheCentre) {
   for (uint64_t seed = 0; seed < 300; ++seed) {
     const MazeLayout m = MazeLayout::generate(seed);
     const auto d = m.distances(m.cell(5, 5));
-    for (int c = 0; c < m.cell_count(); ++c) ASSERT_GE(d[static_cast<size_t>(c)], 0) << "seed " << seed;
+    for (int c = 0; c < m.cell_count(); ++c)
+      ASSERT_GE(d[static_cast<size_t>(c)], 0) << "seed " << seed;
     // The centre square has its 4 internal passages; contracting it to one node leaves
     // cells² - 3 nodes, which a tree joins with cells² - 4 passages: cells² in all.
     ASSERT_EQ(open_passages(m), m.cell_count()) << "seed " << seed;
@@ -34,7 +35,8 @@ TEST(MazeLayout, SmallerGridsAreTreesToo) {
 }
 
 TEST(MazeLayout, SameSeedSameMazeOtherSeedOtherMaze) {
-  const MazeLayout a = MazeLayout::generate(17), b = MazeLayout::generate(17), c = MazeLayout::generate(18);
+  const MazeLayout a = MazeLayout::generate(17), b = MazeLayout::generate(17),
+                   c = MazeLayout::generate(18);
   EXPECT_EQ(a.passage_bits(), b.passage_bits());
   EXPECT_NE(a.passage_bits(), c.passage_bits());
   ASSERT_EQ(a.walls().size(), b.walls().size());

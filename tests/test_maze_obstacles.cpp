@@ -68,9 +68,8 @@ TEST(MazeObstacles, AreDrawnPerEpisodeSeedAndAbsentWithoutADemo) {
   const auto suite = envs::make_suite(set.spec);
   auto base = suite->make_env();
   auto& env = dynamic_cast<envs::MazeEnv&>(*base);
-  const core::Demo& demo = *std::max_element(set.demos.begin(), set.demos.end(), [](auto& a, auto& b) {
-    return a.length() < b.length();
-  });
+  const core::Demo& demo = *std::max_element(
+      set.demos.begin(), set.demos.end(), [](auto& a, auto& b) { return a.length() < b.length(); });
   envs::Task t;
   t.info = demo.task;
   t.demo = &demo;
@@ -81,9 +80,11 @@ TEST(MazeObstacles, AreDrawnPerEpisodeSeedAndAbsentWithoutADemo) {
     const auto first = env.obstacles();
     env.reset(t, seed);  // same seed, same obstacles
     ASSERT_EQ(first.size(), env.obstacles().size());
-    for (size_t i = 0; i < first.size(); ++i) EXPECT_EQ(first[i].corners[0], env.obstacles()[i].corners[0]);
+    for (size_t i = 0; i < first.size(); ++i)
+      EXPECT_EQ(first[i].corners[0], env.obstacles()[i].corners[0]);
   }
-  EXPECT_NE(*std::min_element(counts.begin(), counts.end()), *std::max_element(counts.begin(), counts.end()));
+  EXPECT_NE(*std::min_element(counts.begin(), counts.end()),
+            *std::max_element(counts.begin(), counts.end()));
   t.demo = nullptr;  // recording the expert: no obstacles
   env.reset(t, 3);
   EXPECT_TRUE(env.obstacles().empty());
@@ -102,7 +103,8 @@ TEST(MazeObstacles, ReplayingTheDemoIntoABlockingObstacleFails) {
     for (uint64_t seed = 0; seed < 5; ++seed) {
       env.reset(t, seed);
       bool blocked = false;
-      for (const auto& o : env.obstacles()) blocked = blocked || distance_to_path(o, demo.features) == 0.0;
+      for (const auto& o : env.obstacles())
+        blocked = blocked || distance_to_path(o, demo.features) == 0.0;
       bool success = false;
       for (int k = 0; k < demo.length(); ++k) {
         const auto r = env.step(demo.actions.row(k).transpose());

@@ -34,7 +34,8 @@ TEST(TaskSuite, EightMazeSuites) {
     envs::suite_preset("maze/single/obstacles/coord", "paper");
     FAIL();
   } catch (const core::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("maze/single/obs/coord"), std::string::npos);  // lists names
+    EXPECT_NE(std::string(e.what()).find("maze/single/obs/coord"),
+              std::string::npos);  // lists names
   }
 }
 
@@ -46,9 +47,11 @@ TEST(TaskSuite, ExpertReachesTheGoalInEveryTaskOfEveryPreset) {
       const core::DemoSet set = suite->generate(11, nullptr);
       set.validate(name);
       const int train = s.maps * s.train_demos_per_map, held = s.maps * s.new_demos_per_map;
-      ASSERT_EQ(set.indices(core::kSplitTrain).size(), static_cast<size_t>(train)) << name << " " << preset;
+      ASSERT_EQ(set.indices(core::kSplitTrain).size(), static_cast<size_t>(train))
+          << name << " " << preset;
       ASSERT_EQ(set.indices(core::kSplitNewDemo).size(), static_cast<size_t>(held));
-      ASSERT_EQ(set.indices(core::kSplitNewMap).size(), static_cast<size_t>(s.new_maps * s.new_map_demos));
+      ASSERT_EQ(set.indices(core::kSplitNewMap).size(),
+                static_cast<size_t>(s.new_maps * s.new_map_demos));
       for (const auto& d : set.demos) {
         const int T = d.length();
         ASSERT_GE(T, 1);
@@ -56,7 +59,8 @@ TEST(TaskSuite, ExpertReachesTheGoalInEveryTaskOfEveryPreset) {
         ASSERT_EQ(d.rewards.back(), 1.0) << name;  // success, not death
         for (int t = 0; t + 1 < T; ++t) ASSERT_EQ(d.terminations[static_cast<size_t>(t)], 0);
         const Eigen::Vector2f end = d.features.row(T).transpose();
-        const Eigen::Vector2f goal(static_cast<float>(d.task.goal[0]), static_cast<float>(d.task.goal[1]));
+        const Eigen::Vector2f goal(static_cast<float>(d.task.goal[0]),
+                                   static_cast<float>(d.task.goal[1]));
         ASSERT_LT((end - goal).norm(), 0.5f);
         ASSERT_LE(T, 2 * (s.max_goal_distance + 2) + 2);
       }
@@ -67,7 +71,8 @@ TEST(TaskSuite, SameSeedSameDemosAndNewMapsAreNew) {
   const std::string name = "maze/multi/obs/nocoord";
   const auto s = preset_options(name, "tiny");
   const auto suite = envs::make_suite(s, maze_options(name, "tiny"));
-  const auto a = suite->generate(5, nullptr), b = suite->generate(5, nullptr), c = suite->generate(6, nullptr);
+  const auto a = suite->generate(5, nullptr), b = suite->generate(5, nullptr),
+             c = suite->generate(6, nullptr);
   ASSERT_EQ(a.demos.size(), b.demos.size());
   for (size_t i = 0; i < a.demos.size(); ++i) {
     EXPECT_EQ(a.demos[i].observations, b.demos[i].observations);
@@ -91,7 +96,8 @@ TEST(TaskSuite, ObservationsFollowTheTask) {
     const auto options = suite->env_options();
     EXPECT_EQ(options.at("obstacles").get<bool>(), name.find("/obs/") != std::string::npos);
     const double view = options.at("view_length").get<double>();
-    EXPECT_EQ(view, name == "maze/single/noobs/coord" || name == "maze/multi/noobs/coord" ? 1.5 : 5.0);
+    EXPECT_EQ(view,
+              name == "maze/single/noobs/coord" || name == "maze/multi/noobs/coord" ? 1.5 : 5.0);
   }
 }
 
@@ -101,7 +107,8 @@ TEST(TaskSuite, GoalsAreSpreadOverTheReachableCells) {
   const auto set = envs::make_suite(s, maze_options(name, "paper"))->generate(3, nullptr);
   std::set<std::pair<int, int>> cells;
   for (const auto& d : set.demos)
-    cells.insert({static_cast<int>(std::floor(d.task.goal[0] / 2)), static_cast<int>(std::floor(d.task.goal[1] / 2))});
+    cells.insert({static_cast<int>(std::floor(d.task.goal[0] / 2)),
+                  static_cast<int>(std::floor(d.task.goal[1] / 2))});
   const auto layout = envs::MazeLayout::generate(set.demos[0].task.map_seed);
   EXPECT_EQ(cells.size(), envs::goal_cells(layout, s.max_goal_distance).size());
 }

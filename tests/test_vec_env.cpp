@@ -38,7 +38,9 @@ TEST(VecEnv, ParallelStepsEqualSteppingOneByOne) {
   core::Rng rng(1);
   for (int step = 0; step < 30; ++step) {
     core::MatrixRF actions(n, 2);
-    for (int i = 0; i < n; ++i) actions.row(i) << static_cast<float>(rng.uniform(-0.3, 0.3)), static_cast<float>(rng.uniform(-0.3, 0.3));
+    for (int i = 0; i < n; ++i)
+      actions.row(i) << static_cast<float>(rng.uniform(-0.3, 0.3)),
+          static_cast<float>(rng.uniform(-0.3, 0.3));
     const auto a = parallel.step(actions);
     const auto b = serial.step(actions);
     for (int i = 0; i < n; ++i) {
@@ -64,7 +66,8 @@ TEST(VecEnv, EachEnvHasItsOwnStream) {
   envs::MazeSuite suite(s, {});
   core::DemoSet set = suite.generate(8, nullptr);
   // The longest demo of a few, so that obstacles are likely.
-  for (uint64_t seed = 9; set.demos[0].length() < 60 && seed < 100; ++seed) set = suite.generate(seed, nullptr);
+  for (uint64_t seed = 9; set.demos[0].length() < 60 && seed < 100; ++seed)
+    set = suite.generate(seed, nullptr);
   std::vector<std::unique_ptr<envs::Env>> list;
   for (int i = 0; i < 8; ++i) list.push_back(suite.make_env());
   envs::VecEnv vec(std::move(list), 5, 2);
@@ -77,7 +80,8 @@ TEST(VecEnv, EachEnvHasItsOwnStream) {
   std::set<std::vector<double>> layouts;
   for (int i = 0; i < 8; ++i) {
     std::vector<double> key;
-    for (const auto& o : dynamic_cast<envs::MazeEnv&>(vec.env(i)).obstacles()) key.push_back(o.corners[0].x());
+    for (const auto& o : dynamic_cast<envs::MazeEnv&>(vec.env(i)).obstacles())
+      key.push_back(o.corners[0].x());
     layouts.insert(key);
   }
   EXPECT_GT(layouts.size(), 1u);

@@ -63,8 +63,8 @@ void print_summary(const core::DemoSet& set, const std::string& source) {
   int maps = 0;
   for (const auto& d : set.demos) maps = std::max(maps, d.task.map_id + 1);
   std::printf("%s\n  suite            %s\n", source.c_str(), s.suite.c_str());
-  std::printf("  observation_dim  %d\n  action_dim       %d\n  feature_dim      %d (", s.observation_dim,
-              s.action_dim, s.feature_dim);
+  std::printf("  observation_dim  %d\n  action_dim       %d\n  feature_dim      %d (",
+              s.observation_dim, s.action_dim, s.feature_dim);
   for (size_t i = 0; i < s.feature_names.size(); ++i)
     std::printf("%s%s", i ? ", " : "", s.feature_names[i].c_str());
   std::printf(")\n  task_param_dim   %d\n  maps             %d\n  demos            %zu\n",
@@ -81,12 +81,13 @@ void print_summary(const core::DemoSet& set, const std::string& source) {
 
 int command_demos(const std::vector<std::string>& args) {
   cxxopts::Options options("itorl demos", "Generate the expert demonstrations of a task suite.");
-  options.add_options()("suite", "suite name, e.g. maze/single/obs/coord", cxxopts::value<std::string>())(
-      "out", "output demo file (HDF5)", cxxopts::value<std::string>())(
+  options.add_options()("suite", "suite name, e.g. maze/single/obs/coord",
+                        cxxopts::value<std::string>())("out", "output demo file (HDF5)",
+                                                       cxxopts::value<std::string>())(
       "preset", "sizes: paper, small or tiny", cxxopts::value<std::string>())(
       "config", "JSON config file", cxxopts::value<std::string>())(
-      "set", "override a config key: key=value (repeatable)", cxxopts::value<std::vector<std::string>>())(
-      "h,help", "show this help");
+      "set", "override a config key: key=value (repeatable)",
+      cxxopts::value<std::vector<std::string>>())("h,help", "show this help");
   const auto r = parse(options, "demos", args);
   if (r.count("help")) {
     std::cout << options.help() << "\nSuites:\n";
@@ -99,14 +100,16 @@ int command_demos(const std::vector<std::string>& args) {
   if (r.count("preset")) sets.push_back("suite.preset=" + r["preset"].as<std::string>());
   if (r.count("set"))
     for (const auto& s : r["set"].as<std::vector<std::string>>()) sets.push_back(s);
-  const core::Config config = load_config(r.count("config") ? r["config"].as<std::string>() : "", sets);
+  const core::Config config =
+      load_config(r.count("config") ? r["config"].as<std::string>() : "", sets);
   const auto suite_options = config.at("suite").get<envs::SuiteOptions>();
   const auto suite = envs::make_suite(suite_options, config.at("maze"));
   core::AtomicFile check(out);  // fail on an unwritable output before generating anything
   (void)check;
 
-  const int total = (suite_options.maps * (suite_options.train_demos_per_map + suite_options.new_demos_per_map)) +
-                    suite_options.new_maps * suite_options.new_map_demos;
+  const int total =
+      (suite_options.maps * (suite_options.train_demos_per_map + suite_options.new_demos_per_map)) +
+      suite_options.new_maps * suite_options.new_map_demos;
   core::Progress progress("demos " + suite->name(), total, "demos");
   const core::DemoSet set = suite->generate(config.get<uint64_t>("seed"), &progress);
   progress.finish();
@@ -117,7 +120,8 @@ int command_demos(const std::vector<std::string>& args) {
 
 int command_info(const std::vector<std::string>& args) {
   cxxopts::Options options("itorl info", "Summarise a demo file.");
-  options.add_options()("file", "demo file", cxxopts::value<std::string>())("h,help", "show this help");
+  options.add_options()("file", "demo file", cxxopts::value<std::string>())("h,help",
+                                                                            "show this help");
   options.parse_positional({"file"});
   options.positional_help("FILE");
   const auto r = parse(options, "info", args);
@@ -131,17 +135,18 @@ int command_info(const std::vector<std::string>& args) {
 }
 
 int command_render(const std::vector<std::string>& args) {
-  cxxopts::Options options("itorl render",
-                           "Draw a demo over its maze: walls (black), obstacles (brown), demo states "
-                           "(gray), start (blue), goal (green), agent path (red).");
+  cxxopts::Options options(
+      "itorl render",
+      "Draw a demo over its maze: walls (black), obstacles (brown), demo states "
+      "(gray), start (blue), goal (green), agent path (red).");
   options.add_options()("demos", "demo file", cxxopts::value<std::string>())(
       "index", "episode index in the file", cxxopts::value<int>()->default_value("0"))(
       "out", "output picture (.png or .svg)", cxxopts::value<std::string>())(
       "obstacles", "draw the obstacles of the episode with this seed (obstacle suites)",
-      cxxopts::value<uint64_t>())("replay",
-                                  "replay the demo's actions in that episode and draw the path (red)")(
-      "size", "picture side in pixels", cxxopts::value<int>()->default_value("640"))("h,help",
-                                                                                   "show this help");
+      cxxopts::value<uint64_t>())(
+      "replay", "replay the demo's actions in that episode and draw the path (red)")(
+      "size", "picture side in pixels", cxxopts::value<int>()->default_value("640"))(
+      "h,help", "show this help");
   const auto r = parse(options, "render", args);
   if (r.count("help")) {
     std::cout << options.help() << "\n";
@@ -154,8 +159,9 @@ int command_render(const std::vector<std::string>& args) {
   if (size < 64 || size > 8192) throw core::Error("", "--size", "expected 64..8192 pixels");
   const core::DemoSet set = core::read_demo_file(file);
   if (index < 0 || index >= static_cast<int>(set.demos.size()))
-    throw core::Error(file, "--index", "expected 0.." + std::to_string(set.demos.size() - 1) + ", got " +
-                                           std::to_string(index));
+    throw core::Error(
+        file, "--index",
+        "expected 0.." + std::to_string(set.demos.size() - 1) + ", got " + std::to_string(index));
   const core::Demo& demo = set.demos[static_cast<size_t>(index)];
   const auto suite = envs::make_suite(set.spec);
   auto env_base = suite->make_env();
@@ -188,8 +194,8 @@ int command_render(const std::vector<std::string>& args) {
   if (replay.size() > 1) canvas.polyline(replay, core::colors::kRed, 2.0);
   canvas.circle({demo.task.start[0], demo.task.start[1]}, 5.0, core::colors::kBlue);
   canvas.circle({demo.task.goal[0], demo.task.goal[1]}, 5.0, core::colors::kGreen);
-  std::string title = set.spec.suite + "  episode " + std::to_string(index) + " (" + demo.task.split +
-                      ", map " + std::to_string(demo.task.map_id) + ", T " +
+  std::string title = set.spec.suite + "  episode " + std::to_string(index) + " (" +
+                      demo.task.split + ", map " + std::to_string(demo.task.map_id) + ", T " +
                       std::to_string(demo.length()) + ")";
   if (r.count("replay")) title += replay_success ? "  replay: reached goal" : "  replay: failed";
   canvas.text({-h + 0.1, h + 0.3}, title, std::max(10.0, size / 50.0));

@@ -9,7 +9,7 @@ nlohmann::json config_defaults() {
   nlohmann::json maze = envs::MazeOptions{};
   maze.erase("coordinates");  // from the suite name
   maze.erase("obstacles");
-  return {{"seed", 0},  // every random draw derives from it (core::Rng::split)
+  return {{"seed", 0},     // every random draw derives from it (core::Rng::split)
           {"threads", 1},  // worker threads (env stepping; torch from the next layer on)
           {"suite", envs::SuiteOptions{}},
           {"maze", maze}};
