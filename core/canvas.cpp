@@ -140,6 +140,9 @@ void Canvas::save(const std::string& path) const {
                  [](unsigned char ch) { return std::tolower(ch); });
   if (ext != "png" && ext != "svg")
     throw Error(path, "", "unknown picture format '." + ext + "' (expected .png or .svg)");
+  if (cairo_status(cr_) != CAIRO_STATUS_SUCCESS)  // a drawing call failed: later ones were dropped
+    throw Error(path, "",
+                std::string("drawing failed: ") + cairo_status_to_string(cairo_status(cr_)));
   AtomicFile out(path);
   cairo_surface_t* target =
       ext == "png" ? cairo_image_surface_create(CAIRO_FORMAT_ARGB32, width_, height_)

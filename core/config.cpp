@@ -1,6 +1,7 @@
 #include "core/config.h"
 
 #include <algorithm>
+#include <cmath>
 
 #include "core/atomic_file.h"
 
@@ -36,8 +37,9 @@ bool compatible(const json& schema, const json& value) {
   if (schema.is_number_float()) return value.is_number();
   if (schema.is_number_integer()) {
     if (value.is_number_integer()) return true;
-    return value.is_number_float() &&
-           value.get<double>() == static_cast<double>(value.get<int64_t>());
+    if (!value.is_number_float()) return false;
+    const double d = value.get<double>();
+    return std::abs(d) < 9.2e18 && d == std::trunc(d);  // integral and within int64
   }
   if (schema.is_array()) {
     if (!value.is_array()) return false;

@@ -7,8 +7,10 @@
 // that is not in the schema is an error naming the nearest valid key; a value of the wrong type
 // is an error naming the key, the expected type and where the value came from.
 
+#include <limits>
 #include <set>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -39,11 +41,27 @@ class Config {
   template <class T>
   T get(const std::string& key) const {
     const nlohmann::json& v = at(key);
+    if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) check_range<T>(key, v);
     try {
       return v.get<T>();
     } catch (const nlohmann::json::exception& e) {
       throw Error("", key, std::string("cannot read value ") + v.dump() + ": " + e.what());
     }
+  }
+  /// Throws an Error naming `key` when the integer `v` does not fit T.
+  template <class T>
+  static void check_range(const std::string& key, const nlohmann::json& v) {
+    if (!v.is_number_integer()) return;  // nlohmann reports other type errors
+    bool fits;
+    if (v.is_number_unsigned())
+      fits = v.get<uint64_t>() <= static_cast<uint64_t>(std::numeric_limits<T>::max());
+    else if constexpr (std::is_signed_v<T>)
+      fits = v.get<int64_t>() >= static_cast<int64_t>(std::numeric_limits<T>::min()) &&
+             v.get<int64_t>() <= static_cast<int64_t>(std::numeric_limits<T>::max());
+    else
+      fits = v.get<int64_t>() >= 0 &&
+             static_cast<uint64_t>(v.get<int64_t>()) <= std::numeric_limits<T>::max();
+    if (!fits) throw Error("", key, "value " + v.dump() + " is out of range");
   }
   /// The JSON value at a dotted key (an Error naming the nearest key if it does not exist).
   const nlohmann::json& at(const std::string& key) const;

@@ -45,6 +45,10 @@ void DemoSet::validate(const std::string& source) const {
     throw Error(source, "feature_names",
                 "expected " + std::to_string(spec.feature_dim) + " names, got " +
                     std::to_string(spec.feature_names.size()));
+  for (const auto& name : spec.feature_names)
+    if (name.empty() || name.find(',') != std::string::npos)
+      throw Error(source, "feature_names",
+                  "a name must be non-empty and contain no comma: '" + name + "'");
   const auto& splits = split_names();
   for (size_t i = 0; i < demos.size(); ++i) {
     const Demo& d = demos[i];

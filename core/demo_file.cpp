@@ -25,6 +25,12 @@ class Handle {
   Handle& operator=(Handle&&) = delete;
   hid_t get() const { return id_; }
   bool ok() const { return id_ >= 0; }
+  /// Closes now and reports the status (a file's close writes its metadata and can fail).
+  herr_t close() {
+    const herr_t status = id_ >= 0 ? close_(id_) : 0;
+    id_ = -1;
+    return status;
+  }
 
  private:
   hid_t id_;
@@ -119,6 +125,11 @@ struct Reader {
     Handle attr = open_attr(obj, name, where);
     Handle type(H5Aget_type(attr.get()), H5Tclose);
     if (H5Tget_class(type.get()) != H5T_STRING) fail(where + name, "expected a string attribute");
+    {
+      Handle space(H5Aget_space(attr.get()), H5Sclose);
+      if (H5Sget_simple_extent_npoints(space.get()) != 1)
+        fail(where + name, "expected one string, got an array");
+    }
     if (H5Tis_variable_str(type.get()) > 0) {
       Handle mem(H5Tcopy(H5T_C_S1), H5Tclose);
       H5Tset_size(mem.get(), H5T_VARIABLE);
@@ -153,8 +164,15 @@ struct Reader {
     return out;
   }
 
+  // An integer attribute holding one value.
   template <class T>
   T attr_scalar(hid_t obj, const char* name, hid_t mem_type, const std::string& where) const {
+    {
+      Handle attr = open_attr(obj, name, where);
+      Handle type(H5Aget_type(attr.get()), H5Tclose);
+      if (H5Tget_class(type.get()) != H5T_INTEGER)
+        fail(where + name, "expected an integer attribute");
+    }
     const auto values = attr_numbers<T>(obj, name, mem_type, where);
     if (values.size() != 1)
       fail(where + name, "expected one value, got " + std::to_string(values.size()));
@@ -176,6 +194,12 @@ struct Reader {
            "expected " + std::to_string(rank) + " dimensions, got " + std::to_string(actual_rank));
     std::vector<hsize_t> dims(static_cast<size_t>(rank));
     H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr);
+    // A demo is small; a declared shape beyond this is damage, not data (and would not fit).
+    const hsize_t limit = hsize_t{1} << 31;
+    hsize_t elements = 1;
+    for (hsize_t d : dims) {
+      if (d > limit || (elements *= d) > limit) fail(field, "implausibly large shape");
+    }
     return dims;
   }
 
@@ -269,7 +293,8 @@ void write_demo_file(const std::string& path, const DemoSet& demos) {
       w.dataset(infos.get(), "features", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, d.features.data(), T + 1,
                 static_cast<hsize_t>(d.features.cols()), 2, where + "infos/");
     }
-    if (H5Fflush(root, H5F_SCOPE_GLOBAL) < 0) throw Error(path, "", "HDF5 flush failed");
+    if (H5Fflush(root, H5F_SCOPE_GLOBAL) < 0 || file.close() < 0)
+      throw Error(path, "", "HDF5 flush failed (disk full?)");
   }
   out.commit();
 }
@@ -307,6 +332,8 @@ DemoSet read_demo_file(const std::string& path) {
     while (std::getline(names, name, ',')) s.feature_names.push_back(name);
   }
   const int64_t episodes = r.attr_scalar<int64_t>(root, "total_episodes", H5T_NATIVE_INT64, "");
+  const int64_t total_steps = r.attr_scalar<int64_t>(root, "total_steps", H5T_NATIVE_INT64, "");
+  int64_t steps = 0;
   if (episodes < 0) r.fail("total_episodes", "negative");
 
   H5G_info_t info;
@@ -341,7 +368,16 @@ DemoSet read_demo_file(const std::string& path) {
     Handle infos(H5Gopen2(g, "infos", H5P_DEFAULT), H5Gclose);
     if (!infos.ok()) r.fail(where + "infos", "not a group");
     d.features = r.matrix(infos.get(), "features", where + "infos/features");
+    for (const auto* flags : {&d.terminations, &d.truncations})
+      for (uint8_t f : *flags)
+        if (f > 1)
+          r.fail(where + (flags == &d.terminations ? "terminations" : "truncations"),
+                 "expected 0 or 1, got " + std::to_string(f));
+    steps += d.actions.rows();
   }
+  if (steps != total_steps)
+    r.fail("total_steps",
+           "says " + std::to_string(total_steps) + ", the episodes hold " + std::to_string(steps));
   set.validate(path);
   return set;
 }

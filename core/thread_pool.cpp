@@ -44,8 +44,16 @@ void ThreadPool::work(int /*worker*/) {
 
 void ThreadPool::parallel_for(int n, const std::function<void(int)>& fn) {
   if (n <= 0) return;
-  if (workers_.empty() || n == 1) {
-    for (int i = 0; i < n; ++i) fn(i);
+  if (workers_.empty() || n == 1) {  // same contract as below: every call runs, then rethrow
+    std::exception_ptr error;
+    for (int i = 0; i < n; ++i) {
+      try {
+        fn(i);
+      } catch (...) {
+        if (!error) error = std::current_exception();
+      }
+    }
+    if (error) std::rethrow_exception(error);
     return;
   }
   std::unique_lock<std::mutex> lock(mutex_);

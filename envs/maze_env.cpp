@@ -60,8 +60,7 @@ MazeEnv::MazeEnv(MazeOptions options, std::string name)
     : options_(options),
       spec_(maze_spec(options, name)),
       world_(std::make_unique<b2World>(b2Vec2(0, 0))) {
-  if (!(options_.view_length > 0)) throw core::Error("", "maze.view_length", "must be positive");
-  if (!(options_.goal_radius > 0)) throw core::Error("", "maze.goal_radius", "must be positive");
+  validate(options_);
 }
 
 MazeEnv::~MazeEnv() = default;
@@ -93,6 +92,17 @@ void MazeEnv::flush_broadphase() {
 }
 
 void MazeEnv::set_obstacles(std::vector<Obstacle> obstacles) {
+  for (const Obstacle& o : obstacles) {
+    // Box2D asserts (or silently substitutes a box) on a polygon of no area.
+    double area2 = 0;
+    for (size_t i = 0; i < 4; ++i) {
+      const auto &a = o.corners[i], &b = o.corners[(i + 1) % 4];
+      area2 += a.x() * b.y() - a.y() * b.x();
+    }
+    if (!(area2 > 1e-5))
+      throw core::Error("", "obstacle",
+                        "an obstacle must be a counter-clockwise rectangle of positive area");
+  }
   if (obstacle_body_) world_->DestroyBody(obstacle_body_);
   obstacle_body_ = nullptr;
   obstacles_ = std::move(obstacles);

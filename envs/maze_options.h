@@ -35,6 +35,9 @@ struct MazeOptions {
   ObstacleOptions obstacle;
 };
 
+/// Checks every option's range; an Error names the key (e.g. "maze.obstacle.far_side").
+void validate(const MazeOptions& o);
+
 void to_json(nlohmann::json& j, const ObstacleOptions& o);
 void from_json(const nlohmann::json& j, ObstacleOptions& o);
 void to_json(nlohmann::json& j, const MazeOptions& o);

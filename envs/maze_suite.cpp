@@ -47,6 +47,7 @@ MazeSuite::MazeSuite(const SuiteOptions& suite, MazeOptions options)
   bool multi = false;
   if (!parse_maze_name(suite.name, &multi, &options_.obstacles, &options_.coordinates))
     throw core::Error("", "suite.name", "not a maze suite: '" + suite.name + "'");
+  validate(options_);
   auto positive = [](int v, const char* key, bool allow_zero) {
     if (v < (allow_zero ? 0 : 1))
       throw core::Error(
@@ -83,6 +84,10 @@ core::Demo MazeSuite::record_expert(MazeEnv& env, std::shared_ptr<const MazeLayo
   demo.features.resize(T + 1, 2);
   demo.observations.row(0) = env.reset(t, 0).transpose();
   demo.features.row(0) = env.features().transpose();
+  if (T > options_.record_time_limit)
+    throw core::Error("", "maze.record_time_limit",
+                      "the expert needs " + std::to_string(T) + " steps, more than the limit of " +
+                          std::to_string(options_.record_time_limit));
   bool success = false;
   int t_end = 0;
   for (int i = 0; i < T; ++i) {

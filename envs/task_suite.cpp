@@ -92,15 +92,30 @@ std::unique_ptr<TaskSuite> make_suite(const SuiteOptions& suite, const nlohmann:
   return std::make_unique<MazeSuite>(suite, env.get<MazeOptions>());
 }
 
-std::unique_ptr<TaskSuite> make_suite(const core::DemoSetSpec& spec) {
+std::unique_ptr<TaskSuite> make_suite(const core::DemoSetSpec& spec, const std::string& source) {
   SuiteOptions suite;
   suite.name = spec.suite;
-  if (!is_suite(spec.suite)) unknown_suite(spec.suite);
+  std::unique_ptr<TaskSuite> out;
   try {
-    return make_suite(suite, spec.env_options);
+    if (!is_suite(spec.suite)) unknown_suite(spec.suite);
+    out = make_suite(suite, spec.env_options);
+  } catch (const core::Error& e) {
+    throw core::Error(source, "env_options", e.what());
   } catch (const nlohmann::json::exception& e) {
-    throw core::Error("", "env_options", std::string("not valid maze options: ") + e.what());
+    throw core::Error(source, "env_options", std::string("not valid env options: ") + e.what());
   }
+  const EnvSpec& s = out->spec();
+  auto check = [&](const char* field, int file_value, int suite_value) {
+    if (file_value != suite_value)
+      throw core::Error(source, field,
+                        "expected " + std::to_string(suite_value) + " for suite " + spec.suite +
+                            ", the file says " + std::to_string(file_value));
+  };
+  check("observation_dim", spec.observation_dim, s.observation_dim);
+  check("action_dim", spec.action_dim, s.action_dim);
+  check("feature_dim", spec.feature_dim, s.feature_dim);
+  check("task_param_dim", spec.task_param_dim, s.task_param_dim);
+  return out;
 }
 
 }  // namespace itorl::envs

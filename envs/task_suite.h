@@ -62,7 +62,8 @@ bool is_suite(const std::string& name);
 nlohmann::json suite_preset(const std::string& name, const std::string& preset);
 /// Builds suite `suite.name` with env options `env` (the "maze" section) and sizes `suite`.
 std::unique_ptr<TaskSuite> make_suite(const SuiteOptions& suite, const nlohmann::json& env);
-/// Rebuilds the suite a demo file was made with (its suite name and recorded env options).
-std::unique_ptr<TaskSuite> make_suite(const core::DemoSetSpec& spec);
+/// Rebuilds the suite a demo file was made with (its suite name and recorded env options) and
+/// checks that the file's dimensions are the suite's; Errors name `source` (the file).
+std::unique_ptr<TaskSuite> make_suite(const core::DemoSetSpec& spec, const std::string& source);
 
 }  // namespace itorl::envs

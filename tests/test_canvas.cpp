@@ -12,7 +12,11 @@ namespace {
 // The (r, g, b) bytes of pixel (x, y) of a PNG.
 std::array<int, 3> pixel(const std::string& png, int x, int y) {
   cairo_surface_t* s = cairo_image_surface_create_from_png(png.c_str());
-  EXPECT_EQ(cairo_surface_status(s), CAIRO_STATUS_SUCCESS);
+  if (cairo_surface_status(s) != CAIRO_STATUS_SUCCESS) {
+    ADD_FAILURE() << "cannot read " << png;
+    cairo_surface_destroy(s);
+    return {-1, -1, -1};
+  }
   const unsigned char* data = cairo_image_surface_get_data(s);
   const int stride = cairo_image_surface_get_stride(s);
   const uint32_t p = *reinterpret_cast<const uint32_t*>(data + y * stride + 4 * x);

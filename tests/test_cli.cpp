@@ -100,3 +100,36 @@ TEST(Cli, RenderRefusesBadIndexAndFormat) {
   EXPECT_NE(r.out.find("unknown picture format"), std::string::npos) << r.out;
   EXPECT_EQ(count_files(dir.path()), 1);
 }
+
+TEST(Cli, FileWhoseDimensionsDisagreeWithItsSuiteIsRefused) {
+  TempDir dir;
+  const std::string demos = dir.file("demos.h5");
+  ASSERT_EQ(run_itorl("demos --suite maze/single/obs/coord --preset tiny --out " + demos).code, 0);
+  auto set = itorl::core::read_demo_file(demos);
+  set.spec.feature_dim = 1;
+  set.spec.feature_names = {"x"};
+  for (auto& d : set.demos) d.features = d.features.leftCols(1).eval();
+  itorl::core::write_demo_file(demos, set);
+  const auto r = run_itorl("render --demos " + demos + " --out " + dir.file("x.png"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find(demos + ": feature_dim: expected 2"), std::string::npos) << r.out;
+
+  set.spec.feature_dim = 2;
+  set.spec.feature_names = {"x", "y"};
+  for (auto& d : set.demos) d.features = itorl::core::MatrixRF::Zero(d.features.rows(), 2);
+  set.spec.env_options["view_length"] = -1.0;
+  itorl::core::write_demo_file(demos, set);
+  const auto r2 = run_itorl("render --demos " + demos + " --out " + dir.file("x.png"));
+  EXPECT_NE(r2.out.find(demos + ": env_options: maze.view_length"), std::string::npos) << r2.out;
+}
+
+TEST(Cli, ObstacleOptionsAreCheckedBeforeGenerating) {
+  TempDir dir;
+  const auto r = run_itorl(
+      "demos --suite maze/single/obs/coord --preset tiny --set maze.obstacle.near_side=1.001 "
+      "--out " +
+      dir.file("d.h5"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("maze.obstacle"), std::string::npos) << r.out;
+  EXPECT_EQ(count_files(dir.path()), 0);
+}

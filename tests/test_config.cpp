@@ -66,6 +66,18 @@ TEST(Config, WrongTypeIsRefusedWithKeyAndExpectedType) {
   EXPECT_EQ(c.get<double>("maze.view_length"), 2.0);
 }
 
+TEST(Config, IntegersOutOfRangeAreRefused) {
+  Config c(schema());
+  EXPECT_THROW(c.set("maze.cells=1e30"), Error);
+  c.set("maze.cells=4294967308");  // fits the schema's int64, not an int
+  const std::string m = message_of([&] { c.get<int>("maze.cells"); });
+  EXPECT_NE(m.find("maze.cells"), std::string::npos) << m;
+  EXPECT_NE(m.find("out of range"), std::string::npos) << m;
+  c.set("seed=-1");
+  EXPECT_THROW(c.get<uint64_t>("seed"), Error);
+  EXPECT_EQ(c.get<int64_t>("seed"), -1);
+}
+
 TEST(Config, FailedMergeChangesNothing) {
   Config c(schema());
   EXPECT_THROW(c.merge(json{{"seed", 3}, {"maze", {{"bogus", 1}}}}, "f.json"), Error);

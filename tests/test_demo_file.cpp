@@ -203,6 +203,80 @@ TEST(DemoFile, MissingAttributeAndEpisodeAreRefused) {
   expect_contains(error_of(path), "total_episodes");
 }
 
+TEST(DemoFile, NonScalarStringAttributeIsRefusedNotOverrun) {
+  TempDir dir;
+  const std::string path = dir.file("demos.h5");
+  write_demo_file(path, make_set());
+  {
+    Editor e(path);
+    H5Adelete(e.file, "suite");
+    hid_t type = H5Tcopy(H5T_C_S1);
+    H5Tset_size(type, 8);
+    const hsize_t n = 4096;
+    hid_t space = H5Screate_simple(1, &n, nullptr);
+    hid_t attr = H5Acreate2(e.file, "suite", type, space, H5P_DEFAULT, H5P_DEFAULT);
+    std::vector<char> data(8 * n, 'a');
+    H5Awrite(attr, type, data.data());
+    H5Aclose(attr);
+    H5Sclose(space);
+    H5Tclose(type);
+  }
+  expect_contains(error_of(path), "suite: expected one string");
+}
+
+TEST(DemoFile, IntegerFieldsMustBeIntegersAndFlagsZeroOrOne) {
+  TempDir dir;
+  const std::string path = dir.file("demos.h5");
+  write_demo_file(path, make_set());
+  {
+    Editor e(path);
+    H5Adelete(e.file, "action_dim");
+    hid_t space = H5Screate(H5S_SCALAR);
+    hid_t attr = H5Acreate2(e.file, "action_dim", H5T_IEEE_F64LE, space, H5P_DEFAULT, H5P_DEFAULT);
+    const double v = 2.5;
+    H5Awrite(attr, H5T_NATIVE_DOUBLE, &v);
+    H5Aclose(attr);
+    H5Sclose(space);
+  }
+  expect_contains(error_of(path), "action_dim: expected an integer attribute");
+
+  write_demo_file(path, make_set());
+  {
+    Editor e(path);
+    e.remove("episode_0/terminations");
+    const hsize_t n = 4;
+    hid_t space = H5Screate_simple(1, &n, nullptr);
+    hid_t set = H5Dcreate2(e.file, "episode_0/terminations", H5T_STD_U8LE, space, H5P_DEFAULT,
+                           H5P_DEFAULT, H5P_DEFAULT);
+    const uint8_t flags[4] = {0, 0, 7, 1};
+    H5Dwrite(set, H5T_NATIVE_UINT8, H5S_ALL, H5S_ALL, H5P_DEFAULT, flags);
+    H5Dclose(set);
+    H5Sclose(space);
+  }
+  expect_contains(error_of(path), "episode_0/terminations: expected 0 or 1");
+}
+
+TEST(DemoFile, TotalStepsMustMatch) {
+  TempDir dir;
+  const std::string path = dir.file("demos.h5");
+  write_demo_file(path, make_set());
+  {
+    Editor e(path);
+    hid_t attr = H5Aopen(e.file, "total_steps", H5P_DEFAULT);
+    const int64_t v = 99;
+    H5Awrite(attr, H5T_NATIVE_INT64, &v);
+    H5Aclose(attr);
+  }
+  expect_contains(error_of(path), "total_steps");
+}
+
+TEST(DemoFile, FeatureNamesWithCommasAreRefused) {
+  TempDir dir;
+  DemoSet set = make_set();
+  set.spec.feature_names = {"x,1", "y"};
+  EXPECT_THROW(write_demo_file(dir.file("demos.h5"), set), Error);
+}
+
 TEST(DemoFile, InvalidSetIsNotWrittenAtAll) {
   TempDir dir;
   DemoSet set = make_set();

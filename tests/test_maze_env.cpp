@@ -239,3 +239,39 @@ TEST(MazeEnv, ResetCostDoesNotGrowWithEpisodes) {
   const double later = time_resets(300);
   EXPECT_LT(later, 4 * first + 0.005) << "first " << first << " s, later " << later << " s";
 }
+
+TEST(MazeEnv, InvalidOptionsAreRefusedWithTheirKey) {
+  auto message = [](MazeOptions o) {
+    try {
+      MazeEnv env(o);
+    } catch (const core::Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("(no error)");
+  };
+  MazeOptions o;
+  o.obstacle.near_side = o.obstacle.far_side;  // a rectangle of no width
+  EXPECT_NE(message(o).find("maze.obstacle.far_side"), std::string::npos) << message(o);
+  o = {};
+  o.obstacle.length_min = 0;
+  EXPECT_NE(message(o).find("maze.obstacle.length_min"), std::string::npos);
+  o = {};
+  o.obstacle.probability = 1.5;
+  EXPECT_NE(message(o).find("maze.obstacle.probability"), std::string::npos);
+  o = {};
+  o.time_limit_factor = NAN;
+  EXPECT_NE(message(o).find("maze.time_limit_factor"), std::string::npos);
+  o = {};
+  o.record_time_limit = 0;
+  EXPECT_NE(message(o).find("maze.record_time_limit"), std::string::npos);
+  o = {};
+  o.cells = 7;
+  EXPECT_NE(message(o).find("maze.cells"), std::string::npos);
+  EXPECT_EQ(message(MazeOptions{}), "(no error)");
+}
+
+TEST(MazeEnv, DegenerateObstacleIsRefused) {
+  MazeEnv env(options(5));
+  env.reset(task_at(8, {0, 0}, {11, 11}), 0);
+  EXPECT_THROW(env.set_obstacles({box(0.5, 0.5, 0.5, 1.0)}), core::Error);
+}

@@ -32,7 +32,7 @@ double distance_to_path(const envs::Obstacle& o, const core::MatrixRF& path) {
 
 TEST(MazeObstacles, LieOnTheDemoPathAndNeverAtTheStart) {
   const core::DemoSet set = obstacle_demos();
-  const auto suite = envs::make_suite(set.spec);
+  const auto suite = envs::make_suite(set.spec, "test");
   auto base = suite->make_env();
   auto& env = dynamic_cast<envs::MazeEnv&>(*base);
   int placed = 0, blocking = 0;
@@ -65,7 +65,7 @@ TEST(MazeObstacles, LieOnTheDemoPathAndNeverAtTheStart) {
 
 TEST(MazeObstacles, AreDrawnPerEpisodeSeedAndAbsentWithoutADemo) {
   const core::DemoSet set = obstacle_demos();
-  const auto suite = envs::make_suite(set.spec);
+  const auto suite = envs::make_suite(set.spec, "test");
   auto base = suite->make_env();
   auto& env = dynamic_cast<envs::MazeEnv&>(*base);
   const core::Demo& demo = *std::max_element(
@@ -92,7 +92,7 @@ TEST(MazeObstacles, AreDrawnPerEpisodeSeedAndAbsentWithoutADemo) {
 
 TEST(MazeObstacles, ReplayingTheDemoIntoABlockingObstacleFails) {
   const core::DemoSet set = obstacle_demos();
-  const auto suite = envs::make_suite(set.spec);
+  const auto suite = envs::make_suite(set.spec, "test");
   auto base = suite->make_env();
   auto& env = dynamic_cast<envs::MazeEnv&>(*base);
   int blocked_episodes = 0;

@@ -27,3 +27,17 @@ TEST(ThreadPool, RethrowsAfterAllCallsFinish) {
                std::runtime_error);
   EXPECT_EQ(done.load(), 20);
 }
+
+TEST(ThreadPool, OneThreadAlsoFinishesEveryCallBeforeRethrowing) {
+  for (int threads : {1, 2}) {
+    ThreadPool pool(threads);
+    std::atomic<int> done{0};
+    EXPECT_THROW(pool.parallel_for(5,
+                                   [&](int i) {
+                                     done++;
+                                     if (i == 0) throw std::runtime_error("boom");
+                                   }),
+                 std::runtime_error);
+    EXPECT_EQ(done.load(), 5) << threads << " threads";
+  }
+}

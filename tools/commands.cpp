@@ -163,7 +163,7 @@ int command_render(const std::vector<std::string>& args) {
         file, "--index",
         "expected 0.." + std::to_string(set.demos.size() - 1) + ", got " + std::to_string(index));
   const core::Demo& demo = set.demos[static_cast<size_t>(index)];
-  const auto suite = envs::make_suite(set.spec);
+  const auto suite = envs::make_suite(set.spec, file);
   auto env_base = suite->make_env();
   auto* env = dynamic_cast<envs::MazeEnv*>(env_base.get());
   if (!env) throw core::Error(file, "suite", "render draws maze suites only");
