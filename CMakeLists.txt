@@ -24,9 +24,12 @@ find_package(cxxopts REQUIRED)
 find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
+find_package(Torch REQUIRED)
 
 add_subdirectory(core)
 add_subdirectory(envs)
+add_subdirectory(models)
+add_subdirectory(algos)
 add_subdirectory(tools)
 
 if(ITORL_BUILD_TESTS)

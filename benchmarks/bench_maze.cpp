@@ -97,4 +97,4 @@ BENCHMARK(BM_MazeResetNewMap);
 
 }  // namespace
 
-BENCHMARK_MAIN();
+

@@ -154,9 +154,12 @@ Eigen::VectorXf MazeEnv::reset(const Task& task, uint64_t seed) {
 }
 
 std::optional<double> MazeEnv::first_hit(const Eigen::Vector2d& a, const Eigen::Vector2d& b) const {
-  if ((b - a).squaredNorm() < 1e-18) return std::nullopt;  // Box2D refuses zero-length rays
+  const b2Vec2 from = to_b2(a), to = to_b2(b);
+  // Box2D asserts on a zero-length ray, in its own float precision: a move too short to show
+  // in float cannot cross anything.
+  if ((to - from).LengthSquared() <= 0.0f) return std::nullopt;
   ClosestHit callback;
-  world_->RayCast(&callback, to_b2(a), to_b2(b));
+  world_->RayCast(&callback, from, to);
   if (!callback.hit) return std::nullopt;
   return static_cast<double>(callback.closest);
 }

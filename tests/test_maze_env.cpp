@@ -275,3 +275,12 @@ TEST(MazeEnv, DegenerateObstacleIsRefused) {
   env.reset(task_at(8, {0, 0}, {11, 11}), 0);
   EXPECT_THROW(env.set_obstacles({box(0.5, 0.5, 0.5, 1.0)}), core::Error);
 }
+
+TEST(MazeEnv, MovesTooShortForFloatAreHarmless) {
+  // A policy's action can be ~1e-9: Box2D (float) would see a zero-length ray and abort.
+  MazeEnv env(options(5));
+  env.reset(task_at(8, {0.3, 0.7}, {11, 11}), 0);
+  const auto r = env.step(action(1e-9, -1e-10));
+  EXPECT_FALSE(r.terminated);
+  EXPECT_NEAR(env.position().x(), 0.3, 1e-6);
+}

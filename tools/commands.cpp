@@ -210,7 +210,9 @@ int run_cli(int argc, char** argv) {
       "commands:\n"
       "  demos   generate the expert demonstrations of a suite into an HDF5 file\n"
       "  info    summarise a demo file\n"
-      "  render  draw a demo (and an episode's obstacles) to PNG or SVG\n\n"
+      "  render  draw a demo (and an episode's obstacles) to PNG or SVG\n"
+      "  train   train a method (DAAC) on a suite's demos\n"
+      "  eval    evaluate a trained run on seen, new_demo and new_map demos\n\n"
       "itorl <command> --help shows a command's options.\n";
   if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") {
     std::cout << usage;
@@ -221,6 +223,8 @@ int run_cli(int argc, char** argv) {
   if (command == "demos") return command_demos(args);
   if (command == "info") return command_info(args);
   if (command == "render") return command_render(args);
+  if (command == "train") return command_train(args);
+  if (command == "eval") return command_eval(args);
   throw core::Error("", "", "unknown command '" + command + "'\n" + usage);
 }
 

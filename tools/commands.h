@@ -13,6 +13,10 @@ int command_demos(const std::vector<std::string>& args);
 int command_info(const std::vector<std::string>& args);
 /// itorl render --demos FILE --index N --out FILE.png|svg [--obstacles SEED] [--replay]
 int command_render(const std::vector<std::string>& args);
+/// itorl train --config FILE --run DIR [--set k=v]... [--resume]
+int command_train(const std::vector<std::string>& args);
+/// itorl eval --run DIR [--split S] [--episodes N]
+int command_eval(const std::vector<std::string>& args);
 /// Dispatches argv[1] to a command; prints usage for none or --help.
 int run_cli(int argc, char** argv);
 

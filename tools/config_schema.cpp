@@ -1,6 +1,12 @@
 #include "tools/config_schema.h"
 
+#include "algos/evaluator.h"
+#include "algos/imitator_reward.h"
+#include "algos/replay.h"
+#include "algos/sac.h"
+#include "algos/trainer.h"
 #include "envs/maze_options.h"
+#include "models/da_networks.h"
 #include "envs/task_suite.h"
 
 namespace itorl::tools {
@@ -10,9 +16,18 @@ nlohmann::json config_defaults() {
   maze.erase("coordinates");  // from the suite name
   maze.erase("obstacles");
   return {{"seed", 0},     // every random draw derives from it (core::Rng::split)
-          {"threads", 1},  // worker threads (env stepping; torch from the next layer on)
+          {"threads", 1},  // worker threads: env stepping and torch's intra-op work
+          {"method", "daac"},
+          {"demos", ""},  // a demo file to train on; "": generate the suite's demos from seed
           {"suite", envs::SuiteOptions{}},
-          {"maze", maze}};
+          {"maze", maze},
+          {"actor", models::DaActorOptions{}},
+          {"critic", models::DaCriticOptions{}},
+          {"sac", algos::SacOptions{}},
+          {"reward", algos::RewardOptions{}},
+          {"replay", algos::ReplayOptions{}},
+          {"train", algos::TrainOptions{}},
+          {"eval", algos::EvalOptions{}}};
 }
 
 core::Config load_config(const std::string& config_file, const std::vector<std::string>& sets) {

@@ -1,0 +1,40 @@
+#pragma once
+// algos::evaluate: success rates on the seen (train), new_demo and new_map demos, with
+// deterministic actions and obstacles drawn per episode from fixed seeds.
+
+#include <map>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "core/demo.h"
+#include "envs/task_suite.h"
+#include "models/networks.h"
+
+namespace itorl::algos {
+
+struct EvalOptions {
+  int episodes = 100;     ///< at most this many demos per split (spread evenly over the split)
+  uint64_t seed = 12345;  ///< episode i of a split draws its obstacles from seed + i
+  int envs = 16;          ///< episodes run side by side
+};
+void to_json(nlohmann::json& j, const EvalOptions& o);
+void from_json(const nlohmann::json& j, EvalOptions& o);
+
+/// Per split name ("seen", "new_demo", "new_map"; absent splits left out): success rate,
+/// mean return (env reward), mean length, episodes.
+struct SplitResult {
+  double success = 0, ret = 0, length = 0;
+  int episodes = 0;
+};
+std::map<std::string, SplitResult> evaluate(models::Actor& actor, const envs::TaskSuite& suite,
+                                            const core::DemoSet& demos, const EvalOptions& options,
+                                            int threads = 1, const std::string& only_split = "");
+
+/// The JSON of eval/<step>.json.
+nlohmann::json to_json(const std::map<std::string, SplitResult>& results, int64_t step);
+
+/// "train" is reported as "seen".
+std::string report_name(const std::string& split);
+
+}  // namespace itorl::algos

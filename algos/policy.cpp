@@ -1,0 +1,44 @@
+#include "algos/policy.h"
+
+#include <map>
+
+namespace itorl::algos {
+
+void DemoPolicy::set_demos(const std::vector<const core::Demo*>& demos) {
+  if (valid_ && demos == demos_) return;
+  demos_ = demos;
+  valid_ = false;
+}
+
+core::MatrixRF DemoPolicy::act(const core::MatrixRF& observations, bool deterministic, torch::Tensor* attention) {
+  c10::InferenceMode inference;  // lighter than NoGradGuard: no version counters, no views tracked
+  actor_.eval();
+  if (!valid_) {
+    std::vector<const core::Demo*> unique;
+    std::map<const core::Demo*, int64_t> slot;
+    std::vector<int64_t> index;
+    for (const core::Demo* d : demos_) {
+      auto it = slot.find(d);
+      if (it == slot.end()) {
+        it = slot.emplace(d, static_cast<int64_t>(unique.size())).first;
+        unique.push_back(d);
+      }
+      index.push_back(it->second);
+    }
+    batch_ = models::make_demo_batch(unique, index);
+    context_ = actor_.encode(batch_);
+    valid_ = true;
+  }
+  const torch::Tensor obs =
+      torch::from_blob(const_cast<float*>(observations.data()), {observations.rows(), observations.cols()}).clone();
+  std::vector<torch::Tensor> weights;
+  const auto out = actor_.forward(obs, context_, batch_, attention ? &weights : nullptr);
+  if (attention && !weights.empty()) *attention = weights.back();
+  const torch::Tensor a =
+      (deterministic ? torch::tanh(out.mean) : models::sample_policy(out, false).action).contiguous();
+  core::MatrixRF actions(a.size(0), a.size(1));
+  std::copy(a.data_ptr<float>(), a.data_ptr<float>() + a.numel(), actions.data());
+  return actions;
+}
+
+}  // namespace itorl::algos

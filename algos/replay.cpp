@@ -1,0 +1,167 @@
+#include "algos/replay.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/error.h"
+
+namespace itorl::algos {
+
+void to_json(nlohmann::json& j, const ReplayOptions& o) {
+  j = {{"size", o.size}, {"min_per_demo", o.min_per_demo}, {"demos_per_batch", o.demos_per_batch},
+       {"demo_fraction", o.demo_fraction}};
+}
+void from_json(const nlohmann::json& j, ReplayOptions& o) {
+  if (j.contains("size")) o.size = j.at("size").get<int64_t>();
+  if (j.contains("min_per_demo")) o.min_per_demo = j.at("min_per_demo").get<int64_t>();
+  if (j.contains("demos_per_batch")) o.demos_per_batch = j.at("demos_per_batch").get<int>();
+  if (j.contains("demo_fraction")) o.demo_fraction = j.at("demo_fraction").get<double>();
+}
+
+ReplayBuffer::ReplayBuffer(const std::vector<const core::Demo*>& demos, const ReplayOptions& options,
+                           const ImitatorReward& reward)
+    : demos_(demos), options_(options) {
+  if (demos.empty()) throw core::Error("", "replay", "no training demos");
+  if (options.demos_per_batch < 1) throw core::Error("", "replay.demos_per_batch", "must be >= 1");
+  if (!(options.demo_fraction >= 0 && options.demo_fraction < 1))
+    throw core::Error("", "replay.demo_fraction", "must be in [0, 1)");
+  S_ = demos[0]->observations.cols();
+  A_ = demos[0]->actions.cols();
+  capacity_ = std::max<int64_t>(options.min_per_demo, options.size / static_cast<int64_t>(demos.size()));
+  buffers_.resize(demos.size());
+  for (const core::Demo* d : demos) {
+    const int64_t T = d->length();
+    Expert e;
+    e.observations = torch::from_blob(const_cast<float*>(d->observations.data()), {T, S_}).clone();
+    e.next_observations = torch::from_blob(const_cast<float*>(d->observations.data()) + S_, {T, S_}).clone();
+    e.actions = torch::from_blob(const_cast<float*>(d->actions.data()), {T, A_}).clone();
+    std::vector<float> r(static_cast<size_t>(T)), term(static_cast<size_t>(T));
+    for (int64_t t = 0; t < T; ++t) {
+      r[static_cast<size_t>(t)] = static_cast<float>(
+          reward(*d, d->features.row(t).data(), d->actions.row(t).data(), d->rewards[static_cast<size_t>(t)]));
+      term[static_cast<size_t>(t)] = d->terminations[static_cast<size_t>(t)] ? 1.0f : 0.0f;
+    }
+    e.rewards = torch::tensor(r);
+    e.terminated = torch::tensor(term);
+    expert_.push_back(e);
+  }
+}
+
+void ReplayBuffer::add(int demo, const float* observation, const float* action, float reward,
+                       const float* next_observation, bool terminated) {
+  Ring& ring = buffers_.at(static_cast<size_t>(demo));
+  if (ring.observations.empty()) {
+    ring.observations.resize(static_cast<size_t>(capacity_ * S_));
+    ring.next_observations.resize(static_cast<size_t>(capacity_ * S_));
+    ring.actions.resize(static_cast<size_t>(capacity_ * A_));
+    ring.rewards.resize(static_cast<size_t>(capacity_));
+    ring.terminated.resize(static_cast<size_t>(capacity_));
+  }
+  const auto i = static_cast<size_t>(ring.next);
+  std::copy(observation, observation + S_, ring.observations.begin() + static_cast<std::ptrdiff_t>(i * S_));
+  std::copy(next_observation, next_observation + S_,
+            ring.next_observations.begin() + static_cast<std::ptrdiff_t>(i * S_));
+  std::copy(action, action + A_, ring.actions.begin() + static_cast<std::ptrdiff_t>(i * A_));
+  ring.rewards[i] = reward;
+  ring.terminated[i] = terminated ? 1.0f : 0.0f;
+  ring.next = (ring.next + 1) % capacity_;
+  ring.count = std::min(ring.count + 1, capacity_);
+}
+
+int64_t ReplayBuffer::size() const {
+  int64_t n = 0;
+  for (const auto& r : buffers_) n += r.count;
+  return n;
+}
+
+Batch ReplayBuffer::sample(int batch_size, core::Rng& rng) const {
+  std::vector<int> ready;
+  for (size_t i = 0; i < buffers_.size(); ++i)
+    if (buffers_[i].count > 0) ready.push_back(static_cast<int>(i));
+  if (ready.empty()) throw core::Error("", "replay", "sample() before any transition was stored");
+  rng.shuffle(ready);
+  const int K = std::min<int>(options_.demos_per_batch, static_cast<int>(ready.size()));
+  ready.resize(static_cast<size_t>(K));
+  std::sort(ready.begin(), ready.end());
+  const int64_t n = std::max(1, batch_size / K);
+  const int64_t n_expert = static_cast<int64_t>(std::ceil(options_.demo_fraction * static_cast<double>(n)));
+  const int64_t n_own = n - n_expert, B = n * K;
+
+  Batch b;
+  b.observations = torch::empty({B, S_});
+  b.next_observations = torch::empty({B, S_});
+  b.actions = torch::empty({B, A_});
+  b.rewards = torch::empty({B});
+  b.terminated = torch::empty({B});
+  float *obs = b.observations.data_ptr<float>(), *next = b.next_observations.data_ptr<float>(),
+        *act = b.actions.data_ptr<float>(), *rew = b.rewards.data_ptr<float>(), *term = b.terminated.data_ptr<float>();
+  std::vector<const core::Demo*> demos;
+  std::vector<int64_t> sample_demo;
+  for (int k = 0; k < K; ++k) {
+    const Ring& ring = buffers_[static_cast<size_t>(ready[static_cast<size_t>(k)])];
+    const Expert& e = expert_[static_cast<size_t>(ready[static_cast<size_t>(k)])];
+    demos.push_back(demos_[static_cast<size_t>(ready[static_cast<size_t>(k)])]);
+    const int64_t T = e.rewards.size(0);
+    for (int64_t j = 0; j < n; ++j) {
+      const int64_t row = k * n + j;
+      sample_demo.push_back(k);
+      if (j < n_own) {
+        const auto i = static_cast<size_t>(rng.below(static_cast<uint64_t>(ring.count)));
+        std::copy_n(ring.observations.begin() + static_cast<std::ptrdiff_t>(i * S_), S_, obs + row * S_);
+        std::copy_n(ring.next_observations.begin() + static_cast<std::ptrdiff_t>(i * S_), S_, next + row * S_);
+        std::copy_n(ring.actions.begin() + static_cast<std::ptrdiff_t>(i * A_), A_, act + row * A_);
+        rew[row] = ring.rewards[i];
+        term[row] = ring.terminated[i];
+      } else {
+        const auto t = static_cast<int64_t>(rng.below(static_cast<uint64_t>(T)));
+        std::copy_n(e.observations.data_ptr<float>() + t * S_, S_, obs + row * S_);
+        std::copy_n(e.next_observations.data_ptr<float>() + t * S_, S_, next + row * S_);
+        std::copy_n(e.actions.data_ptr<float>() + t * A_, A_, act + row * A_);
+        rew[row] = e.rewards.data_ptr<float>()[t];
+        term[row] = e.terminated.data_ptr<float>()[t];
+      }
+    }
+  }
+  b.demos = models::make_demo_batch(demos, sample_demo);
+  return b;
+}
+
+void ReplayBuffer::save(torch::serialize::OutputArchive& archive) const {
+  for (size_t i = 0; i < buffers_.size(); ++i) {
+    const Ring& r = buffers_[i];
+    const std::string p = "replay/" + std::to_string(i) + "/";
+    auto vec = [](const std::vector<float>& v) { return torch::tensor(v.empty() ? std::vector<float>{} : v); };
+    archive.write(p + "observations", vec(r.observations));
+    archive.write(p + "next_observations", vec(r.next_observations));
+    archive.write(p + "actions", vec(r.actions));
+    archive.write(p + "rewards", vec(r.rewards));
+    archive.write(p + "terminated", vec(r.terminated));
+    archive.write(p + "cursor", torch::tensor({r.next, r.count}, torch::kLong));
+  }
+}
+
+void ReplayBuffer::load(torch::serialize::InputArchive& archive) {
+  for (size_t i = 0; i < buffers_.size(); ++i) {
+    Ring& r = buffers_[i];
+    const std::string p = "replay/" + std::to_string(i) + "/";
+    auto read = [&](const std::string& key, std::vector<float>& out, int64_t expected) {
+      torch::Tensor t;
+      archive.read(p + key, t);
+      if (t.numel() != 0 && t.numel() != expected)
+        throw core::Error("", p + key, "expected " + std::to_string(expected) + " values, got " +
+                                           std::to_string(t.numel()));
+      out.assign(t.data_ptr<float>(), t.data_ptr<float>() + t.numel());
+    };
+    read("observations", r.observations, capacity_ * S_);
+    read("next_observations", r.next_observations, capacity_ * S_);
+    read("actions", r.actions, capacity_ * A_);
+    read("rewards", r.rewards, capacity_);
+    read("terminated", r.terminated, capacity_);
+    torch::Tensor cursor;
+    archive.read(p + "cursor", cursor);
+    r.next = cursor[0].item<int64_t>();
+    r.count = cursor[1].item<int64_t>();
+  }
+}
+
+}  // namespace itorl::algos

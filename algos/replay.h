@@ -1,0 +1,71 @@
+#pragma once
+// algos::ReplayBuffer: a ring buffer per training demo; a batch draws K demos × n transitions,
+// a share of them expert transitions of the same demos (paper App. C.2).
+
+#include <torch/torch.h>
+
+#include <vector>
+
+#include "algos/imitator_reward.h"
+#include "core/demo.h"
+#include "core/rng.h"
+#include "models/demo_batch.h"
+
+namespace itorl::algos {
+
+/// One SAC batch, samples grouped by demo (demo d's samples at rows d·n .. d·n + n - 1).
+struct Batch {
+  models::DemoBatch demos;
+  torch::Tensor observations;       // (B, S)
+  torch::Tensor actions;            // (B, A)
+  torch::Tensor rewards;            // (B)
+  torch::Tensor next_observations;  // (B, S)
+  torch::Tensor terminated;         // (B) 1 where the episode ended inside the MDP (no bootstrap)
+};
+
+struct ReplayOptions {
+  int64_t size = 100000;         ///< transitions in all (paper 1e5), split evenly over the demos
+  int64_t min_per_demo = 1000;   ///< but at least this many per demo
+  int demos_per_batch = 5;       ///< K (paper: 5 buffers)
+  double demo_fraction = 0.2;    ///< share of expert transitions in a batch (paper: 20 %)
+};
+void to_json(nlohmann::json& j, const ReplayOptions& o);
+void from_json(const nlohmann::json& j, ReplayOptions& o);
+
+/// Not thread-safe. The demos are not owned and must outlive the buffer.
+class ReplayBuffer {
+ public:
+  ReplayBuffer(const std::vector<const core::Demo*>& demos, const ReplayOptions& options,
+               const ImitatorReward& reward);
+
+  /// Stores a transition of demo `demo` (index into the demos given at construction).
+  void add(int demo, const float* observation, const float* action, float reward, const float* next_observation,
+           bool terminated);
+  /// K demos (of those with data) × n = batch / K samples, ⌈demo_fraction · n⌉ of each demo's
+  /// from its expert transitions.
+  Batch sample(int batch_size, core::Rng& rng) const;
+
+  int64_t size() const;          ///< transitions stored (all demos)
+  int64_t capacity_per_demo() const { return capacity_; }
+  int demos() const { return static_cast<int>(buffers_.size()); }
+
+  /// The whole content, for checkpoints.
+  void save(torch::serialize::OutputArchive& archive) const;
+  void load(torch::serialize::InputArchive& archive);
+
+ private:
+  struct Ring {
+    std::vector<float> observations, actions, rewards, next_observations, terminated;
+    int64_t next = 0, count = 0;
+  };
+  struct Expert {
+    torch::Tensor observations, actions, rewards, next_observations, terminated;  // (T, ·)
+  };
+  std::vector<const core::Demo*> demos_;
+  std::vector<Ring> buffers_;
+  std::vector<Expert> expert_;
+  ReplayOptions options_;
+  int64_t capacity_ = 0, S_ = 0, A_ = 0;
+};
+
+}  // namespace itorl::algos

@@ -1,0 +1,200 @@
+#include "algos/sac.h"
+
+#include <cmath>
+
+#include "core/error.h"
+
+namespace itorl::algos {
+
+void to_json(nlohmann::json& j, const SacOptions& o) {
+  j = {{"gamma", o.gamma},
+       {"tau", o.tau},
+       {"actor_lr", o.actor_lr},
+       {"critic_lr", o.critic_lr},
+       {"alpha_lr", o.alpha_lr},
+       {"weight_decay", o.weight_decay},
+       {"initial_alpha", o.initial_alpha},
+       {"target_entropy", o.target_entropy},
+       {"target_clip", o.target_clip},
+       {"batch_size", o.batch_size}};
+}
+void from_json(const nlohmann::json& j, SacOptions& o) {
+  auto read = [&](const char* key, auto& out) {
+    if (j.contains(key)) out = j.at(key).get<std::decay_t<decltype(out)>>();
+  };
+  read("gamma", o.gamma);
+  read("tau", o.tau);
+  read("actor_lr", o.actor_lr);
+  read("critic_lr", o.critic_lr);
+  read("alpha_lr", o.alpha_lr);
+  read("weight_decay", o.weight_decay);
+  read("initial_alpha", o.initial_alpha);
+  read("target_entropy", o.target_entropy);
+  read("target_clip", o.target_clip);
+  read("batch_size", o.batch_size);
+}
+
+void copy_parameters(const torch::nn::Module& from, torch::nn::Module& to) {
+  torch::NoGradGuard no_grad;
+  const auto src = from.named_parameters(true), dst = to.named_parameters(true);
+  for (const auto& p : dst) p.value().copy_(src[p.key()]);
+  const auto sb = from.named_buffers(true), db = to.named_buffers(true);
+  for (const auto& b : db) b.value().copy_(sb[b.key()]);
+}
+
+namespace {
+
+torch::optim::RMSpropOptions rmsprop(double lr, double weight_decay) {
+  return torch::optim::RMSpropOptions(lr).weight_decay(weight_decay);
+}
+
+void soft_update(const torch::nn::Module& from, torch::nn::Module& to, double tau) {
+  torch::NoGradGuard no_grad;
+  const auto src = from.named_parameters(true);
+  for (const auto& p : to.named_parameters(true)) p.value().mul_(1 - tau).add_(src[p.key()], tau);
+}
+
+}  // namespace
+
+SAC::SAC(std::shared_ptr<models::Actor> actor, std::shared_ptr<models::Critic> critic1,
+         std::shared_ptr<models::Critic> critic2, std::shared_ptr<models::Critic> target1,
+         std::shared_ptr<models::Critic> target2, int64_t action_dim, SacOptions options)
+    : actor_(std::move(actor)),
+      critic1_(std::move(critic1)),
+      critic2_(std::move(critic2)),
+      target1_(std::move(target1)),
+      target2_(std::move(target2)),
+      options_(options) {
+  if (!(options.initial_alpha > 0)) throw core::Error("", "sac.initial_alpha", "must be positive");
+  if (options.batch_size < 1) throw core::Error("", "sac.batch_size", "must be >= 1");
+  copy_parameters(*critic1_, *target1_);
+  copy_parameters(*critic2_, *target2_);
+  for (auto& p : target1_->parameters()) p.set_requires_grad(false);
+  for (auto& p : target2_->parameters()) p.set_requires_grad(false);
+  target1_->eval();
+  target2_->eval();
+  log_alpha_ = torch::full({1}, std::log(options.initial_alpha)).set_requires_grad(true);
+  target_entropy_ = options.target_entropy != 0 ? options.target_entropy : -static_cast<double>(action_dim);
+  actor_opt_ = std::make_unique<torch::optim::RMSprop>(actor_->parameters(),
+                                                       rmsprop(options.actor_lr, options.weight_decay));
+  auto critic_params = critic1_->parameters();
+  for (const auto& p : critic2_->parameters()) critic_params.push_back(p);
+  critic_opt_ = std::make_unique<torch::optim::RMSprop>(critic_params, rmsprop(options.critic_lr, options.weight_decay));
+  alpha_opt_ = std::make_unique<torch::optim::RMSprop>(std::vector<torch::Tensor>{log_alpha_},
+                                                       rmsprop(options.alpha_lr, 0.0));
+}
+
+std::map<std::string, double> SAC::update(const Batch& b) {
+  actor_->train();
+  critic1_->train();
+  critic2_->train();
+  const models::DemoBatch& demos = b.demos;
+  const torch::Tensor alpha = log_alpha_.exp().detach();
+
+  // The actor encodes the demos once; its detached copy serves every call without gradient.
+  const models::DemoContext actor_ctx = actor_->encode(demos);
+  const models::DemoContext actor_fixed = actor_ctx.detached();
+  torch::Tensor policy_on_demo, target;
+  models::DemoContext target1_ctx, target2_ctx;
+  {
+    torch::NoGradGuard no_grad;
+    // The actor's action on every expert state: the critics' values (paper Fig. 9).
+    const models::DemoBatch over_states = demos.over_demo_states();
+    const auto D = demos.demos(), T = demos.states.size(1), S = demos.states.size(2);
+    policy_on_demo = models::sample_policy(actor_->forward(demos.states.reshape({D * T, S}), actor_fixed, over_states), true)
+                         .action.reshape({D, T, -1});
+    target1_ctx = target1_->encode(demos, policy_on_demo);
+    target2_ctx = target2_->encode(demos, policy_on_demo);
+    const models::Sample next = models::sample_policy(actor_->forward(b.next_observations, actor_fixed, demos), false);
+    const torch::Tensor q_next = torch::min(target1_->forward(b.next_observations, next.action, target1_ctx, demos),
+                                            target2_->forward(b.next_observations, next.action, target2_ctx, demos));
+    target = b.rewards + options_.gamma * (1 - b.terminated) * (q_next - alpha * next.log_prob);
+    if (options_.target_clip > 0) target = target.clamp(-options_.target_clip, options_.target_clip);
+  }
+  const models::DemoContext critic1_ctx = critic1_->encode(demos, policy_on_demo);
+  const models::DemoContext critic2_ctx = critic2_->encode(demos, policy_on_demo);
+  const torch::Tensor q1 = critic1_->forward(b.observations, b.actions, critic1_ctx, demos);
+  const torch::Tensor q2 = critic2_->forward(b.observations, b.actions, critic2_ctx, demos);
+  const torch::Tensor critic_loss = 0.5 * ((q1 - target).pow(2).mean() + (q2 - target).pow(2).mean());
+
+  const models::Sample pi = models::sample_policy(actor_->forward(b.observations, actor_ctx, demos), false);
+  const torch::Tensor q_pi = torch::min(critic1_->forward(b.observations, pi.action, critic1_ctx, demos),
+                                        critic2_->forward(b.observations, pi.action, critic2_ctx, demos));
+  const torch::Tensor actor_loss = (alpha * pi.log_prob - q_pi).mean();
+  const torch::Tensor alpha_loss = -(log_alpha_ * (pi.log_prob.detach() + target_entropy_)).mean();
+
+  // The actor's gradient reaches the critics too (through Q(s, π(s))): take it first, then
+  // clear the critics' gradients before their own loss.
+  actor_opt_->zero_grad();
+  critic_opt_->zero_grad();
+  alpha_opt_->zero_grad();
+  actor_loss.backward({}, /*retain_graph=*/true);
+  critic_opt_->zero_grad();
+  critic_loss.backward();
+  alpha_loss.backward();
+  actor_opt_->step();
+  critic_opt_->step();
+  alpha_opt_->step();
+  soft_update(*critic1_, *target1_, options_.tau);
+  soft_update(*critic2_, *target2_, options_.tau);
+  ++updates_;
+  return {{"critic_loss", critic_loss.item<double>()},
+          {"actor_loss", actor_loss.item<double>()},
+          {"alpha", alpha.item<double>()},
+          {"q", q1.mean().item<double>()},
+          {"entropy", -pi.log_prob.mean().item<double>()}};
+}
+
+void SAC::save(torch::serialize::OutputArchive& archive) const {
+  auto sub = [&](const char* name, const torch::nn::Module& m) {
+    torch::serialize::OutputArchive a;
+    m.save(a);
+    archive.write(name, a);
+  };
+  sub("actor", *actor_);
+  sub("critic1", *critic1_);
+  sub("critic2", *critic2_);
+  sub("target1", *target1_);
+  sub("target2", *target2_);
+  auto opt = [&](const char* name, const torch::optim::Optimizer& o) {
+    torch::serialize::OutputArchive a;
+    o.save(a);
+    archive.write(name, a);
+  };
+  opt("actor_opt", *actor_opt_);
+  opt("critic_opt", *critic_opt_);
+  opt("alpha_opt", *alpha_opt_);
+  archive.write("log_alpha", log_alpha_.detach());
+  archive.write("updates", torch::tensor({updates_}, torch::kLong));
+}
+
+void SAC::load(torch::serialize::InputArchive& archive) {
+  auto sub = [&](const char* name, torch::nn::Module& m) {
+    torch::serialize::InputArchive a;
+    archive.read(name, a);
+    m.load(a);
+  };
+  sub("actor", *actor_);
+  sub("critic1", *critic1_);
+  sub("critic2", *critic2_);
+  sub("target1", *target1_);
+  sub("target2", *target2_);
+  auto opt = [&](const char* name, torch::optim::Optimizer& o) {
+    torch::serialize::InputArchive a;
+    archive.read(name, a);
+    o.load(a);
+  };
+  opt("actor_opt", *actor_opt_);
+  opt("critic_opt", *critic_opt_);
+  opt("alpha_opt", *alpha_opt_);
+  torch::Tensor la, up;
+  archive.read("log_alpha", la);
+  {
+    torch::NoGradGuard no_grad;
+    log_alpha_.copy_(la);
+  }
+  archive.read("updates", up);
+  updates_ = up[0].item<int64_t>();
+}
+
+}  // namespace itorl::algos

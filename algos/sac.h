@@ -1,0 +1,69 @@
+#pragma once
+// algos::SAC: soft actor-critic for any registered actor / critic pair (paper App. C.2):
+// twin critics with targets, learned temperature, target values clipped as the reference does.
+
+#include <torch/torch.h>
+
+#include <map>
+#include <memory>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "algos/replay.h"
+#include "models/networks.h"
+
+namespace itorl::algos {
+
+/// Every SAC hyper-parameter, defaults from the paper's Table 4 and the public reference.
+struct SacOptions {
+  double gamma = 0.99;            ///< discount γ
+  double tau = 0.005;             ///< target update rate
+  double actor_lr = 5e-5;         ///< RMSprop learning rates (paper: 5e-5 for all)
+  double critic_lr = 5e-5;
+  double alpha_lr = 5e-5;
+  double weight_decay = 1e-6;     ///< reference
+  double initial_alpha = 0.2;     ///< initial temperature (reference)
+  double target_entropy = 0.0;    ///< 0: -|A| (the usual heuristic)
+  double target_clip = 200.0;     ///< target Q clipped to [-clip, clip] (reference); 0: off
+  int batch_size = 256;           ///< paper
+};
+void to_json(nlohmann::json& j, const SacOptions& o);
+void from_json(const nlohmann::json& j, SacOptions& o);
+
+/// Owns the networks and their optimisers. Not thread-safe.
+class SAC {
+ public:
+  /// `critic1`, `critic2` and their targets must be four networks of one architecture; the
+  /// targets start as copies of the critics.
+  SAC(std::shared_ptr<models::Actor> actor, std::shared_ptr<models::Critic> critic1,
+      std::shared_ptr<models::Critic> critic2, std::shared_ptr<models::Critic> target1,
+      std::shared_ptr<models::Critic> target2, int64_t action_dim, SacOptions options);
+
+  /// One update on `batch`: critics, actor and temperature from the same parameters, then the
+  /// targets. Every network encodes the batch's demos once. Returns the losses and statistics.
+  std::map<std::string, double> update(const Batch& batch);
+
+  models::Actor& actor() { return *actor_; }
+  double alpha() const { return log_alpha_.exp().item<double>(); }
+  int64_t updates() const { return updates_; }
+  const SacOptions& options() const { return options_; }
+
+  /// Networks, optimisers, temperature and the update count.
+  void save(torch::serialize::OutputArchive& archive) const;
+  void load(torch::serialize::InputArchive& archive);
+
+ private:
+  std::shared_ptr<models::Actor> actor_;
+  std::shared_ptr<models::Critic> critic1_, critic2_, target1_, target2_;
+  torch::Tensor log_alpha_;
+  std::unique_ptr<torch::optim::RMSprop> actor_opt_, critic_opt_, alpha_opt_;
+  SacOptions options_;
+  double target_entropy_;
+  int64_t updates_ = 0;
+};
+
+/// Copies `from`'s parameters and buffers into `to` (same architecture).
+void copy_parameters(const torch::nn::Module& from, torch::nn::Module& to);
+
+}  // namespace itorl::algos

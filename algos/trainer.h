@@ -1,0 +1,64 @@
+#pragma once
+// algos::Trainer: the DAAC training loop (paper Alg. 2): collect with a VecEnv, store per demo,
+// update with SAC, evaluate every N steps, checkpoint every M steps, log metrics.csv and a live
+// progress line. Resumable exactly: a checkpoint holds everything a run needs to continue.
+
+#include <atomic>
+#include <memory>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "algos/evaluator.h"
+#include "algos/imitator_reward.h"
+#include "algos/replay.h"
+#include "algos/sac.h"
+#include "core/demo.h"
+
+namespace itorl::algos {
+
+struct TrainOptions {
+  int64_t env_steps = 200000;        ///< total env steps
+  int envs = 8;                      ///< envs collecting side by side
+  int updates_per_collect = 1;       ///< SAC updates after each collection of `envs` steps
+  int64_t warmup_steps = 2000;       ///< uniform random actions before the first update
+  int64_t eval_every = 10000;        ///< env steps between evaluations (0: only at the end)
+  int64_t checkpoint_every = 50000;  ///< env steps between checkpoints (0: only at the end)
+  double start_noise = 0.1;          ///< σ of the noise on the random start (paper App. C.2)
+  double max_minutes = 0;            ///< stop (with a checkpoint and an evaluation) after this; 0: off
+};
+void to_json(nlohmann::json& j, const TrainOptions& o);
+void from_json(const nlohmann::json& j, TrainOptions& o);
+
+/// Set from a signal handler: the trainer checkpoints and returns at the next step.
+std::atomic<bool>& stop_requested();
+
+/// Trains one run. `config` is the resolved configuration (written to run_dir/config.json);
+/// the demos are the run's demo set. Not thread-safe; uses `threads` from the config.
+class Trainer {
+ public:
+  Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoSet> demos, std::string run_dir);
+  ~Trainer();
+  /// Continues from run_dir/checkpoints/latest.pt; an Error naming the file if it is missing,
+  /// truncated or does not match this configuration.
+  void resume();
+  /// Runs to train.env_steps (or a stop request, or max_minutes); returns the final evaluation.
+  nlohmann::json run();
+
+  int64_t env_steps() const;
+  /// Writes run_dir/checkpoints/latest.pt atomically.
+  void checkpoint();
+  /// The actor's and the critic's parameter counts.
+  std::pair<int64_t, int64_t> parameter_counts() const;
+
+ private:
+  struct State;
+  std::unique_ptr<State> s_;
+};
+
+/// Builds the actor a run's config describes (for eval and render of a trained run).
+std::shared_ptr<models::Actor> make_run_actor(const nlohmann::json& config, const core::DemoSet& demos);
+/// Loads the actor of a checkpoint file into `actor`.
+void load_actor(const std::string& checkpoint, models::Actor& actor);
+
+}  // namespace itorl::algos

@@ -1,0 +1,82 @@
+#pragma once
+// The demo-attention (DA) actor and critic of DAAC (paper Sec. 4.2, Fig. 3, App. C, Fig. 9).
+
+#include <nlohmann/json.hpp>
+
+#include "models/layers.h"
+#include "models/networks.h"
+
+namespace itorl::models {
+
+/// DA actor sizes; defaults as the paper's Table 4 and the public reference (64 heads).
+struct DaActorOptions {
+  int64_t embed = 128;         ///< embedding dimension
+  int64_t heads = 64;          ///< attention heads (reference: 64 for the actor)
+  int64_t encoder_layers = 3;  ///< K: encoder blocks for states and for actions
+  int64_t cross_layers = 6;    ///< N: cross-attention layers
+  int64_t feed_forward = 256;  ///< hidden units of every feed-forward block
+  double dropout = 0.1;
+};
+void to_json(nlohmann::json& j, const DaActorOptions& o);
+void from_json(const nlohmann::json& j, DaActorOptions& o);
+
+/// DA critic sizes; defaults as the paper (4 + 4 layers, 128-d) and the reference (16 heads,
+/// task parameter embedded to 16).
+struct DaCriticOptions {
+  int64_t embed = 128;
+  int64_t heads = 16;
+  int64_t encoder_layers = 4;
+  int64_t cross_layers = 4;
+  int64_t feed_forward = 256;
+  int64_t task_embed = 16;  ///< ω embedding joined before the output MLP
+  int64_t hidden = 256;     ///< output MLP hidden units
+  double dropout = 0.1;
+};
+void to_json(nlohmann::json& j, const DaCriticOptions& o);
+void from_json(const nlohmann::json& j, DaCriticOptions& o);
+
+/// Observation normalisation (x - mean) / std as module buffers (saved in checkpoints).
+class Normalizer : public torch::nn::Module {
+ public:
+  explicit Normalizer(const ModelSpec& spec);
+  torch::Tensor forward(const torch::Tensor& observations) const;  // (..., S)
+
+ private:
+  torch::Tensor mean_, inv_std_;
+};
+
+/// Keys: the shared state encoder on expert states; values: the action encoder on expert
+/// actions; query: the shared state encoder on the visited state, refined by N cross-attention
+/// layers (each layer's output is the next one's query); a Gaussian head with tanh squashing.
+class DaActor : public Actor {
+ public:
+  DaActor(const ModelSpec& spec, const DaActorOptions& options);
+  DemoContext encode(const DemoBatch& demos) override;
+  PolicyOutput forward(const torch::Tensor& observations, const DemoContext& context, const DemoBatch& demos,
+                       std::vector<torch::Tensor>* attention = nullptr) override;
+
+ private:
+  std::shared_ptr<Normalizer> normalizer_;
+  TokenEncoder state_encoder_{nullptr}, action_encoder_{nullptr};
+  std::vector<DemoAttentionLayer> layers_;
+  torch::nn::Linear head_{nullptr};
+  int64_t action_dim_;
+};
+
+/// Keys: expert states; values: (expert state, the actor's action on it, expert action); query:
+/// (visited state, action); ω embedded and joined before the output MLP.
+class DaCritic : public Critic {
+ public:
+  DaCritic(const ModelSpec& spec, const DaCriticOptions& options);
+  DemoContext encode(const DemoBatch& demos, const torch::Tensor& policy_actions) override;
+  torch::Tensor forward(const torch::Tensor& observations, const torch::Tensor& actions, const DemoContext& context,
+                        const DemoBatch& demos) override;
+
+ private:
+  std::shared_ptr<Normalizer> normalizer_;
+  TokenEncoder key_encoder_{nullptr}, value_encoder_{nullptr}, query_encoder_{nullptr};
+  std::vector<DemoAttentionLayer> layers_;
+  torch::nn::Linear task_embed_{nullptr}, out1_{nullptr}, out2_{nullptr};
+};
+
+}  // namespace itorl::models

@@ -1,0 +1,77 @@
+#include "models/layers.h"
+
+#include <cmath>
+
+#include "core/error.h"
+
+namespace itorl::models {
+namespace F = torch::nn::functional;
+
+torch::Tensor attention_bias(const torch::Tensor& padding) {
+  const int64_t D = padding.size(0), T = padding.size(1);
+  return torch::zeros({D, 1, 1, T}).masked_fill_(padding.view({D, 1, 1, T}), -1e9);
+}
+
+FeedForwardBlockImpl::FeedForwardBlockImpl(int64_t dim, int64_t hidden, double dropout)
+    : fc1_(register_module("fc1", torch::nn::Linear(dim, hidden))),
+      fc2_(register_module("fc2", torch::nn::Linear(hidden, dim))),
+      norm_(register_module("norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({dim})))),
+      dropout_(register_module("dropout", torch::nn::Dropout(dropout))) {}
+
+torch::Tensor FeedForwardBlockImpl::forward(const torch::Tensor& x) {
+  return norm_(x + dropout_(fc2_(F::leaky_relu(fc1_(x)))));
+}
+
+TokenEncoderImpl::TokenEncoderImpl(int64_t in, int64_t dim, int64_t hidden, int64_t layers, double dropout)
+    : embed_(register_module("embed", torch::nn::Linear(in, dim))) {
+  for (int64_t i = 0; i < layers; ++i) blocks_->push_back(FeedForwardBlock(dim, hidden, dropout));
+  register_module("blocks", blocks_);
+}
+
+torch::Tensor TokenEncoderImpl::forward(const torch::Tensor& x) {
+  torch::Tensor h = F::leaky_relu(embed_(x));
+  for (const auto& block : *blocks_) h = block->as<FeedForwardBlock>()->forward(h);
+  return h;
+}
+
+DemoAttentionLayerImpl::DemoAttentionLayerImpl(int64_t dim, int64_t heads, int64_t hidden, double dropout)
+    : heads_(heads), head_dim_(dim / heads) {
+  if (heads < 1 || dim % heads != 0)
+    throw core::Error("", "heads", "the embedding dimension " + std::to_string(dim) +
+                                       " must be a multiple of the number of heads " + std::to_string(heads));
+  wq_ = register_module("wq", torch::nn::Linear(dim, dim));
+  wk_ = register_module("wk", torch::nn::Linear(dim, dim));
+  wv_ = register_module("wv", torch::nn::Linear(dim, dim));
+  wo_ = register_module("wo", torch::nn::Linear(dim, dim));
+  norm_ = register_module("norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({dim})));
+  dropout_ = register_module("dropout", torch::nn::Dropout(dropout));
+  feed_forward_ = register_module("feed_forward", FeedForwardBlock(dim, hidden, dropout));
+}
+
+torch::Tensor DemoAttentionLayerImpl::split_heads(const torch::Tensor& x) const {
+  return x.view({x.size(0), x.size(1), heads_, head_dim_}).transpose(1, 2);
+}
+
+torch::Tensor DemoAttentionLayerImpl::project_keys(const torch::Tensor& keys) { return split_heads(wk_(keys)); }
+
+torch::Tensor DemoAttentionLayerImpl::project_values(const torch::Tensor& values) {
+  return split_heads(wv_(values));
+}
+
+torch::Tensor DemoAttentionLayerImpl::forward(const torch::Tensor& query, const torch::Tensor& keys,
+                                              const torch::Tensor& values, const torch::Tensor& bias,
+                                              torch::Tensor* weights) {
+  const int64_t D = query.size(0), n = query.size(1);
+  // The 1/√hd scale goes on the query (n·d values) and the padding is one additive bias per
+  // demo (attention_bias), so the (D, h, n, T) score tensor sees only the product, the bias and
+  // the softmax: with many heads that tensor, not the matrix products, dominates the cost.
+  const torch::Tensor q = split_heads(wq_(query) * (1.0 / std::sqrt(static_cast<double>(head_dim_))));
+  const torch::Tensor w = torch::softmax(torch::matmul(q, keys.transpose(-2, -1)) + bias, -1);  // (D, h, n, T)
+  if (weights) *weights = w;
+  const torch::Tensor attended = torch::matmul(w, values)  // (D, h, n, hd)
+                                     .transpose(1, 2)
+                                     .reshape({D, n, heads_ * head_dim_});
+  return feed_forward_(norm_(query + dropout_(wo_(attended))));
+}
+
+}  // namespace itorl::models

@@ -1,0 +1,63 @@
+#pragma once
+// Building blocks of the demo-attention networks (paper Fig. 3, 9, 10).
+
+#include <torch/torch.h>
+
+namespace itorl::models {
+
+/// The encoder block of paper Fig. 10, applied token by token: x = LN(x + Dropout(FF(x))).
+/// Token-wise (no self-attention), so an expert state and a visited state pass through the same
+/// function and stay comparable by dot product.
+class FeedForwardBlockImpl : public torch::nn::Module {
+ public:
+  FeedForwardBlockImpl(int64_t dim, int64_t hidden, double dropout);
+  torch::Tensor forward(const torch::Tensor& x);  // (..., dim) → (..., dim)
+
+ private:
+  torch::nn::Linear fc1_{nullptr}, fc2_{nullptr};
+  torch::nn::LayerNorm norm_{nullptr};
+  torch::nn::Dropout dropout_{nullptr};
+};
+TORCH_MODULE(FeedForwardBlock);
+
+/// A stack of `layers` FeedForwardBlocks after a linear embedding with LeakyReLU.
+class TokenEncoderImpl : public torch::nn::Module {
+ public:
+  TokenEncoderImpl(int64_t in, int64_t dim, int64_t hidden, int64_t layers, double dropout);
+  torch::Tensor forward(const torch::Tensor& x);  // (..., in) → (..., dim)
+
+ private:
+  torch::nn::Linear embed_{nullptr};
+  torch::nn::ModuleList blocks_;
+};
+TORCH_MODULE(TokenEncoder);
+
+/// The additive attention mask of padded demo steps: (D, T) bool → (D, 1, 1, T), -1e9 where padded.
+torch::Tensor attention_bias(const torch::Tensor& padding);
+
+/// One cross-attention layer: the query (grouped samples) attends to a demo's keys and values,
+/// then add & norm and a feed-forward block. Keys and values are projected once per demo
+/// (project_keys / project_values), the query once per sample.
+class DemoAttentionLayerImpl : public torch::nn::Module {
+ public:
+  DemoAttentionLayerImpl(int64_t dim, int64_t heads, int64_t hidden, double dropout);
+  /// (D, T, dim) → (D, h, T, hd)
+  torch::Tensor project_keys(const torch::Tensor& keys);
+  torch::Tensor project_values(const torch::Tensor& values);
+  /// query (D, n, dim), keys/values (D, h, T, hd), bias (D, 1, 1, T) from attention_bias() →
+  /// (D, n, dim). If `weights` is given it receives the attention (D, h, n, T).
+  torch::Tensor forward(const torch::Tensor& query, const torch::Tensor& keys, const torch::Tensor& values,
+                        const torch::Tensor& bias, torch::Tensor* weights = nullptr);
+  int64_t heads() const { return heads_; }
+
+ private:
+  torch::Tensor split_heads(const torch::Tensor& x) const;  // (D, L, dim) → (D, h, L, hd)
+  int64_t heads_, head_dim_;
+  torch::nn::Linear wq_{nullptr}, wk_{nullptr}, wv_{nullptr}, wo_{nullptr};
+  torch::nn::LayerNorm norm_{nullptr};
+  torch::nn::Dropout dropout_{nullptr};
+  FeedForwardBlock feed_forward_{nullptr};
+};
+TORCH_MODULE(DemoAttentionLayer);
+
+}  // namespace itorl::models

@@ -1,0 +1,36 @@
+#include "models/networks.h"
+
+#include <cmath>
+
+namespace itorl::models {
+
+DemoContext DemoContext::detached() const {
+  DemoContext c;
+  for (const auto& k : keys) c.keys.push_back(k.detach());
+  for (const auto& v : values) c.values.push_back(v.detach());
+  c.padding = padding;
+  c.bias = bias;
+  if (task.defined()) c.task = task.detach();
+  for (const auto& e : extra) c.extra.push_back(e.defined() ? e.detach() : e);
+  return c;
+}
+
+Sample sample_policy(const PolicyOutput& policy, bool deterministic) {
+  const torch::Tensor std = policy.log_std.exp();
+  const torch::Tensor noise = deterministic ? torch::zeros_like(policy.mean) : torch::randn_like(policy.mean);
+  const torch::Tensor u = policy.mean + std * noise;
+  const torch::Tensor action = torch::tanh(u);
+  // log N(u; mean, std) - Σ log(1 - tanh(u)²), the latter in the stable form 2(log 2 - u - softplus(-2u)).
+  const torch::Tensor gaussian = (-0.5 * noise.pow(2) - policy.log_std - 0.5 * std::log(2 * M_PI)).sum(-1);
+  const torch::Tensor correction =
+      (2.0 * (std::log(2.0) - u - torch::nn::functional::softplus(-2.0 * u))).sum(-1);
+  return {action, gaussian - correction};
+}
+
+int64_t parameter_count(const torch::nn::Module& module) {
+  int64_t n = 0;
+  for (const auto& p : module.parameters()) n += p.numel();
+  return n;
+}
+
+}  // namespace itorl::models

@@ -1,0 +1,74 @@
+#pragma once
+// models::Actor and models::Critic: the interfaces every architecture implements, so any
+// architecture plugs into any algorithm (algos::SAC knows nothing else of them).
+
+#include <torch/torch.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "models/demo_batch.h"
+
+namespace itorl::models {
+
+/// What a network needs to know of the task: dimensions, and input normalisation measured on
+/// the training demos.
+struct ModelSpec {
+  int64_t observation_dim = 0;  // S
+  int64_t action_dim = 0;       // A
+  int64_t task_param_dim = 0;   // W
+  std::vector<float> observation_mean;  // (S)
+  std::vector<float> observation_std;   // (S)
+};
+
+/// A network's encoding of the demos of a batch: computed once per batch (per update, or once
+/// per demo at deployment) and reused by every forward call on that batch.
+struct DemoContext {
+  std::vector<torch::Tensor> keys;    // per attention layer (D, h, T, hd)
+  std::vector<torch::Tensor> values;  // per attention layer (D, h, T, hd)
+  torch::Tensor padding;              // (D, T) true where padded
+  torch::Tensor bias;                 // (D, 1, 1, T) additive attention mask (models::attention_bias)
+  torch::Tensor task;                 // (D, ·) task features (critics), may be undefined
+  std::vector<torch::Tensor> extra;   // anything else an architecture keeps
+  /// A copy with every tensor detached (no gradient to the encoder).
+  DemoContext detached() const;
+};
+
+/// The pre-squash Gaussian of a policy: a = tanh(mean + exp(log_std)·ε).
+struct PolicyOutput {
+  torch::Tensor mean;     // (B, A)
+  torch::Tensor log_std;  // (B, A), clamped to [-20, 2]
+};
+
+class Actor : public torch::nn::Module {
+ public:
+  /// Encodes the batch's demos (D of them).
+  virtual DemoContext encode(const DemoBatch& demos) = 0;
+  /// The policy on observations (B, S), sample i acting under demo demos.index[i]. If
+  /// `attention` is given it receives per layer the attention weights (B, T), averaged over heads.
+  virtual PolicyOutput forward(const torch::Tensor& observations, const DemoContext& context,
+                               const DemoBatch& demos, std::vector<torch::Tensor>* attention = nullptr) = 0;
+};
+
+class Critic : public torch::nn::Module {
+ public:
+  /// Encodes the demos; `policy_actions` (D, T, A) is the actor's action on every expert state.
+  virtual DemoContext encode(const DemoBatch& demos, const torch::Tensor& policy_actions) = 0;
+  /// Q(s, a) for observations (B, S) and actions (B, A): (B).
+  virtual torch::Tensor forward(const torch::Tensor& observations, const torch::Tensor& actions,
+                                const DemoContext& context, const DemoBatch& demos) = 0;
+};
+
+/// A squashed-Gaussian sample: action = tanh(u), u ~ N(mean, std) (the mean when deterministic),
+/// and log π(action) with the tanh correction. action (B, A), log_prob (B).
+struct Sample {
+  torch::Tensor action;
+  torch::Tensor log_prob;
+};
+Sample sample_policy(const PolicyOutput& policy, bool deterministic);
+
+/// Number of scalar parameters of a module.
+int64_t parameter_count(const torch::nn::Module& module);
+
+}  // namespace itorl::models

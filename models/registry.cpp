@@ -1,0 +1,78 @@
+#include "models/registry.h"
+
+#include "core/error.h"
+
+namespace itorl::models {
+namespace {
+
+template <class Map>
+[[noreturn]] void unknown(const char* kind, const std::string& name, const Map& map) {
+  std::string known;
+  for (const auto& [n, entry] : map) known += (known.empty() ? "" : ", ") + n;
+  throw core::Error("", kind, "unknown architecture '" + name + "' (known: " + known + ")");
+}
+
+nlohmann::json merged(const nlohmann::json& defaults, const nlohmann::json& options) {
+  nlohmann::json out = defaults;
+  if (options.is_object()) out.update(options);
+  return out;
+}
+
+}  // namespace
+
+Registry& Registry::global() {
+  static Registry registry = [] {
+    Registry r;
+    register_da_networks(r);
+    return r;
+  }();
+  return registry;
+}
+
+void Registry::add_actor(const std::string& name, ActorFactory factory, nlohmann::json defaults) {
+  actors_[name] = {std::move(factory), std::move(defaults)};
+}
+
+void Registry::add_critic(const std::string& name, CriticFactory factory, nlohmann::json defaults) {
+  critics_[name] = {std::move(factory), std::move(defaults)};
+}
+
+std::shared_ptr<Actor> Registry::make_actor(const std::string& name, const ModelSpec& spec,
+                                            const nlohmann::json& options) const {
+  const auto it = actors_.find(name);
+  if (it == actors_.end()) unknown("actor", name, actors_);
+  return it->second.first(spec, merged(it->second.second, options));
+}
+
+std::shared_ptr<Critic> Registry::make_critic(const std::string& name, const ModelSpec& spec,
+                                              const nlohmann::json& options) const {
+  const auto it = critics_.find(name);
+  if (it == critics_.end()) unknown("critic", name, critics_);
+  return it->second.first(spec, merged(it->second.second, options));
+}
+
+const nlohmann::json& Registry::actor_defaults(const std::string& name) const {
+  const auto it = actors_.find(name);
+  if (it == actors_.end()) unknown("actor", name, actors_);
+  return it->second.second;
+}
+
+const nlohmann::json& Registry::critic_defaults(const std::string& name) const {
+  const auto it = critics_.find(name);
+  if (it == critics_.end()) unknown("critic", name, critics_);
+  return it->second.second;
+}
+
+std::vector<std::string> Registry::actor_names() const {
+  std::vector<std::string> out;
+  for (const auto& [n, e] : actors_) out.push_back(n);
+  return out;
+}
+
+std::vector<std::string> Registry::critic_names() const {
+  std::vector<std::string> out;
+  for (const auto& [n, e] : critics_) out.push_back(n);
+  return out;
+}
+
+}  // namespace itorl::models
