@@ -34,6 +34,23 @@ void from_json(const nlohmann::json& j, SacOptions& o) {
   read("batch_size", o.batch_size);
 }
 
+void load_checked(torch::serialize::InputArchive& archive, torch::nn::Module& module, const std::string& where) {
+  std::vector<std::pair<std::string, std::vector<int64_t>>> shapes;
+  for (const auto& p : module.named_parameters(true)) shapes.emplace_back(p.key(), p.value().sizes().vec());
+  for (const auto& b : module.named_buffers(true)) shapes.emplace_back(b.key(), b.value().sizes().vec());
+  module.load(archive);
+  auto now = module.named_parameters(true);
+  auto buffers = module.named_buffers(true);
+  for (const auto& [key, shape] : shapes) {
+    const torch::Tensor* t = now.find(key);
+    if (!t) t = buffers.find(key);
+    if (t && t->sizes().vec() != shape)
+      throw core::Error("", where + "/" + key,
+                        "has shape " + c10::str(t->sizes()) + " in the checkpoint, this configuration builds " +
+                            c10::str(c10::IntArrayRef(shape)) + " (another architecture or size)");
+  }
+}
+
 void copy_parameters(const torch::nn::Module& from, torch::nn::Module& to) {
   torch::NoGradGuard no_grad;
   const auto src = from.named_parameters(true), dst = to.named_parameters(true);
@@ -172,7 +189,7 @@ void SAC::load(torch::serialize::InputArchive& archive) {
   auto sub = [&](const char* name, torch::nn::Module& m) {
     torch::serialize::InputArchive a;
     archive.read(name, a);
-    m.load(a);
+    load_checked(a, m, name);
   };
   sub("actor", *actor_);
   sub("critic1", *critic1_);

@@ -63,6 +63,11 @@ class SAC {
   int64_t updates_ = 0;
 };
 
+/// Loads `module` from `archive` and checks that every parameter and buffer kept its shape
+/// (torch's own load silently replaces a tensor of another shape); an Error names the first
+/// that differs, under `where`.
+void load_checked(torch::serialize::InputArchive& archive, torch::nn::Module& module, const std::string& where);
+
 /// Copies `from`'s parameters and buffers into `to` (same architecture).
 void copy_parameters(const torch::nn::Module& from, torch::nn::Module& to);
 

@@ -113,7 +113,9 @@ void load_actor(const std::string& checkpoint, models::Actor& actor) {
     torch::serialize::InputArchive archive, sub;
     archive.load_from(checkpoint);
     archive.read("actor", sub);
-    actor.load(sub);
+    load_checked(sub, actor, "actor");
+  } catch (const core::Error& e) {
+    throw core::Error(checkpoint, e.field(), e.message());
   } catch (const c10::Error& e) {
     throw core::Error(checkpoint, "actor",
                       std::string("cannot load (truncated, or another architecture?): ") + e.what_without_backtrace());
@@ -368,6 +370,8 @@ void Trainer::resume() {
     }
     s.rng = rng_from(rng);
     set_generator_state(torch_rng);
+  } catch (const core::Error& e) {
+    throw core::Error(path, e.field(), e.message());
   } catch (const c10::Error& e) {
     throw core::Error(path, "", std::string("cannot resume (truncated, or made by another configuration?): ") +
                                     e.what_without_backtrace());

@@ -23,3 +23,9 @@ itorl_test(test_task_suite itorl_envs)
 itorl_test(test_vec_env itorl_envs)
 itorl_test(test_cli itorl_cli)
 add_dependencies(test_cli itorl)
+
+# torch tests: the precompiled torch header of itorl_models keeps their build short.
+foreach(t test_da_networks test_imitator_reward test_replay test_sac test_trainer)
+  itorl_test(${t} itorl_algos itorl_cli)
+  target_precompile_headers(${t} REUSE_FROM itorl_models)
+endforeach()

@@ -1,0 +1,126 @@
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "algos/trainer.h"
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "core/metrics.h"
+#include "envs/task_suite.h"
+#include "tests/test_support.h"
+#include "tools/config_schema.h"
+
+using namespace itorl;
+
+namespace {
+
+nlohmann::json config(int64_t env_steps, std::vector<std::string> extra = {}) {
+  std::vector<std::string> sets{"suite.preset=tiny",      "threads=1",           "train.envs=4",
+                                "train.warmup_steps=40",  "train.eval_every=80", "train.checkpoint_every=0",
+                                "eval.episodes=3",        "eval.envs=3",         "actor.embed=16",
+                                "actor.heads=2",          "actor.encoder_layers=1", "actor.cross_layers=1",
+                                "actor.feed_forward=16",  "critic.embed=16",     "critic.heads=2",
+                                "critic.encoder_layers=1", "critic.cross_layers=1", "critic.feed_forward=16",
+                                "critic.hidden=16",       "sac.batch_size=40",   "replay.min_per_demo=64"};
+  sets.push_back("train.env_steps=" + std::to_string(env_steps));
+  for (auto& e : extra) sets.push_back(e);
+  return tools::load_config("", sets).values();
+}
+
+std::shared_ptr<core::DemoSet> demos(const nlohmann::json& c) {
+  const auto suite = envs::make_suite(c.at("suite").get<envs::SuiteOptions>(), c.at("maze"));
+  return std::make_shared<core::DemoSet>(suite->generate(c.at("seed").get<uint64_t>(), nullptr));
+}
+
+// The metrics without the columns that measure time.
+std::vector<std::vector<double>> comparable(const std::string& path) {
+  const auto t = core::read_metrics_csv(path);
+  std::vector<std::vector<double>> out;
+  for (const auto& row : t.rows) {
+    std::vector<double> kept;
+    for (size_t c = 0; c < t.columns.size(); ++c)
+      if (t.columns[c].find("_per_s") == std::string::npos && t.columns[c] != "elapsed_s") kept.push_back(row[c]);
+    out.push_back(kept);
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST(Trainer, ResumedRunReproducesTheUninterruptedRunExactly) {
+  itorl::testing::TempDir dir;
+  const auto set = demos(config(240));
+  {
+    algos::Trainer whole(config(240), set, dir.file("whole"));
+    whole.run();
+  }
+  {
+    algos::Trainer first(config(160), set, dir.file("split"));
+    first.run();  // ends with a checkpoint at 160 env steps
+  }
+  {
+    algos::Trainer second(config(240), set, dir.file("split"));
+    second.resume();
+    EXPECT_EQ(second.env_steps(), 160);
+    second.run();
+  }
+  const auto a = comparable(dir.file("whole/metrics.csv")), b = comparable(dir.file("split/metrics.csv"));
+  ASSERT_EQ(a.size(), 3u);  // evaluations at 80, 160, 240
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t r = 0; r < a.size(); ++r)
+    for (size_t c = 0; c < a[r].size(); ++c) {
+      if (std::isnan(a[r][c])) {
+        EXPECT_TRUE(std::isnan(b[r][c]));
+      } else {
+        EXPECT_EQ(a[r][c], b[r][c]) << "row " << r << " column " << c;
+      }
+    }
+  EXPECT_EQ(core::read_file(dir.file("whole/eval/240.json")), core::read_file(dir.file("split/eval/240.json")));
+}
+
+TEST(Trainer, TruncatedOrMismatchedCheckpointIsRefused) {
+  itorl::testing::TempDir dir;
+  const auto set = demos(config(80));
+  {
+    algos::Trainer t(config(80), set, dir.file("run"));
+    t.run();
+  }
+  const std::string ckpt = dir.file("run/checkpoints/latest.pt");
+  ASSERT_TRUE(std::filesystem::exists(ckpt));
+  {
+    algos::Trainer other(config(160, {"actor.embed=32"}), set, dir.file("run"));
+    try {
+      other.resume();
+      FAIL() << "a checkpoint of another architecture was accepted";
+    } catch (const core::Error& e) {
+      EXPECT_NE(std::string(e.what()).find(ckpt), std::string::npos) << e.what();
+    }
+  }
+  std::filesystem::resize_file(ckpt, std::filesystem::file_size(ckpt) / 2);
+  algos::Trainer t(config(160), set, dir.file("run"));
+  try {
+    t.resume();
+    FAIL() << "a truncated checkpoint was accepted";
+  } catch (const core::Error& e) {
+    EXPECT_NE(std::string(e.what()).find(ckpt), std::string::npos) << e.what();
+  }
+}
+
+TEST(Trainer, WritesMetricsEvalAndParameterCounts) {
+  itorl::testing::TempDir dir;
+  const auto c = config(80);
+  algos::Trainer t(c, demos(c), dir.file("run"));
+  const auto [actor, critic] = t.parameter_counts();
+  EXPECT_GT(actor, 1000);
+  EXPECT_GT(critic, 1000);
+  const auto eval = t.run();
+  for (const char* split : {"seen", "new_demo"}) {
+    ASSERT_TRUE(eval.contains(split));
+    EXPECT_GE(eval[split]["success"].get<double>(), 0.0);
+  }
+  const auto m = core::read_metrics_csv(dir.file("run/metrics.csv"));
+  ASSERT_EQ(m.rows.size(), 1u);
+  EXPECT_EQ(m.column("env_steps")[0], 80);
+  EXPECT_GT(m.column("updates")[0], 0);
+  EXPECT_TRUE(std::filesystem::exists(dir.file("run/eval/80.json")));
+}
