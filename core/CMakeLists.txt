@@ -7,6 +7,7 @@ add_library(itorl_core
   demo.cpp
   demo_file.cpp
   error.cpp
+  line_plot.cpp
   metrics.cpp
   progress.cpp
   rng.cpp

@@ -140,6 +140,12 @@ int command_render(const std::vector<std::string>& args) {
       "Draw a demo over its maze: walls (black), obstacles (brown), demo states "
       "(gray), start (blue), goal (green), agent path (red).");
   options.add_options()("demos", "demo file", cxxopts::value<std::string>())(
+      "run", "a trained run: draw its agent on --demo N", cxxopts::value<std::string>())(
+      "demo", "with --run: demo index in the run's demos.h5 (within --split if given)",
+      cxxopts::value<int>()->default_value("0"))("split", "with --run: seen, new_demo or new_map",
+                                                 cxxopts::value<std::string>())(
+      "attention", "with --run: also draw the attention map (agent steps x demo steps) here",
+      cxxopts::value<std::string>())(
       "index", "episode index in the file", cxxopts::value<int>()->default_value("0"))(
       "out", "output picture (.png or .svg)", cxxopts::value<std::string>())(
       "obstacles", "draw the obstacles of the episode with this seed (obstacle suites)",
@@ -151,6 +157,14 @@ int command_render(const std::vector<std::string>& args) {
   if (r.count("help")) {
     std::cout << options.help() << "\n";
     return 0;
+  }
+  if (r.count("run")) {
+    const auto out = required<std::string>(r, "out", "render");
+    const uint64_t seed = r.count("obstacles") ? r["obstacles"].as<uint64_t>() : 0;
+    return render_run(r["run"].as<std::string>(), r.count("split") ? r["split"].as<std::string>() : "",
+                      r["demo"].as<int>(), out,
+                      r.count("attention") ? r["attention"].as<std::string>() : "",
+                      r.count("obstacles") ? &seed : nullptr, r["size"].as<int>());
   }
   const auto file = required<std::string>(r, "demos", "render");
   const auto out = required<std::string>(r, "out", "render");
@@ -212,7 +226,8 @@ int run_cli(int argc, char** argv) {
       "  info    summarise a demo file\n"
       "  render  draw a demo (and an episode's obstacles) to PNG or SVG\n"
       "  train   train a method (DAAC) on a suite's demos\n"
-      "  eval    evaluate a trained run on seen, new_demo and new_map demos\n\n"
+      "  eval    evaluate a trained run on seen, new_demo and new_map demos\n"
+      "  plot    draw a run's learning curves\n\n"
       "itorl <command> --help shows a command's options.\n";
   if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") {
     std::cout << usage;
@@ -225,6 +240,7 @@ int run_cli(int argc, char** argv) {
   if (command == "render") return command_render(args);
   if (command == "train") return command_train(args);
   if (command == "eval") return command_eval(args);
+  if (command == "plot") return command_plot(args);
   throw core::Error("", "", "unknown command '" + command + "'\n" + usage);
 }
 

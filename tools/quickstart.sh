@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# Sets up, builds, and runs the main job. For now (no learning yet): generate the demos of a small
-# demo-navigation suite with obstacles, summarise them, and draw a few, one of them with the
-# obstacles of an execution episode and the demo's actions replayed into them.
+# Sets up, builds, and runs the main job: generate a small single-map demo-navigation suite,
+# train DAAC on it for a bounded time (15 minutes on 2 cores by default), evaluate on seen and
+# new demos, draw the agent on a demo it never saw with its attention map, plot the curves.
+#   ITORL_QUICKSTART_MINUTES=3 tools/quickstart.sh    # a shorter run
 set -euo pipefail
 cd "$(dirname "$0")/.."
 tools/setup.sh
@@ -9,20 +10,19 @@ build=${ITORL_BUILD_DIR:-build}
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build "$build" -j"${ITORL_JOBS:-2}" --target itorl
 itorl="$build/tools/itorl"
-out=${ITORL_QUICKSTART_DIR:-runs/quickstart}
-mkdir -p "$out"
+run=${ITORL_QUICKSTART_RUN:-runs/quickstart}
+minutes=${ITORL_QUICKSTART_MINUTES:-15}
 
-"$itorl" demos --suite maze/single/obs/coord --preset small --out "$out/demos.h5"
-"$itorl" info "$out/demos.h5" >/dev/null
-for i in 0 1 2; do
-  "$itorl" render --demos "$out/demos.h5" --index "$i" --out "$out/demo$i.png"
-done
-# An execution episode: obstacles drawn along demo 3 (the first episode seed that places some),
-# and the demo's actions replayed into them in red.
-for seed in $(seq 1 50); do
-  line=$("$itorl" render --demos "$out/demos.h5" --index 3 --obstacles "$seed" --replay --out "$out/demo3_obstacles.png")
-  case "$line" in *"(0 obstacles)"*) ;; *) echo "$line (episode seed $seed)"; break ;; esac
-done
+# An earlier quickstart run is continued; remove the folder (or set ITORL_QUICKSTART_RUN) to start over.
+if [ -f "$run/checkpoints/latest.pt" ]; then
+  "$itorl" train --run "$run" --resume --set train.max_minutes="$minutes"
+else
+  "$itorl" train --config benchmarks/configs/quickstart.json --run "$run" --set train.max_minutes="$minutes"
+fi
+"$itorl" eval --run "$run"
+"$itorl" render --run "$run" --split new_demo --demo 0 --out "$run/plots/new_demo0.png" --attention "$run/plots/new_demo0_attention.png"
+"$itorl" render --run "$run" --split seen --demo 0 --out "$run/plots/seen0.png"
+"$itorl" plot --run "$run"
 echo
-echo "demos:    $out/demos.h5   (itorl info $out/demos.h5)"
-echo "pictures: $out/demo0.png $out/demo1.png $out/demo2.png $out/demo3_obstacles.png"
+echo "run folder: $run (config.json, metrics.csv, eval/, checkpoints/)"
+echo "pictures:   $run/plots/ (success.png, losses.png, new_demo0.png, new_demo0_attention.png, seen0.png)"

@@ -8,11 +8,16 @@
 #include <cxxopts.hpp>
 
 #include "algos/evaluator.h"
+#include "algos/policy.h"
 #include "algos/trainer.h"
 #include "core/atomic_file.h"
 #include "core/demo_file.h"
+#include "core/canvas.h"
 #include "core/error.h"
+#include "core/line_plot.h"
+#include "core/metrics.h"
 #include "core/progress.h"
+#include "envs/maze_env.h"
 #include "envs/task_suite.h"
 #include "tools/commands.h"
 #include "tools/config_schema.h"
@@ -145,6 +150,124 @@ int command_eval(const std::vector<std::string>& args) {
   if (results.empty()) throw core::Error(run + "/demos.h5", "split", "no demos in split '" + split + "'");
   std::printf("%s\n", run.c_str());
   print_eval(algos::to_json(results, 0));
+  return 0;
+}
+
+int render_run(const std::string& run, const std::string& split, int index, const std::string& out,
+               const std::string& attention_out, const uint64_t* obstacle_seed, int size) {
+  const core::Config config = load_config(run + "/config.json", {});
+  torch::set_num_threads(config.get<int>("threads"));
+  const std::string demo_file = run + "/demos.h5";
+  const core::DemoSet demos = core::read_demo_file(demo_file);
+  if (!split.empty()) {  // --demo counts within the split
+    const std::string name = split == "seen" ? core::kSplitTrain : split;
+    const auto in_split = demos.indices(name);
+    if (index < 0 || index >= static_cast<int>(in_split.size()))
+      throw core::Error(demo_file, "--demo", "split '" + split + "' has " + std::to_string(in_split.size()) +
+                                                 " demos, asked for number " + std::to_string(index));
+    index = in_split[static_cast<size_t>(index)];
+  }
+  if (index < 0 || index >= static_cast<int>(demos.demos.size()))
+    throw core::Error(demo_file, "--demo", "expected 0.." + std::to_string(demos.demos.size() - 1) + ", got " +
+                                               std::to_string(index));
+  const auto suite = envs::make_suite(demos.spec, demo_file);
+  auto actor = algos::make_run_actor(config.values(), demos);
+  algos::load_actor(run + "/checkpoints/latest.pt", *actor);
+  auto env_base = suite->make_env();
+  auto* env = dynamic_cast<envs::MazeEnv*>(env_base.get());
+  if (!env) throw core::Error(demo_file, "suite", "render draws maze suites only");
+  const core::Demo& demo = demos.demos[static_cast<size_t>(index)];
+  envs::Task task;
+  task.info = demo.task;
+  task.demo = &demo;
+  const auto eval = config.at("eval").get<algos::EvalOptions>();
+  core::MatrixRF obs = env->reset(task, obstacle_seed ? *obstacle_seed : eval.seed).transpose();
+  algos::DemoPolicy policy(*actor);
+  policy.set_demos({&demo});
+  std::vector<core::Point> path{{env->position().x(), env->position().y()}};
+  std::vector<torch::Tensor> rows;
+  envs::StepResult last;
+  do {
+    torch::Tensor w;
+    const core::MatrixRF a = policy.act(obs, true, &w);
+    rows.push_back(w.squeeze(0).narrow(0, 0, demo.length()));
+    last = env->step(a.row(0).transpose());
+    obs = last.observation.transpose();
+    path.push_back({env->position().x(), env->position().y()});
+  } while (!last.terminated && !last.truncated);
+
+  const double h = env->layout().half_extent() + 0.5;
+  core::Canvas canvas(size, size, {-h, -h, h, h + 1.0});
+  canvas.clear();
+  env->render(canvas);
+  for (Eigen::Index t = 0; t < demo.features.rows(); ++t)
+    canvas.circle({demo.features(t, 0), demo.features(t, 1)}, 2.5, core::colors::kGray);
+  canvas.polyline(path, core::colors::kRed, 2.0);
+  canvas.circle({demo.task.start[0], demo.task.start[1]}, 5.0, core::colors::kBlue);
+  canvas.circle({demo.task.goal[0], demo.task.goal[1]}, 5.0, core::colors::kGreen);
+  const std::string outcome = last.info.success ? "reached the goal" : (last.info.dead ? "crashed" : "timed out");
+  canvas.text({-h + 0.1, h + 0.3},
+              demos.spec.suite + "  demo " + std::to_string(index) + " (" + algos::report_name(demo.task.split) +
+                  ")  agent " + outcome + " in " + std::to_string(env->steps()) + " steps",
+              std::max(10.0, size / 50.0));
+  canvas.save(out);
+  std::printf("wrote %s: agent %s in %d steps (%zu obstacles)\n", out.c_str(), outcome.c_str(), env->steps(),
+              env->obstacles().size());
+  if (!attention_out.empty()) {
+    // Paper Fig. 6(b): rows are agent steps, columns demo steps; the last layer, mean over heads.
+    const torch::Tensor m = torch::stack(rows).contiguous();
+    core::MatrixRF values(m.size(0), m.size(1));
+    std::copy(m.data_ptr<float>(), m.data_ptr<float>() + m.numel(), values.data());
+    const double W = 600, H = 600;
+    core::Canvas c(static_cast<int>(W), static_cast<int>(H), {0, 0, W, H});
+    c.clear();
+    c.heatmap(values, {60, 40, W - 20, H - 40});
+    c.text({60, H - 25}, "attention: agent steps (rows) x demo steps (columns)", 13);
+    c.text({60, 15}, "demo step 0 .. " + std::to_string(values.cols() - 1), 12);
+    c.text({5, H - 50}, "agent", 12);
+    c.save(attention_out);
+    std::printf("wrote %s (%lld x %lld)\n", attention_out.c_str(), static_cast<long long>(values.rows()),
+                static_cast<long long>(values.cols()));
+  }
+  return 0;
+}
+
+int command_plot(const std::vector<std::string>& args) {
+  cxxopts::Options options("itorl plot", "Draw a run's learning curves into <run>/plots/.");
+  options.add_options()("run", "run folder", cxxopts::value<std::string>())("h,help", "show this help");
+  const auto r = parse_args(options, "plot", args);
+  if (r.count("help")) {
+    std::cout << options.help() << "\n";
+    return 0;
+  }
+  if (!r.count("run")) throw core::Error("", "plot", "missing --run (see itorl plot --help)");
+  const std::string run = r["run"].as<std::string>();
+  const core::MetricsTable m = core::read_metrics_csv(run + "/metrics.csv");
+  if (m.rows.empty()) throw core::Error(run + "/metrics.csv", "", "no rows yet (the first evaluation writes one)");
+  fs::create_directories(run + "/plots");
+  const auto steps = m.column("env_steps");
+  core::LinePlot success("success rate (deterministic policy; train: stochastic, random starts)", "env steps",
+                         "success");
+  size_t k = 0;
+  const std::pair<const char*, const char*> curves[] = {
+      {"success_seen", "seen"}, {"success_new_demo", "new_demo"}, {"success_new_map", "new_map"}, {"train_success", "train"}};
+  for (const auto& [column, label] : curves) {
+    const auto y = m.column(column);
+    if (std::any_of(y.begin(), y.end(), [](double v) { return std::isfinite(v); }))
+      success.add(label, steps, y, core::series_color(k));
+    ++k;
+  }
+  success.set_y_range(0, 1);
+  success.save(run + "/plots/success.png");
+  core::LinePlot losses("losses", "env steps", "loss");
+  losses.add("critic", steps, m.column("critic_loss"), core::series_color(0));
+  losses.add("actor", steps, m.column("actor_loss"), core::series_color(1));
+  losses.save(run + "/plots/losses.png");
+  core::LinePlot temperature("temperature and entropy", "env steps", "");
+  temperature.add("alpha", steps, m.column("alpha"), core::series_color(2));
+  temperature.add("entropy", steps, m.column("entropy"), core::series_color(3));
+  temperature.save(run + "/plots/temperature.png");
+  std::printf("wrote %s/plots/success.png, losses.png, temperature.png\n", run.c_str());
   return 0;
 }
 

@@ -1,0 +1,38 @@
+#pragma once
+// core::LinePlot: learning curves drawn on a Canvas (axes, ticks, legend), saved as PNG or SVG.
+
+#include <string>
+#include <vector>
+
+#include "core/canvas.h"
+
+namespace itorl::core {
+
+/// A plot of named series y(x). NaN points are skipped (a series with gaps stays one line
+/// between its finite points). Not thread-safe.
+class LinePlot {
+ public:
+  LinePlot(std::string title, std::string x_label, std::string y_label);
+  /// Adds a series; x and y must have the same length.
+  void add(const std::string& label, const std::vector<double>& x, const std::vector<double>& y, Color color);
+  /// Fixes the y range (default: the data's).
+  void set_y_range(double lo, double hi);
+  /// Draws and writes the plot (width × height pixels); an Error if there is nothing to draw.
+  void save(const std::string& path, int width = 720, int height = 440) const;
+
+ private:
+  struct Series {
+    std::string label;
+    std::vector<double> x, y;
+    Color color;
+  };
+  std::string title_, x_label_, y_label_;
+  std::vector<Series> series_;
+  bool fixed_y_ = false;
+  double y_lo_ = 0, y_hi_ = 1;
+};
+
+/// A colour per series index, distinct for the first 8.
+Color series_color(size_t i);
+
+}  // namespace itorl::core
