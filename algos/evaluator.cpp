@@ -6,20 +6,14 @@
 
 namespace itorl::algos {
 
-void to_json(nlohmann::json& j, const EvalOptions& o) {
-  j = {{"episodes", o.episodes}, {"seed", o.seed}, {"envs", o.envs}};
-}
-void from_json(const nlohmann::json& j, EvalOptions& o) {
-  if (j.contains("episodes")) o.episodes = j.at("episodes").get<int>();
-  if (j.contains("seed")) o.seed = j.at("seed").get<uint64_t>();
-  if (j.contains("envs")) o.envs = j.at("envs").get<int>();
-}
 
-std::string report_name(const std::string& split) { return split == core::kSplitTrain ? "seen" : split; }
+std::string report_name(const std::string& split) {
+  return split == core::kSplitTrain ? "seen" : split;
+}
 
 std::map<std::string, SplitResult> evaluate(models::Actor& actor, const envs::TaskSuite& suite,
-                                            const core::DemoSet& demos, const EvalOptions& options, int threads,
-                                            const std::string& only_split) {
+                                            const core::DemoSet& demos, const EvalOptions& options,
+                                            int threads, const std::string& only_split) {
   if (options.envs < 1) throw core::Error("", "eval.envs", "must be >= 1");
   std::map<std::string, SplitResult> results;
   std::vector<std::unique_ptr<envs::Env>> list;
@@ -33,19 +27,23 @@ std::map<std::string, SplitResult> evaluate(models::Actor& actor, const envs::Ta
     // An even spread over the split when it has more demos than episodes.
     std::vector<int> chosen;
     const int n = std::min<int>(options.episodes, static_cast<int>(indices.size()));
-    for (int i = 0; i < n; ++i) chosen.push_back(indices[static_cast<size_t>(i) * indices.size() / static_cast<size_t>(n)]);
+    for (int i = 0; i < n; ++i)
+      chosen.push_back(indices[static_cast<size_t>(i) * indices.size() / static_cast<size_t>(n)]);
     SplitResult r;
     for (size_t first = 0; first < chosen.size(); first += static_cast<size_t>(options.envs)) {
-      const int m = static_cast<int>(std::min<size_t>(static_cast<size_t>(options.envs), chosen.size() - first));
+      const int m = static_cast<int>(
+          std::min<size_t>(static_cast<size_t>(options.envs), chosen.size() - first));
       std::vector<const core::Demo*> episode_demos;
       core::MatrixRF obs(m, suite.spec().observation_dim);
       for (int i = 0; i < m; ++i) {
-        const core::Demo* d = &demos.demos[static_cast<size_t>(chosen[first + static_cast<size_t>(i)])];
+        const core::Demo* d =
+            &demos.demos[static_cast<size_t>(chosen[first + static_cast<size_t>(i)])];
         episode_demos.push_back(d);
         envs::Task t;
         t.info = d->task;
         t.demo = d;
-        obs.row(i) = vec.env(i).reset(t, options.seed + first + static_cast<uint64_t>(i)).transpose();
+        obs.row(i) =
+            vec.env(i).reset(t, options.seed + first + static_cast<uint64_t>(i)).transpose();
       }
       policy.set_demos(episode_demos);
       std::vector<bool> done(static_cast<size_t>(m), false);
@@ -57,7 +55,8 @@ std::map<std::string, SplitResult> evaluate(models::Actor& actor, const envs::Ta
         for (int i = 0; i < m; ++i)
           if (!done[static_cast<size_t>(i)]) live.push_back(i);
         std::vector<envs::StepResult> steps(live.size());
-        for (size_t k = 0; k < live.size(); ++k) steps[k] = vec.env(live[k]).step(actions.row(live[k]).transpose());
+        for (size_t k = 0; k < live.size(); ++k)
+          steps[k] = vec.env(live[k]).step(actions.row(live[k]).transpose());
         for (size_t k = 0; k < live.size(); ++k) {
           const int i = live[k];
           obs.row(i) = steps[k].observation.transpose();
@@ -83,7 +82,8 @@ std::map<std::string, SplitResult> evaluate(models::Actor& actor, const envs::Ta
 nlohmann::json to_json(const std::map<std::string, SplitResult>& results, int64_t step) {
   nlohmann::json j{{"env_steps", step}};
   for (const auto& [split, r] : results)
-    j[split] = {{"success", r.success}, {"return", r.ret}, {"length", r.length}, {"episodes", r.episodes}};
+    j[split] = {
+        {"success", r.success}, {"return", r.ret}, {"length", r.length}, {"episodes", r.episodes}};
   return j;
 }
 

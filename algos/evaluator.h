@@ -18,8 +18,8 @@ struct EvalOptions {
   uint64_t seed = 12345;  ///< episode i of a split draws its obstacles from seed + i
   int envs = 16;          ///< episodes run side by side
 };
-void to_json(nlohmann::json& j, const EvalOptions& o);
-void from_json(const nlohmann::json& j, EvalOptions& o);
+/// JSON with every field; missing keys keep their defaults.
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(EvalOptions, episodes, seed, envs)
 
 /// Per split name ("seen", "new_demo", "new_map"; absent splits left out): success rate,
 /// mean return (env reward), mean length, episodes.

@@ -5,15 +5,6 @@
 
 namespace itorl::algos {
 
-void to_json(nlohmann::json& j, const RewardOptions& o) {
-  j = {{"itor", o.itor}, {"clip", o.clip}, {"eta", o.eta}, {"alpha", o.alpha}};
-}
-void from_json(const nlohmann::json& j, RewardOptions& o) {
-  if (j.contains("itor")) o.itor = j.at("itor").get<bool>();
-  if (j.contains("clip")) o.clip = j.at("clip").get<bool>();
-  if (j.contains("eta")) o.eta = j.at("eta").get<double>();
-  if (j.contains("alpha")) o.alpha = j.at("alpha").get<double>();
-}
 
 double ImitatorReward::operator()(const core::Demo& demo, const float* feature, const float* action,
                                   double env_reward) const {

@@ -19,8 +19,8 @@ struct RewardOptions {
   double eta = 2.0;    ///< η, the clip of the distance penalty (paper Table 4)
   double alpha = 100;  ///< α = 1 / (c (1 - γ)) = 100 for c = 1, γ = 0.99 (paper Table 4)
 };
-void to_json(nlohmann::json& j, const RewardOptions& o);
-void from_json(const nlohmann::json& j, RewardOptions& o);
+/// JSON with every field; missing keys keep their defaults.
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(RewardOptions, itor, clip, eta, alpha)
 
 /// Stateless and thread-safe.
 class ImitatorReward {
@@ -28,7 +28,8 @@ class ImitatorReward {
   explicit ImitatorReward(RewardOptions options) : options_(options) {}
   /// R for taking `action` (A) at the point `feature` (F) of `demo`'s task, the env returning
   /// `env_reward` (R_ω).
-  double operator()(const core::Demo& demo, const float* feature, const float* action, double env_reward) const;
+  double operator()(const core::Demo& demo, const float* feature, const float* action,
+                    double env_reward) const;
   const RewardOptions& options() const { return options_; }
 
  private:

@@ -10,7 +10,8 @@ void DemoPolicy::set_demos(const std::vector<const core::Demo*>& demos) {
   valid_ = false;
 }
 
-core::MatrixRF DemoPolicy::act(const core::MatrixRF& observations, bool deterministic, torch::Tensor* attention) {
+core::MatrixRF DemoPolicy::act(const core::MatrixRF& observations, bool deterministic,
+                               torch::Tensor* attention) {
   c10::InferenceMode inference;  // lighter than NoGradGuard: no version counters, no views tracked
   actor_.eval();
   if (!valid_) {
@@ -29,13 +30,15 @@ core::MatrixRF DemoPolicy::act(const core::MatrixRF& observations, bool determin
     context_ = actor_.encode(batch_);
     valid_ = true;
   }
-  const torch::Tensor obs =
-      torch::from_blob(const_cast<float*>(observations.data()), {observations.rows(), observations.cols()}).clone();
+  const torch::Tensor obs = torch::from_blob(const_cast<float*>(observations.data()),
+                                             {observations.rows(), observations.cols()})
+                                .clone();
   std::vector<torch::Tensor> weights;
   const auto out = actor_.forward(obs, context_, batch_, attention ? &weights : nullptr);
   if (attention && !weights.empty()) *attention = weights.back();
   const torch::Tensor a =
-      (deterministic ? torch::tanh(out.mean) : models::sample_policy(out, false).action).contiguous();
+      (deterministic ? torch::tanh(out.mean) : models::sample_policy(out, false).action)
+          .contiguous();
   core::MatrixRF actions(a.size(0), a.size(1));
   std::copy(a.data_ptr<float>(), a.data_ptr<float>() + a.numel(), actions.data());
   return actions;

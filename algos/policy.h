@@ -20,7 +20,8 @@ class DemoPolicy {
   /// Forgets the cached encoding (call after the actor's weights change).
   void invalidate() { valid_ = false; }
   /// Actions (N, A) for observations (N, S); `attention`, if given, gets the last layer's (N, T).
-  core::MatrixRF act(const core::MatrixRF& observations, bool deterministic, torch::Tensor* attention = nullptr);
+  core::MatrixRF act(const core::MatrixRF& observations, bool deterministic,
+                     torch::Tensor* attention = nullptr);
 
  private:
   models::Actor& actor_;

@@ -7,19 +7,9 @@
 
 namespace itorl::algos {
 
-void to_json(nlohmann::json& j, const ReplayOptions& o) {
-  j = {{"size", o.size}, {"min_per_demo", o.min_per_demo}, {"demos_per_batch", o.demos_per_batch},
-       {"demo_fraction", o.demo_fraction}};
-}
-void from_json(const nlohmann::json& j, ReplayOptions& o) {
-  if (j.contains("size")) o.size = j.at("size").get<int64_t>();
-  if (j.contains("min_per_demo")) o.min_per_demo = j.at("min_per_demo").get<int64_t>();
-  if (j.contains("demos_per_batch")) o.demos_per_batch = j.at("demos_per_batch").get<int>();
-  if (j.contains("demo_fraction")) o.demo_fraction = j.at("demo_fraction").get<double>();
-}
 
-ReplayBuffer::ReplayBuffer(const std::vector<const core::Demo*>& demos, const ReplayOptions& options,
-                           const ImitatorReward& reward)
+ReplayBuffer::ReplayBuffer(const std::vector<const core::Demo*>& demos,
+                           const ReplayOptions& options, const ImitatorReward& reward)
     : demos_(demos), options_(options) {
   if (demos.empty()) throw core::Error("", "replay", "no training demos");
   if (options.demos_per_batch < 1) throw core::Error("", "replay.demos_per_batch", "must be >= 1");
@@ -27,18 +17,21 @@ ReplayBuffer::ReplayBuffer(const std::vector<const core::Demo*>& demos, const Re
     throw core::Error("", "replay.demo_fraction", "must be in [0, 1)");
   S_ = demos[0]->observations.cols();
   A_ = demos[0]->actions.cols();
-  capacity_ = std::max<int64_t>(options.min_per_demo, options.size / static_cast<int64_t>(demos.size()));
+  capacity_ =
+      std::max<int64_t>(options.min_per_demo, options.size / static_cast<int64_t>(demos.size()));
   buffers_.resize(demos.size());
   for (const core::Demo* d : demos) {
     const int64_t T = d->length();
     Expert e;
     e.observations = torch::from_blob(const_cast<float*>(d->observations.data()), {T, S_}).clone();
-    e.next_observations = torch::from_blob(const_cast<float*>(d->observations.data()) + S_, {T, S_}).clone();
+    e.next_observations =
+        torch::from_blob(const_cast<float*>(d->observations.data()) + S_, {T, S_}).clone();
     e.actions = torch::from_blob(const_cast<float*>(d->actions.data()), {T, A_}).clone();
     std::vector<float> r(static_cast<size_t>(T)), term(static_cast<size_t>(T));
     for (int64_t t = 0; t < T; ++t) {
-      r[static_cast<size_t>(t)] = static_cast<float>(
-          reward(*d, d->features.row(t).data(), d->actions.row(t).data(), d->rewards[static_cast<size_t>(t)]));
+      r[static_cast<size_t>(t)] =
+          static_cast<float>(reward(*d, d->features.row(t).data(), d->actions.row(t).data(),
+                                    d->rewards[static_cast<size_t>(t)]));
       term[static_cast<size_t>(t)] = d->terminations[static_cast<size_t>(t)] ? 1.0f : 0.0f;
     }
     e.rewards = torch::tensor(r);
@@ -58,7 +51,8 @@ void ReplayBuffer::add(int demo, const float* observation, const float* action, 
     ring.terminated.resize(static_cast<size_t>(capacity_));
   }
   const auto i = static_cast<size_t>(ring.next);
-  std::copy(observation, observation + S_, ring.observations.begin() + static_cast<std::ptrdiff_t>(i * S_));
+  std::copy(observation, observation + S_,
+            ring.observations.begin() + static_cast<std::ptrdiff_t>(i * S_));
   std::copy(next_observation, next_observation + S_,
             ring.next_observations.begin() + static_cast<std::ptrdiff_t>(i * S_));
   std::copy(action, action + A_, ring.actions.begin() + static_cast<std::ptrdiff_t>(i * A_));
@@ -84,7 +78,8 @@ Batch ReplayBuffer::sample(int batch_size, core::Rng& rng) const {
   ready.resize(static_cast<size_t>(K));
   std::sort(ready.begin(), ready.end());
   const int64_t n = std::max(1, batch_size / K);
-  const int64_t n_expert = static_cast<int64_t>(std::ceil(options_.demo_fraction * static_cast<double>(n)));
+  const int64_t n_expert =
+      static_cast<int64_t>(std::ceil(options_.demo_fraction * static_cast<double>(n)));
   const int64_t n_own = n - n_expert, B = n * K;
 
   Batch b;
@@ -94,7 +89,8 @@ Batch ReplayBuffer::sample(int batch_size, core::Rng& rng) const {
   b.rewards = torch::empty({B});
   b.terminated = torch::empty({B});
   float *obs = b.observations.data_ptr<float>(), *next = b.next_observations.data_ptr<float>(),
-        *act = b.actions.data_ptr<float>(), *rew = b.rewards.data_ptr<float>(), *term = b.terminated.data_ptr<float>();
+        *act = b.actions.data_ptr<float>(), *rew = b.rewards.data_ptr<float>(),
+        *term = b.terminated.data_ptr<float>();
   std::vector<const core::Demo*> demos;
   std::vector<int64_t> sample_demo;
   for (int k = 0; k < K; ++k) {
@@ -107,8 +103,10 @@ Batch ReplayBuffer::sample(int batch_size, core::Rng& rng) const {
       sample_demo.push_back(k);
       if (j < n_own) {
         const auto i = static_cast<size_t>(rng.below(static_cast<uint64_t>(ring.count)));
-        std::copy_n(ring.observations.begin() + static_cast<std::ptrdiff_t>(i * S_), S_, obs + row * S_);
-        std::copy_n(ring.next_observations.begin() + static_cast<std::ptrdiff_t>(i * S_), S_, next + row * S_);
+        std::copy_n(ring.observations.begin() + static_cast<std::ptrdiff_t>(i * S_), S_,
+                    obs + row * S_);
+        std::copy_n(ring.next_observations.begin() + static_cast<std::ptrdiff_t>(i * S_), S_,
+                    next + row * S_);
         std::copy_n(ring.actions.begin() + static_cast<std::ptrdiff_t>(i * A_), A_, act + row * A_);
         rew[row] = ring.rewards[i];
         term[row] = ring.terminated[i];
@@ -130,7 +128,9 @@ void ReplayBuffer::save(torch::serialize::OutputArchive& archive) const {
   for (size_t i = 0; i < buffers_.size(); ++i) {
     const Ring& r = buffers_[i];
     const std::string p = "replay/" + std::to_string(i) + "/";
-    auto vec = [](const std::vector<float>& v) { return torch::tensor(v.empty() ? std::vector<float>{} : v); };
+    auto vec = [](const std::vector<float>& v) {
+      return torch::tensor(v.empty() ? std::vector<float>{} : v);
+    };
     archive.write(p + "observations", vec(r.observations));
     archive.write(p + "next_observations", vec(r.next_observations));
     archive.write(p + "actions", vec(r.actions));
@@ -148,8 +148,9 @@ void ReplayBuffer::load(torch::serialize::InputArchive& archive) {
       torch::Tensor t;
       archive.read(p + key, t);
       if (t.numel() != 0 && t.numel() != expected)
-        throw core::Error("", p + key, "expected " + std::to_string(expected) + " values, got " +
-                                           std::to_string(t.numel()));
+        throw core::Error(
+            "", p + key,
+            "expected " + std::to_string(expected) + " values, got " + std::to_string(t.numel()));
       out.assign(t.data_ptr<float>(), t.data_ptr<float>() + t.numel());
     };
     read("observations", r.observations, capacity_ * S_);

@@ -24,13 +24,13 @@ struct Batch {
 };
 
 struct ReplayOptions {
-  int64_t size = 100000;         ///< transitions in all (paper 1e5), split evenly over the demos
-  int64_t min_per_demo = 1000;   ///< but at least this many per demo
-  int demos_per_batch = 5;       ///< K (paper: 5 buffers)
-  double demo_fraction = 0.2;    ///< share of expert transitions in a batch (paper: 20 %)
+  int64_t size = 100000;        ///< transitions in all (paper 1e5), split evenly over the demos
+  int64_t min_per_demo = 1000;  ///< but at least this many per demo
+  int demos_per_batch = 5;      ///< K (paper: 5 buffers)
+  double demo_fraction = 0.2;   ///< share of expert transitions in a batch (paper: 20 %)
 };
-void to_json(nlohmann::json& j, const ReplayOptions& o);
-void from_json(const nlohmann::json& j, ReplayOptions& o);
+/// JSON with every field; missing keys keep their defaults.
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(ReplayOptions, size, min_per_demo, demos_per_batch, demo_fraction)
 
 /// Not thread-safe. The demos are not owned and must outlive the buffer.
 class ReplayBuffer {
@@ -39,13 +39,13 @@ class ReplayBuffer {
                const ImitatorReward& reward);
 
   /// Stores a transition of demo `demo` (index into the demos given at construction).
-  void add(int demo, const float* observation, const float* action, float reward, const float* next_observation,
-           bool terminated);
+  void add(int demo, const float* observation, const float* action, float reward,
+           const float* next_observation, bool terminated);
   /// K demos (of those with data) × n = batch / K samples, ⌈demo_fraction · n⌉ of each demo's
   /// from its expert transitions.
   Batch sample(int batch_size, core::Rng& rng) const;
 
-  int64_t size() const;          ///< transitions stored (all demos)
+  int64_t size() const;  ///< transitions stored (all demos)
   int64_t capacity_per_demo() const { return capacity_; }
   int demos() const { return static_cast<int>(buffers_.size()); }
 

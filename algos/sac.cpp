@@ -6,38 +6,14 @@
 
 namespace itorl::algos {
 
-void to_json(nlohmann::json& j, const SacOptions& o) {
-  j = {{"gamma", o.gamma},
-       {"tau", o.tau},
-       {"actor_lr", o.actor_lr},
-       {"critic_lr", o.critic_lr},
-       {"alpha_lr", o.alpha_lr},
-       {"weight_decay", o.weight_decay},
-       {"initial_alpha", o.initial_alpha},
-       {"target_entropy", o.target_entropy},
-       {"target_clip", o.target_clip},
-       {"batch_size", o.batch_size}};
-}
-void from_json(const nlohmann::json& j, SacOptions& o) {
-  auto read = [&](const char* key, auto& out) {
-    if (j.contains(key)) out = j.at(key).get<std::decay_t<decltype(out)>>();
-  };
-  read("gamma", o.gamma);
-  read("tau", o.tau);
-  read("actor_lr", o.actor_lr);
-  read("critic_lr", o.critic_lr);
-  read("alpha_lr", o.alpha_lr);
-  read("weight_decay", o.weight_decay);
-  read("initial_alpha", o.initial_alpha);
-  read("target_entropy", o.target_entropy);
-  read("target_clip", o.target_clip);
-  read("batch_size", o.batch_size);
-}
 
-void load_checked(torch::serialize::InputArchive& archive, torch::nn::Module& module, const std::string& where) {
+void load_checked(torch::serialize::InputArchive& archive, torch::nn::Module& module,
+                  const std::string& where) {
   std::vector<std::pair<std::string, std::vector<int64_t>>> shapes;
-  for (const auto& p : module.named_parameters(true)) shapes.emplace_back(p.key(), p.value().sizes().vec());
-  for (const auto& b : module.named_buffers(true)) shapes.emplace_back(b.key(), b.value().sizes().vec());
+  for (const auto& p : module.named_parameters(true))
+    shapes.emplace_back(p.key(), p.value().sizes().vec());
+  for (const auto& b : module.named_buffers(true))
+    shapes.emplace_back(b.key(), b.value().sizes().vec());
   module.load(archive);
   auto now = module.named_parameters(true);
   auto buffers = module.named_buffers(true);
@@ -46,7 +22,8 @@ void load_checked(torch::serialize::InputArchive& archive, torch::nn::Module& mo
     if (!t) t = buffers.find(key);
     if (t && t->sizes().vec() != shape)
       throw core::Error("", where + "/" + key,
-                        "has shape " + c10::str(t->sizes()) + " in the checkpoint, this configuration builds " +
+                        "has shape " + c10::str(t->sizes()) +
+                            " in the checkpoint, this configuration builds " +
                             c10::str(c10::IntArrayRef(shape)) + " (another architecture or size)");
   }
 }
@@ -91,12 +68,14 @@ SAC::SAC(std::shared_ptr<models::Actor> actor, std::shared_ptr<models::Critic> c
   target1_->eval();
   target2_->eval();
   log_alpha_ = torch::full({1}, std::log(options.initial_alpha)).set_requires_grad(true);
-  target_entropy_ = options.target_entropy != 0 ? options.target_entropy : -static_cast<double>(action_dim);
-  actor_opt_ = std::make_unique<torch::optim::RMSprop>(actor_->parameters(),
-                                                       rmsprop(options.actor_lr, options.weight_decay));
+  target_entropy_ =
+      options.target_entropy != 0 ? options.target_entropy : -static_cast<double>(action_dim);
+  actor_opt_ = std::make_unique<torch::optim::RMSprop>(
+      actor_->parameters(), rmsprop(options.actor_lr, options.weight_decay));
   auto critic_params = critic1_->parameters();
   for (const auto& p : critic2_->parameters()) critic_params.push_back(p);
-  critic_opt_ = std::make_unique<torch::optim::RMSprop>(critic_params, rmsprop(options.critic_lr, options.weight_decay));
+  critic_opt_ = std::make_unique<torch::optim::RMSprop>(
+      critic_params, rmsprop(options.critic_lr, options.weight_decay));
   alpha_opt_ = std::make_unique<torch::optim::RMSprop>(std::vector<torch::Tensor>{log_alpha_},
                                                        rmsprop(options.alpha_lr, 0.0));
 }
@@ -118,25 +97,33 @@ std::map<std::string, double> SAC::update(const Batch& b) {
     // The actor's action on every expert state: the critics' values (paper Fig. 9).
     const models::DemoBatch over_states = demos.over_demo_states();
     const auto D = demos.demos(), T = demos.states.size(1), S = demos.states.size(2);
-    policy_on_demo = models::sample_policy(actor_->forward(demos.states.reshape({D * T, S}), actor_fixed, over_states), true)
-                         .action.reshape({D, T, -1});
+    policy_on_demo =
+        models::sample_policy(
+            actor_->forward(demos.states.reshape({D * T, S}), actor_fixed, over_states), true)
+            .action.reshape({D, T, -1});
     target1_ctx = target1_->encode(demos, policy_on_demo);
     target2_ctx = target2_->encode(demos, policy_on_demo);
-    const models::Sample next = models::sample_policy(actor_->forward(b.next_observations, actor_fixed, demos), false);
-    const torch::Tensor q_next = torch::min(target1_->forward(b.next_observations, next.action, target1_ctx, demos),
-                                            target2_->forward(b.next_observations, next.action, target2_ctx, demos));
+    const models::Sample next =
+        models::sample_policy(actor_->forward(b.next_observations, actor_fixed, demos), false);
+    const torch::Tensor q_next =
+        torch::min(target1_->forward(b.next_observations, next.action, target1_ctx, demos),
+                   target2_->forward(b.next_observations, next.action, target2_ctx, demos));
     target = b.rewards + options_.gamma * (1 - b.terminated) * (q_next - alpha * next.log_prob);
-    if (options_.target_clip > 0) target = target.clamp(-options_.target_clip, options_.target_clip);
+    if (options_.target_clip > 0)
+      target = target.clamp(-options_.target_clip, options_.target_clip);
   }
   const models::DemoContext critic1_ctx = critic1_->encode(demos, policy_on_demo);
   const models::DemoContext critic2_ctx = critic2_->encode(demos, policy_on_demo);
   const torch::Tensor q1 = critic1_->forward(b.observations, b.actions, critic1_ctx, demos);
   const torch::Tensor q2 = critic2_->forward(b.observations, b.actions, critic2_ctx, demos);
-  const torch::Tensor critic_loss = 0.5 * ((q1 - target).pow(2).mean() + (q2 - target).pow(2).mean());
+  const torch::Tensor critic_loss =
+      0.5 * ((q1 - target).pow(2).mean() + (q2 - target).pow(2).mean());
 
-  const models::Sample pi = models::sample_policy(actor_->forward(b.observations, actor_ctx, demos), false);
-  const torch::Tensor q_pi = torch::min(critic1_->forward(b.observations, pi.action, critic1_ctx, demos),
-                                        critic2_->forward(b.observations, pi.action, critic2_ctx, demos));
+  const models::Sample pi =
+      models::sample_policy(actor_->forward(b.observations, actor_ctx, demos), false);
+  const torch::Tensor q_pi =
+      torch::min(critic1_->forward(b.observations, pi.action, critic1_ctx, demos),
+                 critic2_->forward(b.observations, pi.action, critic2_ctx, demos));
   const torch::Tensor actor_loss = (alpha * pi.log_prob - q_pi).mean();
   const torch::Tensor alpha_loss = -(log_alpha_ * (pi.log_prob.detach() + target_entropy_)).mean();
 

@@ -17,19 +17,19 @@ namespace itorl::algos {
 
 /// Every SAC hyper-parameter, defaults from the paper's Table 4 and the public reference.
 struct SacOptions {
-  double gamma = 0.99;            ///< discount γ
-  double tau = 0.005;             ///< target update rate
-  double actor_lr = 5e-5;         ///< RMSprop learning rates (paper: 5e-5 for all)
+  double gamma = 0.99;     ///< discount γ
+  double tau = 0.005;      ///< target update rate
+  double actor_lr = 5e-5;  ///< RMSprop learning rates (paper: 5e-5 for all)
   double critic_lr = 5e-5;
   double alpha_lr = 5e-5;
-  double weight_decay = 1e-6;     ///< reference
-  double initial_alpha = 0.2;     ///< initial temperature (reference)
-  double target_entropy = 0.0;    ///< 0: -|A| (the usual heuristic)
-  double target_clip = 200.0;     ///< target Q clipped to [-clip, clip] (reference); 0: off
-  int batch_size = 256;           ///< paper
+  double weight_decay = 1e-6;   ///< reference
+  double initial_alpha = 0.2;   ///< initial temperature (reference)
+  double target_entropy = 0.0;  ///< 0: -|A| (the usual heuristic)
+  double target_clip = 200.0;   ///< target Q clipped to [-clip, clip] (reference); 0: off
+  int batch_size = 256;         ///< paper
 };
-void to_json(nlohmann::json& j, const SacOptions& o);
-void from_json(const nlohmann::json& j, SacOptions& o);
+/// JSON with every field; missing keys keep their defaults.
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(SacOptions, gamma, tau, actor_lr, critic_lr, alpha_lr, weight_decay, initial_alpha, target_entropy, target_clip, batch_size)
 
 /// Owns the networks and their optimisers. Not thread-safe.
 class SAC {
@@ -66,7 +66,8 @@ class SAC {
 /// Loads `module` from `archive` and checks that every parameter and buffer kept its shape
 /// (torch's own load silently replaces a tensor of another shape); an Error names the first
 /// that differs, under `where`.
-void load_checked(torch::serialize::InputArchive& archive, torch::nn::Module& module, const std::string& where);
+void load_checked(torch::serialize::InputArchive& archive, torch::nn::Module& module,
+                  const std::string& where);
 
 /// Copies `from`'s parameters and buffers into `to` (same architecture).
 void copy_parameters(const torch::nn::Module& from, torch::nn::Module& to);

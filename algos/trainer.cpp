@@ -20,29 +20,6 @@
 namespace itorl::algos {
 namespace fs = std::filesystem;
 
-void to_json(nlohmann::json& j, const TrainOptions& o) {
-  j = {{"env_steps", o.env_steps},
-       {"envs", o.envs},
-       {"updates_per_collect", o.updates_per_collect},
-       {"warmup_steps", o.warmup_steps},
-       {"eval_every", o.eval_every},
-       {"checkpoint_every", o.checkpoint_every},
-       {"start_noise", o.start_noise},
-       {"max_minutes", o.max_minutes}};
-}
-void from_json(const nlohmann::json& j, TrainOptions& o) {
-  auto read = [&](const char* key, auto& out) {
-    if (j.contains(key)) out = j.at(key).get<std::decay_t<decltype(out)>>();
-  };
-  read("env_steps", o.env_steps);
-  read("envs", o.envs);
-  read("updates_per_collect", o.updates_per_collect);
-  read("warmup_steps", o.warmup_steps);
-  read("eval_every", o.eval_every);
-  read("checkpoint_every", o.checkpoint_every);
-  read("start_noise", o.start_noise);
-  read("max_minutes", o.max_minutes);
-}
 
 std::atomic<bool>& stop_requested() {
   static std::atomic<bool> flag{false};
@@ -71,7 +48,8 @@ models::ModelSpec model_spec(const core::DemoSet& demos) {
   for (size_t c = 0; c < S; ++c) {
     const double mean = n > 0 ? sum[c] / n : 0;
     spec.observation_mean.push_back(static_cast<float>(mean));
-    spec.observation_std.push_back(static_cast<float>(n > 0 ? std::sqrt(std::max(0.0, sq[c] / n - mean * mean)) : 1));
+    spec.observation_std.push_back(
+        static_cast<float>(n > 0 ? std::sqrt(std::max(0.0, sq[c] / n - mean * mean)) : 1));
   }
   return spec;
 }
@@ -97,15 +75,18 @@ torch::Tensor rng_tensor(const core::Rng& rng) {
 core::Rng rng_from(const torch::Tensor& t) {
   core::Rng r;
   core::Rng::State st{};
-  for (size_t i = 0; i < st.size(); ++i) st[i] = static_cast<uint64_t>(t[static_cast<int64_t>(i)].item<int64_t>());
+  for (size_t i = 0; i < st.size(); ++i)
+    st[i] = static_cast<uint64_t>(t[static_cast<int64_t>(i)].item<int64_t>());
   r.set_state(st);
   return r;
 }
 
 }  // namespace
 
-std::shared_ptr<models::Actor> make_run_actor(const nlohmann::json& config, const core::DemoSet& demos) {
-  return models::Registry::global().make_actor(architecture(config), model_spec(demos), config.at("actor"));
+std::shared_ptr<models::Actor> make_run_actor(const nlohmann::json& config,
+                                              const core::DemoSet& demos) {
+  return models::Registry::global().make_actor(architecture(config), model_spec(demos),
+                                               config.at("actor"));
 }
 
 void load_actor(const std::string& checkpoint, models::Actor& actor) {
@@ -118,7 +99,8 @@ void load_actor(const std::string& checkpoint, models::Actor& actor) {
     throw core::Error(checkpoint, e.field(), e.message());
   } catch (const c10::Error& e) {
     throw core::Error(checkpoint, "actor",
-                      std::string("cannot load (truncated, or another architecture?): ") + e.what_without_backtrace());
+                      std::string("cannot load (truncated, or another architecture?): ") +
+                          e.what_without_backtrace());
   }
 }
 
@@ -159,10 +141,12 @@ struct Trainer::State {
   void collect();
   void update();
   nlohmann::json evaluate_now();
-  void log_row(const nlohmann::json& eval, double seconds, int64_t steps_this_sitting, int64_t updates_this_sitting);
+  void log_row(const nlohmann::json& eval, double seconds, int64_t steps_this_sitting,
+               int64_t updates_this_sitting);
 };
 
-Trainer::Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoSet> demos, std::string run_dir)
+Trainer::Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoSet> demos,
+                 std::string run_dir)
     : s_(std::make_unique<State>()) {
   State& s = *s_;
   s.config = config;
@@ -177,11 +161,13 @@ Trainer::Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoS
   torch::manual_seed(config.at("seed").get<uint64_t>());
   s.rng = core::Rng(config.at("seed").get<uint64_t>()).split(7);
   s.suite = envs::make_suite(s.demos->spec, "demos");
-  for (int i : s.demos->indices(core::kSplitTrain)) s.train_demos.push_back(&s.demos->demos[static_cast<size_t>(i)]);
+  for (int i : s.demos->indices(core::kSplitTrain))
+    s.train_demos.push_back(&s.demos->demos[static_cast<size_t>(i)]);
   if (s.train_demos.empty()) throw core::Error("", "demos", "the demo set has no train split");
   RewardOptions reward_options = config.at("reward").get<RewardOptions>();
   s.reward = ImitatorReward(reward_options);
-  s.replay = std::make_unique<ReplayBuffer>(s.train_demos, config.at("replay").get<ReplayOptions>(), s.reward);
+  s.replay = std::make_unique<ReplayBuffer>(s.train_demos, config.at("replay").get<ReplayOptions>(),
+                                            s.reward);
 
   const auto spec = model_spec(*s.demos);
   auto& registry = models::Registry::global();
@@ -189,8 +175,9 @@ Trainer::Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoS
   s.actor = registry.make_actor(a, spec, config.at("actor"));
   s.critic1 = registry.make_critic(c, spec, config.at("critic"));
   s.critic2 = registry.make_critic(c, spec, config.at("critic"));
-  s.sac = std::make_unique<SAC>(s.actor, s.critic1, s.critic2, registry.make_critic(c, spec, config.at("critic")),
-                                registry.make_critic(c, spec, config.at("critic")), spec.action_dim, s.sac_options);
+  s.sac = std::make_unique<SAC>(
+      s.actor, s.critic1, s.critic2, registry.make_critic(c, spec, config.at("critic")),
+      registry.make_critic(c, spec, config.at("critic")), spec.action_dim, s.sac_options);
   std::vector<std::unique_ptr<envs::Env>> list;
   for (int i = 0; i < s.train.envs; ++i) list.push_back(s.suite->make_env());
   s.vec = std::make_unique<envs::VecEnv>(std::move(list), 0, s.threads);
@@ -217,7 +204,8 @@ void Trainer::State::start_episode(int i) {
   const auto t = static_cast<Eigen::Index>(rng.below(static_cast<uint64_t>(d.length())));
   e.start.clear();
   for (size_t k = 0; k < d.task.start.size(); ++k)
-    e.start.push_back(d.features(t, static_cast<Eigen::Index>(k)) + train.start_noise * rng.normal());
+    e.start.push_back(d.features(t, static_cast<Eigen::Index>(k)) +
+                      train.start_noise * rng.normal());
   e.actions.clear();
   envs::Task task;
   task.info = d.task;
@@ -230,7 +218,8 @@ void Trainer::State::collect() {
   const int N = train.envs;
   core::MatrixRF actions(N, suite->spec().action_dim);
   if (env_steps < train.warmup_steps) {
-    for (Eigen::Index i = 0; i < actions.size(); ++i) actions.data()[i] = static_cast<float>(rng.uniform(-1, 1));
+    for (Eigen::Index i = 0; i < actions.size(); ++i)
+      actions.data()[i] = static_cast<float>(rng.uniform(-1, 1));
   } else {
     std::vector<const core::Demo*> current;
     for (const auto& e : episodes) current.push_back(train_demos[static_cast<size_t>(e.demo)]);
@@ -244,8 +233,10 @@ void Trainer::State::collect() {
     Episode& e = episodes[static_cast<size_t>(i)];
     const auto& r = results[static_cast<size_t>(i)];
     const core::Demo& d = *train_demos[static_cast<size_t>(e.demo)];
-    const float rew = static_cast<float>(reward(d, features[static_cast<size_t>(i)].data(), actions.row(i).data(), r.reward));
-    replay->add(e.demo, observations.row(i).data(), actions.row(i).data(), rew, r.observation.data(), r.terminated);
+    const float rew = static_cast<float>(
+        reward(d, features[static_cast<size_t>(i)].data(), actions.row(i).data(), r.reward));
+    replay->add(e.demo, observations.row(i).data(), actions.row(i).data(), rew,
+                r.observation.data(), r.terminated);
     for (Eigen::Index k = 0; k < actions.cols(); ++k) e.actions.push_back(actions(i, k));
     observations.row(i) = r.observation.transpose();
     if (r.terminated || r.truncated) {
@@ -270,19 +261,21 @@ nlohmann::json Trainer::State::evaluate_now() {
   const auto results = algos::evaluate(*actor, *suite, *demos, eval, threads);
   const nlohmann::json j = to_json(results, env_steps);
   fs::create_directories(run_dir + "/eval");
-  core::write_file_atomic(run_dir + "/eval/" + std::to_string(env_steps) + ".json", j.dump(2) + "\n");
+  core::write_file_atomic(run_dir + "/eval/" + std::to_string(env_steps) + ".json",
+                          j.dump(2) + "\n");
   return j;
 }
 
-void Trainer::State::log_row(const nlohmann::json& eval_json, double seconds, int64_t steps_this_sitting,
-                             int64_t updates_this_sitting) {
-  std::map<std::string, double> row{{"env_steps", static_cast<double>(env_steps)},
-                                    {"updates", static_cast<double>(sac->updates())},
-                                    {"episodes", static_cast<double>(finished)},
-                                    {"train_success", finished ? static_cast<double>(successes) / finished : 0.0},
-                                    {"env_steps_per_s", seconds > 0 ? steps_this_sitting / seconds : 0.0},
-                                    {"updates_per_s", seconds > 0 ? updates_this_sitting / seconds : 0.0},
-                                    {"elapsed_s", elapsed_before + seconds}};
+void Trainer::State::log_row(const nlohmann::json& eval_json, double seconds,
+                             int64_t steps_this_sitting, int64_t updates_this_sitting) {
+  std::map<std::string, double> row{
+      {"env_steps", static_cast<double>(env_steps)},
+      {"updates", static_cast<double>(sac->updates())},
+      {"episodes", static_cast<double>(finished)},
+      {"train_success", finished ? static_cast<double>(successes) / finished : 0.0},
+      {"env_steps_per_s", seconds > 0 ? steps_this_sitting / seconds : 0.0},
+      {"updates_per_s", seconds > 0 ? updates_this_sitting / seconds : 0.0},
+      {"elapsed_s", elapsed_before + seconds}};
   for (const char* key : {"critic_loss", "actor_loss", "alpha", "q", "entropy"})
     row[key] = stat_count ? stat_sum[key] / stat_count : NAN;
   for (const char* split : {"seen", "new_demo", "new_map"})
@@ -301,9 +294,11 @@ void Trainer::checkpoint() {
   torch::serialize::OutputArchive archive;
   s.sac->save(archive);
   s.replay->save(archive);
-  archive.write("trainer/counters", torch::tensor({s.env_steps, s.finished, s.successes, s.stat_count}, torch::kLong));
+  archive.write("trainer/counters",
+                torch::tensor({s.env_steps, s.finished, s.successes, s.stat_count}, torch::kLong));
   std::vector<double> sums;
-  for (const char* key : {"critic_loss", "actor_loss", "alpha", "q", "entropy"}) sums.push_back(s.stat_sum[key]);
+  for (const char* key : {"critic_loss", "actor_loss", "alpha", "q", "entropy"})
+    sums.push_back(s.stat_sum[key]);
   archive.write("trainer/stat_sum", torch::tensor(sums, torch::kDouble));
   archive.write("trainer/elapsed", torch::tensor({s.elapsed_before}, torch::kDouble));
   archive.write("trainer/rng", rng_tensor(s.rng));
@@ -311,9 +306,12 @@ void Trainer::checkpoint() {
   for (size_t i = 0; i < s.episodes.size(); ++i) {
     const Episode& e = s.episodes[i];
     const std::string p = "episode/" + std::to_string(i) + "/";
-    archive.write(p + "demo_seed", torch::tensor({static_cast<int64_t>(e.demo), static_cast<int64_t>(e.seed)}, torch::kLong));
+    archive.write(
+        p + "demo_seed",
+        torch::tensor({static_cast<int64_t>(e.demo), static_cast<int64_t>(e.seed)}, torch::kLong));
     archive.write(p + "start", torch::tensor(e.start, torch::kDouble));
-    archive.write(p + "actions", torch::tensor(e.actions.empty() ? std::vector<float>{} : e.actions));
+    archive.write(p + "actions",
+                  torch::tensor(e.actions.empty() ? std::vector<float>{} : e.actions));
   }
   archive.save_to(out.temp_path());
   out.commit();
@@ -361,11 +359,14 @@ void Trainer::resume() {
       task.info = d.task;
       task.demo = &d;
       task.start = e.start;
-      s.observations.row(static_cast<Eigen::Index>(i)) = s.vec->env(static_cast<int>(i)).reset(task, e.seed).transpose();
+      s.observations.row(static_cast<Eigen::Index>(i)) =
+          s.vec->env(static_cast<int>(i)).reset(task, e.seed).transpose();
       const int A = s.suite->spec().action_dim;
-      for (size_t t = 0; t + static_cast<size_t>(A) <= e.actions.size(); t += static_cast<size_t>(A)) {
+      for (size_t t = 0; t + static_cast<size_t>(A) <= e.actions.size();
+           t += static_cast<size_t>(A)) {
         const Eigen::Map<const Eigen::VectorXf> a(e.actions.data() + t, A);
-        s.observations.row(static_cast<Eigen::Index>(i)) = s.vec->env(static_cast<int>(i)).step(a).observation.transpose();
+        s.observations.row(static_cast<Eigen::Index>(i)) =
+            s.vec->env(static_cast<int>(i)).step(a).observation.transpose();
       }
     }
     s.rng = rng_from(rng);
@@ -373,8 +374,10 @@ void Trainer::resume() {
   } catch (const core::Error& e) {
     throw core::Error(path, e.field(), e.message());
   } catch (const c10::Error& e) {
-    throw core::Error(path, "", std::string("cannot resume (truncated, or made by another configuration?): ") +
-                                    e.what_without_backtrace());
+    throw core::Error(
+        path, "",
+        std::string("cannot resume (truncated, or made by another configuration?): ") +
+            e.what_without_backtrace());
   }
   s.policy->invalidate();
   // Rows logged after the checkpoint (a crash, not a clean stop) would repeat: drop them.
@@ -385,7 +388,9 @@ void Trainer::resume() {
     std::getline(in, header);
     kept = header + "\n";
     while (std::getline(in, line))
-      if (!line.empty() && std::stod(line.substr(0, line.find(','))) <= static_cast<double>(s.env_steps)) kept += line + "\n";
+      if (!line.empty() &&
+          std::stod(line.substr(0, line.find(','))) <= static_cast<double>(s.env_steps))
+        kept += line + "\n";
     core::write_file_atomic(metrics, kept);
   }
 }
@@ -394,11 +399,15 @@ nlohmann::json Trainer::run() {
   State& s = *s_;
   const auto t0 = std::chrono::steady_clock::now();
   const int64_t steps0 = s.env_steps, updates0 = s.sac->updates();
-  auto seconds = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+  auto seconds = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
   core::Progress progress("train", s.train.env_steps, "steps", 2.0);
   progress.update(s.env_steps);
   nlohmann::json last_eval;
-  auto crossed = [&](int64_t before, int64_t every) { return every > 0 && before / every != s.env_steps / every; };
+  auto crossed = [&](int64_t before, int64_t every) {
+    return every > 0 && before / every != s.env_steps / every;
+  };
   bool stopped = false;
   while (s.env_steps < s.train.env_steps) {
     if (stop_requested().load()) {
@@ -421,10 +430,13 @@ nlohmann::json Trainer::run() {
     }
     char note[160];
     std::snprintf(note, sizeof note, "updates %lld  %.1f upd/s  train success %.2f%s",
-                  static_cast<long long>(s.sac->updates()), (s.sac->updates() - updates0) / std::max(1e-9, seconds()),
+                  static_cast<long long>(s.sac->updates()),
+                  (s.sac->updates() - updates0) / std::max(1e-9, seconds()),
                   s.finished ? static_cast<double>(s.successes) / s.finished : 0.0,
                   last_eval.contains("seen")
-                      ? ("  eval seen " + std::to_string(last_eval["seen"]["success"].get<double>()).substr(0, 4)).c_str()
+                      ? ("  eval seen " +
+                         std::to_string(last_eval["seen"]["success"].get<double>()).substr(0, 4))
+                            .c_str()
                       : "");
     progress.update(s.env_steps, note);
   }

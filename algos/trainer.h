@@ -25,10 +25,10 @@ struct TrainOptions {
   int64_t eval_every = 10000;        ///< env steps between evaluations (0: only at the end)
   int64_t checkpoint_every = 50000;  ///< env steps between checkpoints (0: only at the end)
   double start_noise = 0.1;          ///< σ of the noise on the random start (paper App. C.2)
-  double max_minutes = 0;            ///< stop (with a checkpoint and an evaluation) after this; 0: off
+  double max_minutes = 0;  ///< stop (with a checkpoint and an evaluation) after this; 0: off
 };
-void to_json(nlohmann::json& j, const TrainOptions& o);
-void from_json(const nlohmann::json& j, TrainOptions& o);
+/// JSON with every field; missing keys keep their defaults.
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(TrainOptions, env_steps, envs, updates_per_collect, warmup_steps, eval_every, checkpoint_every, start_noise, max_minutes)
 
 /// Set from a signal handler: the trainer checkpoints and returns at the next step.
 std::atomic<bool>& stop_requested();
@@ -37,7 +37,8 @@ std::atomic<bool>& stop_requested();
 /// the demos are the run's demo set. Not thread-safe; uses `threads` from the config.
 class Trainer {
  public:
-  Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoSet> demos, std::string run_dir);
+  Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoSet> demos,
+          std::string run_dir);
   ~Trainer();
   /// Continues from run_dir/checkpoints/latest.pt; an Error naming the file if it is missing,
   /// truncated or does not match this configuration.
@@ -57,7 +58,8 @@ class Trainer {
 };
 
 /// Builds the actor a run's config describes (for eval and render of a trained run).
-std::shared_ptr<models::Actor> make_run_actor(const nlohmann::json& config, const core::DemoSet& demos);
+std::shared_ptr<models::Actor> make_run_actor(const nlohmann::json& config,
+                                              const core::DemoSet& demos);
 /// Loads the actor of a checkpoint file into `actor`.
 void load_actor(const std::string& checkpoint, models::Actor& actor);
 

@@ -3,4 +3,4 @@
 add_executable(itorl_bench bench_maze.cpp bench_sac.cpp)
 itorl_target_settings(itorl_bench)
 target_link_libraries(itorl_bench PRIVATE itorl_algos itorl_envs benchmark::benchmark_main)
-target_precompile_headers(itorl_bench REUSE_FROM itorl_models)
+target_precompile_headers(itorl_bench PRIVATE <torch/torch.h>)  # its own: -fPIE, not the libraries' -fPIC

@@ -96,5 +96,3 @@ void BM_MazeResetNewMap(benchmark::State& state) {
 BENCHMARK(BM_MazeResetNewMap);
 
 }  // namespace
-
-

@@ -64,8 +64,9 @@ algos::Batch random_batch(const std::vector<core::Demo>& demos, int64_t per_demo
 std::unique_ptr<algos::SAC> make_sac() {
   const auto s = spec();
   auto critic = [&] { return std::make_shared<models::DaCritic>(s, models::DaCriticOptions{}); };
-  return std::make_unique<algos::SAC>(std::make_shared<models::DaActor>(s, models::DaActorOptions{}), critic(),
-                                      critic(), critic(), critic(), kA, algos::SacOptions{});
+  return std::make_unique<algos::SAC>(
+      std::make_shared<models::DaActor>(s, models::DaActorOptions{}), critic(), critic(), critic(),
+      critic(), kA, algos::SacOptions{});
 }
 
 void run_updates(benchmark::State& state, int demos, int64_t per_demo) {

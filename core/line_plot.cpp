@@ -11,7 +11,8 @@ namespace itorl::core {
 LinePlot::LinePlot(std::string title, std::string x_label, std::string y_label)
     : title_(std::move(title)), x_label_(std::move(x_label)), y_label_(std::move(y_label)) {}
 
-void LinePlot::add(const std::string& label, const std::vector<double>& x, const std::vector<double>& y, Color color) {
+void LinePlot::add(const std::string& label, const std::vector<double>& x,
+                   const std::vector<double>& y, Color color) {
   if (x.size() != y.size()) throw Error("", label, "x and y differ in length");
   series_.push_back({label, x, y, color});
 }
@@ -23,9 +24,9 @@ void LinePlot::set_y_range(double lo, double hi) {
 }
 
 Color series_color(size_t i) {
-  static const Color palette[8] = {{0.12, 0.47, 0.71, 1}, {1.0, 0.5, 0.05, 1}, {0.17, 0.63, 0.17, 1},
-                                   {0.84, 0.15, 0.16, 1}, {0.58, 0.40, 0.74, 1}, {0.55, 0.34, 0.29, 1},
-                                   {0.89, 0.47, 0.76, 1}, {0.5, 0.5, 0.5, 1}};
+  static const Color palette[8] = {
+      {0.12, 0.47, 0.71, 1}, {1.0, 0.5, 0.05, 1},   {0.17, 0.63, 0.17, 1}, {0.84, 0.15, 0.16, 1},
+      {0.58, 0.40, 0.74, 1}, {0.55, 0.34, 0.29, 1}, {0.89, 0.47, 0.76, 1}, {0.5, 0.5, 0.5, 1}};
   return palette[i % 8];
 }
 
@@ -65,7 +66,8 @@ void LinePlot::save(const std::string& path, int width, int height) const {
   c.clear();
   const double left = 70, right = width - 150.0, bottom = 50, top = height - 40.0;
   auto px = [&](double x, double y) {
-    return Point{left + (x - x0) / (x1 - x0) * (right - left), bottom + (y - y0) / (y1 - y0) * (top - bottom)};
+    return Point{left + (x - x0) / (x1 - x0) * (right - left),
+                 bottom + (y - y0) / (y1 - y0) * (top - bottom)};
   };
   c.rect({left, bottom, right, top}, {0, 0, 0, 0}, colors::kBlack);
   for (int i = 0; i <= 5; ++i) {
@@ -84,7 +86,8 @@ void LinePlot::save(const std::string& path, int width, int height) const {
     const auto& s = series_[k];
     std::vector<Point> points;
     for (size_t i = 0; i < s.x.size(); ++i)
-      if (std::isfinite(s.x[i]) && std::isfinite(s.y[i])) points.push_back(px(s.x[i], std::clamp(s.y[i], y0, y1)));
+      if (std::isfinite(s.x[i]) && std::isfinite(s.y[i]))
+        points.push_back(px(s.x[i], std::clamp(s.y[i], y0, y1)));
     c.polyline(points, s.color, 2.0);
     for (const auto& p : points) c.circle(p, 2.5, s.color);
     const double ly = top - 18.0 * static_cast<double>(k) - 10;

@@ -14,7 +14,8 @@ class LinePlot {
  public:
   LinePlot(std::string title, std::string x_label, std::string y_label);
   /// Adds a series; x and y must have the same length.
-  void add(const std::string& label, const std::vector<double>& x, const std::vector<double>& y, Color color);
+  void add(const std::string& label, const std::vector<double>& x, const std::vector<double>& y,
+           Color color);
   /// Fixes the y range (default: the data's).
   void set_y_range(double lo, double hi);
   /// Draws and writes the plot (width × height pixels); an Error if there is nothing to draw.

@@ -19,6 +19,8 @@ struct ObstacleOptions {
   double start_clearance = 2.0;    ///< no obstacle on demo steps this close to the demo's start
   int skip_after = 4;              ///< demo steps skipped after one is placed
 };
+/// JSON with every field; missing keys keep their defaults.
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(ObstacleOptions, probability, max_count, length_min, length_max, near_side, far_side, block_probability, start_clearance, skip_after)
 
 /// The maze env's options. `coordinates` and `obstacles` come from the suite name.
 struct MazeOptions {
@@ -34,14 +36,11 @@ struct MazeOptions {
   int record_time_limit = 1000;  ///< time limit when there is no demo (recording the expert)
   ObstacleOptions obstacle;
 };
+/// JSON with every field; missing keys keep their defaults.
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(MazeOptions, cells, cell_size, coordinates, obstacles, view_length, goal_radius, reward, time_limit_factor, time_limit_margin, record_time_limit, obstacle)
 
 /// Checks every option's range; an Error names the key (e.g. "maze.obstacle.far_side").
 void validate(const MazeOptions& o);
 
-void to_json(nlohmann::json& j, const ObstacleOptions& o);
-void from_json(const nlohmann::json& j, ObstacleOptions& o);
-void to_json(nlohmann::json& j, const MazeOptions& o);
-/// Reads the keys present in `j`, keeping the defaults of the others.
-void from_json(const nlohmann::json& j, MazeOptions& o);
 
 }  // namespace itorl::envs

@@ -5,32 +5,7 @@
 
 namespace itorl::envs {
 
-void to_json(nlohmann::json& j, const SuiteOptions& o) {
-  j = {{"name", o.name},
-       {"preset", o.preset},
-       {"maps", o.maps},
-       {"train_demos_per_map", o.train_demos_per_map},
-       {"new_demos_per_map", o.new_demos_per_map},
-       {"new_maps", o.new_maps},
-       {"new_map_demos", o.new_map_demos},
-       {"goal_offset", o.goal_offset},
-       {"max_goal_distance", o.max_goal_distance}};
-}
 
-void from_json(const nlohmann::json& j, SuiteOptions& o) {
-  auto read = [&](const char* key, auto& out) {
-    if (j.contains(key)) out = j.at(key).get<std::decay_t<decltype(out)>>();
-  };
-  read("name", o.name);
-  read("preset", o.preset);
-  read("maps", o.maps);
-  read("train_demos_per_map", o.train_demos_per_map);
-  read("new_demos_per_map", o.new_demos_per_map);
-  read("new_maps", o.new_maps);
-  read("new_map_demos", o.new_map_demos);
-  read("goal_offset", o.goal_offset);
-  read("max_goal_distance", o.max_goal_distance);
-}
 
 const std::vector<std::string>& suite_names() {
   static const std::vector<std::string> names = [] {

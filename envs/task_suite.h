@@ -33,8 +33,8 @@ struct SuiteOptions {
   /// near 40 steps (2 per cell), as the paper's 50-step horizon and the reference's T = 40 imply.
   int max_goal_distance = 20;
 };
-void to_json(nlohmann::json& j, const SuiteOptions& o);
-void from_json(const nlohmann::json& j, SuiteOptions& o);
+/// JSON with every field; missing keys keep their defaults.
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(SuiteOptions, name, preset, maps, train_demos_per_map, new_demos_per_map, new_maps, new_map_demos, goal_offset, max_goal_distance)
 
 /// A benchmark task. Immutable; thread-safe to share once built.
 class TaskSuite {

@@ -6,40 +6,6 @@
 namespace itorl::models {
 namespace F = torch::nn::functional;
 
-namespace {
-template <class T>
-void read(const nlohmann::json& j, const char* key, T& out) {
-  if (j.contains(key)) out = j.at(key).get<T>();
-}
-}  // namespace
-
-void to_json(nlohmann::json& j, const DaActorOptions& o) {
-  j = {{"embed", o.embed},   {"heads", o.heads},   {"encoder_layers", o.encoder_layers}, {"cross_layers", o.cross_layers},
-       {"feed_forward", o.feed_forward}, {"dropout", o.dropout}};
-}
-void from_json(const nlohmann::json& j, DaActorOptions& o) {
-  read(j, "embed", o.embed);
-  read(j, "heads", o.heads);
-  read(j, "encoder_layers", o.encoder_layers);
-  read(j, "cross_layers", o.cross_layers);
-  read(j, "feed_forward", o.feed_forward);
-  read(j, "dropout", o.dropout);
-}
-void to_json(nlohmann::json& j, const DaCriticOptions& o) {
-  j = {{"embed", o.embed},         {"heads", o.heads},   {"encoder_layers", o.encoder_layers},
-       {"cross_layers", o.cross_layers}, {"feed_forward", o.feed_forward}, {"task_embed", o.task_embed},
-       {"hidden", o.hidden},       {"dropout", o.dropout}};
-}
-void from_json(const nlohmann::json& j, DaCriticOptions& o) {
-  read(j, "embed", o.embed);
-  read(j, "heads", o.heads);
-  read(j, "encoder_layers", o.encoder_layers);
-  read(j, "cross_layers", o.cross_layers);
-  read(j, "feed_forward", o.feed_forward);
-  read(j, "task_embed", o.task_embed);
-  read(j, "hidden", o.hidden);
-  read(j, "dropout", o.dropout);
-}
 
 Normalizer::Normalizer(const ModelSpec& spec) {
   const auto S = spec.observation_dim;
@@ -52,24 +18,29 @@ Normalizer::Normalizer(const ModelSpec& spec) {
   inv_std_ = register_buffer("inv_std", 1.0 / std);
 }
 
-torch::Tensor Normalizer::forward(const torch::Tensor& observations) const { return (observations - mean_) * inv_std_; }
+torch::Tensor Normalizer::forward(const torch::Tensor& observations) const {
+  return (observations - mean_) * inv_std_;
+}
 
 DaActor::DaActor(const ModelSpec& spec, const DaActorOptions& o) : action_dim_(spec.action_dim) {
   normalizer_ = register_module("normalizer", std::make_shared<Normalizer>(spec));
   state_encoder_ = register_module(
-      "state_encoder", TokenEncoder(spec.observation_dim, o.embed, o.feed_forward, o.encoder_layers, o.dropout));
+      "state_encoder",
+      TokenEncoder(spec.observation_dim, o.embed, o.feed_forward, o.encoder_layers, o.dropout));
   action_encoder_ = register_module(
-      "action_encoder", TokenEncoder(spec.action_dim, o.embed, o.feed_forward, o.encoder_layers, o.dropout));
+      "action_encoder",
+      TokenEncoder(spec.action_dim, o.embed, o.feed_forward, o.encoder_layers, o.dropout));
   for (int64_t i = 0; i < o.cross_layers; ++i)
-    layers_.push_back(register_module("cross" + std::to_string(i),
-                                      DemoAttentionLayer(o.embed, o.heads, o.feed_forward, o.dropout)));
+    layers_.push_back(
+        register_module("cross" + std::to_string(i),
+                        DemoAttentionLayer(o.embed, o.heads, o.feed_forward, o.dropout)));
   head_ = register_module("head", torch::nn::Linear(o.embed, 2 * spec.action_dim));
 }
 
 DemoContext DaActor::encode(const DemoBatch& demos) {
   DemoContext c;
   const torch::Tensor keys = state_encoder_(normalizer_->forward(demos.states));  // (D, T, d)
-  const torch::Tensor values = action_encoder_(demos.actions);                   // (D, T, d)
+  const torch::Tensor values = action_encoder_(demos.actions);                    // (D, T, d)
   for (auto& layer : layers_) {
     c.keys.push_back(layer->project_keys(keys));
     c.values.push_back(layer->project_values(values));
@@ -79,8 +50,8 @@ DemoContext DaActor::encode(const DemoBatch& demos) {
   return c;
 }
 
-PolicyOutput DaActor::forward(const torch::Tensor& observations, const DemoContext& c, const DemoBatch& demos,
-                              std::vector<torch::Tensor>* attention) {
+PolicyOutput DaActor::forward(const torch::Tensor& observations, const DemoContext& c,
+                              const DemoBatch& demos, std::vector<torch::Tensor>* attention) {
   torch::Tensor x = state_encoder_(normalizer_->forward(demos.group(observations)));  // (D, n, d)
   for (size_t l = 0; l < layers_.size(); ++l) {
     torch::Tensor w;
@@ -94,16 +65,18 @@ PolicyOutput DaActor::forward(const torch::Tensor& observations, const DemoConte
 DaCritic::DaCritic(const ModelSpec& spec, const DaCriticOptions& o) {
   const int64_t S = spec.observation_dim, A = spec.action_dim;
   normalizer_ = register_module("normalizer", std::make_shared<Normalizer>(spec));
-  key_encoder_ =
-      register_module("key_encoder", TokenEncoder(S, o.embed, o.feed_forward, o.encoder_layers, o.dropout));
-  value_encoder_ =
-      register_module("value_encoder", TokenEncoder(S + 2 * A, o.embed, o.feed_forward, o.encoder_layers, o.dropout));
-  query_encoder_ =
-      register_module("query_encoder", TokenEncoder(S + A, o.embed, o.feed_forward, o.encoder_layers, o.dropout));
+  key_encoder_ = register_module(
+      "key_encoder", TokenEncoder(S, o.embed, o.feed_forward, o.encoder_layers, o.dropout));
+  value_encoder_ = register_module("value_encoder", TokenEncoder(S + 2 * A, o.embed, o.feed_forward,
+                                                                 o.encoder_layers, o.dropout));
+  query_encoder_ = register_module(
+      "query_encoder", TokenEncoder(S + A, o.embed, o.feed_forward, o.encoder_layers, o.dropout));
   for (int64_t i = 0; i < o.cross_layers; ++i)
-    layers_.push_back(register_module("cross" + std::to_string(i),
-                                      DemoAttentionLayer(o.embed, o.heads, o.feed_forward, o.dropout)));
-  task_embed_ = register_module("task_embed", torch::nn::Linear(std::max<int64_t>(1, spec.task_param_dim), o.task_embed));
+    layers_.push_back(
+        register_module("cross" + std::to_string(i),
+                        DemoAttentionLayer(o.embed, o.heads, o.feed_forward, o.dropout)));
+  task_embed_ = register_module(
+      "task_embed", torch::nn::Linear(std::max<int64_t>(1, spec.task_param_dim), o.task_embed));
   out1_ = register_module("out1", torch::nn::Linear(o.embed + o.task_embed, o.hidden));
   out2_ = register_module("out2", torch::nn::Linear(o.hidden, 1));
 }
@@ -112,7 +85,8 @@ DemoContext DaCritic::encode(const DemoBatch& demos, const torch::Tensor& policy
   DemoContext c;
   const torch::Tensor states = normalizer_->forward(demos.states);
   const torch::Tensor keys = key_encoder_(states);
-  const torch::Tensor values = value_encoder_(torch::cat({states, policy_actions, demos.actions}, -1));
+  const torch::Tensor values =
+      value_encoder_(torch::cat({states, policy_actions, demos.actions}, -1));
   for (auto& layer : layers_) {
     c.keys.push_back(layer->project_keys(keys));
     c.values.push_back(layer->project_values(values));
@@ -125,22 +99,30 @@ DemoContext DaCritic::encode(const DemoBatch& demos, const torch::Tensor& policy
   return c;
 }
 
-torch::Tensor DaCritic::forward(const torch::Tensor& observations, const torch::Tensor& actions, const DemoContext& c,
-                                const DemoBatch& demos) {
-  torch::Tensor x = query_encoder_(torch::cat({normalizer_->forward(demos.group(observations)), demos.group(actions)}, -1));
-  for (size_t l = 0; l < layers_.size(); ++l) x = layers_[l]->forward(x, c.keys[l], c.values[l], c.bias);
+torch::Tensor DaCritic::forward(const torch::Tensor& observations, const torch::Tensor& actions,
+                                const DemoContext& c, const DemoBatch& demos) {
+  torch::Tensor x = query_encoder_(
+      torch::cat({normalizer_->forward(demos.group(observations)), demos.group(actions)}, -1));
+  for (size_t l = 0; l < layers_.size(); ++l)
+    x = layers_[l]->forward(x, c.keys[l], c.values[l], c.bias);
   const torch::Tensor task = c.task.unsqueeze(1).expand({x.size(0), x.size(1), c.task.size(1)});
   const torch::Tensor q = out2_(F::leaky_relu(out1_(torch::cat({x, task}, -1))));  // (D, n, 1)
   return demos.ungroup(q).squeeze(-1);
 }
 
 void register_da_networks(Registry& registry) {
-  registry.add_actor("da", [](const ModelSpec& spec, const nlohmann::json& options) -> std::shared_ptr<Actor> {
-    return std::make_shared<DaActor>(spec, options.get<DaActorOptions>());
-  }, DaActorOptions{});
-  registry.add_critic("da", [](const ModelSpec& spec, const nlohmann::json& options) -> std::shared_ptr<Critic> {
-    return std::make_shared<DaCritic>(spec, options.get<DaCriticOptions>());
-  }, DaCriticOptions{});
+  registry.add_actor(
+      "da",
+      [](const ModelSpec& spec, const nlohmann::json& options) -> std::shared_ptr<Actor> {
+        return std::make_shared<DaActor>(spec, options.get<DaActorOptions>());
+      },
+      DaActorOptions{});
+  registry.add_critic(
+      "da",
+      [](const ModelSpec& spec, const nlohmann::json& options) -> std::shared_ptr<Critic> {
+        return std::make_shared<DaCritic>(spec, options.get<DaCriticOptions>());
+      },
+      DaCriticOptions{});
 }
 
 }  // namespace itorl::models

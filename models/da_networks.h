@@ -17,8 +17,8 @@ struct DaActorOptions {
   int64_t feed_forward = 256;  ///< hidden units of every feed-forward block
   double dropout = 0.1;
 };
-void to_json(nlohmann::json& j, const DaActorOptions& o);
-void from_json(const nlohmann::json& j, DaActorOptions& o);
+/// JSON with every field; missing keys keep their defaults.
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(DaActorOptions, embed, heads, encoder_layers, cross_layers, feed_forward, dropout)
 
 /// DA critic sizes; defaults as the paper (4 + 4 layers, 128-d) and the reference (16 heads,
 /// task parameter embedded to 16).
@@ -32,8 +32,8 @@ struct DaCriticOptions {
   int64_t hidden = 256;     ///< output MLP hidden units
   double dropout = 0.1;
 };
-void to_json(nlohmann::json& j, const DaCriticOptions& o);
-void from_json(const nlohmann::json& j, DaCriticOptions& o);
+/// JSON with every field; missing keys keep their defaults.
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(DaCriticOptions, embed, heads, encoder_layers, cross_layers, feed_forward, task_embed, hidden, dropout)
 
 /// Observation normalisation (x - mean) / std as module buffers (saved in checkpoints).
 class Normalizer : public torch::nn::Module {
@@ -52,7 +52,8 @@ class DaActor : public Actor {
  public:
   DaActor(const ModelSpec& spec, const DaActorOptions& options);
   DemoContext encode(const DemoBatch& demos) override;
-  PolicyOutput forward(const torch::Tensor& observations, const DemoContext& context, const DemoBatch& demos,
+  PolicyOutput forward(const torch::Tensor& observations, const DemoContext& context,
+                       const DemoBatch& demos,
                        std::vector<torch::Tensor>* attention = nullptr) override;
 
  private:
@@ -69,8 +70,8 @@ class DaCritic : public Critic {
  public:
   DaCritic(const ModelSpec& spec, const DaCriticOptions& options);
   DemoContext encode(const DemoBatch& demos, const torch::Tensor& policy_actions) override;
-  torch::Tensor forward(const torch::Tensor& observations, const torch::Tensor& actions, const DemoContext& context,
-                        const DemoBatch& demos) override;
+  torch::Tensor forward(const torch::Tensor& observations, const torch::Tensor& actions,
+                        const DemoContext& context, const DemoBatch& demos) override;
 
  private:
   std::shared_ptr<Normalizer> normalizer_;

@@ -33,7 +33,8 @@ void finish_slots(DemoBatch& b) {
 
 }  // namespace
 
-DemoBatch make_demo_batch(const std::vector<const core::Demo*>& demos, const std::vector<int64_t>& sample_demo) {
+DemoBatch make_demo_batch(const std::vector<const core::Demo*>& demos,
+                          const std::vector<int64_t>& sample_demo) {
   if (demos.empty()) throw core::Error("", "DemoBatch", "needs at least one demo");
   const int64_t D = static_cast<int64_t>(demos.size());
   int64_t T = 0;
@@ -51,7 +52,8 @@ DemoBatch make_demo_batch(const std::vector<const core::Demo*>& demos, const std
     b.states[i].narrow(0, 0, t).copy_(from_matrix(d.observations, t));  // s_0..s_{T-1}
     b.actions[i].narrow(0, 0, t).copy_(from_matrix(d.actions, t));
     b.padding[i].narrow(0, 0, t).fill_(false);
-    b.task_param[i].copy_(torch::from_blob(const_cast<float*>(d.task.task_param.data()), {W}, torch::kFloat32));
+    b.task_param[i].copy_(
+        torch::from_blob(const_cast<float*>(d.task.task_param.data()), {W}, torch::kFloat32));
   }
   for (int64_t s : sample_demo)
     if (s < 0 || s >= D) throw core::Error("", "DemoBatch", "sample demo index out of range");

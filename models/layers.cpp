@@ -22,7 +22,8 @@ torch::Tensor FeedForwardBlockImpl::forward(const torch::Tensor& x) {
   return norm_(x + dropout_(fc2_(F::leaky_relu(fc1_(x)))));
 }
 
-TokenEncoderImpl::TokenEncoderImpl(int64_t in, int64_t dim, int64_t hidden, int64_t layers, double dropout)
+TokenEncoderImpl::TokenEncoderImpl(int64_t in, int64_t dim, int64_t hidden, int64_t layers,
+                                   double dropout)
     : embed_(register_module("embed", torch::nn::Linear(in, dim))) {
   for (int64_t i = 0; i < layers; ++i) blocks_->push_back(FeedForwardBlock(dim, hidden, dropout));
   register_module("blocks", blocks_);
@@ -34,11 +35,13 @@ torch::Tensor TokenEncoderImpl::forward(const torch::Tensor& x) {
   return h;
 }
 
-DemoAttentionLayerImpl::DemoAttentionLayerImpl(int64_t dim, int64_t heads, int64_t hidden, double dropout)
+DemoAttentionLayerImpl::DemoAttentionLayerImpl(int64_t dim, int64_t heads, int64_t hidden,
+                                               double dropout)
     : heads_(heads), head_dim_(dim / heads) {
   if (heads < 1 || dim % heads != 0)
-    throw core::Error("", "heads", "the embedding dimension " + std::to_string(dim) +
-                                       " must be a multiple of the number of heads " + std::to_string(heads));
+    throw core::Error("", "heads",
+                      "the embedding dimension " + std::to_string(dim) +
+                          " must be a multiple of the number of heads " + std::to_string(heads));
   wq_ = register_module("wq", torch::nn::Linear(dim, dim));
   wk_ = register_module("wk", torch::nn::Linear(dim, dim));
   wv_ = register_module("wv", torch::nn::Linear(dim, dim));
@@ -52,21 +55,25 @@ torch::Tensor DemoAttentionLayerImpl::split_heads(const torch::Tensor& x) const 
   return x.view({x.size(0), x.size(1), heads_, head_dim_}).transpose(1, 2);
 }
 
-torch::Tensor DemoAttentionLayerImpl::project_keys(const torch::Tensor& keys) { return split_heads(wk_(keys)); }
+torch::Tensor DemoAttentionLayerImpl::project_keys(const torch::Tensor& keys) {
+  return split_heads(wk_(keys));
+}
 
 torch::Tensor DemoAttentionLayerImpl::project_values(const torch::Tensor& values) {
   return split_heads(wv_(values));
 }
 
 torch::Tensor DemoAttentionLayerImpl::forward(const torch::Tensor& query, const torch::Tensor& keys,
-                                              const torch::Tensor& values, const torch::Tensor& bias,
-                                              torch::Tensor* weights) {
+                                              const torch::Tensor& values,
+                                              const torch::Tensor& bias, torch::Tensor* weights) {
   const int64_t D = query.size(0), n = query.size(1);
   // The 1/√hd scale goes on the query (n·d values) and the padding is one additive bias per
   // demo (attention_bias), so the (D, h, n, T) score tensor sees only the product, the bias and
   // the softmax: with many heads that tensor, not the matrix products, dominates the cost.
-  const torch::Tensor q = split_heads(wq_(query) * (1.0 / std::sqrt(static_cast<double>(head_dim_))));
-  const torch::Tensor w = torch::softmax(torch::matmul(q, keys.transpose(-2, -1)) + bias, -1);  // (D, h, n, T)
+  const torch::Tensor q =
+      split_heads(wq_(query) * (1.0 / std::sqrt(static_cast<double>(head_dim_))));
+  const torch::Tensor w =
+      torch::softmax(torch::matmul(q, keys.transpose(-2, -1)) + bias, -1);  // (D, h, n, T)
   if (weights) *weights = w;
   const torch::Tensor attended = torch::matmul(w, values)  // (D, h, n, hd)
                                      .transpose(1, 2)

@@ -46,8 +46,9 @@ class DemoAttentionLayerImpl : public torch::nn::Module {
   torch::Tensor project_values(const torch::Tensor& values);
   /// query (D, n, dim), keys/values (D, h, T, hd), bias (D, 1, 1, T) from attention_bias() →
   /// (D, n, dim). If `weights` is given it receives the attention (D, h, n, T).
-  torch::Tensor forward(const torch::Tensor& query, const torch::Tensor& keys, const torch::Tensor& values,
-                        const torch::Tensor& bias, torch::Tensor* weights = nullptr);
+  torch::Tensor forward(const torch::Tensor& query, const torch::Tensor& keys,
+                        const torch::Tensor& values, const torch::Tensor& bias,
+                        torch::Tensor* weights = nullptr);
   int64_t heads() const { return heads_; }
 
  private:

@@ -17,11 +17,14 @@ DemoContext DemoContext::detached() const {
 
 Sample sample_policy(const PolicyOutput& policy, bool deterministic) {
   const torch::Tensor std = policy.log_std.exp();
-  const torch::Tensor noise = deterministic ? torch::zeros_like(policy.mean) : torch::randn_like(policy.mean);
+  const torch::Tensor noise =
+      deterministic ? torch::zeros_like(policy.mean) : torch::randn_like(policy.mean);
   const torch::Tensor u = policy.mean + std * noise;
   const torch::Tensor action = torch::tanh(u);
-  // log N(u; mean, std) - Σ log(1 - tanh(u)²), the latter in the stable form 2(log 2 - u - softplus(-2u)).
-  const torch::Tensor gaussian = (-0.5 * noise.pow(2) - policy.log_std - 0.5 * std::log(2 * M_PI)).sum(-1);
+  // log N(u; mean, std) - Σ log(1 - tanh(u)²), the latter in the stable form 2(log 2 - u -
+  // softplus(-2u)).
+  const torch::Tensor gaussian =
+      (-0.5 * noise.pow(2) - policy.log_std - 0.5 * std::log(2 * M_PI)).sum(-1);
   const torch::Tensor correction =
       (2.0 * (std::log(2.0) - u - torch::nn::functional::softplus(-2.0 * u))).sum(-1);
   return {action, gaussian - correction};

@@ -15,9 +15,9 @@ namespace itorl::models {
 /// What a network needs to know of the task: dimensions, and input normalisation measured on
 /// the training demos.
 struct ModelSpec {
-  int64_t observation_dim = 0;  // S
-  int64_t action_dim = 0;       // A
-  int64_t task_param_dim = 0;   // W
+  int64_t observation_dim = 0;          // S
+  int64_t action_dim = 0;               // A
+  int64_t task_param_dim = 0;           // W
   std::vector<float> observation_mean;  // (S)
   std::vector<float> observation_std;   // (S)
 };
@@ -28,9 +28,9 @@ struct DemoContext {
   std::vector<torch::Tensor> keys;    // per attention layer (D, h, T, hd)
   std::vector<torch::Tensor> values;  // per attention layer (D, h, T, hd)
   torch::Tensor padding;              // (D, T) true where padded
-  torch::Tensor bias;                 // (D, 1, 1, T) additive attention mask (models::attention_bias)
-  torch::Tensor task;                 // (D, ·) task features (critics), may be undefined
-  std::vector<torch::Tensor> extra;   // anything else an architecture keeps
+  torch::Tensor bias;  // (D, 1, 1, T) additive attention mask (models::attention_bias)
+  torch::Tensor task;  // (D, ·) task features (critics), may be undefined
+  std::vector<torch::Tensor> extra;  // anything else an architecture keeps
   /// A copy with every tensor detached (no gradient to the encoder).
   DemoContext detached() const;
 };
@@ -48,7 +48,8 @@ class Actor : public torch::nn::Module {
   /// The policy on observations (B, S), sample i acting under demo demos.index[i]. If
   /// `attention` is given it receives per layer the attention weights (B, T), averaged over heads.
   virtual PolicyOutput forward(const torch::Tensor& observations, const DemoContext& context,
-                               const DemoBatch& demos, std::vector<torch::Tensor>* attention = nullptr) = 0;
+                               const DemoBatch& demos,
+                               std::vector<torch::Tensor>* attention = nullptr) = 0;
 };
 
 class Critic : public torch::nn::Module {

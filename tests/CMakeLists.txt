@@ -24,8 +24,11 @@ itorl_test(test_vec_env itorl_envs)
 itorl_test(test_cli itorl_cli)
 add_dependencies(test_cli itorl)
 
-# torch tests: the precompiled torch header of itorl_models keeps their build short.
-foreach(t test_da_networks test_imitator_reward test_replay test_sac test_trainer)
+# torch tests: one precompiled torch header, built with the first and reused by the others
+# (executables compile with -fPIE, libraries with -fPIC: they cannot share one).
+itorl_test(test_da_networks itorl_algos itorl_cli)
+target_precompile_headers(test_da_networks PRIVATE <torch/torch.h>)
+foreach(t test_imitator_reward test_replay test_sac test_trainer)
   itorl_test(${t} itorl_algos itorl_cli)
-  target_precompile_headers(${t} REUSE_FROM itorl_models)
+  target_precompile_headers(${t} REUSE_FROM test_da_networks)
 endforeach()

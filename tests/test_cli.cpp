@@ -1,5 +1,9 @@
 #include <gtest/gtest.h>
 
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <filesystem>
 
 #include "core/atomic_file.h"
@@ -132,4 +136,74 @@ TEST(Cli, ObstacleOptionsAreCheckedBeforeGenerating) {
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("maze.obstacle"), std::string::npos) << r.out;
   EXPECT_EQ(count_files(dir.path()), 0);
+}
+
+namespace {
+const std::string kTinyTrain =
+    " --set suite.preset=tiny --set threads=1 --set train.envs=4 --set train.warmup_steps=40"
+    " --set train.eval_every=80 --set eval.episodes=2 --set eval.envs=2 --set actor.embed=16 --set "
+    "actor.heads=2"
+    " --set actor.cross_layers=1 --set actor.encoder_layers=1 --set critic.embed=16 --set "
+    "critic.heads=2"
+    " --set critic.cross_layers=1 --set critic.encoder_layers=1 --set sac.batch_size=40";
+}  // namespace
+
+TEST(Cli, TrainEvalRenderPlotAndResume) {
+  TempDir dir;
+  const std::string run = dir.file("run");
+  auto r = run_itorl("train --run " + run + kTinyTrain + " --set train.env_steps=80");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("parameters"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("seen"), std::string::npos) << r.out;
+  for (const char* f :
+       {"config.json", "demos.h5", "metrics.csv", "eval/80.json", "checkpoints/latest.pt"})
+    EXPECT_TRUE(std::filesystem::exists(run + "/" + f)) << f;
+  // Training into a run that has a checkpoint needs --resume.
+  r = run_itorl("train --run " + run + kTinyTrain);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("--resume"), std::string::npos) << r.out;
+  r = run_itorl("train --run " + run + " --resume --set train.env_steps=160");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("resumed at 80 env steps"), std::string::npos) << r.out;
+  EXPECT_TRUE(std::filesystem::exists(run + "/eval/160.json"));
+  r = run_itorl("eval --run " + run + " --split new_demo");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("new_demo  success"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("seen"), std::string::npos) << r.out;
+  r = run_itorl("render --run " + run + " --split new_demo --demo 0 --out " + dir.file("t.png") +
+                " --attention " + dir.file("a.png"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(std::filesystem::exists(dir.file("a.png")));
+  r = run_itorl("plot --run " + run);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(std::filesystem::exists(run + "/plots/success.png"));
+  r = run_itorl("eval --run " + dir.file("nothing"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("config.json"), std::string::npos) << r.out;
+}
+
+TEST(Cli, SigtermWritesACheckpointAndExitsCleanly) {
+  TempDir dir;
+  const std::string run = dir.file("run");
+  const std::string cmd = std::string(ITORL_EXE) + " train --run " + run + kTinyTrain +
+                          " --set train.env_steps=100000000 > " + dir.file("log") +
+                          " 2>&1 & echo $!";
+  FILE* p = popen(cmd.c_str(), "r");
+  int pid = 0;
+  ASSERT_EQ(fscanf(p, "%d", &pid), 1);
+  pclose(p);
+  // Wait until it trains (metrics appear after the first evaluation), then ask it to stop.
+  for (int i = 0; i < 600 && !std::filesystem::exists(run + "/metrics.csv"); ++i) usleep(100000);
+  ASSERT_TRUE(std::filesystem::exists(run + "/metrics.csv"));
+  kill(pid, SIGTERM);
+  int status = 0;
+  for (int i = 0; i < 300; ++i) {
+    if (waitpid(pid, &status, WNOHANG) == pid) break;
+    usleep(100000);
+  }
+  const std::string log = itorl::core::read_file(dir.file("log"));
+  EXPECT_NE(log.find("checkpoint written"), std::string::npos) << log;
+  EXPECT_TRUE(std::filesystem::exists(run + "/checkpoints/latest.pt"));
+  const auto r = run_itorl("train --run " + run + " --resume --set train.env_steps=10");
+  EXPECT_EQ(r.code, 0) << r.out;
 }

@@ -122,7 +122,8 @@ TEST(DaNetworks, DeduplicatedEqualsNaivePerSample) {
   EXPECT_LT((a1.log_std - a2.log_std).abs().max().item<float>(), 1e-5);
   const auto pa = torch::rand({3, 9, A});
   const auto q1 = critic.forward(f.obs, f.act, critic.encode(grouped, pa), grouped);
-  const auto q2 = critic.forward(f.obs, f.act, critic.encode(naive, pa.index_select(0, grouped.index)), naive);
+  const auto q2 =
+      critic.forward(f.obs, f.act, critic.encode(naive, pa.index_select(0, grouped.index)), naive);
   EXPECT_LT((q1 - q2).abs().max().item<float>(), 1e-5);
 }
 
@@ -171,6 +172,7 @@ TEST(SamplePolicy, LogProbMatchesTheSquashedGaussian) {
   const auto s = models::sample_policy(p, false);
   const auto a = s.action.squeeze(1).to(torch::kDouble);
   const auto u = torch::atanh(a.clamp(-1 + 1e-7, 1 - 1e-7));
-  const auto expected = -0.5 * ((u - 0.3) / 0.5).pow(2) - std::log(0.5) - 0.5 * std::log(2 * M_PI) - torch::log1p(-a.pow(2));
+  const auto expected = -0.5 * ((u - 0.3) / 0.5).pow(2) - std::log(0.5) - 0.5 * std::log(2 * M_PI) -
+                        torch::log1p(-a.pow(2));
   EXPECT_LT((s.log_prob.to(torch::kDouble) - expected).abs().max().item<double>(), 1e-2);
 }

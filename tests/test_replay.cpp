@@ -10,7 +10,8 @@ std::vector<core::Demo> demos(int n) {
   for (int i = 0; i < n; ++i) {
     auto& d = out[static_cast<size_t>(i)];
     const int T = 4 + i;
-    d.observations = core::MatrixRF::Constant(T + 1, 3, static_cast<float>(100 + i));  // expert rows: 100 + i
+    d.observations =
+        core::MatrixRF::Constant(T + 1, 3, static_cast<float>(100 + i));  // expert rows: 100 + i
     d.actions = core::MatrixRF::Zero(T, 2);
     d.features = core::MatrixRF::Zero(T + 1, 2);
     d.rewards.assign(static_cast<size_t>(T), 0.0);
@@ -44,7 +45,8 @@ TEST(ReplayBuffer, BatchDrawsKDemosGroupedWithTheirShareOfExpertData) {
   for (int64_t row = 0; row < b.observations.size(0); ++row) {
     const float x = b.observations[row][0].item<float>();
     expert += x >= 100;
-    // Each row belongs to its group's demo: own transitions carry the demo index, expert ones 100 + index.
+    // Each row belongs to its group's demo: own transitions carry the demo index, expert ones 100 +
+    // index.
     const int64_t group = row / 51;
     const float own = b.demos.states[group][0][0].item<float>() - 100;
     EXPECT_TRUE(x == own || x == own + 100) << row;
@@ -76,7 +78,8 @@ TEST(ReplayBuffer, SaveLoadRoundTrip) {
   algos::ReplayOptions o;
   o.min_per_demo = 8;
   o.size = 16;
-  algos::ReplayBuffer a({&ds[0], &ds[1]}, o, algos::ImitatorReward({})), b({&ds[0], &ds[1]}, o, algos::ImitatorReward({}));
+  algos::ReplayBuffer a({&ds[0], &ds[1]}, o, algos::ImitatorReward({})),
+      b({&ds[0], &ds[1]}, o, algos::ImitatorReward({}));
   for (int k = 0; k < 11; ++k) {
     const float obs[3] = {static_cast<float>(k), 1, 2}, act[2] = {0.5f, -0.5f};
     a.add(k % 2, obs, act, static_cast<float>(k), obs, k == 3);

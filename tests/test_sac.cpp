@@ -43,7 +43,8 @@ TEST(SAC, LearnsToCopyTheDemoActionQuickly) {
   for (auto& d : demos) {
     d.observations = core::MatrixRF::Zero(3, 3);
     d.actions = core::MatrixRF::Zero(2, 2);
-    const float ax = static_cast<float>(rng.uniform(-0.8, 0.8)), ay = static_cast<float>(rng.uniform(-0.8, 0.8));
+    const float ax = static_cast<float>(rng.uniform(-0.8, 0.8)),
+                ay = static_cast<float>(rng.uniform(-0.8, 0.8));
     d.actions.row(0) << ax, ay;
     d.actions.row(1) << ax, ay;
     d.observations.col(0).setConstant(ax);  // the state shows the target too, as a key to match

@@ -11,11 +11,11 @@ using namespace itorl;
 namespace {
 
 envs::SuiteOptions preset_options(const std::string& name, const std::string& preset) {
-  envs::SuiteOptions s;
-  s.name = name;
-  s.preset = preset;
-  from_json(envs::suite_preset(name, preset).at("suite"), s);
-  return s;
+  nlohmann::json j = envs::SuiteOptions{};
+  j["name"] = name;
+  j["preset"] = preset;
+  j.update(envs::suite_preset(name, preset).at("suite"));
+  return j.get<envs::SuiteOptions>();
 }
 
 nlohmann::json maze_options(const std::string& name, const std::string& preset) {

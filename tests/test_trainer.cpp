@@ -15,13 +15,17 @@ using namespace itorl;
 namespace {
 
 nlohmann::json config(int64_t env_steps, std::vector<std::string> extra = {}) {
-  std::vector<std::string> sets{"suite.preset=tiny",      "threads=1",           "train.envs=4",
-                                "train.warmup_steps=40",  "train.eval_every=80", "train.checkpoint_every=0",
-                                "eval.episodes=3",        "eval.envs=3",         "actor.embed=16",
-                                "actor.heads=2",          "actor.encoder_layers=1", "actor.cross_layers=1",
-                                "actor.feed_forward=16",  "critic.embed=16",     "critic.heads=2",
-                                "critic.encoder_layers=1", "critic.cross_layers=1", "critic.feed_forward=16",
-                                "critic.hidden=16",       "sac.batch_size=40",   "replay.min_per_demo=64"};
+  std::vector<std::string> sets{"suite.preset=tiny",      "threads=1",
+                                "train.envs=4",           "train.warmup_steps=40",
+                                "train.eval_every=80",    "train.checkpoint_every=0",
+                                "eval.episodes=3",        "eval.envs=3",
+                                "actor.embed=16",         "actor.heads=2",
+                                "actor.encoder_layers=1", "actor.cross_layers=1",
+                                "actor.feed_forward=16",  "critic.embed=16",
+                                "critic.heads=2",         "critic.encoder_layers=1",
+                                "critic.cross_layers=1",  "critic.feed_forward=16",
+                                "critic.hidden=16",       "sac.batch_size=40",
+                                "replay.min_per_demo=64"};
   sets.push_back("train.env_steps=" + std::to_string(env_steps));
   for (auto& e : extra) sets.push_back(e);
   return tools::load_config("", sets).values();
@@ -39,7 +43,8 @@ std::vector<std::vector<double>> comparable(const std::string& path) {
   for (const auto& row : t.rows) {
     std::vector<double> kept;
     for (size_t c = 0; c < t.columns.size(); ++c)
-      if (t.columns[c].find("_per_s") == std::string::npos && t.columns[c] != "elapsed_s") kept.push_back(row[c]);
+      if (t.columns[c].find("_per_s") == std::string::npos && t.columns[c] != "elapsed_s")
+        kept.push_back(row[c]);
     out.push_back(kept);
   }
   return out;
@@ -64,7 +69,8 @@ TEST(Trainer, ResumedRunReproducesTheUninterruptedRunExactly) {
     EXPECT_EQ(second.env_steps(), 160);
     second.run();
   }
-  const auto a = comparable(dir.file("whole/metrics.csv")), b = comparable(dir.file("split/metrics.csv"));
+  const auto a = comparable(dir.file("whole/metrics.csv")),
+             b = comparable(dir.file("split/metrics.csv"));
   ASSERT_EQ(a.size(), 3u);  // evaluations at 80, 160, 240
   ASSERT_EQ(a.size(), b.size());
   for (size_t r = 0; r < a.size(); ++r)
@@ -75,7 +81,8 @@ TEST(Trainer, ResumedRunReproducesTheUninterruptedRunExactly) {
         EXPECT_EQ(a[r][c], b[r][c]) << "row " << r << " column " << c;
       }
     }
-  EXPECT_EQ(core::read_file(dir.file("whole/eval/240.json")), core::read_file(dir.file("split/eval/240.json")));
+  EXPECT_EQ(core::read_file(dir.file("whole/eval/240.json")),
+            core::read_file(dir.file("split/eval/240.json")));
 }
 
 TEST(Trainer, TruncatedOrMismatchedCheckpointIsRefused) {

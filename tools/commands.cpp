@@ -145,8 +145,8 @@ int command_render(const std::vector<std::string>& args) {
       cxxopts::value<int>()->default_value("0"))("split", "with --run: seen, new_demo or new_map",
                                                  cxxopts::value<std::string>())(
       "attention", "with --run: also draw the attention map (agent steps x demo steps) here",
-      cxxopts::value<std::string>())(
-      "index", "episode index in the file", cxxopts::value<int>()->default_value("0"))(
+      cxxopts::value<std::string>())("index", "episode index in the file",
+                                     cxxopts::value<int>()->default_value("0"))(
       "out", "output picture (.png or .svg)", cxxopts::value<std::string>())(
       "obstacles", "draw the obstacles of the episode with this seed (obstacle suites)",
       cxxopts::value<uint64_t>())(
@@ -161,9 +161,9 @@ int command_render(const std::vector<std::string>& args) {
   if (r.count("run")) {
     const auto out = required<std::string>(r, "out", "render");
     const uint64_t seed = r.count("obstacles") ? r["obstacles"].as<uint64_t>() : 0;
-    return render_run(r["run"].as<std::string>(), r.count("split") ? r["split"].as<std::string>() : "",
-                      r["demo"].as<int>(), out,
-                      r.count("attention") ? r["attention"].as<std::string>() : "",
+    return render_run(r["run"].as<std::string>(),
+                      r.count("split") ? r["split"].as<std::string>() : "", r["demo"].as<int>(),
+                      out, r.count("attention") ? r["attention"].as<std::string>() : "",
                       r.count("obstacles") ? &seed : nullptr, r["size"].as<int>());
   }
   const auto file = required<std::string>(r, "demos", "render");

@@ -19,7 +19,8 @@ int command_train(const std::vector<std::string>& args);
 int command_eval(const std::vector<std::string>& args);
 /// itorl plot --run DIR: learning curves to DIR/plots/.
 int command_plot(const std::vector<std::string>& args);
-/// render --run: the trained agent on demo `index` (and its attention map when attention_out is set).
+/// render --run: the trained agent on demo `index` (and its attention map when attention_out is
+/// set).
 int render_run(const std::string& run, const std::string& split, int index, const std::string& out,
                const std::string& attention_out, const uint64_t* obstacle_seed, int size);
 /// Dispatches argv[1] to a command; prints usage for none or --help.

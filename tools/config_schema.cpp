@@ -6,8 +6,8 @@
 #include "algos/sac.h"
 #include "algos/trainer.h"
 #include "envs/maze_options.h"
-#include "models/da_networks.h"
 #include "envs/task_suite.h"
+#include "models/da_networks.h"
 
 namespace itorl::tools {
 

@@ -11,8 +11,8 @@
 #include "algos/policy.h"
 #include "algos/trainer.h"
 #include "core/atomic_file.h"
-#include "core/demo_file.h"
 #include "core/canvas.h"
+#include "core/demo_file.h"
 #include "core/error.h"
 #include "core/line_plot.h"
 #include "core/metrics.h"
@@ -44,9 +44,11 @@ void on_signal(int) { algos::stop_requested().store(true); }
 std::shared_ptr<core::DemoSet> run_demos(const core::Config& config) {
   const auto file = config.get<std::string>("demos");
   if (!file.empty()) return std::make_shared<core::DemoSet>(core::read_demo_file(file));
-  const auto suite = envs::make_suite(config.at("suite").get<envs::SuiteOptions>(), config.at("maze"));
+  const auto suite =
+      envs::make_suite(config.at("suite").get<envs::SuiteOptions>(), config.at("maze"));
   core::Progress progress("demos " + suite->name(), 0, "demos", 2.0);
-  auto set = std::make_shared<core::DemoSet>(suite->generate(config.get<uint64_t>("seed"), &progress));
+  auto set =
+      std::make_shared<core::DemoSet>(suite->generate(config.get<uint64_t>("seed"), &progress));
   progress.finish();
   return set;
 }
@@ -64,9 +66,11 @@ void print_eval(const nlohmann::json& eval) {
 int command_train(const std::vector<std::string>& args) {
   cxxopts::Options options("itorl train", "Train a method (DAAC) on a suite's demos.");
   options.add_options()("config", "JSON config file", cxxopts::value<std::string>())(
-      "run", "run folder (config.json, metrics.csv, eval/, checkpoints/)", cxxopts::value<std::string>())(
-      "set", "override a config key: key=value (repeatable)", cxxopts::value<std::vector<std::string>>())(
-      "resume", "continue the run from its own config.json and latest checkpoint")("h,help", "show this help");
+      "run", "run folder (config.json, metrics.csv, eval/, checkpoints/)",
+      cxxopts::value<std::string>())("set", "override a config key: key=value (repeatable)",
+                                     cxxopts::value<std::vector<std::string>>())(
+      "resume", "continue the run from its own config.json and latest checkpoint")(
+      "h,help", "show this help");
   const auto r = parse_args(options, "train", args);
   if (r.count("help")) {
     std::cout << options.help() << "\n";
@@ -79,11 +83,13 @@ int command_train(const std::vector<std::string>& args) {
   const bool resume = r.count("resume") > 0;
   const std::string run_config = run + "/config.json";
   if (resume && r.count("config"))
-    throw core::Error("", "--config", "a resumed run uses its own config.json; give --set to change a key");
+    throw core::Error("", "--config",
+                      "a resumed run uses its own config.json; give --set to change a key");
   if (!resume && fs::exists(run + "/checkpoints/latest.pt"))
-    throw core::Error(run, "", "this run has a checkpoint: add --resume to continue it, or choose another --run");
-  core::Config config =
-      load_config(resume ? run_config : (r.count("config") ? r["config"].as<std::string>() : ""), sets);
+    throw core::Error(
+        run, "", "this run has a checkpoint: add --resume to continue it, or choose another --run");
+  core::Config config = load_config(
+      resume ? run_config : (r.count("config") ? r["config"].as<std::string>() : ""), sets);
 
   fs::create_directories(run);
   const auto demos = run_demos(config);
@@ -96,8 +102,9 @@ int command_train(const std::vector<std::string>& args) {
   std::printf("method %s on %s: actor %lld parameters, critic %lld parameters (x2, plus targets)\n",
               config.get<std::string>("method").c_str(), demos->spec.suite.c_str(),
               static_cast<long long>(actor_params), static_cast<long long>(critic_params));
-  std::printf("demos: %zu train, %zu new_demo, %zu new_map; run folder %s\n", demos->indices("train").size(),
-              demos->indices("new_demo").size(), demos->indices("new_map").size(), run.c_str());
+  std::printf("demos: %zu train, %zu new_demo, %zu new_map; run folder %s\n",
+              demos->indices("train").size(), demos->indices("new_demo").size(),
+              demos->indices("new_map").size(), run.c_str());
   if (resume) {
     trainer.resume();
     std::printf("resumed at %lld env steps\n", static_cast<long long>(trainer.env_steps()));
@@ -108,8 +115,10 @@ int command_train(const std::vector<std::string>& args) {
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
   if (algos::stop_requested().load()) {
-    std::printf("stopped at %lld env steps; checkpoint written. Continue with: itorl train --run %s --resume\n",
-                static_cast<long long>(trainer.env_steps()), run.c_str());
+    std::printf(
+        "stopped at %lld env steps; checkpoint written. Continue with: itorl train --run %s "
+        "--resume\n",
+        static_cast<long long>(trainer.env_steps()), run.c_str());
     return 0;
   }
   std::printf("finished at %lld env steps\n", static_cast<long long>(trainer.env_steps()));
@@ -118,7 +127,8 @@ int command_train(const std::vector<std::string>& args) {
 }
 
 int command_eval(const std::vector<std::string>& args) {
-  cxxopts::Options options("itorl eval", "Evaluate a trained run on its seen, new_demo and new_map demos.");
+  cxxopts::Options options("itorl eval",
+                           "Evaluate a trained run on its seen, new_demo and new_map demos.");
   options.add_options()("run", "run folder", cxxopts::value<std::string>())(
       "split", "only this split: seen, new_demo or new_map", cxxopts::value<std::string>())(
       "episodes", "at most this many episodes per split", cxxopts::value<int>())(
@@ -131,7 +141,8 @@ int command_eval(const std::vector<std::string>& args) {
   if (!r.count("run")) throw core::Error("", "eval", "missing --run (see itorl eval --help)");
   const std::string run = r["run"].as<std::string>();
   std::vector<std::string> sets;
-  if (r.count("episodes")) sets.push_back("eval.episodes=" + std::to_string(r["episodes"].as<int>()));
+  if (r.count("episodes"))
+    sets.push_back("eval.episodes=" + std::to_string(r["episodes"].as<int>()));
   if (r.count("threads")) sets.push_back("threads=" + std::to_string(r["threads"].as<int>()));
   const core::Config config = load_config(run + "/config.json", sets);
   std::string split;
@@ -145,9 +156,11 @@ int command_eval(const std::vector<std::string>& args) {
   const auto suite = envs::make_suite(demos.spec, run + "/demos.h5");
   auto actor = algos::make_run_actor(config.values(), demos);
   algos::load_actor(run + "/checkpoints/latest.pt", *actor);
-  const auto results = algos::evaluate(*actor, *suite, demos, config.at("eval").get<algos::EvalOptions>(),
-                                       config.get<int>("threads"), split);
-  if (results.empty()) throw core::Error(run + "/demos.h5", "split", "no demos in split '" + split + "'");
+  const auto results =
+      algos::evaluate(*actor, *suite, demos, config.at("eval").get<algos::EvalOptions>(),
+                      config.get<int>("threads"), split);
+  if (results.empty())
+    throw core::Error(run + "/demos.h5", "split", "no demos in split '" + split + "'");
   std::printf("%s\n", run.c_str());
   print_eval(algos::to_json(results, 0));
   return 0;
@@ -163,13 +176,15 @@ int render_run(const std::string& run, const std::string& split, int index, cons
     const std::string name = split == "seen" ? core::kSplitTrain : split;
     const auto in_split = demos.indices(name);
     if (index < 0 || index >= static_cast<int>(in_split.size()))
-      throw core::Error(demo_file, "--demo", "split '" + split + "' has " + std::to_string(in_split.size()) +
-                                                 " demos, asked for number " + std::to_string(index));
+      throw core::Error(demo_file, "--demo",
+                        "split '" + split + "' has " + std::to_string(in_split.size()) +
+                            " demos, asked for number " + std::to_string(index));
     index = in_split[static_cast<size_t>(index)];
   }
   if (index < 0 || index >= static_cast<int>(demos.demos.size()))
-    throw core::Error(demo_file, "--demo", "expected 0.." + std::to_string(demos.demos.size() - 1) + ", got " +
-                                               std::to_string(index));
+    throw core::Error(
+        demo_file, "--demo",
+        "expected 0.." + std::to_string(demos.demos.size() - 1) + ", got " + std::to_string(index));
   const auto suite = envs::make_suite(demos.spec, demo_file);
   auto actor = algos::make_run_actor(config.values(), demos);
   algos::load_actor(run + "/checkpoints/latest.pt", *actor);
@@ -205,14 +220,16 @@ int render_run(const std::string& run, const std::string& split, int index, cons
   canvas.polyline(path, core::colors::kRed, 2.0);
   canvas.circle({demo.task.start[0], demo.task.start[1]}, 5.0, core::colors::kBlue);
   canvas.circle({demo.task.goal[0], demo.task.goal[1]}, 5.0, core::colors::kGreen);
-  const std::string outcome = last.info.success ? "reached the goal" : (last.info.dead ? "crashed" : "timed out");
+  const std::string outcome =
+      last.info.success ? "reached the goal" : (last.info.dead ? "crashed" : "timed out");
   canvas.text({-h + 0.1, h + 0.3},
-              demos.spec.suite + "  demo " + std::to_string(index) + " (" + algos::report_name(demo.task.split) +
-                  ")  agent " + outcome + " in " + std::to_string(env->steps()) + " steps",
+              demos.spec.suite + "  demo " + std::to_string(index) + " (" +
+                  algos::report_name(demo.task.split) + ")  agent " + outcome + " in " +
+                  std::to_string(env->steps()) + " steps",
               std::max(10.0, size / 50.0));
   canvas.save(out);
-  std::printf("wrote %s: agent %s in %d steps (%zu obstacles)\n", out.c_str(), outcome.c_str(), env->steps(),
-              env->obstacles().size());
+  std::printf("wrote %s: agent %s in %d steps (%zu obstacles)\n", out.c_str(), outcome.c_str(),
+              env->steps(), env->obstacles().size());
   if (!attention_out.empty()) {
     // Paper Fig. 6(b): rows are agent steps, columns demo steps; the last layer, mean over heads.
     const torch::Tensor m = torch::stack(rows).contiguous();
@@ -226,15 +243,16 @@ int render_run(const std::string& run, const std::string& split, int index, cons
     c.text({60, 15}, "demo step 0 .. " + std::to_string(values.cols() - 1), 12);
     c.text({5, H - 50}, "agent", 12);
     c.save(attention_out);
-    std::printf("wrote %s (%lld x %lld)\n", attention_out.c_str(), static_cast<long long>(values.rows()),
-                static_cast<long long>(values.cols()));
+    std::printf("wrote %s (%lld x %lld)\n", attention_out.c_str(),
+                static_cast<long long>(values.rows()), static_cast<long long>(values.cols()));
   }
   return 0;
 }
 
 int command_plot(const std::vector<std::string>& args) {
   cxxopts::Options options("itorl plot", "Draw a run's learning curves into <run>/plots/.");
-  options.add_options()("run", "run folder", cxxopts::value<std::string>())("h,help", "show this help");
+  options.add_options()("run", "run folder", cxxopts::value<std::string>())("h,help",
+                                                                            "show this help");
   const auto r = parse_args(options, "plot", args);
   if (r.count("help")) {
     std::cout << options.help() << "\n";
@@ -243,14 +261,17 @@ int command_plot(const std::vector<std::string>& args) {
   if (!r.count("run")) throw core::Error("", "plot", "missing --run (see itorl plot --help)");
   const std::string run = r["run"].as<std::string>();
   const core::MetricsTable m = core::read_metrics_csv(run + "/metrics.csv");
-  if (m.rows.empty()) throw core::Error(run + "/metrics.csv", "", "no rows yet (the first evaluation writes one)");
+  if (m.rows.empty())
+    throw core::Error(run + "/metrics.csv", "", "no rows yet (the first evaluation writes one)");
   fs::create_directories(run + "/plots");
   const auto steps = m.column("env_steps");
-  core::LinePlot success("success rate (deterministic policy; train: stochastic, random starts)", "env steps",
-                         "success");
+  core::LinePlot success("success rate (deterministic policy; train: stochastic, random starts)",
+                         "env steps", "success");
   size_t k = 0;
-  const std::pair<const char*, const char*> curves[] = {
-      {"success_seen", "seen"}, {"success_new_demo", "new_demo"}, {"success_new_map", "new_map"}, {"train_success", "train"}};
+  const std::pair<const char*, const char*> curves[] = {{"success_seen", "seen"},
+                                                        {"success_new_demo", "new_demo"},
+                                                        {"success_new_map", "new_map"},
+                                                        {"train_success", "train"}};
   for (const auto& [column, label] : curves) {
     const auto y = m.column(column);
     if (std::any_of(y.begin(), y.end(), [](double v) { return std::isfinite(v); }))
