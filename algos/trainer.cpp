@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 
 #include "algos/policy.h"
 #include "core/atomic_file.h"
@@ -135,7 +136,14 @@ struct Trainer::State {
   int64_t env_steps = 0, finished = 0, successes = 0;
   std::map<std::string, double> stat_sum;
   int64_t stat_count = 0;
-  double elapsed_before = 0;  // seconds of earlier sittings (resume)
+  double elapsed_before = 0;  // seconds of earlier sittings (resume) and finished run() calls
+  std::optional<std::chrono::steady_clock::time_point> sitting;  // set while run() is running
+
+  /// Training seconds over all sittings, up to now.
+  double elapsed() const {
+    return elapsed_before +
+           (sitting ? std::chrono::duration<double>(std::chrono::steady_clock::now() - *sitting).count() : 0.0);
+  }
 
   void start_episode(int i);
   void collect();
@@ -275,7 +283,7 @@ void Trainer::State::log_row(const nlohmann::json& eval_json, double seconds,
       {"train_success", finished ? static_cast<double>(successes) / finished : 0.0},
       {"env_steps_per_s", seconds > 0 ? steps_this_sitting / seconds : 0.0},
       {"updates_per_s", seconds > 0 ? updates_this_sitting / seconds : 0.0},
-      {"elapsed_s", elapsed_before + seconds}};
+      {"elapsed_s", elapsed()}};
   for (const char* key : {"critic_loss", "actor_loss", "alpha", "q", "entropy"})
     row[key] = stat_count ? stat_sum[key] / stat_count : NAN;
   for (const char* split : {"seen", "new_demo", "new_map"})
@@ -300,7 +308,7 @@ void Trainer::checkpoint() {
   for (const char* key : {"critic_loss", "actor_loss", "alpha", "q", "entropy"})
     sums.push_back(s.stat_sum[key]);
   archive.write("trainer/stat_sum", torch::tensor(sums, torch::kDouble));
-  archive.write("trainer/elapsed", torch::tensor({s.elapsed_before}, torch::kDouble));
+  archive.write("trainer/elapsed", torch::tensor({s.elapsed()}, torch::kDouble));
   archive.write("trainer/rng", rng_tensor(s.rng));
   archive.write("trainer/torch_rng", generator_state());
   for (size_t i = 0; i < s.episodes.size(); ++i) {
@@ -398,6 +406,7 @@ void Trainer::resume() {
 nlohmann::json Trainer::run() {
   State& s = *s_;
   const auto t0 = std::chrono::steady_clock::now();
+  s.sitting = t0;
   const int64_t steps0 = s.env_steps, updates0 = s.sac->updates();
   auto seconds = [&] {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -422,12 +431,7 @@ nlohmann::json Trainer::run() {
       last_eval = s.evaluate_now();
       s.log_row(last_eval, seconds(), s.env_steps - steps0, s.sac->updates() - updates0);
     }
-    if (crossed(before, s.train.checkpoint_every)) {
-      const double keep = s.elapsed_before;
-      s.elapsed_before = keep + seconds();
-      checkpoint();
-      s.elapsed_before = keep;
-    }
+    if (crossed(before, s.train.checkpoint_every)) checkpoint();
     char note[160];
     std::snprintf(note, sizeof note, "updates %lld  %.1f upd/s  train success %.2f%s",
                   static_cast<long long>(s.sac->updates()),
@@ -445,8 +449,9 @@ nlohmann::json Trainer::run() {
     last_eval = s.evaluate_now();
     s.log_row(last_eval, seconds(), s.env_steps - steps0, s.sac->updates() - updates0);
   }
-  s.elapsed_before += seconds();
   checkpoint();
+  s.elapsed_before = s.elapsed();
+  s.sitting.reset();
   return last_eval;
 }
 
