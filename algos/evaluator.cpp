@@ -6,7 +6,6 @@
 
 namespace itorl::algos {
 
-
 std::string report_name(const std::string& split) {
   return split == core::kSplitTrain ? "seen" : split;
 }

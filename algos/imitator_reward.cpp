@@ -5,7 +5,6 @@
 
 namespace itorl::algos {
 
-
 double ImitatorReward::operator()(const core::Demo& demo, const float* feature, const float* action,
                                   double env_reward) const {
   const double ending = options_.alpha * env_reward;

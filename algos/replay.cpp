@@ -7,7 +7,6 @@
 
 namespace itorl::algos {
 
-
 ReplayBuffer::ReplayBuffer(const std::vector<const core::Demo*>& demos,
                            const ReplayOptions& options, const ImitatorReward& reward)
     : demos_(demos), options_(options) {

@@ -6,7 +6,6 @@
 
 namespace itorl::algos {
 
-
 void load_checked(torch::serialize::InputArchive& archive, torch::nn::Module& module,
                   const std::string& where) {
   std::vector<std::pair<std::string, std::vector<int64_t>>> shapes;
@@ -94,6 +93,8 @@ std::map<std::string, double> SAC::update(const Batch& b) {
   models::DemoContext target1_ctx, target2_ctx;
   {
     torch::NoGradGuard no_grad;
+    // The query path without dropout here, as the actor acts (the demo encoding is shared).
+    actor_->eval();
     // The actor's action on every expert state: the critics' values (paper Fig. 9).
     const models::DemoBatch over_states = demos.over_demo_states();
     const auto D = demos.demos(), T = demos.states.size(1), S = demos.states.size(2);
@@ -111,6 +112,7 @@ std::map<std::string, double> SAC::update(const Batch& b) {
     target = b.rewards + options_.gamma * (1 - b.terminated) * (q_next - alpha * next.log_prob);
     if (options_.target_clip > 0)
       target = target.clamp(-options_.target_clip, options_.target_clip);
+    actor_->train();
   }
   const models::DemoContext critic1_ctx = critic1_->encode(demos, policy_on_demo);
   const models::DemoContext critic2_ctx = critic2_->encode(demos, policy_on_demo);

@@ -21,7 +21,6 @@
 namespace itorl::algos {
 namespace fs = std::filesystem;
 
-
 std::atomic<bool>& stop_requested() {
   static std::atomic<bool> flag{false};
   return flag;
@@ -142,7 +141,9 @@ struct Trainer::State {
   /// Training seconds over all sittings, up to now.
   double elapsed() const {
     return elapsed_before +
-           (sitting ? std::chrono::duration<double>(std::chrono::steady_clock::now() - *sitting).count() : 0.0);
+           (sitting
+                ? std::chrono::duration<double>(std::chrono::steady_clock::now() - *sitting).count()
+                : 0.0);
   }
 
   void start_episode(int i);

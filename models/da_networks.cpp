@@ -6,14 +6,15 @@
 namespace itorl::models {
 namespace F = torch::nn::functional;
 
-
 Normalizer::Normalizer(const ModelSpec& spec) {
   const auto S = spec.observation_dim;
   torch::Tensor mean = torch::zeros({S}), std = torch::ones({S});
   if (static_cast<int64_t>(spec.observation_mean.size()) == S)
     mean = torch::tensor(spec.observation_mean, torch::kFloat32);
   if (static_cast<int64_t>(spec.observation_std.size()) == S)
-    std = torch::tensor(spec.observation_std, torch::kFloat32).clamp_min(1e-3);
+    // A floor of 0.1 (observations are in world units): a dimension nearly constant on the
+    // demos (a ray that never meets a wall) must not turn small deviations into huge inputs.
+    std = torch::tensor(spec.observation_std, torch::kFloat32).clamp_min(0.1);
   mean_ = register_buffer("mean", mean);
   inv_std_ = register_buffer("inv_std", 1.0 / std);
 }
