@@ -20,9 +20,9 @@ else
   "$itorl" train --config benchmarks/configs/quickstart.json --run "$run" --set train.max_minutes="$minutes"
 fi
 "$itorl" eval --run "$run"
+"$itorl" plot --run "$run"   # creates $run/plots/
 "$itorl" render --run "$run" --split new_demo --demo 0 --out "$run/plots/new_demo0.png" --attention "$run/plots/new_demo0_attention.png"
 "$itorl" render --run "$run" --split seen --demo 0 --out "$run/plots/seen0.png"
-"$itorl" plot --run "$run"
 echo
 echo "run folder: $run (config.json, metrics.csv, eval/, checkpoints/)"
 echo "pictures:   $run/plots/ (success.png, losses.png, new_demo0.png, new_demo0_attention.png, seen0.png)"
