@@ -413,7 +413,7 @@ nlohmann::json Trainer::run() {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   };
   core::Progress progress("train", s.train.env_steps, "steps", 2.0);
-  progress.update(s.env_steps);
+  progress.set_start(s.env_steps);
   nlohmann::json last_eval;
   auto crossed = [&](int64_t before, int64_t every) {
     return every > 0 && before / every != s.env_steps / every;

@@ -33,7 +33,7 @@ double Progress::elapsed() const {
 
 std::string Progress::line() const {
   const double t = elapsed();
-  const double rate = t > 0 ? done_ / t : 0;
+  const double rate = t > 0 ? (done_ - start_count_) / t : 0;
   char buffer[256];
   if (total_ > 0) {
     const double eta = rate > 0 ? (total_ - done_) / rate : NAN;

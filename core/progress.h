@@ -13,6 +13,11 @@ class Progress {
  public:
   Progress(std::string label, int64_t total, std::string unit = "it", double interval = 0.5,
            FILE* out = stderr);
+  /// Counts the rate and ETA from `done` on (a resumed job that starts part-way).
+  void set_start(int64_t done) {
+    start_count_ = done;
+    done_ = done;
+  }
   /// Sets the count to `done`, with an optional note appended to the line.
   void update(int64_t done, const std::string& note = "");
   /// Adds `n` to the count.
@@ -26,7 +31,7 @@ class Progress {
 
  private:
   std::string label_, unit_, note_;
-  int64_t total_, done_ = 0;
+  int64_t total_, done_ = 0, start_count_ = 0;
   double interval_;
   FILE* out_;
   bool tty_, finished_ = false;

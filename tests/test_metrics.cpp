@@ -51,5 +51,9 @@ TEST(Progress, LineShowsCountRateAndEta) {
   EXPECT_NE(line.find("ETA"), std::string::npos) << line;
   EXPECT_NE(line.find("note"), std::string::npos) << line;
   EXPECT_EQ(format_duration(3723), "1:02:03");
+  Progress resumed("train", 100, "steps", 0.0, nullptr);
+  resumed.set_start(90);  // a resumed job: the rate counts only what this sitting did
+  resumed.update(95);
+  EXPECT_NE(resumed.line().find("95/100"), std::string::npos);
   EXPECT_EQ(format_duration(83), "1:23");
 }

@@ -92,7 +92,10 @@ int command_train(const std::vector<std::string>& args) {
       resume ? run_config : (r.count("config") ? r["config"].as<std::string>() : ""), sets);
 
   fs::create_directories(run);
-  const auto demos = run_demos(config);
+  // A resumed run trains on the demos it started with (its own demos.h5).
+  const auto demos = resume
+                         ? std::make_shared<core::DemoSet>(core::read_demo_file(run + "/demos.h5"))
+                         : run_demos(config);
   if (!resume) {
     core::write_file_atomic(run_config, config.values().dump(2) + "\n");
     core::write_demo_file(run + "/demos.h5", *demos);
