@@ -7,6 +7,8 @@
 
 #include <cxxopts.hpp>
 
+#include "tools/cli_args.h"
+
 #include "core/atomic_file.h"
 #include "core/canvas.h"
 #include "core/demo_file.h"
@@ -18,18 +20,6 @@
 
 namespace itorl::tools {
 namespace {
-
-// cxxopts wants argc/argv; `args` excludes the program and command names.
-cxxopts::ParseResult parse(cxxopts::Options& options, const std::string& command,
-                           const std::vector<std::string>& args) {
-  std::vector<const char*> argv{command.c_str()};
-  for (const auto& a : args) argv.push_back(a.c_str());
-  try {
-    return options.parse(static_cast<int>(argv.size()), argv.data());
-  } catch (const cxxopts::exceptions::exception& e) {
-    throw core::Error("", command, std::string(e.what()) + " (see itorl " + command + " --help)");
-  }
-}
 
 template <class T>
 T required(const cxxopts::ParseResult& r, const std::string& name, const std::string& command) {
@@ -88,7 +78,7 @@ int command_demos(const std::vector<std::string>& args) {
       "config", "JSON config file", cxxopts::value<std::string>())(
       "set", "override a config key: key=value (repeatable)",
       cxxopts::value<std::vector<std::string>>())("h,help", "show this help");
-  const auto r = parse(options, "demos", args);
+  const auto r = parse_args(options, "demos", args);
   if (r.count("help")) {
     std::cout << options.help() << "\nSuites:\n";
     for (const auto& n : envs::suite_names()) std::cout << "  " << n << "\n";
@@ -124,7 +114,7 @@ int command_info(const std::vector<std::string>& args) {
                                                                             "show this help");
   options.parse_positional({"file"});
   options.positional_help("FILE");
-  const auto r = parse(options, "info", args);
+  const auto r = parse_args(options, "info", args);
   if (r.count("help")) {
     std::cout << options.help() << "\n";
     return 0;
@@ -153,7 +143,7 @@ int command_render(const std::vector<std::string>& args) {
       "replay", "replay the demo's actions in that episode and draw the path (red)")(
       "size", "picture side in pixels", cxxopts::value<int>()->default_value("640"))(
       "h,help", "show this help");
-  const auto r = parse(options, "render", args);
+  const auto r = parse_args(options, "render", args);
   if (r.count("help")) {
     std::cout << options.help() << "\n";
     return 0;

@@ -7,6 +7,8 @@
 
 #include <cxxopts.hpp>
 
+#include "tools/cli_args.h"
+
 #include "algos/evaluator.h"
 #include "algos/policy.h"
 #include "algos/trainer.h"
@@ -26,17 +28,6 @@ namespace itorl::tools {
 namespace fs = std::filesystem;
 
 namespace {
-
-cxxopts::ParseResult parse_args(cxxopts::Options& options, const std::string& command,
-                                const std::vector<std::string>& args) {
-  std::vector<const char*> argv{command.c_str()};
-  for (const auto& a : args) argv.push_back(a.c_str());
-  try {
-    return options.parse(static_cast<int>(argv.size()), argv.data());
-  } catch (const cxxopts::exceptions::exception& e) {
-    throw core::Error("", command, std::string(e.what()) + " (see itorl " + command + " --help)");
-  }
-}
 
 void on_signal(int) { algos::stop_requested().store(true); }
 
