@@ -17,6 +17,7 @@
 #include "envs/maze_env.h"
 #include "envs/task_suite.h"
 #include "tools/config_schema.h"
+#include "tools/maze_picture.h"
 
 namespace itorl::tools {
 namespace {
@@ -177,9 +178,6 @@ int command_render(const std::vector<std::string>& args) {
   task.demo = r.count("obstacles") ? &demo : nullptr;
   env->reset(task, r.count("obstacles") ? r["obstacles"].as<uint64_t>() : 0);
 
-  const double h = env->layout().half_extent() + 0.5;
-  core::Canvas canvas(size, size, {-h, -h, h, h + 1.0});  // room for the title
-  canvas.clear();
   std::vector<core::Point> replay{{env->position().x(), env->position().y()}};
   bool replay_success = false;
   if (r.count("replay")) {
@@ -192,18 +190,11 @@ int command_render(const std::vector<std::string>& args) {
       }
     }
   }
-  env->render(canvas);
-  for (Eigen::Index t = 0; t < demo.features.rows(); ++t)
-    canvas.circle({demo.features(t, 0), demo.features(t, 1)}, 2.5, core::colors::kGray);
-  if (replay.size() > 1) canvas.polyline(replay, core::colors::kRed, 2.0);
-  canvas.circle({demo.task.start[0], demo.task.start[1]}, 5.0, core::colors::kBlue);
-  canvas.circle({demo.task.goal[0], demo.task.goal[1]}, 5.0, core::colors::kGreen);
   std::string title = set.spec.suite + "  episode " + std::to_string(index) + " (" +
                       demo.task.split + ", map " + std::to_string(demo.task.map_id) + ", T " +
                       std::to_string(demo.length()) + ")";
   if (r.count("replay")) title += replay_success ? "  replay: reached goal" : "  replay: failed";
-  canvas.text({-h + 0.1, h + 0.3}, title, std::max(10.0, size / 50.0));
-  canvas.save(out);
+  save_maze_picture(*env, demo, replay, title, size, out);
   std::printf("wrote %s (%zu obstacles)\n", out.c_str(), env->obstacles().size());
   return 0;
 }

@@ -23,6 +23,7 @@
 #include "envs/task_suite.h"
 #include "tools/commands.h"
 #include "tools/config_schema.h"
+#include "tools/maze_picture.h"
 
 namespace itorl::tools {
 namespace fs = std::filesystem;
@@ -205,23 +206,13 @@ int render_run(const std::string& run, const std::string& split, int index, cons
     path.push_back({env->position().x(), env->position().y()});
   } while (!last.terminated && !last.truncated);
 
-  const double h = env->layout().half_extent() + 0.5;
-  core::Canvas canvas(size, size, {-h, -h, h, h + 1.0});
-  canvas.clear();
-  env->render(canvas);
-  for (Eigen::Index t = 0; t < demo.features.rows(); ++t)
-    canvas.circle({demo.features(t, 0), demo.features(t, 1)}, 2.5, core::colors::kGray);
-  canvas.polyline(path, core::colors::kRed, 2.0);
-  canvas.circle({demo.task.start[0], demo.task.start[1]}, 5.0, core::colors::kBlue);
-  canvas.circle({demo.task.goal[0], demo.task.goal[1]}, 5.0, core::colors::kGreen);
   const std::string outcome =
       last.info.success ? "reached the goal" : (last.info.dead ? "crashed" : "timed out");
-  canvas.text({-h + 0.1, h + 0.3},
-              demos.spec.suite + "  demo " + std::to_string(index) + " (" +
-                  algos::report_name(demo.task.split) + ")  agent " + outcome + " in " +
-                  std::to_string(env->steps()) + " steps",
-              std::max(10.0, size / 50.0));
-  canvas.save(out);
+  save_maze_picture(*env, demo, path,
+                    demos.spec.suite + "  demo " + std::to_string(index) + " (" +
+                        algos::report_name(demo.task.split) + ")  agent " + outcome + " in " +
+                        std::to_string(env->steps()) + " steps",
+                    size, out);
   std::printf("wrote %s: agent %s in %d steps (%zu obstacles)\n", out.c_str(), outcome.c_str(),
               env->steps(), env->obstacles().size());
   if (!attention_out.empty()) {
