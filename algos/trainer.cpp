@@ -146,7 +146,8 @@ struct Trainer::State {
                 : 0.0);
   }
 
-  void start_episode(int i);
+  void start_episode(int i);  // draws a new episode for env i and resets it
+  void reset_env(int i);      // resets env i to episodes[i] (its demo, start and seed)
   void collect();
   void update();
   nlohmann::json evaluate_now();
@@ -216,6 +217,12 @@ void Trainer::State::start_episode(int i) {
     e.start.push_back(d.features(t, static_cast<Eigen::Index>(k)) +
                       train.start_noise * rng.normal());
   e.actions.clear();
+  reset_env(i);
+}
+
+void Trainer::State::reset_env(int i) {
+  const Episode& e = episodes[static_cast<size_t>(i)];
+  const core::Demo& d = *train_demos[static_cast<size_t>(e.demo)];
   envs::Task task;
   task.info = d.task;
   task.demo = &d;
@@ -363,13 +370,7 @@ void Trainer::resume() {
       e.start.assign(start.data_ptr<double>(), start.data_ptr<double>() + start.numel());
       e.actions.assign(actions.data_ptr<float>(), actions.data_ptr<float>() + actions.numel());
       // Rebuild the episode exactly: reset with its seed and start, replay its actions.
-      const core::Demo& d = *s.train_demos[static_cast<size_t>(e.demo)];
-      envs::Task task;
-      task.info = d.task;
-      task.demo = &d;
-      task.start = e.start;
-      s.observations.row(static_cast<Eigen::Index>(i)) =
-          s.vec->env(static_cast<int>(i)).reset(task, e.seed).transpose();
+      s.reset_env(static_cast<int>(i));
       const int A = s.suite->spec().action_dim;
       for (size_t t = 0; t + static_cast<size_t>(A) <= e.actions.size();
            t += static_cast<size_t>(A)) {
