@@ -10,10 +10,15 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
+# Shared libraries: one Registry for the executable and the plugins it loads (--plugin).
+option(BUILD_SHARED_LIBS "Build the itorl libraries as shared libraries" ON)
 option(ITORL_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(ITORL_BUILD_BENCHMARKS "Build itorl_bench (Google Benchmark)" ON)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(GNUInstallDirs)
+# Installed binaries find the installed libraries next to them.
+set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 include(ItorlSettings)
 
 find_package(Threads REQUIRED)
@@ -31,6 +36,28 @@ add_subdirectory(envs)
 add_subdirectory(models)
 add_subdirectory(algos)
 add_subdirectory(tools)
+
+# cmake --install: headers under include/itorl/<layer>/, the libraries, the itorl executable and
+# the CMake package (find_package(itorl), itorl_add_plugin()).
+include(CMakePackageConfigHelpers)
+install(TARGETS itorl_core itorl_envs itorl_models itorl_algos itorl_cli itorl
+        EXPORT itorlTargets
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+foreach(layer core envs models algos)
+  install(DIRECTORY ${layer}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/itorl/${layer}
+          FILES_MATCHING PATTERN "*.h")
+endforeach()
+install(EXPORT itorlTargets NAMESPACE itorl:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/itorl)
+configure_package_config_file(cmake/itorlConfig.cmake.in
+                              ${CMAKE_CURRENT_BINARY_DIR}/itorlConfig.cmake
+                              INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/itorl)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/itorlConfigVersion.cmake
+                                 COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/itorlConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/itorlConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/itorl)
 
 if(ITORL_BUILD_TESTS)
   enable_testing()

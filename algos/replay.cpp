@@ -67,10 +67,10 @@ int64_t ReplayBuffer::size() const {
   return n;
 }
 
-Batch ReplayBuffer::sample(int batch_size, core::Rng& rng) const {
+Batch ReplayBuffer::sample(int batch_size, core::Rng& rng, bool expert_only) const {
   std::vector<int> ready;
   for (size_t i = 0; i < buffers_.size(); ++i)
-    if (buffers_[i].count > 0) ready.push_back(static_cast<int>(i));
+    if (buffers_[i].count > 0 || expert_only) ready.push_back(static_cast<int>(i));
   if (ready.empty()) throw core::Error("", "replay", "sample() before any transition was stored");
   rng.shuffle(ready);
   const int K = std::min<int>(options_.demos_per_batch, static_cast<int>(ready.size()));
@@ -78,7 +78,9 @@ Batch ReplayBuffer::sample(int batch_size, core::Rng& rng) const {
   std::sort(ready.begin(), ready.end());
   const int64_t n = std::max(1, batch_size / K);
   const int64_t n_expert =
-      static_cast<int64_t>(std::ceil(options_.demo_fraction * static_cast<double>(n)));
+      expert_only
+          ? n
+          : static_cast<int64_t>(std::ceil(options_.demo_fraction * static_cast<double>(n)));
   const int64_t n_own = n - n_expert, B = n * K;
 
   Batch b;

@@ -30,7 +30,8 @@ struct ReplayOptions {
   double demo_fraction = 0.2;   ///< share of expert transitions in a batch (paper: 20 %)
 };
 /// JSON with every field; missing keys keep their defaults.
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(ReplayOptions, size, min_per_demo, demos_per_batch, demo_fraction)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(ReplayOptions, size, min_per_demo, demos_per_batch,
+                                                demo_fraction)
 
 /// Not thread-safe. The demos are not owned and must outlive the buffer.
 class ReplayBuffer {
@@ -42,8 +43,9 @@ class ReplayBuffer {
   void add(int demo, const float* observation, const float* action, float reward,
            const float* next_observation, bool terminated);
   /// K demos (of those with data) × n = batch / K samples, ⌈demo_fraction · n⌉ of each demo's
-  /// from its expert transitions.
-  Batch sample(int batch_size, core::Rng& rng) const;
+  /// from its expert transitions. `expert_only` (behaviour cloning): K of all the demos, every
+  /// sample an expert transition.
+  Batch sample(int batch_size, core::Rng& rng, bool expert_only = false) const;
 
   int64_t size() const;  ///< transitions stored (all demos)
   int64_t capacity_per_demo() const { return capacity_; }

@@ -129,13 +129,19 @@ std::map<std::string, double> SAC::update(const Batch& b) {
   const torch::Tensor actor_loss = (alpha * pi.log_prob - q_pi).mean();
   const torch::Tensor alpha_loss = -(log_alpha_ * (pi.log_prob.detach() + target_entropy_)).mean();
 
-  // The actor's gradient reaches the critics too (through Q(s, π(s))): take it first, then
-  // clear the critics' gradients before their own loss.
-  actor_opt_->zero_grad();
+  // The actor's gradient is taken for the actor's parameters only: autograd then skips the
+  // critics' weight gradients on the Q(s, π(s)) path and the critics' demo encodings, which
+  // the actor loss would otherwise pay for and throw away. The graph is kept for the critic
+  // loss, which shares the critics' encodings.
+  // The gradients are handed over as they come (some are views, which torch 1.13's
+  // zero_grad cannot detach in place: the actor's are replaced, never zeroed).
   critic_opt_->zero_grad();
   alpha_opt_->zero_grad();
-  actor_loss.backward({}, /*retain_graph=*/true);
-  critic_opt_->zero_grad();
+  const std::vector<torch::Tensor> actor_params = actor_->parameters();
+  const auto actor_grads = torch::autograd::grad({actor_loss}, actor_params, {},
+                                                 /*retain_graph=*/true, /*create_graph=*/false,
+                                                 /*allow_unused=*/true);
+  for (size_t i = 0; i < actor_params.size(); ++i) actor_params[i].mutable_grad() = actor_grads[i];
   critic_loss.backward();
   alpha_loss.backward();
   actor_opt_->step();

@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "algos/algorithm.h"
 #include "algos/replay.h"
 #include "models/networks.h"
 
@@ -29,10 +30,12 @@ struct SacOptions {
   int batch_size = 256;         ///< paper
 };
 /// JSON with every field; missing keys keep their defaults.
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(SacOptions, gamma, tau, actor_lr, critic_lr, alpha_lr, weight_decay, initial_alpha, target_entropy, target_clip, batch_size)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(SacOptions, gamma, tau, actor_lr, critic_lr,
+                                                alpha_lr, weight_decay, initial_alpha,
+                                                target_entropy, target_clip, batch_size)
 
 /// Owns the networks and their optimisers. Not thread-safe.
-class SAC {
+class SAC : public Algorithm {
  public:
   /// `critic1`, `critic2` and their targets must be four networks of one architecture; the
   /// targets start as copies of the critics.
@@ -42,16 +45,20 @@ class SAC {
 
   /// One update on `batch`: critics, actor and temperature from the same parameters, then the
   /// targets. Every network encodes the batch's demos once. Returns the losses and statistics.
-  std::map<std::string, double> update(const Batch& batch);
+  std::map<std::string, double> update(const Batch& batch) override;
+  std::vector<std::string> stat_names() const override {
+    return {"critic_loss", "actor_loss", "alpha", "q", "entropy"};
+  }
+  bool interacts() const override { return true; }
 
   models::Actor& actor() { return *actor_; }
   double alpha() const { return log_alpha_.exp().item<double>(); }
-  int64_t updates() const { return updates_; }
+  int64_t updates() const override { return updates_; }
   const SacOptions& options() const { return options_; }
 
   /// Networks, optimisers, temperature and the update count.
-  void save(torch::serialize::OutputArchive& archive) const;
-  void load(torch::serialize::InputArchive& archive);
+  void save(torch::serialize::OutputArchive& archive) const override;
+  void load(torch::serialize::InputArchive& archive) override;
 
  private:
   std::shared_ptr<models::Actor> actor_;

@@ -8,6 +8,8 @@
 #include <fstream>
 #include <optional>
 
+#include "algos/bc.h"
+#include "algos/methods.h"
 #include "algos/policy.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
@@ -54,11 +56,14 @@ models::ModelSpec model_spec(const core::DemoSet& demos) {
   return spec;
 }
 
-// The architectures a method uses (issue 4 adds the baselines).
-std::string architecture(const nlohmann::json& config) {
-  const std::string method = config.at("method").get<std::string>();
-  if (method == "daac") return "da";
-  throw core::Error("", "method", "unknown method '" + method + "' (known: daac)");
+// The architecture a config section names (`actor.arch`, `critic.arch`) and its options.
+std::string arch(const nlohmann::json& config, const char* section) {
+  return config.at(section).value("arch", std::string());
+}
+nlohmann::json arch_options(const nlohmann::json& config, const char* section) {
+  nlohmann::json options = config.at(section);
+  options.erase("arch");
+  return options;
 }
 
 torch::Tensor generator_state() { return at::detail::getDefaultCPUGenerator().get_state(); }
@@ -85,8 +90,8 @@ core::Rng rng_from(const torch::Tensor& t) {
 
 std::shared_ptr<models::Actor> make_run_actor(const nlohmann::json& config,
                                               const core::DemoSet& demos) {
-  return models::Registry::global().make_actor(architecture(config), model_spec(demos),
-                                               config.at("actor"));
+  return models::Registry::global().make_actor(arch(config, "actor"), model_spec(demos),
+                                               arch_options(config, "actor"));
 }
 
 void load_actor(const std::string& checkpoint, models::Actor& actor) {
@@ -125,14 +130,15 @@ struct Trainer::State {
   ImitatorReward reward{RewardOptions{}};
   std::unique_ptr<ReplayBuffer> replay;
   std::shared_ptr<models::Actor> actor;
-  std::shared_ptr<models::Critic> critic1, critic2;
-  std::unique_ptr<SAC> sac;
+  std::shared_ptr<models::Critic> critic1;  // null without a critic (BC)
+  std::unique_ptr<Algorithm> algo;          // SAC or BC
   std::unique_ptr<envs::VecEnv> vec;
   std::unique_ptr<DemoPolicy> policy;
   core::Rng rng;
   std::vector<Episode> episodes;
   core::MatrixRF observations;
   int64_t env_steps = 0, finished = 0, successes = 0;
+  std::vector<std::string> stat_names;  // algo->stat_names()
   std::map<std::string, double> stat_sum;
   int64_t stat_count = 0;
   double elapsed_before = 0;  // seconds of earlier sittings (resume) and finished run() calls
@@ -181,13 +187,22 @@ Trainer::Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoS
 
   const auto spec = model_spec(*s.demos);
   auto& registry = models::Registry::global();
-  const std::string a = architecture(config), c = architecture(config);
-  s.actor = registry.make_actor(a, spec, config.at("actor"));
-  s.critic1 = registry.make_critic(c, spec, config.at("critic"));
-  s.critic2 = registry.make_critic(c, spec, config.at("critic"));
-  s.sac = std::make_unique<SAC>(
-      s.actor, s.critic1, s.critic2, registry.make_critic(c, spec, config.at("critic")),
-      registry.make_critic(c, spec, config.at("critic")), spec.action_dim, s.sac_options);
+  const Method& m = method(config.at("method").get<std::string>());
+  s.actor = registry.make_actor(arch(config, "actor"), spec, arch_options(config, "actor"));
+  if (m.algorithm == "bc") {
+    s.algo = std::make_unique<BC>(s.actor, config.at("bc").get<BcOptions>());
+  } else {
+    const std::string c = arch(config, "critic");
+    if (c.empty())
+      throw core::Error("", "critic.arch",
+                        "method " + m.name + " (SAC) needs a critic architecture");
+    const nlohmann::json options = arch_options(config, "critic");
+    auto critic = [&] { return registry.make_critic(c, spec, options); };
+    s.critic1 = critic();
+    s.algo = std::make_unique<SAC>(s.actor, s.critic1, critic(), critic(), critic(),
+                                   spec.action_dim, s.sac_options);
+  }
+  s.stat_names = s.algo->stat_names();
   std::vector<std::unique_ptr<envs::Env>> list;
   for (int i = 0; i < s.train.envs; ++i) list.push_back(s.suite->make_env());
   s.vec = std::make_unique<envs::VecEnv>(std::move(list), 0, s.threads);
@@ -201,8 +216,16 @@ Trainer::~Trainer() = default;
 
 int64_t Trainer::env_steps() const { return s_->env_steps; }
 
+void Trainer::limit_sitting(double minutes) {
+  if (!(minutes > 0)) throw core::Error("", "--minutes", "must be positive");
+  s_->train.max_minutes = s_->elapsed() / 60.0 + minutes;
+}
+
+double Trainer::elapsed_seconds() const { return s_->elapsed(); }
+
 std::pair<int64_t, int64_t> Trainer::parameter_counts() const {
-  return {models::parameter_count(*s_->actor), models::parameter_count(*s_->critic1)};
+  return {models::parameter_count(*s_->actor),
+          s_->critic1 ? models::parameter_count(*s_->critic1) : 0};
 }
 
 void Trainer::State::start_episode(int i) {
@@ -266,8 +289,8 @@ void Trainer::State::collect() {
 
 void Trainer::State::update() {
   for (int u = 0; u < train.updates_per_collect; ++u) {
-    const Batch batch = replay->sample(sac_options.batch_size, rng);
-    for (const auto& [k, v] : sac->update(batch)) stat_sum[k] += v;
+    const Batch batch = replay->sample(sac_options.batch_size, rng, !algo->interacts());
+    for (const auto& [k, v] : algo->update(batch)) stat_sum[k] += v;
     ++stat_count;
   }
   policy->invalidate();
@@ -286,14 +309,13 @@ void Trainer::State::log_row(const nlohmann::json& eval_json, double seconds,
                              int64_t steps_this_sitting, int64_t updates_this_sitting) {
   std::map<std::string, double> row{
       {"env_steps", static_cast<double>(env_steps)},
-      {"updates", static_cast<double>(sac->updates())},
+      {"updates", static_cast<double>(algo->updates())},
       {"episodes", static_cast<double>(finished)},
       {"train_success", finished ? static_cast<double>(successes) / finished : 0.0},
       {"env_steps_per_s", seconds > 0 ? steps_this_sitting / seconds : 0.0},
       {"updates_per_s", seconds > 0 ? updates_this_sitting / seconds : 0.0},
       {"elapsed_s", elapsed()}};
-  for (const char* key : {"critic_loss", "actor_loss", "alpha", "q", "entropy"})
-    row[key] = stat_count ? stat_sum[key] / stat_count : NAN;
+  for (const auto& key : stat_names) row[key] = stat_count ? stat_sum[key] / stat_count : NAN;
   for (const char* split : {"seen", "new_demo", "new_map"})
     row[std::string("success_") + split] =
         eval_json.contains(split) ? eval_json[split]["success"].get<double>() : NAN;
@@ -308,13 +330,12 @@ void Trainer::checkpoint() {
   const std::string path = s.run_dir + "/checkpoints/latest.pt";
   core::AtomicFile out(path);
   torch::serialize::OutputArchive archive;
-  s.sac->save(archive);
+  s.algo->save(archive);
   s.replay->save(archive);
   archive.write("trainer/counters",
                 torch::tensor({s.env_steps, s.finished, s.successes, s.stat_count}, torch::kLong));
   std::vector<double> sums;
-  for (const char* key : {"critic_loss", "actor_loss", "alpha", "q", "entropy"})
-    sums.push_back(s.stat_sum[key]);
+  for (const auto& key : s.stat_names) sums.push_back(s.stat_sum[key]);
   archive.write("trainer/stat_sum", torch::tensor(sums, torch::kDouble));
   archive.write("trainer/elapsed", torch::tensor({s.elapsed()}, torch::kDouble));
   archive.write("trainer/rng", rng_tensor(s.rng));
@@ -340,7 +361,7 @@ void Trainer::resume() {
   try {
     torch::serialize::InputArchive archive;
     archive.load_from(path);
-    s.sac->load(archive);
+    s.algo->load(archive);
     s.replay->load(archive);
     torch::Tensor counters, sums, elapsed, rng, torch_rng;
     archive.read("trainer/counters", counters);
@@ -349,9 +370,10 @@ void Trainer::resume() {
     s.successes = counters[2].item<int64_t>();
     s.stat_count = counters[3].item<int64_t>();
     archive.read("trainer/stat_sum", sums);
-    int k = 0;
-    for (const char* key : {"critic_loss", "actor_loss", "alpha", "q", "entropy"})
-      s.stat_sum[key] = sums[k++].item<double>();
+    if (sums.numel() != static_cast<int64_t>(s.stat_names.size()))
+      throw core::Error("", "trainer/stat_sum", "written by another method");
+    int64_t k = 0;
+    for (const auto& key : s.stat_names) s.stat_sum[key] = sums[k++].item<double>();
     archive.read("trainer/elapsed", elapsed);
     s.elapsed_before = elapsed[0].item<double>();
     archive.read("trainer/rng", rng);
@@ -409,7 +431,7 @@ nlohmann::json Trainer::run() {
   State& s = *s_;
   const auto t0 = std::chrono::steady_clock::now();
   s.sitting = t0;
-  const int64_t steps0 = s.env_steps, updates0 = s.sac->updates();
+  const int64_t steps0 = s.env_steps, updates0 = s.algo->updates();
   auto seconds = [&] {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   };
@@ -425,19 +447,26 @@ nlohmann::json Trainer::run() {
       stopped = true;
       break;
     }
-    if (s.train.max_minutes > 0 && seconds() > 60 * s.train.max_minutes) break;
+    if (s.train.max_minutes > 0 && s.elapsed() > 60 * s.train.max_minutes) break;
     const int64_t before = s.env_steps;
-    s.collect();
-    if (s.env_steps >= s.train.warmup_steps) s.update();
+    if (s.algo->interacts()) {
+      s.collect();
+      if (s.env_steps >= s.train.warmup_steps) s.update();
+    } else {
+      // Learning from the demos alone: the step counter follows SAC's schedule (the env steps
+      // at which SAC would have made as many updates), so curves share their x-axis.
+      s.env_steps += s.train.envs;
+      s.update();
+    }
     if (crossed(before, s.train.eval_every)) {
       last_eval = s.evaluate_now();
-      s.log_row(last_eval, seconds(), s.env_steps - steps0, s.sac->updates() - updates0);
+      s.log_row(last_eval, seconds(), s.env_steps - steps0, s.algo->updates() - updates0);
     }
     if (crossed(before, s.train.checkpoint_every)) checkpoint();
     char note[160];
     std::snprintf(note, sizeof note, "updates %lld  %.1f upd/s  train success %.2f%s",
-                  static_cast<long long>(s.sac->updates()),
-                  (s.sac->updates() - updates0) / std::max(1e-9, seconds()),
+                  static_cast<long long>(s.algo->updates()),
+                  (s.algo->updates() - updates0) / std::max(1e-9, seconds()),
                   s.finished ? static_cast<double>(s.successes) / s.finished : 0.0,
                   last_eval.contains("seen")
                       ? ("  eval seen " +
@@ -449,7 +478,7 @@ nlohmann::json Trainer::run() {
   progress.finish();
   if (!stopped && (last_eval.empty() || last_eval["env_steps"].get<int64_t>() != s.env_steps)) {
     last_eval = s.evaluate_now();
-    s.log_row(last_eval, seconds(), s.env_steps - steps0, s.sac->updates() - updates0);
+    s.log_row(last_eval, seconds(), s.env_steps - steps0, s.algo->updates() - updates0);
   }
   checkpoint();
   s.elapsed_before = s.elapsed();

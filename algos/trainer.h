@@ -25,10 +25,13 @@ struct TrainOptions {
   int64_t eval_every = 10000;        ///< env steps between evaluations (0: only at the end)
   int64_t checkpoint_every = 50000;  ///< env steps between checkpoints (0: only at the end)
   double start_noise = 0.1;          ///< σ of the noise on the random start (paper App. C.2)
-  double max_minutes = 0;  ///< stop (with a checkpoint and an evaluation) after this; 0: off
+  double max_minutes = 0;  ///< stop (checkpoint, evaluation) after this much training time in
+                           ///< all, resumed sittings included; 0: off
 };
 /// JSON with every field; missing keys keep their defaults.
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(TrainOptions, env_steps, envs, updates_per_collect, warmup_steps, eval_every, checkpoint_every, start_noise, max_minutes)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(TrainOptions, env_steps, envs, updates_per_collect,
+                                                warmup_steps, eval_every, checkpoint_every,
+                                                start_noise, max_minutes)
 
 /// Set from a signal handler: the trainer checkpoints and returns at the next step.
 std::atomic<bool>& stop_requested();
@@ -43,6 +46,11 @@ class Trainer {
   /// Continues from run_dir/checkpoints/latest.pt; an Error naming the file if it is missing,
   /// truncated or does not match this configuration.
   void resume();
+  /// Limits this sitting to `minutes` more of training (train.max_minutes becomes the time
+  /// trained so far plus `minutes`).
+  void limit_sitting(double minutes);
+  /// Training seconds so far, over all sittings.
+  double elapsed_seconds() const;
   /// Runs to train.env_steps (or a stop request, or max_minutes); returns the final evaluation.
   nlohmann::json run();
 

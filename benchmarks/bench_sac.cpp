@@ -5,6 +5,7 @@
 //   SacUpdate:           the public reference's default shapes: 6 demos × 298 samples
 //                        (256 transitions + 42 demo transitions each, 1788 rows), one update.
 //   SacUpdatePaperBatch: the paper's batch: 256 over 5 demos (20 % of them demo transitions).
+//   SacUpdateReduced:    the paper's batch with the acceptance run's reduced networks.
 //   Inference:           one action for one state, the demo already encoded.
 
 #include <benchmark/benchmark.h>
@@ -61,20 +62,22 @@ algos::Batch random_batch(const std::vector<core::Demo>& demos, int64_t per_demo
   return b;
 }
 
-std::unique_ptr<algos::SAC> make_sac() {
+std::unique_ptr<algos::SAC> make_sac(const models::DaActorOptions& actor_options,
+                                     const models::DaCriticOptions& critic_options) {
   const auto s = spec();
-  auto critic = [&] { return std::make_shared<models::DaCritic>(s, models::DaCriticOptions{}); };
-  return std::make_unique<algos::SAC>(
-      std::make_shared<models::DaActor>(s, models::DaActorOptions{}), critic(), critic(), critic(),
-      critic(), kA, algos::SacOptions{});
+  auto critic = [&] { return std::make_shared<models::DaCritic>(s, critic_options); };
+  return std::make_unique<algos::SAC>(std::make_shared<models::DaActor>(s, actor_options), critic(),
+                                      critic(), critic(), critic(), kA, algos::SacOptions{});
 }
 
-void run_updates(benchmark::State& state, int demos, int64_t per_demo) {
+void run_updates(benchmark::State& state, int demos, int64_t per_demo,
+                 const models::DaActorOptions& actor_options = {},
+                 const models::DaCriticOptions& critic_options = {}) {
   set_threads();
   torch::manual_seed(0);
   const auto d = random_demos(demos);
   const auto batch = random_batch(d, per_demo);
-  auto sac = make_sac();
+  auto sac = make_sac(actor_options, critic_options);
   sac->update(batch);  // warm-up: allocations, OpenBLAS buffers
   for (auto _ : state) benchmark::DoNotOptimize(sac->update(batch));
   state.SetItemsProcessed(state.iterations());
@@ -87,6 +90,18 @@ BENCHMARK(BM_SacUpdate)->Unit(benchmark::kMillisecond)->MinTime(5.0);
 
 void BM_SacUpdatePaperBatch(benchmark::State& state) { run_updates(state, 5, 51); }
 BENCHMARK(BM_SacUpdatePaperBatch)->Unit(benchmark::kMillisecond)->MinTime(5.0);
+
+// The reduced sizes of benchmarks/configs/dn_single_noobs_coord.json (the acceptance run).
+void BM_SacUpdateReduced(benchmark::State& state) {
+  models::DaActorOptions actor;
+  actor.embed = 64, actor.heads = 4, actor.encoder_layers = 2, actor.cross_layers = 3;
+  actor.feed_forward = 128;
+  models::DaCriticOptions critic;
+  critic.embed = 64, critic.heads = 4, critic.encoder_layers = 2, critic.cross_layers = 2;
+  critic.feed_forward = 128;
+  run_updates(state, 5, 51, actor, critic);
+}
+BENCHMARK(BM_SacUpdateReduced)->Unit(benchmark::kMillisecond)->MinTime(5.0);
 
 void BM_Inference(benchmark::State& state) {
   set_threads();

@@ -5,8 +5,6 @@
 
 namespace itorl::envs {
 
-
-
 const std::vector<std::string>& suite_names() {
   static const std::vector<std::string> names = [] {
     std::vector<std::string> out;
@@ -45,7 +43,7 @@ nlohmann::json suite_preset(const std::string& name, const std::string& preset) 
     // each plus held-out demos, and 10 new maps.
     sizes = multi ? nlohmann::json{240, 10, 2, 10, 10} : nlohmann::json{1, 261, 29, 0, 0};
   } else if (preset == "small") {
-    sizes = multi ? nlohmann::json{12, 5, 1, 2, 5} : nlohmann::json{1, 45, 5, 0, 0};
+    sizes = multi ? nlohmann::json{12, 5, 1, 2, 5} : nlohmann::json{1, 45, 20, 0, 0};
   } else if (preset == "tiny") {
     sizes = multi ? nlohmann::json{3, 3, 1, 1, 2} : nlohmann::json{1, 8, 2, 0, 0};
   } else {

@@ -76,10 +76,7 @@ DaCritic::DaCritic(const ModelSpec& spec, const DaCriticOptions& o) {
     layers_.push_back(
         register_module("cross" + std::to_string(i),
                         DemoAttentionLayer(o.embed, o.heads, o.feed_forward, o.dropout)));
-  task_embed_ = register_module(
-      "task_embed", torch::nn::Linear(std::max<int64_t>(1, spec.task_param_dim), o.task_embed));
-  out1_ = register_module("out1", torch::nn::Linear(o.embed + o.task_embed, o.hidden));
-  out2_ = register_module("out2", torch::nn::Linear(o.hidden, 1));
+  head_ = register_module("head", TaskHead(spec.task_param_dim, o.embed, o.task_embed, o.hidden));
 }
 
 DemoContext DaCritic::encode(const DemoBatch& demos, const torch::Tensor& policy_actions) {
@@ -94,9 +91,7 @@ DemoContext DaCritic::encode(const DemoBatch& demos, const torch::Tensor& policy
   }
   c.padding = demos.padding;
   c.bias = attention_bias(demos.padding);
-  torch::Tensor task = demos.task_param;
-  if (task.size(1) == 0) task = torch::zeros({demos.demos(), 1});
-  c.task = F::leaky_relu(task_embed_(task));  // (D, task_embed)
+  c.task = head_->embed_task(demos.task_param);  // (D, task_embed)
   return c;
 }
 
@@ -106,9 +101,7 @@ torch::Tensor DaCritic::forward(const torch::Tensor& observations, const torch::
       torch::cat({normalizer_->forward(demos.group(observations)), demos.group(actions)}, -1));
   for (size_t l = 0; l < layers_.size(); ++l)
     x = layers_[l]->forward(x, c.keys[l], c.values[l], c.bias);
-  const torch::Tensor task = c.task.unsqueeze(1).expand({x.size(0), x.size(1), c.task.size(1)});
-  const torch::Tensor q = out2_(F::leaky_relu(out1_(torch::cat({x, task}, -1))));  // (D, n, 1)
-  return demos.ungroup(q).squeeze(-1);
+  return demos.ungroup(head_(x, c.task));
 }
 
 void register_da_networks(Registry& registry) {

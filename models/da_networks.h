@@ -18,7 +18,8 @@ struct DaActorOptions {
   double dropout = 0.1;
 };
 /// JSON with every field; missing keys keep their defaults.
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(DaActorOptions, embed, heads, encoder_layers, cross_layers, feed_forward, dropout)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(DaActorOptions, embed, heads, encoder_layers,
+                                                cross_layers, feed_forward, dropout)
 
 /// DA critic sizes; defaults as the paper (4 + 4 layers, 128-d) and the reference (16 heads,
 /// task parameter embedded to 16).
@@ -33,7 +34,9 @@ struct DaCriticOptions {
   double dropout = 0.1;
 };
 /// JSON with every field; missing keys keep their defaults.
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(DaCriticOptions, embed, heads, encoder_layers, cross_layers, feed_forward, task_embed, hidden, dropout)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(DaCriticOptions, embed, heads, encoder_layers,
+                                                cross_layers, feed_forward, task_embed, hidden,
+                                                dropout)
 
 /// Observation normalisation (x - mean) / std as module buffers (saved in checkpoints).
 class Normalizer : public torch::nn::Module {
@@ -77,7 +80,7 @@ class DaCritic : public Critic {
   std::shared_ptr<Normalizer> normalizer_;
   TokenEncoder key_encoder_{nullptr}, value_encoder_{nullptr}, query_encoder_{nullptr};
   std::vector<DemoAttentionLayer> layers_;
-  torch::nn::Linear task_embed_{nullptr}, out1_{nullptr}, out2_{nullptr};
+  TaskHead head_{nullptr};
 };
 
 }  // namespace itorl::models

@@ -12,6 +12,23 @@ torch::Tensor attention_bias(const torch::Tensor& padding) {
   return torch::zeros({D, 1, 1, T}).masked_fill_(padding.view({D, 1, 1, T}), -1e9);
 }
 
+TaskHeadImpl::TaskHeadImpl(int64_t task_dim, int64_t features, int64_t task_embed, int64_t hidden)
+    : task_embed_(register_module("task_embed",
+                                  torch::nn::Linear(std::max<int64_t>(1, task_dim), task_embed))),
+      out1_(register_module("out1", torch::nn::Linear(features + task_embed, hidden))),
+      out2_(register_module("out2", torch::nn::Linear(hidden, 1))) {}
+
+torch::Tensor TaskHeadImpl::embed_task(const torch::Tensor& task_param) {
+  const torch::Tensor w =
+      task_param.size(1) == 0 ? torch::zeros({task_param.size(0), 1}) : task_param;
+  return F::leaky_relu(task_embed_(w));
+}
+
+torch::Tensor TaskHeadImpl::forward(const torch::Tensor& x, const torch::Tensor& task) {
+  const torch::Tensor t = task.unsqueeze(1).expand({x.size(0), x.size(1), task.size(1)});
+  return out2_(F::leaky_relu(out1_(torch::cat({x, t}, -1)))).squeeze(-1);
+}
+
 FeedForwardBlockImpl::FeedForwardBlockImpl(int64_t dim, int64_t hidden, double dropout)
     : fc1_(register_module("fc1", torch::nn::Linear(dim, hidden))),
       fc2_(register_module("fc2", torch::nn::Linear(hidden, dim))),

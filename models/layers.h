@@ -32,6 +32,21 @@ class TokenEncoderImpl : public torch::nn::Module {
 };
 TORCH_MODULE(TokenEncoder);
 
+/// A critic's output: ω (D, W) embedded with LeakyReLU (W = 0: a constant input), joined to every
+/// sample's features, then an MLP to one value. Paper Fig. 9: ω joins before the output MLP.
+class TaskHeadImpl : public torch::nn::Module {
+ public:
+  TaskHeadImpl(int64_t task_dim, int64_t features, int64_t task_embed, int64_t hidden);
+  /// (D, W) → (D, task_embed), once per demo.
+  torch::Tensor embed_task(const torch::Tensor& task_param);
+  /// features (D, n, features), embedded task (D, task_embed) → (D, n).
+  torch::Tensor forward(const torch::Tensor& features, const torch::Tensor& task);
+
+ private:
+  torch::nn::Linear task_embed_{nullptr}, out1_{nullptr}, out2_{nullptr};
+};
+TORCH_MODULE(TaskHead);
+
 /// The additive attention mask of padded demo steps: (D, T) bool → (D, 1, 1, T), -1e9 where padded.
 torch::Tensor attention_bias(const torch::Tensor& padding);
 

@@ -6,6 +6,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -37,13 +38,56 @@ class Registry {
   const nlohmann::json& critic_defaults(const std::string& name) const;
   std::vector<std::string> actor_names() const;
   std::vector<std::string> critic_names() const;
+  /// Registration errors of static initialisers (exceptions must not escape them); load_plugin
+  /// reports them.
+  void report_error(const std::string& message) { errors_.push_back(message); }
+  std::vector<std::string> take_errors() { return std::exchange(errors_, {}); }
 
  private:
   std::map<std::string, std::pair<ActorFactory, nlohmann::json>> actors_;
   std::map<std::string, std::pair<CriticFactory, nlohmann::json>> critics_;
+  std::vector<std::string> errors_;
 };
 
 /// Registers the DA actor and critic under "da" (called by Registry::global()).
 void register_da_networks(Registry& registry);
+/// Registers the baselines' "transformer" and "gru" networks (called by Registry::global()).
+void register_baseline_networks(Registry& registry);
+
+/// Loads a shared library of architectures (registered with ITORL_REGISTER_ACTOR / _CRITIC when
+/// it loads). An Error names the file and says why when it cannot be loaded or registers
+/// nothing. Loading the same path twice is harmless.
+void load_plugin(const std::string& path);
 
 }  // namespace itorl::models
+
+// Registration at load time, for architectures in their own files or in a plugin library
+// (`itorl train --plugin libmine.so`). TYPE is an Actor (Critic) constructible from
+// (const ModelSpec&, const OPTIONS&); OPTIONS converts to and from JSON
+// (NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT) and its defaults become the config schema of
+// the `actor` (`critic`) section when the config names the architecture:
+//
+//   ITORL_REGISTER_ACTOR("mine", MyActor, MyActorOptions);
+#define ITORL_REGISTRY_CONCAT_(a, b) a##b
+#define ITORL_REGISTRY_CONCAT(a, b) ITORL_REGISTRY_CONCAT_(a, b)
+#define ITORL_REGISTER_ACTOR(NAME, TYPE, OPTIONS) \
+  ITORL_REGISTER_ARCHITECTURE_(add_actor, Actor, actor, NAME, TYPE, OPTIONS)
+#define ITORL_REGISTER_CRITIC(NAME, TYPE, OPTIONS) \
+  ITORL_REGISTER_ARCHITECTURE_(add_critic, Critic, critic, NAME, TYPE, OPTIONS)
+// Registration errors are reported, not thrown: an exception must not escape a static
+// initialiser (or unwind through dlopen).
+#define ITORL_REGISTER_ARCHITECTURE_(ADD, BASE, KIND, NAME, TYPE, OPTIONS)              \
+  static const bool ITORL_REGISTRY_CONCAT(itorl_registered_##KIND##_, __LINE__) = [] {  \
+    try {                                                                               \
+      ::itorl::models::Registry::global().ADD(                                          \
+          NAME,                                                                         \
+          [](const ::itorl::models::ModelSpec& spec,                                    \
+             const nlohmann::json& options) -> std::shared_ptr<::itorl::models::BASE> { \
+            return std::make_shared<TYPE>(spec, options.get<OPTIONS>());                \
+          },                                                                            \
+          OPTIONS{});                                                                   \
+    } catch (const std::exception& e) {                                                 \
+      ::itorl::models::Registry::global().report_error(e.what());                       \
+    }                                                                                   \
+    return true;                                                                        \
+  }()

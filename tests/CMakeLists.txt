@@ -23,12 +23,24 @@ itorl_test(test_task_suite itorl_envs)
 itorl_test(test_vec_env itorl_envs)
 itorl_test(test_cli itorl_cli)
 add_dependencies(test_cli itorl)
+itorl_test(test_methods itorl_cli)
+add_dependencies(test_methods itorl)
+target_compile_definitions(test_methods PRIVATE ITORL_CORE_LIB="$<TARGET_FILE:itorl_core>")
+itorl_test(test_suite itorl_cli)
+add_dependencies(test_suite itorl)
 
 # torch tests: one precompiled torch header, built with the first and reused by the others
 # (executables compile with -fPIE, libraries with -fPIC: they cannot share one).
 itorl_test(test_da_networks itorl_algos itorl_cli)
 target_precompile_headers(test_da_networks PRIVATE <torch/torch.h>)
-foreach(t test_imitator_reward test_replay test_sac test_trainer)
+foreach(t test_baseline_networks test_bc test_imitator_reward test_replay test_sac test_trainer)
   itorl_test(${t} itorl_algos itorl_cli)
   target_precompile_headers(${t} REUSE_FROM test_da_networks)
 endforeach()
+target_compile_definitions(test_baseline_networks PRIVATE ITORL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# The plugin path end to end: cmake --install, find_package(itorl) from examples/, --plugin.
+add_test(NAME Plugin.BuildsAgainstTheInstalledPackageLoadsAndTrains
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_plugin.sh ${PROJECT_SOURCE_DIR}
+                 ${PROJECT_BINARY_DIR})
+set_tests_properties(Plugin.BuildsAgainstTheInstalledPackageLoadsAndTrains PROPERTIES TIMEOUT 900)

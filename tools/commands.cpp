@@ -206,9 +206,10 @@ int run_cli(int argc, char** argv) {
       "  demos   generate the expert demonstrations of a suite into an HDF5 file\n"
       "  info    summarise a demo file\n"
       "  render  draw a demo (and an episode's obstacles) to PNG or SVG\n"
-      "  train   train a method (DAAC) on a suite's demos\n"
+      "  train   train a method (daac, dcrl, trans_bc, cbmrl, ablations) on a suite's demos\n"
       "  eval    evaluate a trained run on seen, new_demo and new_map demos\n"
-      "  plot    draw a run's learning curves\n\n"
+      "  plot    draw a run's learning curves\n"
+      "  suite   run methods x tasks x seeds and tabulate them (resumable)\n\n"
       "itorl <command> --help shows a command's options.\n";
   if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") {
     std::cout << usage;
@@ -222,6 +223,7 @@ int run_cli(int argc, char** argv) {
   if (command == "train") return command_train(args);
   if (command == "eval") return command_eval(args);
   if (command == "plot") return command_plot(args);
+  if (command == "suite") return command_suite(args);
   throw core::Error("", "", "unknown command '" + command + "'\n" + usage);
 }
 

@@ -23,6 +23,8 @@ int command_plot(const std::vector<std::string>& args);
 /// set).
 int render_run(const std::string& run, const std::string& split, int index, const std::string& out,
                const std::string& attention_out, const uint64_t* obstacle_seed, int size);
+/// itorl suite FILE.json [--parallel N] [--out DIR] [--list] [--table]
+int command_suite(const std::vector<std::string>& args);
 /// Dispatches argv[1] to a command; prints usage for none or --help.
 int run_cli(int argc, char** argv);
 

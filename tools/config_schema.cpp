@@ -1,39 +1,132 @@
 #include "tools/config_schema.h"
 
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+
+#include "algos/bc.h"
 #include "algos/evaluator.h"
 #include "algos/imitator_reward.h"
+#include "algos/methods.h"
 #include "algos/replay.h"
 #include "algos/sac.h"
 #include "algos/trainer.h"
 #include "envs/maze_options.h"
 #include "envs/task_suite.h"
-#include "models/da_networks.h"
+#include "models/registry.h"
 
 namespace itorl::tools {
 
-nlohmann::json config_defaults() {
+namespace {
+
+// What the user asked for before the schema exists: the method and architectures decide the
+// schema of the `actor` and `critic` sections, and plugins must load before either is known.
+// Malformed input is ignored here; the schema pass reports it with its file and key.
+struct Choices {
+  std::string method = "daac", actor, critic;
+  bool actor_set = false, critic_set = false;
+  std::vector<std::string> plugins;
+};
+
+void peek_value(Choices& c, const std::string& key, const nlohmann::json& v) {
+  if (key == "method" && v.is_string()) c.method = v.get<std::string>();
+  if (key == "actor.arch" && v.is_string()) c.actor = v.get<std::string>(), c.actor_set = true;
+  if (key == "critic.arch" && v.is_string()) c.critic = v.get<std::string>(), c.critic_set = true;
+  if (key == "plugins" && v.is_array()) {
+    c.plugins.clear();
+    for (const auto& p : v)
+      if (p.is_string()) c.plugins.push_back(p.get<std::string>());
+  }
+}
+
+Choices peek(const std::string& config_file, const std::vector<std::string>& sets) {
+  Choices c;
+  if (!config_file.empty()) {
+    std::ifstream in(config_file);
+    const nlohmann::json j = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
+    if (j.is_object()) {
+      if (j.contains("method")) peek_value(c, "method", j["method"]);
+      if (j.contains("plugins")) peek_value(c, "plugins", j["plugins"]);
+      for (const char* section : {"actor", "critic"})
+        if (j.contains(section) && j[section].is_object() && j[section].contains("arch"))
+          peek_value(c, std::string(section) + ".arch", j[section]["arch"]);
+    }
+  }
+  for (const auto& s : sets) {
+    const auto eq = s.find('=');
+    if (eq == std::string::npos) continue;
+    const std::string key = s.substr(0, eq), text = s.substr(eq + 1);
+    nlohmann::json v = nlohmann::json::parse(text, nullptr, false);
+    if (v.is_discarded()) v = text;
+    peek_value(c, key, v);
+  }
+  return c;
+}
+
+nlohmann::json section(const std::string& arch, const nlohmann::json& defaults) {
+  nlohmann::json out = defaults;
+  out["arch"] = arch;
+  return out;
+}
+
+}  // namespace
+
+nlohmann::json config_defaults(const std::string& method_name, const std::string& actor_arch,
+                               const std::string& critic_arch) {
+  const algos::Method& m = algos::method(method_name);
+  const std::string actor = actor_arch.empty() ? m.actor : actor_arch;
+  const std::string critic = critic_arch == "-" ? m.critic : critic_arch;
+  const auto& registry = models::Registry::global();
+  nlohmann::json actor_defaults, critic_defaults = nlohmann::json::object();
+  try {
+    actor_defaults = registry.actor_defaults(actor);
+  } catch (const core::Error& e) {
+    throw core::Error("", "actor.arch", e.message());
+  }
+  if (!critic.empty()) try {
+      critic_defaults = registry.critic_defaults(critic);
+    } catch (const core::Error& e) {
+      throw core::Error("", "critic.arch", e.message());
+    }
   nlohmann::json maze = envs::MazeOptions{};
   maze.erase("coordinates");  // from the suite name
   maze.erase("obstacles");
   return {{"seed", 0},     // every random draw derives from it (core::Rng::split)
           {"threads", 1},  // worker threads: env stepping and torch's intra-op work
-          {"method", "daac"},
+          {"method", m.name},
+          {"plugins", nlohmann::json::array()},  // shared libraries of architectures
           {"demos", ""},  // a demo file to train on; "": generate the suite's demos from seed
           {"suite", envs::SuiteOptions{}},
           {"maze", maze},
-          {"actor", models::DaActorOptions{}},
-          {"critic", models::DaCriticOptions{}},
+          {"actor", section(actor, actor_defaults)},
+          {"critic", section(critic, critic_defaults)},
           {"sac", algos::SacOptions{}},
+          {"bc", algos::BcOptions{}},
           {"reward", algos::RewardOptions{}},
           {"replay", algos::ReplayOptions{}},
           {"train", algos::TrainOptions{}},
           {"eval", algos::EvalOptions{}}};
 }
 
-core::Config load_config(const std::string& config_file, const std::vector<std::string>& sets) {
-  core::Config config(config_defaults());
+core::Config load_config(const std::string& config_file, const std::vector<std::string>& sets,
+                         const std::vector<std::string>& plugins) {
+  Choices choices = peek(config_file, sets);
+  for (const auto& p : plugins) {
+    // Absolute, so the run's config.json finds the plugin from any working directory.
+    const std::string path = std::filesystem::absolute(p).lexically_normal().string();
+    if (std::find(choices.plugins.begin(), choices.plugins.end(), path) == choices.plugins.end())
+      choices.plugins.push_back(path);
+  }
+  for (const auto& plugin : choices.plugins) models::load_plugin(plugin);
+  const algos::Method& m = algos::method(choices.method);
+  // A method's own architectures unless the config names others; a method without a critic
+  // (BC) keeps an empty critic section unless one is named.
+  core::Config config(config_defaults(m.name, choices.actor_set ? choices.actor : "",
+                                      choices.critic_set ? choices.critic : "-"));
   if (!config_file.empty()) config.merge_file(config_file);
   for (const auto& s : sets) config.set(s);
+  if (!plugins.empty()) config.merge({{"plugins", choices.plugins}}, "--plugin");
+  config.apply_preset(m.preset, "method " + m.name);
   const auto name = config.get<std::string>("suite.name");
   const auto preset = config.get<std::string>("suite.preset");
   config.apply_preset(envs::suite_preset(name, preset), "preset " + preset + " of " + name);

@@ -9,12 +9,19 @@
 
 namespace itorl::tools {
 
-/// The schema: top-level seed and threads, section "suite" (envs::SuiteOptions) and section
-/// "maze" (envs::MazeOptions without coordinates and obstacles, which the suite name decides).
-nlohmann::json config_defaults();
+/// The schema for `method`: top-level keys, sections "suite" (envs::SuiteOptions), "maze"
+/// (envs::MazeOptions without coordinates and obstacles, which the suite name decides),
+/// "actor" and "critic" (`arch` and that architecture's options: `actor_arch` "" and
+/// `critic_arch` "-" mean the method's own), "sac", "bc", "reward", "replay", "train", "eval".
+nlohmann::json config_defaults(const std::string& method = "daac",
+                               const std::string& actor_arch = "",
+                               const std::string& critic_arch = "-");
 
-/// Builds the configuration: defaults, then `config_file` (if not empty), then each of `sets`
-/// ("a.b=value"), then the preset of the chosen suite for the keys still unset.
-core::Config load_config(const std::string& config_file, const std::vector<std::string>& sets);
+/// Builds the configuration: loads the `plugins` it names, then defaults for its method and
+/// architectures, then `config_file` (if not empty), then each of `sets` ("a.b=value"), then
+/// the method's and the chosen suite's presets for the keys still unset. `plugins` (--plugin)
+/// are added to the config's own, as absolute paths.
+core::Config load_config(const std::string& config_file, const std::vector<std::string>& sets,
+                         const std::vector<std::string>& plugins = {});
 
 }  // namespace itorl::tools

@@ -15,9 +15,9 @@ minutes=${ITORL_QUICKSTART_MINUTES:-15}
 
 # An earlier quickstart run is continued; remove the folder (or set ITORL_QUICKSTART_RUN) to start over.
 if [ -f "$run/checkpoints/latest.pt" ]; then
-  "$itorl" train --run "$run" --resume --set train.max_minutes="$minutes"
+  "$itorl" train --run "$run" --resume --minutes "$minutes"
 else
-  "$itorl" train --config benchmarks/configs/quickstart.json --run "$run" --set train.max_minutes="$minutes"
+  "$itorl" train --config benchmarks/configs/quickstart.json --run "$run" --minutes "$minutes"
 fi
 "$itorl" eval --run "$run"
 "$itorl" plot --run "$run"   # creates $run/plots/

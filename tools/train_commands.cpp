@@ -56,13 +56,16 @@ void print_eval(const nlohmann::json& eval) {
 }  // namespace
 
 int command_train(const std::vector<std::string>& args) {
-  cxxopts::Options options("itorl train", "Train a method (DAAC) on a suite's demos.");
+  cxxopts::Options options("itorl train",
+                           "Train a method (daac, a baseline or an ablation) on a suite's demos.");
   options.add_options()("config", "JSON config file", cxxopts::value<std::string>())(
       "run", "run folder (config.json, metrics.csv, eval/, checkpoints/)",
       cxxopts::value<std::string>())("set", "override a config key: key=value (repeatable)",
                                      cxxopts::value<std::vector<std::string>>())(
       "resume", "continue the run from its own config.json and latest checkpoint")(
-      "h,help", "show this help");
+      "minutes", "train at most this many more minutes in this sitting", cxxopts::value<double>())(
+      "plugin", "load architectures from this shared library (repeatable)",
+      cxxopts::value<std::vector<std::string>>())("h,help", "show this help");
   const auto r = parse_args(options, "train", args);
   if (r.count("help")) {
     std::cout << options.help() << "\n";
@@ -80,8 +83,11 @@ int command_train(const std::vector<std::string>& args) {
   if (!resume && fs::exists(run + "/checkpoints/latest.pt"))
     throw core::Error(
         run, "", "this run has a checkpoint: add --resume to continue it, or choose another --run");
-  core::Config config = load_config(
-      resume ? run_config : (r.count("config") ? r["config"].as<std::string>() : ""), sets);
+  std::vector<std::string> plugins;
+  if (r.count("plugin")) plugins = r["plugin"].as<std::vector<std::string>>();
+  core::Config config =
+      load_config(resume ? run_config : (r.count("config") ? r["config"].as<std::string>() : ""),
+                  sets, plugins);
 
   fs::create_directories(run);
   // A resumed run trains on the demos it started with (its own demos.h5).
@@ -94,16 +100,23 @@ int command_train(const std::vector<std::string>& args) {
   }
   algos::Trainer trainer(config.values(), demos, run);
   const auto [actor_params, critic_params] = trainer.parameter_counts();
-  std::printf("method %s on %s: actor %lld parameters, critic %lld parameters (x2, plus targets)\n",
+  const std::string critic_text =
+      critic_params > 0 ? config.get<std::string>("critic.arch") + " critic " +
+                              std::to_string(critic_params) + " parameters (x2, plus targets)"
+                        : "no critic";
+  std::printf("method %s on %s: %s actor %lld parameters, %s\n",
               config.get<std::string>("method").c_str(), demos->spec.suite.c_str(),
-              static_cast<long long>(actor_params), static_cast<long long>(critic_params));
+              config.get<std::string>("actor.arch").c_str(), static_cast<long long>(actor_params),
+              critic_text.c_str());
   std::printf("demos: %zu train, %zu new_demo, %zu new_map; run folder %s\n",
               demos->indices("train").size(), demos->indices("new_demo").size(),
               demos->indices("new_map").size(), run.c_str());
   if (resume) {
     trainer.resume();
-    std::printf("resumed at %lld env steps\n", static_cast<long long>(trainer.env_steps()));
+    std::printf("resumed at %lld env steps, %.1f minutes trained\n",
+                static_cast<long long>(trainer.env_steps()), trainer.elapsed_seconds() / 60.0);
   }
+  if (r.count("minutes")) trainer.limit_sitting(r["minutes"].as<double>());
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   const nlohmann::json eval = trainer.run();
@@ -116,6 +129,8 @@ int command_train(const std::vector<std::string>& args) {
         static_cast<long long>(trainer.env_steps()), run.c_str());
     return 0;
   }
+  // The mark of a finished run (itorl suite skips it): the final evaluation.
+  core::write_file_atomic(run + "/final.json", eval.dump(2) + "\n");
   std::printf("finished at %lld env steps\n", static_cast<long long>(trainer.env_steps()));
   print_eval(eval);
   return 0;
@@ -265,15 +280,28 @@ int command_plot(const std::vector<std::string>& args) {
   }
   success.set_y_range(0, 1);
   success.save(run + "/plots/success.png");
+  auto has = [&](const char* column) {
+    return std::find(m.columns.begin(), m.columns.end(), column) != m.columns.end();
+  };
+  // The statistics of the run's algorithm: SAC's losses and temperature, or BC's loss.
+  std::string wrote = "success.png";
   core::LinePlot losses("losses", "env steps", "loss");
-  losses.add("critic", steps, m.column("critic_loss"), core::series_color(0));
-  losses.add("actor", steps, m.column("actor_loss"), core::series_color(1));
-  losses.save(run + "/plots/losses.png");
-  core::LinePlot temperature("temperature and entropy", "env steps", "");
-  temperature.add("alpha", steps, m.column("alpha"), core::series_color(2));
-  temperature.add("entropy", steps, m.column("entropy"), core::series_color(3));
-  temperature.save(run + "/plots/temperature.png");
-  std::printf("wrote %s/plots/success.png, losses.png, temperature.png\n", run.c_str());
+  k = 0;
+  for (const auto& [column, label] : std::vector<std::pair<const char*, const char*>>{
+           {"critic_loss", "critic"}, {"actor_loss", "actor"}, {"bc_loss", "behaviour cloning"}})
+    if (has(column)) losses.add(label, steps, m.column(column), core::series_color(k++));
+  if (k > 0) {
+    losses.save(run + "/plots/losses.png");
+    wrote += ", losses.png";
+  }
+  if (has("alpha") && has("entropy")) {
+    core::LinePlot temperature("temperature and entropy", "env steps", "");
+    temperature.add("alpha", steps, m.column("alpha"), core::series_color(2));
+    temperature.add("entropy", steps, m.column("entropy"), core::series_color(3));
+    temperature.save(run + "/plots/temperature.png");
+    wrote += ", temperature.png";
+  }
+  std::printf("wrote %s/plots/: %s\n", run.c_str(), wrote.c_str());
   return 0;
 }
 

@@ -1,0 +1,60 @@
+#include "algos/bc.h"
+
+#include "algos/sac.h"
+#include "core/error.h"
+
+namespace itorl::algos {
+
+BC::BC(std::shared_ptr<models::Actor> actor, BcOptions options) : actor_(std::move(actor)) {
+  if (!(options.lr > 0)) throw core::Error("", "bc.lr", "must be positive");
+  optimizer_ = std::make_unique<torch::optim::RMSprop>(
+      actor_->parameters(),
+      torch::optim::RMSpropOptions(options.lr).weight_decay(options.weight_decay));
+}
+
+torch::Tensor BC::compute_loss(const Batch& b) {
+  const models::DemoContext context = actor_->encode(b.demos);
+  const models::Sample pi =
+      models::sample_policy(actor_->forward(b.observations, context, b.demos), true);
+  return (pi.action - b.actions).pow(2).sum(-1).mean();
+}
+
+std::map<std::string, double> BC::update(const Batch& b) {
+  actor_->train();
+  const torch::Tensor loss = compute_loss(b);
+  optimizer_->zero_grad();
+  loss.backward();
+  optimizer_->step();
+  ++updates_;
+  return {{"bc_loss", loss.item<double>()}};
+}
+
+double BC::loss(const Batch& b) {
+  torch::NoGradGuard no_grad;
+  actor_->eval();
+  const double l = compute_loss(b).item<double>();
+  actor_->train();
+  return l;
+}
+
+void BC::save(torch::serialize::OutputArchive& archive) const {
+  torch::serialize::OutputArchive a, o;
+  actor_->save(a);
+  archive.write("actor", a);
+  optimizer_->save(o);
+  archive.write("bc_opt", o);
+  archive.write("updates", torch::tensor({updates_}, torch::kLong));
+}
+
+void BC::load(torch::serialize::InputArchive& archive) {
+  torch::serialize::InputArchive a, o;
+  archive.read("actor", a);
+  load_checked(a, *actor_, "actor");
+  archive.read("bc_opt", o);
+  optimizer_->load(o);
+  torch::Tensor up;
+  archive.read("updates", up);
+  updates_ = up[0].item<int64_t>();
+}
+
+}  // namespace itorl::algos

@@ -1,0 +1,42 @@
+#pragma once
+// algos::BC: behaviour cloning of the demos' actions (TRANS-BC, paper Sec. 5.2): the mean
+// squared error between the policy's deterministic action tanh(mean) and the expert's, on
+// expert transitions only (no env interaction).
+
+#include <memory>
+
+#include <nlohmann/json.hpp>
+
+#include "algos/algorithm.h"
+#include "models/networks.h"
+
+namespace itorl::algos {
+
+struct BcOptions {
+  double lr = 1e-4;            ///< RMSprop learning rate
+  double weight_decay = 1e-6;  ///< as SAC's
+};
+/// JSON with every field; missing keys keep their defaults.
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(BcOptions, lr, weight_decay)
+
+/// Owns the actor's optimiser. Not thread-safe.
+class BC : public Algorithm {
+ public:
+  BC(std::shared_ptr<models::Actor> actor, BcOptions options);
+  std::map<std::string, double> update(const Batch& batch) override;
+  std::vector<std::string> stat_names() const override { return {"bc_loss"}; }
+  bool interacts() const override { return false; }
+  int64_t updates() const override { return updates_; }
+  void save(torch::serialize::OutputArchive& archive) const override;
+  void load(torch::serialize::InputArchive& archive) override;
+  /// The loss on `batch` without updating (dropout off).
+  double loss(const Batch& batch);
+
+ private:
+  torch::Tensor compute_loss(const Batch& batch);
+  std::shared_ptr<models::Actor> actor_;
+  std::unique_ptr<torch::optim::RMSprop> optimizer_;
+  int64_t updates_ = 0;
+};
+
+}  // namespace itorl::algos

@@ -1,0 +1,29 @@
+#pragma once
+// algos::Method: what the `method` config key means. A method names the actor and critic
+// architectures it uses by default (`actor.arch`, `critic.arch`), the learning algorithm and
+// the settings it implies (a preset: it never overrides what the user set). Paper Sec. 5.2
+// (baselines) and 5.4 (ablations).
+
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace itorl::algos {
+
+struct Method {
+  std::string name;
+  std::string actor;      ///< default actor architecture (models::Registry name)
+  std::string critic;     ///< default critic architecture; "" when the algorithm has none
+  std::string algorithm;  ///< "sac" or "bc"
+  nlohmann::json preset;  ///< config values the method implies, e.g. {"reward": {"itor": false}}
+  std::string summary;    ///< one line for help and tables
+};
+
+/// Every method, in the paper's table order: daac, dcrl, trans_bc, cbmrl, then the ablations
+/// daac_transformer, daac_no_itor_reward, daac_no_clip.
+const std::vector<Method>& methods();
+/// The method `name`; an Error naming the `method` key and listing the known names otherwise.
+const Method& method(const std::string& name);
+
+}  // namespace itorl::algos

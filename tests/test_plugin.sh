@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# Plugin.BuildsAgainstTheInstalledPackageLoadsAndTrains: installs itorl into a temporary prefix,
+# builds examples/mean_pool_plugin against it with find_package(itorl), trains the plugin's
+# architecture for a few updates with the installed itorl, then evaluates the run (which must
+# find the plugin from the run's own config.json).
+# usage: test_plugin.sh SOURCE_DIR BUILD_DIR
+set -euo pipefail
+src=$1
+build=$2
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+
+fail() { echo "FAIL: $*" >&2; exit 1; }
+
+cmake --install "$build" --prefix "$tmp/prefix" >/dev/null
+[ -f "$tmp/prefix/include/itorl/models/registry.h" ] || fail "headers not installed"
+[ -f "$tmp/prefix/lib/cmake/itorl/itorlConfig.cmake" ] || fail "CMake package not installed"
+
+cmake -S "$src/examples/mean_pool_plugin" -B "$tmp/plugin" -DCMAKE_PREFIX_PATH="$tmp/prefix" \
+  >"$tmp/configure.log" 2>&1 || { cat "$tmp/configure.log"; fail "plugin configure"; }
+cmake --build "$tmp/plugin" -j2 >"$tmp/build.log" 2>&1 || { cat "$tmp/build.log"; fail "plugin build"; }
+plugin="$tmp/plugin/libmean_pool.so"
+[ -f "$plugin" ] || fail "no $plugin"
+
+itorl="$tmp/prefix/bin/itorl"
+out=$("$itorl" train --plugin "$plugin" --run "$tmp/run" --set suite.preset=tiny \
+  --set actor.arch=mean_pool --set critic.arch=mean_pool --set actor.hidden=32 \
+  --set train.env_steps=400 --set train.warmup_steps=200 --set train.eval_every=0 \
+  --set sac.batch_size=32 --set eval.episodes=2 2>&1) || { echo "$out"; fail "train"; }
+echo "$out" | grep -q "mean_pool actor [0-9]* parameters" || { echo "$out"; fail "no parameter line"; }
+echo "$out" | grep -q "finished at 400 env steps" || { echo "$out"; fail "did not finish"; }
+grep -q "libmean_pool.so" "$tmp/run/config.json" || fail "plugin not recorded in config.json"
+grep -q '"hidden": 32' "$tmp/run/config.json" || fail "plugin options not in config.json"
+
+# A run of a plugin architecture evaluates from another directory with no --plugin.
+(cd "$tmp" && "$itorl" eval --run "$tmp/run" --episodes 2 >/dev/null) || fail "eval of the plugin run"
+
+# An option the plugin does not have is refused, naming the nearest key.
+if err=$("$itorl" train --plugin "$plugin" --run "$tmp/bad" --set actor.arch=mean_pool \
+  --set critic.arch=mean_pool --set actor.hiden=3 2>&1); then fail "unknown key accepted"; fi
+echo "$err" | grep -q "actor.hidden" || { echo "$err"; fail "no nearest-key hint"; }
+echo "plugin test passed"
