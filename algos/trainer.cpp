@@ -141,7 +141,9 @@ struct Trainer::State {
   std::vector<std::string> stat_names;  // algo->stat_names()
   std::map<std::string, double> stat_sum;
   int64_t stat_count = 0;
-  double elapsed_before = 0;  // seconds of earlier sittings (resume) and finished run() calls
+  double elapsed_before = 0;   // seconds of earlier sittings (resume) and finished run() calls
+  double sitting_minutes = 0;  // limit_sitting(); 0: none
+  bool run_over = false;       // the last run() ended the run (Trainer::finished)
   std::optional<std::chrono::steady_clock::time_point> sitting;  // set while run() is running
 
   /// Training seconds over all sittings, up to now.
@@ -218,8 +220,10 @@ int64_t Trainer::env_steps() const { return s_->env_steps; }
 
 void Trainer::limit_sitting(double minutes) {
   if (!(minutes > 0)) throw core::Error("", "--minutes", "must be positive");
-  s_->train.max_minutes = s_->elapsed() / 60.0 + minutes;
+  s_->sitting_minutes = minutes;
 }
+
+bool Trainer::finished() const { return s_->run_over; }
 
 double Trainer::elapsed_seconds() const { return s_->elapsed(); }
 
@@ -442,12 +446,17 @@ nlohmann::json Trainer::run() {
     return every > 0 && before / every != s.env_steps / every;
   };
   bool stopped = false;
+  s.run_over = false;
   while (s.env_steps < s.train.env_steps) {
     if (stop_requested().load()) {
       stopped = true;
       break;
     }
-    if (s.train.max_minutes > 0 && s.elapsed() > 60 * s.train.max_minutes) break;
+    if (s.train.max_minutes > 0 && s.elapsed() > 60 * s.train.max_minutes) {
+      s.run_over = true;  // the run's time budget
+      break;
+    }
+    if (s.sitting_minutes > 0 && seconds() > 60 * s.sitting_minutes) break;
     const int64_t before = s.env_steps;
     if (s.algo->interacts()) {
       s.collect();
@@ -476,6 +485,7 @@ nlohmann::json Trainer::run() {
     progress.update(s.env_steps, note);
   }
   progress.finish();
+  if (s.env_steps >= s.train.env_steps) s.run_over = true;
   if (!stopped && (last_eval.empty() || last_eval["env_steps"].get<int64_t>() != s.env_steps)) {
     last_eval = s.evaluate_now();
     s.log_row(last_eval, seconds(), s.env_steps - steps0, s.algo->updates() - updates0);

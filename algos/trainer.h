@@ -46,9 +46,11 @@ class Trainer {
   /// Continues from run_dir/checkpoints/latest.pt; an Error naming the file if it is missing,
   /// truncated or does not match this configuration.
   void resume();
-  /// Limits this sitting to `minutes` more of training (train.max_minutes becomes the time
-  /// trained so far plus `minutes`).
+  /// Limits this sitting to `minutes` of training (train.max_minutes still bounds the run).
   void limit_sitting(double minutes);
+  /// True when the last run() ended the run: train.env_steps or train.max_minutes reached (not
+  /// a stop request, not the sitting's limit).
+  bool finished() const;
   /// Training seconds so far, over all sittings.
   double elapsed_seconds() const;
   /// Runs to train.env_steps (or a stop request, or max_minutes); returns the final evaluation.

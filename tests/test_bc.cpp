@@ -73,13 +73,24 @@ TEST(BC, ExpertOnlyBatchesHoldOnlyDemoTransitions) {
   std::vector<const core::Demo*> ptrs;
   for (const auto& d : set) ptrs.push_back(&d);
   algos::ReplayBuffer replay(ptrs, {}, algos::ImitatorReward({}));
-  const auto b = replay.sample(40, rng, true);  // nothing stored: only expert data exists
+  // Agent transitions that break the demos' rule (action -0.9 whatever the state).
+  const float obs[4] = {0.5f, 0.5f, 0.f, 0.f}, bad[2] = {-0.9f, -0.9f};
+  for (int d = 0; d < 4; ++d)
+    for (int k = 0; k < 50; ++k) replay.add(d, obs, bad, 0.f, obs, false);
+  const auto mixed = replay.sample(40, rng);  // the SAC batch: 80 % agent transitions
+  int agent = 0;
+  for (int64_t i = 0; i < 40; ++i) agent += mixed.actions[i][0].item<float>() == -0.9f;
+  EXPECT_GT(agent, 20);
+  const auto b = replay.sample(40, rng, /*expert_only=*/true);
   ASSERT_EQ(b.observations.size(0), 40);
-  const auto index = b.demos.index;
   for (int64_t i = 0; i < 40; ++i) {
-    // Each sampled action is its state's clone target.
+    // Each sample is a transition of its own demo: its state is one of that demo's, and its
+    // action the demo's action there.
     const float s0 = b.observations[i][0].item<float>(), a0 = b.actions[i][0].item<float>();
-    EXPECT_NEAR(a0, 0.8f * std::tanh(2 * s0), 1e-5);
+    EXPECT_NEAR(a0, 0.8f * std::tanh(2 * s0), 1e-5) << "sample " << i;
+    const torch::Tensor states = b.demos.states[b.demos.index[i].item<int64_t>()];
+    EXPECT_TRUE((states - b.observations[i]).abs().sum(-1).min().item<float>() < 1e-6)
+        << "sample " << i << " is not a state of its demo";
   }
 }
 

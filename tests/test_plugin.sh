@@ -27,8 +27,8 @@ out=$("$itorl" train --plugin "$plugin" --run "$tmp/run" --set suite.preset=tiny
   --set actor.arch=mean_pool --set critic.arch=mean_pool --set actor.hidden=32 \
   --set train.env_steps=400 --set train.warmup_steps=200 --set train.eval_every=0 \
   --set sac.batch_size=32 --set eval.episodes=2 2>&1) || { echo "$out"; fail "train"; }
-echo "$out" | grep -q "mean_pool actor [0-9]* parameters" || { echo "$out"; fail "no parameter line"; }
-echo "$out" | grep -q "finished at 400 env steps" || { echo "$out"; fail "did not finish"; }
+grep -q "mean_pool actor [0-9]* parameters" <<<"$out" || { echo "$out"; fail "no parameter line"; }
+grep -q "finished at 400 env steps" <<<"$out" || { echo "$out"; fail "did not finish"; }
 grep -q "libmean_pool.so" "$tmp/run/config.json" || fail "plugin not recorded in config.json"
 grep -q '"hidden": 32' "$tmp/run/config.json" || fail "plugin options not in config.json"
 
@@ -38,5 +38,5 @@ grep -q '"hidden": 32' "$tmp/run/config.json" || fail "plugin options not in con
 # An option the plugin does not have is refused, naming the nearest key.
 if err=$("$itorl" train --plugin "$plugin" --run "$tmp/bad" --set actor.arch=mean_pool \
   --set critic.arch=mean_pool --set actor.hiden=3 2>&1); then fail "unknown key accepted"; fi
-echo "$err" | grep -q "actor.hidden" || { echo "$err"; fail "no nearest-key hint"; }
+grep -q "actor.hidden" <<<"$err" || { echo "$err"; fail "no nearest-key hint"; }
 echo "plugin test passed"

@@ -3,7 +3,15 @@
 
 #include <gtest/gtest.h>
 
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
 #include <filesystem>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
 
 #include "core/atomic_file.h"
 #include "tests/test_support.h"
@@ -59,6 +67,17 @@ TEST(Suite, RunsTabulatesAndResumesWithoutRerunningFinishedRuns) {
   EXPECT_NE(table.find("±"), std::string::npos) << table;
   const std::string csv = itorl::core::read_file(out + "/table.csv");
   EXPECT_EQ(count(csv, "\n"), 1 + 2 * 2) << csv;  // header + 2 methods × 2 splits
+  // The table's numbers are the mean and sample std of the runs' final evaluations.
+  double v[2];
+  for (int seed = 1; seed <= 2; ++seed) {
+    std::ifstream in(out + "/maze_single_noobs_coord/daac/seed" + std::to_string(seed) +
+                     "/final.json");
+    v[seed - 1] = nlohmann::json::parse(in)["seen"]["success"].get<double>();
+  }
+  char expected[128];
+  std::snprintf(expected, sizeof expected, "maze/single/noobs/coord,daac,seen,%.4f,%.4f,2",
+                (v[0] + v[1]) / 2, std::fabs(v[0] - v[1]) / std::sqrt(2.0));
+  EXPECT_NE(csv.find(expected), std::string::npos) << expected << "\n" << csv;
   EXPECT_TRUE(fs::exists(out + "/plots/maze_single_noobs_coord.png"));
 
   // Again: nothing to run, nothing rerun.
@@ -97,4 +116,39 @@ TEST(Suite, BadSuiteFileIsRefusedBeforeAnyRunStarts) {
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("threads"), std::string::npos) << r.out;  // the nearest key
   EXPECT_FALSE(fs::exists(dir.file("out/maze_single_noobs_coord")));
+}
+
+// A SIGTERM to the suite reaches its runs mid-training: each checkpoints, the suite says it was
+// interrupted; the same command resumes them (real resumption: the time budget counts all
+// sittings) and finishes.
+TEST(Suite, SigtermStopsRunsWithACheckpointAndTheNextCallResumesThem) {
+  TempDir dir;
+  const std::string out = dir.file("out"), file = dir.file("s.json");
+  std::string json = suite_json(out);
+  json.replace(json.find("\"env_steps\": 120"), 16,
+               "\"env_steps\": 100000000, \"max_minutes\": 0.3");
+  itorl::core::write_file_atomic(file, json);
+  const std::string cmd =
+      std::string(ITORL_EXE) + " suite " + file + " > " + dir.file("log") + " 2>&1 & echo $!";
+  FILE* p = popen(cmd.c_str(), "r");
+  int pid = 0;
+  ASSERT_EQ(fscanf(p, "%d", &pid), 1);
+  pclose(p);
+  const std::string metrics = out + "/maze_single_noobs_coord/daac/seed1/metrics.csv";
+  for (int i = 0; i < 600 && !fs::exists(metrics); ++i) usleep(100000);
+  ASSERT_TRUE(fs::exists(metrics));
+  kill(pid, SIGTERM);
+  for (int i = 0; i < 600 && kill(pid, 0) == 0; ++i) usleep(100000);
+  const std::string log = itorl::core::read_file(dir.file("log"));
+  EXPECT_NE(log.find("interrupted"), std::string::npos) << log;
+  EXPECT_NE(log.find("stopped"), std::string::npos) << log;
+  EXPECT_EQ(log.find("FAILED"), std::string::npos) << log;
+  const std::string seed1 = out + "/maze_single_noobs_coord/daac/seed1";
+  EXPECT_TRUE(fs::exists(seed1 + "/checkpoints/latest.pt"));
+  EXPECT_FALSE(fs::exists(seed1 + "/final.json"));
+  const auto r = run_itorl("suite " + file);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("resume daac maze/single/noobs/coord seed 1"), std::string::npos) << r.out;
+  EXPECT_TRUE(fs::exists(seed1 + "/final.json"));
+  EXPECT_NE(itorl::core::read_file(seed1 + "/train.log").find("resumed at"), std::string::npos);
 }

@@ -28,14 +28,18 @@ struct Choices {
   std::vector<std::string> plugins;
 };
 
-void peek_value(Choices& c, const std::string& key, const nlohmann::json& v) {
+// `base`: the folder relative plugin paths are resolved against (the config file's).
+void peek_value(Choices& c, const std::string& key, const nlohmann::json& v,
+                const std::filesystem::path& base = std::filesystem::current_path()) {
   if (key == "method" && v.is_string()) c.method = v.get<std::string>();
   if (key == "actor.arch" && v.is_string()) c.actor = v.get<std::string>(), c.actor_set = true;
   if (key == "critic.arch" && v.is_string()) c.critic = v.get<std::string>(), c.critic_set = true;
   if (key == "plugins" && v.is_array()) {
     c.plugins.clear();
     for (const auto& p : v)
-      if (p.is_string()) c.plugins.push_back(p.get<std::string>());
+      if (p.is_string())
+        c.plugins.push_back(
+            std::filesystem::absolute(base / p.get<std::string>()).lexically_normal().string());
   }
 }
 
@@ -46,7 +50,8 @@ Choices peek(const std::string& config_file, const std::vector<std::string>& set
     const nlohmann::json j = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
     if (j.is_object()) {
       if (j.contains("method")) peek_value(c, "method", j["method"]);
-      if (j.contains("plugins")) peek_value(c, "plugins", j["plugins"]);
+      if (j.contains("plugins"))
+        peek_value(c, "plugins", j["plugins"], std::filesystem::path(config_file).parent_path());
       for (const char* section : {"actor", "critic"})
         if (j.contains(section) && j[section].is_object() && j[section].contains("arch"))
           peek_value(c, std::string(section) + ".arch", j[section]["arch"]);
@@ -125,7 +130,8 @@ core::Config load_config(const std::string& config_file, const std::vector<std::
                                       choices.critic_set ? choices.critic : "-"));
   if (!config_file.empty()) config.merge_file(config_file);
   for (const auto& s : sets) config.set(s);
-  if (!plugins.empty()) config.merge({{"plugins", choices.plugins}}, "--plugin");
+  // Absolute paths in the resolved config, so the run finds its plugins from any folder.
+  if (!choices.plugins.empty()) config.merge({{"plugins", choices.plugins}}, "plugins");
   config.apply_preset(m.preset, "method " + m.name);
   const auto name = config.get<std::string>("suite.name");
   const auto preset = config.get<std::string>("suite.preset");

@@ -110,6 +110,16 @@ SuiteSpec read_suite(const std::string& file) {
     }
   for (const auto& t : s.tasks)
     if (!envs::is_suite(t)) throw core::Error(file, "tasks", "unknown task '" + t + "'");
+  auto unique = [&](const auto& list, const char* key) {
+    for (size_t i = 0; i < list.size(); ++i)
+      for (size_t j = i + 1; j < list.size(); ++j)
+        if (list[i] == list[j])
+          throw core::Error(file, key,
+                            "lists the same entry twice (two runs would share a folder)");
+  };
+  unique(s.methods, "methods");
+  unique(s.tasks, "tasks");
+  unique(s.seeds, "seeds");
   for (const auto& [m, overrides] : s.method_config.items())
     if (std::find(s.methods.begin(), s.methods.end(), m) == s.methods.end() ||
         !overrides.is_object())
@@ -160,10 +170,12 @@ State run_state(const RunSpec& r) {
 
 // Starts `itorl train` for r, its output to r.dir/train.log; returns the child's pid.
 pid_t launch(const RunSpec& r, State state) {
+  // A new run starts clean: what a run that died before its first checkpoint left (metrics
+  // rows, evaluations) would otherwise mix into this one.
+  if (state == State::kNew) fs::remove_all(r.dir);
   fs::create_directories(r.dir);
   const std::string config_file = r.dir + "/suite_config.json";
-  std::vector<std::string> args = {fs::read_symlink("/proc/self/exe").string(), "train", "--run",
-                                   r.dir};
+  std::vector<std::string> args = {"itorl", "train", "--run", r.dir};
   if (state == State::kResume) {
     args.push_back("--resume");
   } else {
@@ -172,6 +184,11 @@ pid_t launch(const RunSpec& r, State state) {
     args.push_back(config_file);
   }
   const std::string log = r.dir + "/train.log";
+  // Everything the child needs is prepared before fork: the child only calls
+  // async-signal-safe functions. /proc/self/exe is this very binary, even if rebuilt meanwhile.
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
   const pid_t pid = fork();
   if (pid < 0) throw core::Error(r.dir, "", "cannot start a process (fork failed)");
   if (pid == 0) {
@@ -181,10 +198,7 @@ pid_t launch(const RunSpec& r, State state) {
       dup2(fd, 2);
       close(fd);
     }
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    execv(argv[0], argv.data());
+    execv("/proc/self/exe", argv.data());
     _exit(127);
   }
   return pid;
@@ -227,8 +241,14 @@ void write_results(const SuiteSpec& s, const std::vector<RunSpec>& runs) {
     const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
     if (j.is_discarded()) throw core::Error(r.dir + "/final.json", "", "not valid JSON");
     ++finished;
-    for (const auto& split : task_splits[r.task])
-      if (j.contains(split)) cells[r.task][r.method][split].values.push_back(j[split]["success"]);
+    for (const auto& split : task_splits[r.task]) {
+      if (!j.contains(split)) continue;
+      const nlohmann::json v =
+          j[split].is_object() ? j[split].value("success", nlohmann::json()) : nlohmann::json();
+      if (!v.is_number())
+        throw core::Error(r.dir + "/final.json", split + ".success", "expected a number");
+      cells[r.task][r.method][split].values.push_back(v.get<double>());
+    }
   }
   const int seeds = static_cast<int>(s.seeds.size());
   std::ostringstream md, csv;
@@ -347,16 +367,27 @@ int command_suite(const std::vector<std::string>& args) {
   int failed = 0;
   if (!r.count("table")) {
     g_stop = 0;
-    // No SA_RESTART: a signal must interrupt waitpid, so a SIGTERM sent to the suite alone is
-    // passed on to its runs (Ctrl-C reaches them directly: they share the terminal).
-    struct sigaction action {
-    }, previous_int{}, previous_term{};
+    struct sigaction action {};
     action.sa_handler = on_suite_signal;
     sigemptyset(&action.sa_mask);
-    sigaction(SIGINT, &action, &previous_int);
-    sigaction(SIGTERM, &action, &previous_term);
-    int started = 0;
     std::map<pid_t, std::pair<const RunSpec*, std::chrono::steady_clock::time_point>> running;
+    // Whatever happens below, no run is left behind: on an error every child is stopped (it
+    // checkpoints) and reaped, and the signal handlers are restored.
+    struct Reaper {
+      decltype(running)& children;
+      struct sigaction previous_int {
+      }, previous_term{};
+      ~Reaper() {
+        for (const auto& [child, info] : children) kill(child, SIGTERM);
+        for (const auto& [child, info] : children) waitpid(child, nullptr, 0);
+        sigaction(SIGINT, &previous_int, nullptr);
+        sigaction(SIGTERM, &previous_term, nullptr);
+      }
+    } reaper{running};
+    sigaction(SIGINT, &action, &reaper.previous_int);
+    sigaction(SIGTERM, &action, &reaper.previous_term);
+    int started = 0;
+    bool forwarded = false;
     size_t next = 0;
     while ((next < todo.size() && !g_stop) || !running.empty()) {
       while (!g_stop && next < todo.size() && static_cast<int>(running.size()) < s.parallel) {
@@ -368,16 +399,19 @@ int command_suite(const std::vector<std::string>& args) {
                     run->dir.c_str());
         std::fflush(stdout);
       }
-      int status = 0;
-      const pid_t pid = waitpid(-1, &status, 0);
-      if (pid < 0) {
-        if (errno == EINTR) {
-          // Children share the terminal's signal; a SIGTERM to the suite alone reaches them here.
-          for (const auto& [child, info] : running) kill(child, SIGTERM);
-          continue;
-        }
-        break;
+      // A stop request goes on to every run (Ctrl-C reaches them from the terminal as well; a
+      // SIGTERM sent to the suite alone only this way): each checkpoints and exits.
+      if (g_stop && !forwarded) {
+        for (const auto& [child, info] : running) kill(child, SIGTERM);
+        forwarded = true;
       }
+      int status = 0;
+      const pid_t pid = waitpid(-1, &status, WNOHANG);
+      if (pid == 0 || (pid < 0 && errno == EINTR)) {
+        usleep(100 * 1000);  // polling: a signal at any moment is seen within 0.1 s
+        continue;
+      }
+      if (pid < 0) break;  // no children left
       const auto it = running.find(pid);
       if (it == running.end()) continue;
       const RunSpec& run = *it->second.first;
@@ -393,7 +427,8 @@ int command_suite(const std::vector<std::string>& args) {
         const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
         std::string rates;
         for (const char* split : {"seen", "new_demo", "new_map"})
-          if (j.is_object() && j.contains(split)) {
+          if (j.is_object() && j.contains(split) && j[split].is_object() &&
+              j[split].value("success", nlohmann::json()).is_number()) {
             char buf[64];
             std::snprintf(buf, sizeof buf, "  %s %.2f", split, j[split]["success"].get<double>());
             rates += buf;
@@ -412,8 +447,6 @@ int command_suite(const std::vector<std::string>& args) {
       }
       std::fflush(stdout);
     }
-    sigaction(SIGINT, &previous_int, nullptr);
-    sigaction(SIGTERM, &previous_term, nullptr);
   }
   write_results(s, runs);
   std::printf("wrote %s/table.md, table.csv and plots/ (%d of %zu runs finished%s)\n",

@@ -71,6 +71,10 @@ int command_train(const std::vector<std::string>& args) {
     std::cout << options.help() << "\n";
     return 0;
   }
+  // From the start: a stop request during set-up (demo generation, resume) is honoured as soon
+  // as training begins, with a checkpoint, rather than killing the process.
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
   if (!r.count("run")) throw core::Error("", "train", "missing --run (see itorl train --help)");
   const std::string run = r["run"].as<std::string>();
   std::vector<std::string> sets;
@@ -117,16 +121,16 @@ int command_train(const std::vector<std::string>& args) {
                 static_cast<long long>(trainer.env_steps()), trainer.elapsed_seconds() / 60.0);
   }
   if (r.count("minutes")) trainer.limit_sitting(r["minutes"].as<double>());
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
   const nlohmann::json eval = trainer.run();
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
-  if (algos::stop_requested().load()) {
+  if (algos::stop_requested().load() || !trainer.finished()) {
     std::printf(
-        "stopped at %lld env steps; checkpoint written. Continue with: itorl train --run %s "
+        "%s at %lld env steps; checkpoint written. Continue with: itorl train --run %s "
         "--resume\n",
+        algos::stop_requested().load() ? "stopped" : "sitting over",
         static_cast<long long>(trainer.env_steps()), run.c_str());
+    if (!eval.empty()) print_eval(eval);
     return 0;
   }
   // The mark of a finished run (itorl suite skips it): the final evaluation.
@@ -212,10 +216,17 @@ int render_run(const std::string& run, const std::string& split, int index, cons
   std::vector<core::Point> path{{env->position().x(), env->position().y()}};
   std::vector<torch::Tensor> rows;
   envs::StepResult last;
+  const bool want_attention = !attention_out.empty();
   do {
     torch::Tensor w;
-    const core::MatrixRF a = policy.act(obs, true, &w);
-    rows.push_back(w.squeeze(0).narrow(0, 0, demo.length()));
+    const core::MatrixRF a = policy.act(obs, true, want_attention ? &w : nullptr);
+    if (want_attention) {
+      if (!w.defined())
+        throw core::Error(run, "actor.arch",
+                          "architecture '" + config.get<std::string>("actor.arch") +
+                              "' has no attention to draw (leave out --attention)");
+      rows.push_back(w.squeeze(0).narrow(0, 0, demo.length()));
+    }
     last = env->step(a.row(0).transpose());
     obs = last.observation.transpose();
     path.push_back({env->position().x(), env->position().y()});
