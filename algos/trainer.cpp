@@ -200,9 +200,12 @@ Trainer::Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoS
                         "method " + m.name + " (SAC) needs a critic architecture");
     const nlohmann::json options = arch_options(config, "critic");
     auto critic = [&] { return registry.make_critic(c, spec, options); };
+    // One statement each: the order of construction draws the initial weights, and the order
+    // in which function arguments are evaluated is up to the compiler.
     s.critic1 = critic();
-    s.algo = std::make_unique<SAC>(s.actor, s.critic1, critic(), critic(), critic(),
-                                   spec.action_dim, s.sac_options);
+    auto critic2 = critic(), target1 = critic(), target2 = critic();
+    s.algo = std::make_unique<SAC>(s.actor, s.critic1, critic2, target1, target2, spec.action_dim,
+                                   s.sac_options);
   }
   s.stat_names = s.algo->stat_names();
   std::vector<std::unique_ptr<envs::Env>> list;

@@ -36,7 +36,8 @@ TEST(SAC, LearnsToCopyTheDemoActionQuickly) {
   so.actor_lr = so.critic_lr = so.alpha_lr = 3e-3;
   so.initial_alpha = 0.01;
   auto actor = std::make_shared<models::DaActor>(spec, ao);
-  algos::SAC sac(actor, critic(), critic(), critic(), critic(), 2, so);
+  auto c1 = critic(), c2 = critic(), t1 = critic(), t2 = critic();  // a fixed order of draws
+  algos::SAC sac(actor, c1, c2, t1, t2, 2, so);
 
   core::Rng rng(4);
   std::vector<core::Demo> demos(8);

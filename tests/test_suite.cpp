@@ -116,6 +116,13 @@ TEST(Suite, BadSuiteFileIsRefusedBeforeAnyRunStarts) {
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("threads"), std::string::npos) << r.out;  // the nearest key
   EXPECT_FALSE(fs::exists(dir.file("out/maze_single_noobs_coord")));
+  // The same seed twice would make two runs share one folder.
+  bad = suite_json(dir.file("out"));
+  bad.replace(bad.find("[1, 2]"), 6, "[1, 1]");
+  itorl::core::write_file_atomic(file, bad);
+  r = run_itorl("suite " + file);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("seeds: lists the same entry twice"), std::string::npos) << r.out;
 }
 
 // A SIGTERM to the suite reaches its runs mid-training: each checkpoints, the suite says it was

@@ -111,9 +111,9 @@ SuiteSpec read_suite(const std::string& file) {
   for (const auto& t : s.tasks)
     if (!envs::is_suite(t)) throw core::Error(file, "tasks", "unknown task '" + t + "'");
   auto unique = [&](const auto& list, const char* key) {
-    for (size_t i = 0; i < list.size(); ++i)
-      for (size_t j = i + 1; j < list.size(); ++j)
-        if (list[i] == list[j])
+    for (size_t a = 0; a < list.size(); ++a)
+      for (size_t b = a + 1; b < list.size(); ++b)
+        if (list[a] == list[b])
           throw core::Error(file, key,
                             "lists the same entry twice (two runs would share a folder)");
   };
