@@ -17,7 +17,6 @@ struct Method {
   std::string critic;     ///< default critic architecture; "" when the algorithm has none
   std::string algorithm;  ///< "sac" or "bc"
   nlohmann::json preset;  ///< config values the method implies, e.g. {"reward": {"itor": false}}
-  std::string summary;    ///< one line for help and tables
 };
 
 /// Every method, in the paper's table order: daac, dcrl, trans_bc, cbmrl, then the ablations

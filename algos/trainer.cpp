@@ -138,7 +138,6 @@ struct Trainer::State {
   std::vector<Episode> episodes;
   core::MatrixRF observations;
   int64_t env_steps = 0, finished = 0, successes = 0;
-  std::vector<std::string> stat_names;  // algo->stat_names()
   std::map<std::string, double> stat_sum;
   int64_t stat_count = 0;
   double elapsed_before = 0;   // seconds of earlier sittings (resume) and finished run() calls
@@ -207,7 +206,6 @@ Trainer::Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoS
     s.algo = std::make_unique<SAC>(s.actor, s.critic1, critic2, target1, target2, spec.action_dim,
                                    s.sac_options);
   }
-  s.stat_names = s.algo->stat_names();
   std::vector<std::unique_ptr<envs::Env>> list;
   for (int i = 0; i < s.train.envs; ++i) list.push_back(s.suite->make_env());
   s.vec = std::make_unique<envs::VecEnv>(std::move(list), 0, s.threads);
@@ -322,7 +320,8 @@ void Trainer::State::log_row(const nlohmann::json& eval_json, double seconds,
       {"env_steps_per_s", seconds > 0 ? steps_this_sitting / seconds : 0.0},
       {"updates_per_s", seconds > 0 ? updates_this_sitting / seconds : 0.0},
       {"elapsed_s", elapsed()}};
-  for (const auto& key : stat_names) row[key] = stat_count ? stat_sum[key] / stat_count : NAN;
+  for (const auto& key : algo->stat_names())
+    row[key] = stat_count ? stat_sum[key] / stat_count : NAN;
   for (const char* split : {"seen", "new_demo", "new_map"})
     row[std::string("success_") + split] =
         eval_json.contains(split) ? eval_json[split]["success"].get<double>() : NAN;
@@ -342,7 +341,7 @@ void Trainer::checkpoint() {
   archive.write("trainer/counters",
                 torch::tensor({s.env_steps, s.finished, s.successes, s.stat_count}, torch::kLong));
   std::vector<double> sums;
-  for (const auto& key : s.stat_names) sums.push_back(s.stat_sum[key]);
+  for (const auto& key : s.algo->stat_names()) sums.push_back(s.stat_sum[key]);
   archive.write("trainer/stat_sum", torch::tensor(sums, torch::kDouble));
   archive.write("trainer/elapsed", torch::tensor({s.elapsed()}, torch::kDouble));
   archive.write("trainer/rng", rng_tensor(s.rng));
@@ -377,10 +376,11 @@ void Trainer::resume() {
     s.successes = counters[2].item<int64_t>();
     s.stat_count = counters[3].item<int64_t>();
     archive.read("trainer/stat_sum", sums);
-    if (sums.numel() != static_cast<int64_t>(s.stat_names.size()))
+    const std::vector<std::string> names = s.algo->stat_names();
+    if (sums.numel() != static_cast<int64_t>(names.size()))
       throw core::Error("", "trainer/stat_sum", "written by another method");
     int64_t k = 0;
-    for (const auto& key : s.stat_names) s.stat_sum[key] = sums[k++].item<double>();
+    for (const auto& key : names) s.stat_sum[key] = sums[k++].item<double>();
     archive.read("trainer/elapsed", elapsed);
     s.elapsed_before = elapsed[0].item<double>();
     archive.read("trainer/rng", rng);

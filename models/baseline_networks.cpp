@@ -22,13 +22,9 @@ torch::Tensor positions(int64_t T, int64_t d) {
   return pe;
 }
 
-std::vector<DemoAttentionLayer> attention_layers(torch::nn::Module& m, const std::string& name,
-                                                 int64_t count, const TransformerOptions& o) {
-  std::vector<DemoAttentionLayer> layers;
-  for (int64_t i = 0; i < count; ++i)
-    layers.push_back(m.register_module(
-        name + std::to_string(i), DemoAttentionLayer(o.embed, o.heads, o.feed_forward, o.dropout)));
-  return layers;
+std::vector<DemoAttentionLayer> layers(torch::nn::Module& m, const std::string& name, int64_t count,
+                                       const TransformerOptions& o) {
+  return attention_layers(m, name, count, o.embed, o.heads, o.feed_forward, o.dropout);
 }
 
 // Self-attention over each demo's tokens (D, T, d): every token attends to the demo's others.
@@ -67,8 +63,8 @@ TransformerActor::TransformerActor(const ModelSpec& spec, const TransformerOptio
   token_embed_ = register_module(
       "token_embed", torch::nn::Linear(spec.observation_dim + spec.action_dim, o.embed));
   query_embed_ = register_module("query_embed", torch::nn::Linear(spec.observation_dim, o.embed));
-  encoder_ = attention_layers(*this, "encoder", o.encoder_layers, o);
-  decoder_ = attention_layers(*this, "decoder", o.decoder_layers, o);
+  encoder_ = layers(*this, "encoder", o.encoder_layers, o);
+  decoder_ = layers(*this, "decoder", o.decoder_layers, o);
   head_ = register_module("head", torch::nn::Linear(o.embed, 2 * spec.action_dim));
 }
 
@@ -104,8 +100,8 @@ TransformerCritic::TransformerCritic(const ModelSpec& spec, const TransformerOpt
   normalizer_ = register_module("normalizer", std::make_shared<Normalizer>(spec));
   token_embed_ = register_module("token_embed", torch::nn::Linear(S + 2 * A, o.embed));
   query_embed_ = register_module("query_embed", torch::nn::Linear(S + A, o.embed));
-  encoder_ = attention_layers(*this, "encoder", o.encoder_layers, o);
-  decoder_ = attention_layers(*this, "decoder", o.decoder_layers, o);
+  encoder_ = layers(*this, "encoder", o.encoder_layers, o);
+  decoder_ = layers(*this, "decoder", o.decoder_layers, o);
   head_ = register_module("head", TaskHead(spec.task_param_dim, o.embed, o.task_embed, o.hidden));
 }
 
@@ -183,8 +179,7 @@ DemoContext GruCritic::encode(const DemoBatch& demos, const torch::Tensor& polic
   const torch::Tensor tokens = F::leaky_relu(
       embed_(torch::cat({normalizer_->forward(demos.states), policy_actions, demos.actions}, -1)));
   c.extra.push_back(summarise(gru_, tokens, demos.padding));
-  c.task = F::leaky_relu(task_embed_(
-      demos.task_param.size(1) == 0 ? torch::zeros({demos.demos(), 1}) : demos.task_param));
+  c.task = F::leaky_relu(task_embed_(task_input(demos.task_param)));
   return c;
 }
 

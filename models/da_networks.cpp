@@ -31,10 +31,8 @@ DaActor::DaActor(const ModelSpec& spec, const DaActorOptions& o) : action_dim_(s
   action_encoder_ = register_module(
       "action_encoder",
       TokenEncoder(spec.action_dim, o.embed, o.feed_forward, o.encoder_layers, o.dropout));
-  for (int64_t i = 0; i < o.cross_layers; ++i)
-    layers_.push_back(
-        register_module("cross" + std::to_string(i),
-                        DemoAttentionLayer(o.embed, o.heads, o.feed_forward, o.dropout)));
+  layers_ =
+      attention_layers(*this, "cross", o.cross_layers, o.embed, o.heads, o.feed_forward, o.dropout);
   head_ = register_module("head", torch::nn::Linear(o.embed, 2 * spec.action_dim));
 }
 
@@ -72,10 +70,8 @@ DaCritic::DaCritic(const ModelSpec& spec, const DaCriticOptions& o) {
                                                                  o.encoder_layers, o.dropout));
   query_encoder_ = register_module(
       "query_encoder", TokenEncoder(S + A, o.embed, o.feed_forward, o.encoder_layers, o.dropout));
-  for (int64_t i = 0; i < o.cross_layers; ++i)
-    layers_.push_back(
-        register_module("cross" + std::to_string(i),
-                        DemoAttentionLayer(o.embed, o.heads, o.feed_forward, o.dropout)));
+  layers_ =
+      attention_layers(*this, "cross", o.cross_layers, o.embed, o.heads, o.feed_forward, o.dropout);
   head_ = register_module("head", TaskHead(spec.task_param_dim, o.embed, o.task_embed, o.hidden));
 }
 

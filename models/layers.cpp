@@ -18,10 +18,12 @@ TaskHeadImpl::TaskHeadImpl(int64_t task_dim, int64_t features, int64_t task_embe
       out1_(register_module("out1", torch::nn::Linear(features + task_embed, hidden))),
       out2_(register_module("out2", torch::nn::Linear(hidden, 1))) {}
 
+torch::Tensor task_input(const torch::Tensor& task_param) {
+  return task_param.size(1) == 0 ? torch::zeros({task_param.size(0), 1}) : task_param;
+}
+
 torch::Tensor TaskHeadImpl::embed_task(const torch::Tensor& task_param) {
-  const torch::Tensor w =
-      task_param.size(1) == 0 ? torch::zeros({task_param.size(0), 1}) : task_param;
-  return F::leaky_relu(task_embed_(w));
+  return F::leaky_relu(task_embed_(task_input(task_param)));
 }
 
 torch::Tensor TaskHeadImpl::forward(const torch::Tensor& x, const torch::Tensor& task) {
@@ -96,6 +98,16 @@ torch::Tensor DemoAttentionLayerImpl::forward(const torch::Tensor& query, const 
                                      .transpose(1, 2)
                                      .reshape({D, n, heads_ * head_dim_});
   return feed_forward_(norm_(query + dropout_(wo_(attended))));
+}
+
+std::vector<DemoAttentionLayer> attention_layers(torch::nn::Module& owner, const std::string& name,
+                                                 int64_t count, int64_t dim, int64_t heads,
+                                                 int64_t hidden, double dropout) {
+  std::vector<DemoAttentionLayer> layers;
+  for (int64_t i = 0; i < count; ++i)
+    layers.push_back(owner.register_module(name + std::to_string(i),
+                                           DemoAttentionLayer(dim, heads, hidden, dropout)));
+  return layers;
 }
 
 }  // namespace itorl::models

@@ -3,6 +3,9 @@
 
 #include <torch/torch.h>
 
+#include <string>
+#include <vector>
+
 namespace itorl::models {
 
 /// The encoder block of paper Fig. 10, applied token by token: x = LN(x + Dropout(FF(x))).
@@ -47,6 +50,9 @@ class TaskHeadImpl : public torch::nn::Module {
 };
 TORCH_MODULE(TaskHead);
 
+/// ω as a network input: (D, W), or a (D, 1) zero column when the task has no parameter (W = 0).
+torch::Tensor task_input(const torch::Tensor& task_param);
+
 /// The additive attention mask of padded demo steps: (D, T) bool → (D, 1, 1, T), -1e9 where padded.
 torch::Tensor attention_bias(const torch::Tensor& padding);
 
@@ -75,5 +81,10 @@ class DemoAttentionLayerImpl : public torch::nn::Module {
   FeedForwardBlock feed_forward_{nullptr};
 };
 TORCH_MODULE(DemoAttentionLayer);
+
+/// `count` DemoAttentionLayers registered in `owner` as <name>0, <name>1, ...
+std::vector<DemoAttentionLayer> attention_layers(torch::nn::Module& owner, const std::string& name,
+                                                 int64_t count, int64_t dim, int64_t heads,
+                                                 int64_t hidden, double dropout);
 
 }  // namespace itorl::models

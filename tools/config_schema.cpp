@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 
 #include "algos/bc.h"
 #include "algos/evaluator.h"
@@ -23,8 +24,8 @@ namespace {
 // schema of the `actor` and `critic` sections, and plugins must load before either is known.
 // Malformed input is ignored here; the schema pass reports it with its file and key.
 struct Choices {
-  std::string method = "daac", actor, critic;
-  bool actor_set = false, critic_set = false;
+  std::string method = "daac";
+  std::optional<std::string> actor, critic;  // set only if the user names one
   std::vector<std::string> plugins;
 };
 
@@ -32,8 +33,8 @@ struct Choices {
 void peek_value(Choices& c, const std::string& key, const nlohmann::json& v,
                 const std::filesystem::path& base = std::filesystem::current_path()) {
   if (key == "method" && v.is_string()) c.method = v.get<std::string>();
-  if (key == "actor.arch" && v.is_string()) c.actor = v.get<std::string>(), c.actor_set = true;
-  if (key == "critic.arch" && v.is_string()) c.critic = v.get<std::string>(), c.critic_set = true;
+  if (key == "actor.arch" && v.is_string()) c.actor = v.get<std::string>();
+  if (key == "critic.arch" && v.is_string()) c.critic = v.get<std::string>();
   if (key == "plugins" && v.is_array()) {
     c.plugins.clear();
     for (const auto& p : v)
@@ -76,11 +77,12 @@ nlohmann::json section(const std::string& arch, const nlohmann::json& defaults) 
 
 }  // namespace
 
-nlohmann::json config_defaults(const std::string& method_name, const std::string& actor_arch,
-                               const std::string& critic_arch) {
+nlohmann::json config_defaults(const std::string& method_name,
+                               const std::optional<std::string>& actor_arch,
+                               const std::optional<std::string>& critic_arch) {
   const algos::Method& m = algos::method(method_name);
-  const std::string actor = actor_arch.empty() ? m.actor : actor_arch;
-  const std::string critic = critic_arch == "-" ? m.critic : critic_arch;
+  const std::string actor = actor_arch.value_or(m.actor);
+  const std::string critic = critic_arch.value_or(m.critic);
   const auto& registry = models::Registry::global();
   nlohmann::json actor_defaults, critic_defaults = nlohmann::json::object();
   try {
@@ -126,8 +128,7 @@ core::Config load_config(const std::string& config_file, const std::vector<std::
   const algos::Method& m = algos::method(choices.method);
   // A method's own architectures unless the config names others; a method without a critic
   // (BC) keeps an empty critic section unless one is named.
-  core::Config config(config_defaults(m.name, choices.actor_set ? choices.actor : "",
-                                      choices.critic_set ? choices.critic : "-"));
+  core::Config config(config_defaults(m.name, choices.actor, choices.critic));
   if (!config_file.empty()) config.merge_file(config_file);
   for (const auto& s : sets) config.set(s);
   // Absolute paths in the resolved config, so the run finds its plugins from any folder.

@@ -2,6 +2,7 @@
 // The configuration of the itorl command line: every key, its default, and how a suite's
 // preset fills in the sizes and task-dependent settings the user did not set.
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -11,11 +12,11 @@ namespace itorl::tools {
 
 /// The schema for `method`: top-level keys, sections "suite" (envs::SuiteOptions), "maze"
 /// (envs::MazeOptions without coordinates and obstacles, which the suite name decides),
-/// "actor" and "critic" (`arch` and that architecture's options: `actor_arch` "" and
-/// `critic_arch` "-" mean the method's own), "sac", "bc", "reward", "replay", "train", "eval".
+/// "actor" and "critic" (`arch` and that architecture's options; without `actor_arch` /
+/// `critic_arch`, the method's own), "sac", "bc", "reward", "replay", "train", "eval".
 nlohmann::json config_defaults(const std::string& method = "daac",
-                               const std::string& actor_arch = "",
-                               const std::string& critic_arch = "-");
+                               const std::optional<std::string>& actor_arch = std::nullopt,
+                               const std::optional<std::string>& critic_arch = std::nullopt);
 
 /// Builds the configuration: loads the `plugins` it names, then defaults for its method and
 /// architectures, then `config_file` (if not empty), then each of `sets` ("a.b=value"), then

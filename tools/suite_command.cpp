@@ -208,14 +208,18 @@ struct Cell {
   std::vector<double> values;
 };
 
-std::string mean_std(const std::vector<double>& v, int seeds) {
-  if (v.empty()) return "–";
-  double mean = 0;
+// Mean and sample standard deviation (n - 1; 0 for one value) of a non-empty list.
+std::pair<double, double> mean_and_std(const std::vector<double>& v) {
+  double mean = 0, var = 0;
   for (double x : v) mean += x;
   mean /= static_cast<double>(v.size());
-  double var = 0;
   for (double x : v) var += (x - mean) * (x - mean);
-  const double sd = v.size() > 1 ? std::sqrt(var / static_cast<double>(v.size() - 1)) : 0.0;
+  return {mean, v.size() > 1 ? std::sqrt(var / static_cast<double>(v.size() - 1)) : 0.0};
+}
+
+std::string mean_std(const std::vector<double>& v, int seeds) {
+  if (v.empty()) return "–";
+  const auto [mean, sd] = mean_and_std(v);
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.2f ± %.2f", mean, sd);
   std::string out = buf;
@@ -270,15 +274,10 @@ void write_results(const SuiteSpec& s, const std::vector<RunSpec>& runs) {
         const auto& v = cells[task][method][split].values;
         md << " " << mean_std(v, seeds) << " |";
         if (v.empty()) continue;
-        double mean = 0, var = 0;
-        for (double x : v) mean += x;
-        mean /= static_cast<double>(v.size());
-        for (double x : v) var += (x - mean) * (x - mean);
+        const auto [mean, sd] = mean_and_std(v);
         char line[256];
         std::snprintf(line, sizeof line, "%s,%s,%s,%.4f,%.4f,%zu\n", task.c_str(), method.c_str(),
-                      split.c_str(), mean,
-                      v.size() > 1 ? std::sqrt(var / static_cast<double>(v.size() - 1)) : 0.0,
-                      v.size());
+                      split.c_str(), mean, sd, v.size());
         csv << line;
       }
     md << "\n";
