@@ -444,6 +444,13 @@ nlohmann::json Trainer::run() {
   };
   core::Progress progress("train", s.train.env_steps, "steps", 2.0);
   progress.set_start(s.env_steps);
+  {
+    double limit = -1;  // seconds this sitting may train: the run's budget and --minutes
+    if (s.train.max_minutes > 0) limit = std::max(0.0, 60 * s.train.max_minutes - s.elapsed());
+    if (s.sitting_minutes > 0)
+      limit = limit < 0 ? 60 * s.sitting_minutes : std::min(limit, 60 * s.sitting_minutes);
+    progress.set_time_limit(limit);
+  }
   nlohmann::json last_eval;
   auto crossed = [&](int64_t before, int64_t every) {
     return every > 0 && before / every != s.env_steps / every;

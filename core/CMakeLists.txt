@@ -4,6 +4,7 @@ add_library(itorl_core
   atomic_file.cpp
   canvas.cpp
   config.cpp
+  curve.cpp
   demo.cpp
   demo_file.cpp
   error.cpp

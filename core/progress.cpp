@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 
 namespace itorl::core {
@@ -36,11 +37,13 @@ std::string Progress::line() const {
   const double rate = t > 0 ? (done_ - start_count_) / t : 0;
   char buffer[256];
   if (total_ > 0) {
-    const double eta = rate > 0 ? (total_ - done_) / rate : NAN;
-    std::snprintf(buffer, sizeof buffer, "%s  %lld/%lld %s  %.1f%%  %.1f %s/s  ETA %s",
+    double eta = rate > 0 ? (total_ - done_) / rate : NAN;
+    const bool budget = time_limit_ >= 0 && !(eta <= time_limit_ - t);
+    if (budget) eta = std::max(0.0, time_limit_ - t);
+    std::snprintf(buffer, sizeof buffer, "%s  %lld/%lld %s  %.1f%%  %.1f %s/s  ETA %s%s",
                   label_.c_str(), static_cast<long long>(done_), static_cast<long long>(total_),
                   unit_.c_str(), 100.0 * done_ / total_, rate, unit_.c_str(),
-                  format_duration(eta).c_str());
+                  format_duration(eta).c_str(), budget ? " (time budget)" : "");
   } else {
     std::snprintf(buffer, sizeof buffer, "%s  %lld %s  %.1f %s/s", label_.c_str(),
                   static_cast<long long>(done_), unit_.c_str(), rate, unit_.c_str());

@@ -18,6 +18,9 @@ class Progress {
     start_count_ = done;
     done_ = done;
   }
+  /// The job also stops `seconds` after construction (a time budget): the ETA is the earlier of
+  /// the count's and the budget's, marked "(time budget)" when the budget ends the job first.
+  void set_time_limit(double seconds) { time_limit_ = seconds; }
   /// Sets the count to `done`, with an optional note appended to the line.
   void update(int64_t done, const std::string& note = "");
   /// Adds `n` to the count.
@@ -32,7 +35,7 @@ class Progress {
  private:
   std::string label_, unit_, note_;
   int64_t total_, done_ = 0, start_count_ = 0;
-  double interval_;
+  double interval_, time_limit_ = -1;  // < 0: none
   FILE* out_;
   bool tty_, finished_ = false;
   std::chrono::steady_clock::time_point start_, last_;

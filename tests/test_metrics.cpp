@@ -57,3 +57,15 @@ TEST(Progress, LineShowsCountRateAndEta) {
   EXPECT_NE(resumed.line().find("95/100"), std::string::npos);
   EXPECT_EQ(format_duration(83), "1:23");
 }
+
+TEST(Progress, ATimeBudgetShortensTheEtaWhenItEndsTheJobFirst) {
+  Progress p("train", 1000000000000000, "steps", 0.0, nullptr);
+  p.set_time_limit(600);  // a 10-minute budget, far less than 1e15 steps will take
+  p.update(1);
+  const std::string line = p.line();
+  EXPECT_NE(line.find("ETA 10:00 (time budget)"), std::string::npos) << line;
+  Progress quick("train", 10, "steps", 0.0, nullptr);
+  quick.set_time_limit(3600);
+  quick.update(9);  // at this rate the count ends long before the hour
+  EXPECT_EQ(quick.line().find("time budget"), std::string::npos) << quick.line();
+}

@@ -79,6 +79,14 @@ TEST(Suite, RunsTabulatesAndResumesWithoutRerunningFinishedRuns) {
                 (v[0] + v[1]) / 2, std::fabs(v[0] - v[1]) / std::sqrt(2.0));
   EXPECT_NE(csv.find(expected), std::string::npos) << expected << "\n" << csv;
   EXPECT_TRUE(fs::exists(out + "/plots/maze_single_noobs_coord.png"));
+  // runs.csv: one row per finished run, its final evaluation beside its budget.
+  const std::string runs = itorl::core::read_file(out + "/runs.csv");
+  EXPECT_EQ(count(runs, "\n"), 1 + 4) << runs;
+  const size_t row = runs.find("maze/single/noobs/coord,daac,2,");
+  ASSERT_NE(row, std::string::npos) << runs;
+  char seen[32];
+  std::snprintf(seen, sizeof seen, ",%.4f,", v[1]);
+  EXPECT_NE(runs.substr(row, runs.find('\n', row) - row).find(seen), std::string::npos) << runs;
 
   // Again: nothing to run, nothing rerun.
   const auto stamp = fs::last_write_time(seed1 + "/final.json");

@@ -23,6 +23,7 @@
 
 #include "algos/methods.h"
 #include "core/atomic_file.h"
+#include "core/curve.h"
 #include "core/error.h"
 #include "core/line_plot.h"
 #include "core/metrics.h"
@@ -228,7 +229,7 @@ std::string mean_std(const std::vector<double>& v, int seeds) {
   return out;
 }
 
-// table.md, table.csv and plots/<task>.png from the finished runs.
+// table.md, table.csv, runs.csv and plots/<task>.png from the finished runs.
 void write_results(const SuiteSpec& s, const std::vector<RunSpec>& runs) {
   std::map<std::string, std::map<std::string, std::map<std::string, Cell>>> cells;  // t, m, split
   std::map<std::string, std::vector<std::string>> task_splits;
@@ -239,12 +240,15 @@ void write_results(const SuiteSpec& s, const std::vector<RunSpec>& runs) {
                               : std::vector<std::string>{"seen", "new_demo"};
   }
   int finished = 0;
+  std::ostringstream per_run;  // runs.csv: every finished run's final evaluation and its budget
+  per_run << "task,method,seed,env_steps,updates,minutes,seen,new_demo,new_map\n";
   for (const auto& r : runs) {
     if (run_state(r) != State::kDone) continue;
     std::ifstream in(r.dir + "/final.json");
     const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
     if (j.is_discarded()) throw core::Error(r.dir + "/final.json", "", "not valid JSON");
     ++finished;
+    std::map<std::string, double> success;
     for (const auto& split : task_splits[r.task]) {
       if (!j.contains(split)) continue;
       const nlohmann::json v =
@@ -252,8 +256,33 @@ void write_results(const SuiteSpec& s, const std::vector<RunSpec>& runs) {
       if (!v.is_number())
         throw core::Error(r.dir + "/final.json", split + ".success", "expected a number");
       cells[r.task][r.method][split].values.push_back(v.get<double>());
+      success[split] = v.get<double>();
     }
+    // Updates and training minutes from the run's last metrics row (its final evaluation).
+    double updates = NAN, minutes = NAN;
+    if (fs::exists(r.dir + "/metrics.csv")) {
+      const core::MetricsTable m = core::read_metrics_csv(r.dir + "/metrics.csv");
+      if (!m.rows.empty()) {
+        updates = m.column("updates").back();
+        minutes = m.column("elapsed_s").back() / 60;
+      }
+    }
+    auto cell = [](double v, const char* format) {
+      if (!std::isfinite(v)) return std::string();
+      char b[32];
+      std::snprintf(b, sizeof b, format, v);
+      return std::string(b);
+    };
+    auto split_cell = [&](const char* split) {
+      const auto it = success.find(split);
+      return it == success.end() ? std::string() : cell(it->second, "%.4f");
+    };
+    per_run << r.task << "," << r.method << "," << r.seed << ","
+            << j.value("env_steps", nlohmann::json(0)).get<int64_t>() << ","
+            << cell(updates, "%.0f") << "," << cell(minutes, "%.2f") << "," << split_cell("seen")
+            << "," << split_cell("new_demo") << "," << split_cell("new_map") << "\n";
   }
+  core::write_file_atomic(s.out + "/runs.csv", per_run.str());
   const int seeds = static_cast<int>(s.seeds.size());
   std::ostringstream md, csv;
   md << "# " << s.name << "\n\nSuccess rate, mean ± sample std over " << seeds
@@ -286,24 +315,26 @@ void write_results(const SuiteSpec& s, const std::vector<RunSpec>& runs) {
   core::write_file_atomic(s.out + "/table.csv", csv.str());
 
   // One plot per task: the held-out success (new_demo; new_map for multi-map tasks) of every
-  // method, the mean over its seeds at each evaluation.
+  // method against training minutes (the budget every run shares; env steps per minute differ
+  // by method, BC's iterations being far cheaper), the mean over seeds with each seed
+  // interpolated at the others' evaluation times (core::mean_curve).
   fs::create_directories(s.out + "/plots");
   for (const auto& task : s.tasks) {
     const std::string split = task_splits[task].back();
-    core::LinePlot plot(task + ": " + split + " success, mean over seeds", "env steps", "success");
+    core::LinePlot plot(task + ": " + split + " success, mean over seeds", "training minutes",
+                        "success");
     size_t k = 0, drawn = 0;
     for (const auto& method : s.methods) {
-      std::map<double, std::pair<double, int>> at;  // env steps → (sum, count)
+      std::vector<core::Curve> curves;  // one per seed
       for (const auto& r : runs) {
         if (r.task != task || r.method != method || !fs::exists(r.dir + "/metrics.csv")) continue;
         const core::MetricsTable m = core::read_metrics_csv(r.dir + "/metrics.csv");
-        const auto x = m.column("env_steps"), y = m.column("success_" + split);
-        for (size_t i = 0; i < x.size(); ++i)
-          if (std::isfinite(y[i])) at[x[i]].first += y[i], at[x[i]].second += 1;
+        core::Curve c{m.column("elapsed_s"), m.column("success_" + split)};
+        for (double& x : c.x) x /= 60;
+        curves.push_back(std::move(c));
       }
-      std::vector<double> xs, ys;
-      for (const auto& [x, sc] : at) xs.push_back(x), ys.push_back(sc.first / sc.second);
-      if (!xs.empty()) plot.add(method, xs, ys, core::series_color(k)), ++drawn;
+      const core::Curve mean = core::mean_curve(curves);
+      if (!mean.x.empty()) plot.add(method, mean.x, mean.y, core::series_color(k)), ++drawn;
       ++k;
     }
     if (drawn == 0) continue;
@@ -318,7 +349,7 @@ int command_suite(const std::vector<std::string>& args) {
   cxxopts::Options options(
       "itorl suite",
       "Run methods x tasks x seeds (each an `itorl train`), skipping finished runs and resuming\n"
-      "interrupted ones; then write table.md, table.csv and plots/<task>.png.");
+      "interrupted ones; then write table.md, table.csv, runs.csv and plots/<task>.png.");
   options.add_options()("suite", "suite file (JSON)", cxxopts::value<std::string>())(
       "parallel", "runs at a time (default: the suite's `parallel`)", cxxopts::value<int>())(
       "out", "output folder (default: the suite's `out`, else runs/suites/<name>)",
@@ -448,7 +479,7 @@ int command_suite(const std::vector<std::string>& args) {
     }
   }
   write_results(s, runs);
-  std::printf("wrote %s/table.md, table.csv and plots/ (%d of %zu runs finished%s)\n",
+  std::printf("wrote %s/table.md, table.csv, runs.csv and plots/ (%d of %zu runs finished%s)\n",
               s.out.c_str(), done, runs.size(),
               failed ? (", " + std::to_string(failed) + " failed").c_str() : "");
   if (g_stop) std::printf("interrupted: run the same command again to continue\n");
