@@ -239,6 +239,12 @@ void write_results(const SuiteSpec& s, const std::vector<RunSpec>& runs) {
     task_splits[task] = multi ? std::vector<std::string>{"seen", "new_demo", "new_map"}
                               : std::vector<std::string>{"seen", "new_demo"};
   }
+  auto cell = [](double v, const char* format) {  // a CSV cell; empty when not measured
+    if (!std::isfinite(v)) return std::string();
+    char b[32];
+    std::snprintf(b, sizeof b, format, v);
+    return std::string(b);
+  };
   int finished = 0;
   std::ostringstream per_run;  // runs.csv: every finished run's final evaluation and its budget
   per_run << "task,method,seed,env_steps,updates,minutes,seen,new_demo,new_map\n";
@@ -267,12 +273,6 @@ void write_results(const SuiteSpec& s, const std::vector<RunSpec>& runs) {
         minutes = m.column("elapsed_s").back() / 60;
       }
     }
-    auto cell = [](double v, const char* format) {
-      if (!std::isfinite(v)) return std::string();
-      char b[32];
-      std::snprintf(b, sizeof b, format, v);
-      return std::string(b);
-    };
     auto split_cell = [&](const char* split) {
       const auto it = success.find(split);
       return it == success.end() ? std::string() : cell(it->second, "%.4f");
