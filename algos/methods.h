@@ -25,4 +25,12 @@ const std::vector<Method>& methods();
 /// The method `name`; an Error naming the `method` key and listing the known names otherwise.
 const Method& method(const std::string& name);
 
+/// Builds, and drops, the actor and one critic (none for BC) that a resolved run config
+/// describes for a task of these dimensions: what only building tells (`heads` not dividing
+/// `embed`, a plugin refusing its options) fails in milliseconds with an Error, not when the
+/// run starts. `itorl suite` checks each method and task this way before its first run.
+/// Defined with the trainer (it needs torch; this header does not).
+void check_networks(const nlohmann::json& config, int observation_dim, int action_dim,
+                    int task_param_dim);
+
 }  // namespace itorl::algos

@@ -88,6 +88,42 @@ core::Rng rng_from(const torch::Tensor& t) {
 
 }  // namespace
 
+void check_networks(const nlohmann::json& config, int observation_dim, int action_dim,
+                    int task_param_dim) {
+  models::ModelSpec spec;
+  spec.observation_dim = observation_dim;
+  spec.action_dim = action_dim;
+  spec.task_param_dim = task_param_dim;
+  spec.observation_mean.assign(static_cast<size_t>(observation_dim), 0.0f);
+  spec.observation_std.assign(static_cast<size_t>(observation_dim), 1.0f);
+  auto& registry = models::Registry::global();
+  const Method& m = method(config.at("method").get<std::string>());
+  // Each section's errors name it: "actor.heads", not "heads".
+  auto build = [&](const char* section, const auto& make) {
+    const std::string name = arch(config, section);
+    try {
+      make(name, arch_options(config, section));
+    } catch (const core::Error& e) {
+      throw core::Error(e.file(),
+                        e.field().empty() ? std::string(section) : section + ("." + e.field()),
+                        "(" + name + ") " + e.message());
+    } catch (const c10::Error& e) {
+      throw core::Error("", section, name + ": cannot build: " + e.what_without_backtrace());
+    } catch (const std::exception& e) {
+      throw core::Error("", section, name + ": cannot build: " + e.what());
+    }
+  };
+  build("actor", [&](const std::string& name, const nlohmann::json& options) {
+    registry.make_actor(name, spec, options);
+  });
+  if (m.algorithm == "bc") return;
+  if (arch(config, "critic").empty())
+    throw core::Error("", "critic.arch", "method " + m.name + " (SAC) needs a critic architecture");
+  build("critic", [&](const std::string& name, const nlohmann::json& options) {
+    registry.make_critic(name, spec, options);
+  });
+}
+
 std::shared_ptr<models::Actor> make_run_actor(const nlohmann::json& config,
                                               const core::DemoSet& demos) {
   return models::Registry::global().make_actor(arch(config, "actor"), model_spec(demos),

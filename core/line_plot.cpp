@@ -18,6 +18,8 @@ void LinePlot::add(const std::string& label, const std::vector<double>& x,
 }
 
 void LinePlot::set_y_range(double lo, double hi) {
+  if (!std::isfinite(lo) || !std::isfinite(hi) || !(lo < hi))
+    throw Error("", "y range", "must be finite with lo < hi");
   fixed_y_ = true;
   y_lo_ = lo;
   y_hi_ = hi;
@@ -30,18 +32,68 @@ Color series_color(size_t i) {
   return palette[i % 8];
 }
 
+std::vector<double> nice_ticks(double lo, double hi, int max_ticks) {
+  if (!std::isfinite(lo) || !std::isfinite(hi) || !(lo < hi) || !std::isfinite(hi - lo))
+    throw Error("", "ticks", "the axis range must be finite with lo < hi");
+  if (max_ticks < 3 || max_ticks > 1000) throw Error("", "ticks", "max_ticks must be in [3, 1000]");
+  // Ticks a few ulps apart cannot be told apart (nor labelled); LinePlot widens a flat range
+  // before it gets here.
+  if (hi - lo < 1e-9 * std::max(std::abs(lo), std::abs(hi)) || (hi - lo) / max_ticks < 1e-290)
+    throw Error("", "ticks", "the axis range is too narrow for distinct ticks");
+  // From a step certainly too fine (10^floor(log10(span / max)) / 10 gives at least 10 × max
+  // ticks) upwards through 1, 2, 5 × 10^k, each at most 2.5 × the last. The first that fits:
+  // the one before put more than max ticks in the range, so the range spans at least
+  // max × step / 2.5 and holds at least floor(max / 2.5) multiples of this step. The checks
+  // above keep |lo / step| below 1e15, so the multiples are counted exactly.
+  for (int e = static_cast<int>(std::floor(std::log10((hi - lo) / max_ticks))) - 1;; ++e)
+    for (const double m : {1.0, 2.0, 5.0}) {
+      const double step = m * std::pow(10.0, e);
+      const double first = std::ceil(lo / step - 1e-9), last = std::floor(hi / step + 1e-9);
+      if (last - first + 1 > max_ticks) continue;
+      std::vector<double> ticks;
+      for (int i = 0; i < static_cast<int>(last - first) + 1; ++i) {
+        const double k = first + i;
+        ticks.push_back(k == 0 ? 0.0 : k * step);
+      }
+      return ticks;
+    }
+}
+
 namespace {
-std::string tick(double v) {
-  char b[32];
+
+std::string tick(double v, int precision) {
+  char b[48];
   const double a = std::abs(v);
   if (a >= 1e6)
-    std::snprintf(b, sizeof b, "%.3gM", v / 1e6);
+    std::snprintf(b, sizeof b, "%.*gM", precision, v / 1e6);
   else if (a >= 1e3)
-    std::snprintf(b, sizeof b, "%.3gk", v / 1e3);
+    std::snprintf(b, sizeof b, "%.*gk", precision, v / 1e3);
   else
-    std::snprintf(b, sizeof b, "%.3g", v);
+    std::snprintf(b, sizeof b, "%.*g", precision, v);
   return b;
 }
+
+// Labels for round ticks: 3 significant digits, more if two neighbours would read the same
+// (1.5M and 1.52M, not 1.5M twice).
+std::vector<std::string> tick_labels(const std::vector<double>& ticks) {
+  for (int precision = 3;; ++precision) {
+    std::vector<std::string> labels;
+    for (const double v : ticks) labels.push_back(tick(v, precision));
+    bool distinct = true;
+    for (size_t i = 1; i < labels.size(); ++i) distinct &= labels[i] != labels[i - 1];
+    if (distinct || precision >= 15) return labels;
+  }
+}
+
+// A range of (nearly) one value, as a single point or a flat curve gives: centred on it, wide
+// enough to draw and label.
+void widen_flat(double& lo, double& hi) {
+  if (hi - lo >= 1e-6 * std::max({1.0, std::abs(lo), std::abs(hi)})) return;
+  const double mid = lo / 2 + hi / 2, half = 0.5 * std::max(1.0, std::abs(mid) * 1e-3);
+  lo = mid - half;
+  hi = mid + half;
+}
+
 }  // namespace
 
 void LinePlot::save(const std::string& path, int width, int height) const {
@@ -59,8 +111,8 @@ void LinePlot::save(const std::string& path, int width, int height) const {
     y0 = y_lo_;
     y1 = y_hi_;
   }
-  if (x1 <= x0) x1 = x0 + 1;
-  if (y1 <= y0) y1 = y0 + 1;
+  widen_flat(x0, x1);
+  widen_flat(y0, y1);
   // Pixel layout: the canvas world is the pixel grid itself (y up), margins for labels.
   Canvas c(width, height, {0, 0, static_cast<double>(width), static_cast<double>(height)});
   c.clear();
@@ -70,13 +122,20 @@ void LinePlot::save(const std::string& path, int width, int height) const {
                  bottom + (y - y0) / (y1 - y0) * (top - bottom)};
   };
   c.rect({left, bottom, right, top}, {0, 0, 0, 0}, colors::kBlack);
-  for (int i = 0; i <= 5; ++i) {
-    const double fx = x0 + (x1 - x0) * i / 5, fy = y0 + (y1 - y0) * i / 5;
-    const Point bx = px(fx, y0), ly = px(x0, fy);
-    c.line({bx.x, bottom}, {bx.x, top}, {0.9, 0.9, 0.9, 1});
-    c.line({left, ly.y}, {right, ly.y}, {0.9, 0.9, 0.9, 1});
-    c.text({bx.x - 12, bottom - 18}, tick(fx), 11);
-    c.text({left - 45, ly.y - 4}, tick(fy), 11);
+  // Grid lines and labels at round values inside the data range (not the range split evenly:
+  // 0.806, 3.63, 6.46, ... is hard to read off).
+  const Color grid{0.9, 0.9, 0.9, 1};
+  const auto x_ticks = nice_ticks(x0, x1), y_ticks = nice_ticks(y0, y1);
+  const auto x_labels = tick_labels(x_ticks), y_labels = tick_labels(y_ticks);
+  for (size_t i = 0; i < x_ticks.size(); ++i) {
+    const Point p = px(x_ticks[i], y0);
+    c.line({p.x, bottom}, {p.x, top}, grid);
+    c.text({p.x - 12, bottom - 18}, x_labels[i], 11);
+  }
+  for (size_t i = 0; i < y_ticks.size(); ++i) {
+    const Point p = px(x0, y_ticks[i]);
+    c.line({left, p.y}, {right, p.y}, grid);
+    c.text({left - 45, p.y - 4}, y_labels[i], 11);
   }
   c.rect({left, bottom, right, top}, {0, 0, 0, 0}, colors::kBlack);
   c.text({left, top + 15}, title_, 14);

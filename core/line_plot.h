@@ -16,7 +16,7 @@ class LinePlot {
   /// Adds a series; x and y must have the same length.
   void add(const std::string& label, const std::vector<double>& x, const std::vector<double>& y,
            Color color);
-  /// Fixes the y range (default: the data's).
+  /// Fixes the y range (default: the data's); an Error unless finite with lo < hi.
   void set_y_range(double lo, double hi);
   /// Draws and writes the plot (width × height pixels); an Error if there is nothing to draw.
   void save(const std::string& path, int width = 720, int height = 440) const;
@@ -32,6 +32,14 @@ class LinePlot {
   bool fixed_y_ = false;
   double y_lo_ = 0, y_hi_ = 1;
 };
+
+/// Round tick values for an axis over [lo, hi]: the multiples of the smallest step of the form
+/// 1, 2 or 5 × 10^k that puts at most `max_ticks` of them inside the range (0.806..15 gives
+/// 2, 4, ..., 14; 0..1 gives 0, 0.2, ..., 1); at least one, at least two when max_ticks >= 5.
+/// A value within rounding of 0 is exactly 0. An Error unless lo < hi, both finite, the range
+/// at least 1e-9 of its magnitude wide (narrower ticks could not be told apart), and
+/// max_ticks in [3, 1000].
+std::vector<double> nice_ticks(double lo, double hi, int max_ticks = 7);
 
 /// A colour per series index, distinct for the first 8.
 Color series_color(size_t i);

@@ -16,6 +16,7 @@ target_include_directories(test_demo_file SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS} 
 itorl_test(test_canvas itorl_core PkgConfig::CAIRO)
 itorl_test(test_metrics itorl_core)
 itorl_test(test_curve itorl_core)
+itorl_test(test_line_plot itorl_core)
 itorl_test(test_thread_pool itorl_core)
 itorl_test(test_maze_layout itorl_envs)
 itorl_test(test_maze_env itorl_envs)
@@ -29,6 +30,7 @@ add_dependencies(test_methods itorl)
 target_compile_definitions(test_methods PRIVATE ITORL_CORE_LIB="$<TARGET_FILE:itorl_core>")
 itorl_test(test_suite itorl_cli)
 add_dependencies(test_suite itorl)
+target_compile_definitions(test_suite PRIVATE ITORL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # torch tests: one precompiled torch header, built with the first and reused by the others
 # (executables compile with -fPIE, libraries with -fPIC: they cannot share one).

@@ -3,7 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include <fcntl.h>
 #include <signal.h>
+#include <sys/file.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -104,33 +106,85 @@ TEST(Suite, RunsTabulatesAndResumesWithoutRerunningFinishedRuns) {
   EXPECT_NE(r.out.find("3 finished, 1 to run"), std::string::npos) << r.out;
   EXPECT_EQ(count(r.out, "resume daac"), 1) << r.out;
   EXPECT_TRUE(fs::exists(seed1 + "/final.json"));
+
+  // The suite file edited after its runs started: they keep their own config, and say so.
+  std::string edited = suite_json(out);
+  edited.replace(edited.find("\"episodes\": 2"), 13, "\"episodes\": 3");
+  itorl::core::write_file_atomic(file, edited);
+  r = run_itorl("suite " + file + " --list");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(count(r.out, "warning: "), 4) << r.out;
+  EXPECT_NE(r.out.find("it keeps its own; delete the folder to rerun it"), std::string::npos);
 }
 
 TEST(Suite, BadSuiteFileIsRefusedBeforeAnyRunStarts) {
   TempDir dir;
   const std::string file = dir.file("s.json");
-  std::string bad = suite_json(dir.file("out"));
-  bad.replace(bad.find("\"trans_bc\"]"), 11, "\"trans_cb\"]");
-  itorl::core::write_file_atomic(file, bad);
+  struct Case {
+    std::string from, to, says;
+  };
+  const Case cases[] = {
+      {"\"trans_bc\"]", "\"trans_cb\"]", "unknown method 'trans_cb'"},
+      // A config key that does not exist fails for every run before the first starts.
+      {"\"threads\"", "\"thread\"", "threads"},  // the nearest key
+      // The same seed twice would make two runs share one folder.
+      {"[1, 2]", "[1, 1]", "seeds: lists the same entry twice"},
+      // Numbers as written: -1 is not seed 2^64 - 1, nor 1.5 seed 1, nor 2.7 runs at a time 2.
+      {"[1, 2]", "[-1, 2]", "seeds: expected non-negative integers, got -1"},
+      {"[1, 2]", "[1.5, 2]", "seeds: expected non-negative integers"},
+      {"\"parallel\": 2", "\"parallel\": 2.7",
+       "parallel: expected an integer from 1 to 256, got 2.7"},
+      {"\"config\": {\"suite\": {\"preset\": \"tiny\"}", "\"config\": {\"suite\": \"tiny\"",
+       "config.suite: expected an object"},
+      {"\"threads\": 1,", "\"threads\": 1, \"seed\": 7,",
+       "config.seed: set by the suite for each run: list it in `seeds`"},
+      // What only building the networks tells fails before any run too: 3 heads cannot split
+      // 16; the error names the run.
+      {"\"heads\": 2", "\"heads\": 3",
+       "actor.heads: run " + dir.file("out/maze_single_noobs_coord/daac/seed1") +
+           ": (da) the embedding dimension 16 must be a multiple of the number of heads 3"},
+      // A plugin path is the suite file's (each run's config lives in its own folder): the
+      // error names the library where the suite file says it is.
+      {"\"threads\": 1,", "\"threads\": 1, \"plugins\": [\"libnone.so\"],", dir.file("libnone.so")},
+  };
+  for (const Case& c : cases)
+    for (const char* args : {"", " --list"}) {
+      std::string json = suite_json(dir.file("out"));
+      ASSERT_NE(json.find(c.from), std::string::npos) << c.from;
+      json.replace(json.find(c.from), c.from.size(), c.to);
+      itorl::core::write_file_atomic(file, json);
+      const auto r = run_itorl("suite " + file + args);
+      EXPECT_EQ(r.code, 1) << c.to << args << "\n" << r.out;
+      EXPECT_NE(r.out.find("s.json"), std::string::npos) << r.out;
+      EXPECT_NE(r.out.find(c.says), std::string::npos) << c.to << args << "\n" << r.out;
+      EXPECT_EQ(r.out.find("internal error"), std::string::npos) << r.out;
+      EXPECT_FALSE(fs::exists(dir.file("out"))) << c.to;  // refused before writing anything
+    }
+}
+
+// Two suites in one output folder would restart or resume runs the other is training.
+TEST(Suite, ASecondSuiteOnTheSameFolderIsRefusedWhileTheFirstHoldsIt) {
+  TempDir dir;
+  const std::string out = dir.file("out"), file = dir.file("s.json");
+  itorl::core::write_file_atomic(file, suite_json(out));
+  fs::create_directories(out);
+  const int fd = open((out + "/.suite.lock").c_str(), O_RDWR | O_CREAT, 0644);
+  ASSERT_GE(fd, 0);
+  ASSERT_EQ(flock(fd, LOCK_EX | LOCK_NB), 0);  // as a running suite holds it
   auto r = run_itorl("suite " + file);
   EXPECT_EQ(r.code, 1);
-  EXPECT_NE(r.out.find("s.json"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("unknown method 'trans_cb'"), std::string::npos) << r.out;
-  // A config key that does not exist fails for every run before the first starts.
-  bad = suite_json(dir.file("out"));
-  bad.replace(bad.find("\"threads\""), 9, "\"thread\"");
-  itorl::core::write_file_atomic(file, bad);
-  r = run_itorl("suite " + file);
-  EXPECT_EQ(r.code, 1);
-  EXPECT_NE(r.out.find("threads"), std::string::npos) << r.out;  // the nearest key
-  EXPECT_FALSE(fs::exists(dir.file("out/maze_single_noobs_coord")));
-  // The same seed twice would make two runs share one folder.
-  bad = suite_json(dir.file("out"));
-  bad.replace(bad.find("[1, 2]"), 6, "[1, 1]");
-  itorl::core::write_file_atomic(file, bad);
-  r = run_itorl("suite " + file);
-  EXPECT_EQ(r.code, 1);
-  EXPECT_NE(r.out.find("seeds: lists the same entry twice"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("another `itorl suite` is working in this folder"), std::string::npos)
+      << r.out;
+  EXPECT_FALSE(fs::exists(out + "/maze_single_noobs_coord"));
+  r = run_itorl("suite " + file + " --table");
+  EXPECT_EQ(r.code, 1) << r.out;
+  r = run_itorl("suite " + file + " --list");  // looking is fine, with a note
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("note: another `itorl suite` is working in"), std::string::npos) << r.out;
+  close(fd);
+  r = run_itorl("suite " + file + " --list");
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(r.out.find("note:"), std::string::npos) << r.out;
 }
 
 // A SIGTERM to the suite reaches its runs mid-training: each checkpoints, the suite says it was
@@ -143,18 +197,37 @@ TEST(Suite, SigtermStopsRunsWithACheckpointAndTheNextCallResumesThem) {
   json.replace(json.find("\"env_steps\": 120"), 16,
                "\"env_steps\": 100000000, \"max_minutes\": 0.3");
   itorl::core::write_file_atomic(file, json);
-  const std::string cmd =
-      std::string(ITORL_EXE) + " suite " + file + " > " + dir.file("log") + " 2>&1 & echo $!";
-  FILE* p = popen(cmd.c_str(), "r");
-  int pid = 0;
-  ASSERT_EQ(fscanf(p, "%d", &pid), 1);
-  pclose(p);
+  const std::string log_file = dir.file("log");
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    const int fd = open(log_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    dup2(fd, 1);
+    dup2(fd, 2);
+    execl(ITORL_EXE, "itorl", "suite", file.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  struct StopOnFailure {  // a failed ASSERT below must not leave the suite training
+    pid_t pid;
+    bool reaped = false;
+    ~StopOnFailure() {
+      if (reaped) return;
+      kill(pid, SIGTERM);
+      waitpid(pid, nullptr, 0);
+    }
+  } guard{pid};
   const std::string metrics = out + "/maze_single_noobs_coord/daac/seed1/metrics.csv";
   for (int i = 0; i < 600 && !fs::exists(metrics); ++i) usleep(100000);
   ASSERT_TRUE(fs::exists(metrics));
   kill(pid, SIGTERM);
-  for (int i = 0; i < 600 && kill(pid, 0) == 0; ++i) usleep(100000);
-  const std::string log = itorl::core::read_file(dir.file("log"));
+  int status = 0;
+  pid_t waited = 0;
+  for (int i = 0; i < 600 && (waited = waitpid(pid, &status, WNOHANG)) == 0; ++i) usleep(100000);
+  ASSERT_EQ(waited, pid) << "the suite did not stop within 60 s";
+  guard.reaped = true;
+  // Interrupted is not success: 128 + SIGTERM, as a shell reports it.
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 128 + SIGTERM) << status;
+  const std::string log = itorl::core::read_file(log_file);
   EXPECT_NE(log.find("interrupted"), std::string::npos) << log;
   EXPECT_NE(log.find("stopped"), std::string::npos) << log;
   EXPECT_EQ(log.find("FAILED"), std::string::npos) << log;
@@ -166,4 +239,26 @@ TEST(Suite, SigtermStopsRunsWithACheckpointAndTheNextCallResumesThem) {
   EXPECT_NE(r.out.find("resume daac maze/single/noobs/coord seed 1"), std::string::npos) << r.out;
   EXPECT_TRUE(fs::exists(seed1 + "/final.json"));
   EXPECT_NE(itorl::core::read_file(seed1 + "/train.log").find("resumed at"), std::string::npos);
+}
+
+// The suite files shipped in benchmarks/suites/ are what users run for hours: every run's
+// config must load and its networks build (--list does both and writes nothing; the scratch
+// --out keeps the source tree's results out of it), and the suite says how many runs it has.
+TEST(Suite, EveryShippedSuiteFileLoadsEveryRunsConfig) {
+  TempDir dir;
+  int files = 0;
+  for (const auto& entry :
+       fs::directory_iterator(std::string(ITORL_SOURCE_DIR) + "/benchmarks/suites")) {
+    if (entry.path().extension() != ".json") continue;
+    ++files;
+    const std::string name = entry.path().stem().string();
+    std::ifstream in(entry.path());
+    const nlohmann::json s = nlohmann::json::parse(in);
+    const size_t runs = s["methods"].size() * s["tasks"].size() * s["seeds"].size();
+    const auto r = run_itorl("suite " + entry.path().string() + " --list --out " + dir.file(name));
+    ASSERT_EQ(r.code, 0) << name << ":\n" << r.out;
+    EXPECT_EQ(count(r.out, "new       "), static_cast<int>(runs)) << name << ":\n" << r.out;
+    EXPECT_NE(r.out.find(std::to_string(runs) + " runs ("), std::string::npos) << r.out;
+  }
+  EXPECT_GE(files, 3);  // dn_small, dn_small_60, dn_paper
 }

@@ -3,6 +3,7 @@
 
 #include <fcntl.h>
 #include <signal.h>
+#include <sys/file.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -11,6 +12,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -38,8 +40,18 @@ namespace fs = std::filesystem;
 
 namespace {
 
-volatile sig_atomic_t g_stop = 0;
-void on_suite_signal(int) { g_stop = 1; }
+volatile sig_atomic_t g_stop = 0;  // the stop signal's number, 0 while none came
+void on_suite_signal(int sig) { g_stop = sig; }
+
+// The signals that stop a suite (and each of its runs, with a checkpoint).
+sigset_t stop_signals() {
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGINT);
+  sigaddset(&set, SIGTERM);
+  sigaddset(&set, SIGHUP);
+  return set;
+}
 
 struct SuiteSpec {
   std::string name, out;
@@ -95,6 +107,18 @@ SuiteSpec read_suite(const std::string& file) {
   s.out = field<std::string>(j, file, "out", "runs/suites/" + s.name);
   s.methods = field<std::vector<std::string>>(j, file, "methods", {});
   s.tasks = field<std::vector<std::string>>(j, file, "tasks", {});
+  // Integers as written: nlohmann would turn -1 into 2^64 - 1 and 1.5 into 1.
+  if (j.contains("seeds")) {
+    if (!j["seeds"].is_array()) throw core::Error(file, "seeds", "expected a list of seeds");
+    for (const auto& v : j["seeds"])
+      if (!v.is_number_unsigned())
+        throw core::Error(file, "seeds", "expected non-negative integers, got " + v.dump());
+  }
+  if (j.contains("parallel") &&
+      (!j["parallel"].is_number_integer() || j["parallel"].get<int64_t>() < 1 ||
+       j["parallel"].get<int64_t>() > 256))
+    throw core::Error(file, "parallel",
+                      "expected an integer from 1 to 256, got " + j["parallel"].dump());
   s.seeds = field<std::vector<uint64_t>>(j, file, "seeds", {});
   s.config = field<nlohmann::json>(j, file, "config", nlohmann::json::object());
   s.method_config = field<nlohmann::json>(j, file, "method_config", nlohmann::json::object());
@@ -104,6 +128,8 @@ SuiteSpec read_suite(const std::string& file) {
   if (s.seeds.empty()) throw core::Error(file, "seeds", "needs at least one seed");
   if (s.parallel < 1) throw core::Error(file, "parallel", "must be at least 1");
   if (!s.config.is_object()) throw core::Error(file, "config", "expected an object");
+  if (!s.method_config.is_object())
+    throw core::Error(file, "method_config", "expected an object: method → config overrides");
   for (const auto& m : s.methods) try {
       algos::method(m);
     } catch (const core::Error& e) {
@@ -126,6 +152,30 @@ SuiteSpec read_suite(const std::string& file) {
         !overrides.is_object())
       throw core::Error(file, "method_config." + m,
                         "expected an object of config overrides for one of the suite's methods");
+  // What the suite sets per run cannot also be set by its config; plugin paths are the suite
+  // file's (each run's config is written into the run's own folder).
+  const fs::path base = fs::absolute(file).parent_path();
+  auto check_run_config = [&](nlohmann::json& c, const std::string& where) {
+    static const std::pair<const char*, const char*> per_run[] = {{"method", "methods"},
+                                                                  {"seed", "seeds"}};
+    for (const auto& [key, by] : per_run)
+      if (c.contains(key))
+        throw core::Error(file, where + "." + key,
+                          std::string("set by the suite for each run: list it in `") + by + "`");
+    if (c.contains("suite")) {
+      if (!c["suite"].is_object()) throw core::Error(file, where + ".suite", "expected an object");
+      if (c["suite"].contains("name"))
+        throw core::Error(file, where + ".suite.name",
+                          "set by the suite for each run: list it in `tasks`");
+    }
+    if (c.contains("plugins") && c["plugins"].is_array())
+      for (auto& p : c["plugins"])
+        if (p.is_string() && fs::path(p.get<std::string>()).is_relative())
+          p = (base / p.get<std::string>()).lexically_normal().string();
+  };
+  check_run_config(s.config, "config");
+  for (auto it = s.method_config.begin(); it != s.method_config.end(); ++it)
+    check_run_config(it.value(), "method_config." + it.key());
   return s;
 }
 
@@ -146,18 +196,39 @@ std::vector<RunSpec> expand(const SuiteSpec& s, const std::string& file) {
         r.config["suite"]["name"] = task;
         runs.push_back(std::move(r));
       }
-  // Every run's config must load before any run starts (a typo fails now, not in an hour).
+  // Every run's config must load, and its networks build, before any run starts (a typo fails
+  // now, not in an hour). The scratch file is this process's own, outside the output folder
+  // (`--list` writes nothing there), and removed however the check ends.
+  const std::string tmp =
+      (fs::temp_directory_path() / ("itorl-suite-check-" + std::to_string(getpid()) + ".json"))
+          .string();
+  struct Cleanup {
+    const std::string& path;
+    ~Cleanup() {
+      std::error_code ignored;
+      fs::remove(path, ignored);
+    }
+  } cleanup{tmp};
+  std::set<std::string> built;  // method|task pairs whose networks were built
   for (const auto& r : runs) {
-    const std::string tmp = s.out + "/.check.json";
-    fs::create_directories(s.out);
     core::write_file_atomic(tmp, r.config.dump(2) + "\n");
     try {
-      load_config(tmp, {});
+      const core::Config config = load_config(tmp, {});
+      // The networks, once per method and task (seeds do not change them): a demo file's
+      // dimensions are known only once it is read, when the run starts.
+      const nlohmann::json& v = config.values();
+      if (built.insert(r.method + "|" + r.task).second &&
+          v.at("demos").get<std::string>().empty()) {
+        const auto suite = envs::make_suite(v.at("suite").get<envs::SuiteOptions>(), v.at("maze"));
+        const envs::EnvSpec& spec = suite->spec();
+        algos::check_networks(v, spec.observation_dim, spec.action_dim, spec.task_param_dim);
+      }
     } catch (const core::Error& e) {
-      fs::remove(tmp);
-      throw core::Error(file, e.field(), "run " + r.dir + ": " + e.message());
+      // The error's own file (a plugin, a demo file) matters; the scratch file does not.
+      const std::string what =
+          e.file().empty() || e.file() == tmp ? e.message() : e.file() + ": " + e.message();
+      throw core::Error(file, e.field(), "run " + r.dir + ": " + what);
     }
-    fs::remove(tmp);
   }
   return runs;
 }
@@ -167,6 +238,51 @@ State run_state(const RunSpec& r) {
   if (fs::exists(r.dir + "/final.json")) return State::kDone;
   if (fs::exists(r.dir + "/checkpoints/latest.pt")) return State::kResume;
   return State::kNew;
+}
+
+// <out>/.suite.lock, held (flock) by the suite that runs or tabulates in `out`: a second suite
+// on the same folder would restart or resume runs the first is training.
+class OutLock {
+ public:
+  // Takes the lock when `take`; otherwise only looks whether another holds it.
+  OutLock(const std::string& out, bool take) {
+    const std::string path = out + "/.suite.lock";
+    if (take) fs::create_directories(out);
+    fd_ = open(path.c_str(), take ? O_RDWR | O_CREAT | O_CLOEXEC : O_RDONLY | O_CLOEXEC, 0644);
+    if (fd_ < 0) {
+      if (take) throw core::Error(path, "", "cannot create the suite's lock file");
+      return;  // no suite ever ran here
+    }
+    if (flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      if (errno != EWOULDBLOCK)
+        throw core::Error(path, "", std::string("cannot lock: ") + std::strerror(errno));
+      held_by_other_ = true;
+    }
+    if (!take) flock(fd_, LOCK_UN);
+    if (take && held_by_other_)
+      throw core::Error(out, "",
+                        "another `itorl suite` is working in this folder (it holds .suite.lock): "
+                        "wait for it, or stop it (Ctrl-C; its runs checkpoint) and run again");
+  }
+  ~OutLock() {
+    if (fd_ >= 0) close(fd_);
+  }
+  OutLock(const OutLock&) = delete;
+  OutLock& operator=(const OutLock&) = delete;
+  bool held_by_other() const { return held_by_other_; }
+
+ private:
+  int fd_ = -1;
+  bool held_by_other_ = false;
+};
+
+// Whether a started run's own suite_config.json differs from what the suite file now gives it
+// (the file was edited after the run started: the run keeps its config).
+bool stale(const RunSpec& r) {
+  std::ifstream in(r.dir + "/suite_config.json");
+  if (!in) return false;
+  const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  return !j.is_discarded() && j != r.config;
 }
 
 // Starts `itorl train` for r, its output to r.dir/train.log; returns the child's pid.
@@ -190,7 +306,15 @@ pid_t launch(const RunSpec& r, State state) {
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
+  // The stop signals stay blocked from before the fork until `itorl train` has its handlers
+  // (it unblocks them then): a Ctrl-C while the child starts (loading libtorch takes a while)
+  // waits for it instead of killing it without a checkpoint, or being swallowed by the
+  // suite's own handler between fork and exec.
+  const sigset_t block = stop_signals();
+  sigset_t previous;
+  sigprocmask(SIG_BLOCK, &block, &previous);
   const pid_t pid = fork();
+  if (pid != 0) sigprocmask(SIG_SETMASK, &previous, nullptr);
   if (pid < 0) throw core::Error(r.dir, "", "cannot start a process (fork failed)");
   if (pid == 0) {
     const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
@@ -327,7 +451,11 @@ void write_results(const SuiteSpec& s, const std::vector<RunSpec>& runs) {
     for (const auto& method : s.methods) {
       std::vector<core::Curve> curves;  // one per seed
       for (const auto& r : runs) {
-        if (r.task != task || r.method != method || !fs::exists(r.dir + "/metrics.csv")) continue;
+        // The runs the table has: an unfinished seed would cut every seed's curve short
+        // (mean_curve keeps the range all of them cover).
+        if (r.task != task || r.method != method || run_state(r) != State::kDone ||
+            !fs::exists(r.dir + "/metrics.csv"))
+          continue;
         const core::MetricsTable m = core::read_metrics_csv(r.dir + "/metrics.csv");
         core::Curve c{m.column("elapsed_s"), m.column("success_" + split)};
         for (double& x : c.x) x /= 60;
@@ -371,11 +499,24 @@ int command_suite(const std::vector<std::string>& args) {
   if (r.count("parallel")) s.parallel = r["parallel"].as<int>();
   if (s.parallel < 1) throw core::Error("", "--parallel", "must be at least 1");
   const std::vector<RunSpec> runs = expand(s, file);
+  const OutLock lock(s.out, !r.count("list"));
+  if (lock.held_by_other())
+    std::printf(
+        "note: another `itorl suite` is working in %s: runs shown as new or resume may be "
+        "training now\n",
+        s.out.c_str());
 
   std::vector<std::pair<const RunSpec*, State>> todo;
-  int done = 0;
+  int done = 0, stale_runs = 0;
   for (const auto& run : runs) {
     const State st = run_state(run);
+    if (st != State::kNew && stale(run)) {
+      ++stale_runs;
+      std::printf(
+          "warning: %s started with another config than %s now gives it "
+          "(its suite_config.json): it keeps its own; delete the folder to rerun it\n",
+          run.dir.c_str(), file.c_str());
+    }
     if (r.count("list"))
       std::printf("%-9s %s\n",
                   st == State::kDone     ? "finished"
@@ -406,16 +547,22 @@ int command_suite(const std::vector<std::string>& args) {
     struct Reaper {
       decltype(running)& children;
       struct sigaction previous_int {
-      }, previous_term{};
+      }, previous_term{}, previous_hup{};
       ~Reaper() {
         for (const auto& [child, info] : children) kill(child, SIGTERM);
         for (const auto& [child, info] : children) waitpid(child, nullptr, 0);
         sigaction(SIGINT, &previous_int, nullptr);
         sigaction(SIGTERM, &previous_term, nullptr);
+        sigaction(SIGHUP, &previous_hup, nullptr);
       }
     } reaper{running};
     sigaction(SIGINT, &action, &reaper.previous_int);
     sigaction(SIGTERM, &action, &reaper.previous_term);
+    // A hang-up (the terminal closed) stops the runs with a checkpoint too, unless the suite was
+    // started to ignore it (nohup), which its runs then inherit.
+    sigaction(SIGHUP, nullptr, &reaper.previous_hup);
+    if (reaper.previous_hup.sa_handler != SIG_IGN) sigaction(SIGHUP, &action, nullptr);
+    const sigset_t stop_signals_set = stop_signals();
     int started = 0;
     bool forwarded = false;
     size_t next = 0;
@@ -469,6 +616,16 @@ int command_suite(const std::vector<std::string>& args) {
       } else if (ok) {
         std::printf("stopped %s (checkpoint written; the next `itorl suite` resumes it)\n",
                     run.dir.c_str());
+      } else if (g_stop && WIFSIGNALED(status) &&
+                 sigismember(&stop_signals_set, WTERMSIG(status)) == 1) {
+        // Should not happen (runs get the stop signals only once they handle them), but a
+        // run killed by the stop it was sent was stopped, not failed.
+        const State now = run_state(run);
+        std::printf("stopped %s by signal %d (the next `itorl suite` %s it)\n", run.dir.c_str(),
+                    WTERMSIG(status),
+                    now == State::kDone     ? "skips: it finished"
+                    : now == State::kResume ? "resumes"
+                                            : "restarts");
       } else {
         ++failed;
         std::printf("FAILED %s (exit %d): see %s/train.log\n", run.dir.c_str(),
@@ -482,8 +639,13 @@ int command_suite(const std::vector<std::string>& args) {
   std::printf("wrote %s/table.md, table.csv, runs.csv and plots/ (%d of %zu runs finished%s)\n",
               s.out.c_str(), done, runs.size(),
               failed ? (", " + std::to_string(failed) + " failed").c_str() : "");
+  if (stale_runs)
+    std::printf("%d run(s) kept a config the suite file no longer gives (warnings above)\n",
+                stale_runs);
   if (g_stop) std::printf("interrupted: run the same command again to continue\n");
-  return failed ? 1 : 0;
+  // Interrupted is non-zero too (128 + the signal, as a shell reports it), so
+  // `itorl suite ... && git add ...` stops there.
+  return failed ? 1 : g_stop ? 128 + g_stop : 0;
 }
 
 }  // namespace itorl::tools

@@ -1,5 +1,7 @@
 // itorl train / eval: the torch side of the command line.
 
+#include <signal.h>
+
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
@@ -75,6 +77,16 @@ int command_train(const std::vector<std::string>& args) {
   // as training begins, with a checkpoint, rather than killing the process.
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
+  // A hang-up too, unless this process was started to ignore it (nohup).
+  if (std::signal(SIGHUP, SIG_IGN) != SIG_IGN) std::signal(SIGHUP, on_signal);
+  // `itorl suite` starts its runs with these signals blocked, so one sent while this process
+  // loaded waited for the handlers above instead of killing it without a checkpoint.
+  sigset_t stop;
+  sigemptyset(&stop);
+  sigaddset(&stop, SIGINT);
+  sigaddset(&stop, SIGTERM);
+  sigaddset(&stop, SIGHUP);
+  sigprocmask(SIG_UNBLOCK, &stop, nullptr);
   if (!r.count("run")) throw core::Error("", "train", "missing --run (see itorl train --help)");
   const std::string run = r["run"].as<std::string>();
   std::vector<std::string> sets;
@@ -122,9 +134,9 @@ int command_train(const std::vector<std::string>& args) {
   }
   if (r.count("minutes")) trainer.limit_sitting(r["minutes"].as<double>());
   const nlohmann::json eval = trainer.run();
-  std::signal(SIGINT, SIG_DFL);
-  std::signal(SIGTERM, SIG_DFL);
-  if (algos::stop_requested().load() || !trainer.finished()) {
+  // The handlers stay: a stop request that comes once training is over (as the suite forwards
+  // Ctrl-C to every run) must neither kill nor undo a finished run before final.json is written.
+  if (!trainer.finished()) {
     std::printf(
         "%s at %lld env steps; checkpoint written. Continue with: itorl train --run %s "
         "--resume\n",
