@@ -60,6 +60,13 @@ models::ModelSpec model_spec(const core::DemoSet& demos) {
 std::string arch(const nlohmann::json& config, const char* section) {
   return config.at(section).value("arch", std::string());
 }
+// The critic architecture of a SAC method: it must have one.
+std::string sac_critic_arch(const nlohmann::json& config, const Method& m) {
+  std::string c = arch(config, "critic");
+  if (c.empty())
+    throw core::Error("", "critic.arch", "method " + m.name + " (SAC) needs a critic architecture");
+  return c;
+}
 nlohmann::json arch_options(const nlohmann::json& config, const char* section) {
   nlohmann::json options = config.at(section);
   options.erase("arch");
@@ -117,8 +124,7 @@ void check_networks(const nlohmann::json& config, int observation_dim, int actio
     registry.make_actor(name, spec, options);
   });
   if (m.algorithm == "bc") return;
-  if (arch(config, "critic").empty())
-    throw core::Error("", "critic.arch", "method " + m.name + " (SAC) needs a critic architecture");
+  sac_critic_arch(config, m);
   build("critic", [&](const std::string& name, const nlohmann::json& options) {
     registry.make_critic(name, spec, options);
   });
@@ -229,10 +235,7 @@ Trainer::Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoS
   if (m.algorithm == "bc") {
     s.algo = std::make_unique<BC>(s.actor, config.at("bc").get<BcOptions>());
   } else {
-    const std::string c = arch(config, "critic");
-    if (c.empty())
-      throw core::Error("", "critic.arch",
-                        "method " + m.name + " (SAC) needs a critic architecture");
+    const std::string c = sac_critic_arch(config, m);
     const nlohmann::json options = arch_options(config, "critic");
     auto critic = [&] { return registry.make_critic(c, spec, options); };
     // One statement each: the order of construction draws the initial weights, and the order

@@ -199,6 +199,15 @@ int command_render(const std::vector<std::string>& args) {
   return 0;
 }
 
+sigset_t stop_signals() {
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGINT);
+  sigaddset(&set, SIGTERM);
+  sigaddset(&set, SIGHUP);
+  return set;
+}
+
 int run_cli(int argc, char** argv) {
   const std::string usage =
       "usage: itorl <command> [options]\n\n"

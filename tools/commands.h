@@ -2,6 +2,8 @@
 // The itorl subcommands, callable from tests. Each returns the process exit code and throws
 // core::Error for bad input (main prints it as one line).
 
+#include <signal.h>
+
 #include <string>
 #include <vector>
 
@@ -25,6 +27,8 @@ int render_run(const std::string& run, const std::string& split, int index, cons
                const std::string& attention_out, const uint64_t* obstacle_seed, int size);
 /// itorl suite FILE.json [--parallel N] [--out DIR] [--list] [--table]
 int command_suite(const std::vector<std::string>& args);
+/// The signals that stop `itorl train` and `itorl suite` with a checkpoint: INT, TERM, HUP.
+sigset_t stop_signals();
 /// Dispatches argv[1] to a command; prints usage for none or --help.
 int run_cli(int argc, char** argv);
 

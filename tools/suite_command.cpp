@@ -43,16 +43,6 @@ namespace {
 volatile sig_atomic_t g_stop = 0;  // the stop signal's number, 0 while none came
 void on_suite_signal(int sig) { g_stop = sig; }
 
-// The signals that stop a suite (and each of its runs, with a checkpoint).
-sigset_t stop_signals() {
-  sigset_t set;
-  sigemptyset(&set);
-  sigaddset(&set, SIGINT);
-  sigaddset(&set, SIGTERM);
-  sigaddset(&set, SIGHUP);
-  return set;
-}
-
 struct SuiteSpec {
   std::string name, out;
   std::vector<std::string> methods, tasks;
@@ -126,7 +116,6 @@ SuiteSpec read_suite(const std::string& file) {
   if (s.methods.empty()) throw core::Error(file, "methods", "needs at least one method");
   if (s.tasks.empty()) throw core::Error(file, "tasks", "needs at least one task");
   if (s.seeds.empty()) throw core::Error(file, "seeds", "needs at least one seed");
-  if (s.parallel < 1) throw core::Error(file, "parallel", "must be at least 1");
   if (!s.config.is_object()) throw core::Error(file, "config", "expected an object");
   if (!s.method_config.is_object())
     throw core::Error(file, "method_config", "expected an object: method → config overrides");

@@ -81,11 +81,7 @@ int command_train(const std::vector<std::string>& args) {
   if (std::signal(SIGHUP, SIG_IGN) != SIG_IGN) std::signal(SIGHUP, on_signal);
   // `itorl suite` starts its runs with these signals blocked, so one sent while this process
   // loaded waited for the handlers above instead of killing it without a checkpoint.
-  sigset_t stop;
-  sigemptyset(&stop);
-  sigaddset(&stop, SIGINT);
-  sigaddset(&stop, SIGTERM);
-  sigaddset(&stop, SIGHUP);
+  const sigset_t stop = stop_signals();
   sigprocmask(SIG_UNBLOCK, &stop, nullptr);
   if (!r.count("run")) throw core::Error("", "train", "missing --run (see itorl train --help)");
   const std::string run = r["run"].as<std::string>();
