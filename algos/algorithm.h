@@ -12,11 +12,27 @@
 
 namespace itorl::algos {
 
+/// An update is two halves, so that a gradient hook (the all-reduce of data-parallel training)
+/// runs between them: compute_gradients() leaves every loss's gradient in its parameters' .grad
+/// and changes no parameter; apply_gradients() steps the optimisers, updates targets and counts.
 class Algorithm {
  public:
   virtual ~Algorithm() = default;
-  /// One update; returns the statistics named by stat_names().
-  virtual std::map<std::string, double> update(const Batch& batch) = 0;
+  /// One update: compute_gradients(batch), then apply_gradients(); returns the statistics.
+  std::map<std::string, double> update(const Batch& batch) {
+    auto stats = compute_gradients(batch);
+    apply_gradients();
+    return stats;
+  }
+  /// The losses on `batch` and their gradients (in .grad); returns the statistics named by
+  /// stat_names(). No parameter changes.
+  virtual std::map<std::string, double> compute_gradients(const Batch& batch) = 0;
+  /// Applies the gradients the last compute_gradients() left: optimiser steps, targets, the
+  /// update count.
+  virtual void apply_gradients() = 0;
+  /// Every parameter that compute_gradients() gives a gradient, in a fixed order (the same in
+  /// every process of a data-parallel run).
+  virtual std::vector<torch::Tensor> parameters() const = 0;
   /// The statistics update() returns (the metrics.csv columns it adds).
   virtual std::vector<std::string> stat_names() const = 0;
   /// True if it learns from the env (the trainer collects); false: from the demos alone.

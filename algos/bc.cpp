@@ -1,11 +1,12 @@
 #include "algos/bc.h"
 
-#include "algos/sac.h"
+#include "algos/checkpoint.h"
 #include "core/error.h"
 
 namespace itorl::algos {
 
-BC::BC(std::shared_ptr<models::Actor> actor, BcOptions options) : actor_(std::move(actor)) {
+BC::BC(std::shared_ptr<models::Actor> actor, BcOptions options, models::ActionBounds bounds)
+    : actor_(std::move(actor)), bounds_(std::move(bounds)) {
   if (!(options.lr > 0)) throw core::Error("", "bc.lr", "must be positive");
   optimizer_ = std::make_unique<torch::optim::RMSprop>(
       actor_->parameters(),
@@ -15,18 +16,21 @@ BC::BC(std::shared_ptr<models::Actor> actor, BcOptions options) : actor_(std::mo
 torch::Tensor BC::compute_loss(const Batch& b) {
   const models::DemoContext context = actor_->encode(b.demos);
   const models::Sample pi =
-      models::sample_policy(actor_->forward(b.observations, context, b.demos), true);
+      models::sample_policy(actor_->forward(b.observations, context, b.demos), true, bounds_);
   return (pi.action - b.actions).pow(2).sum(-1).mean();
 }
 
-std::map<std::string, double> BC::update(const Batch& b) {
+std::map<std::string, double> BC::compute_gradients(const Batch& b) {
   actor_->train();
   const torch::Tensor loss = compute_loss(b);
   optimizer_->zero_grad();
   loss.backward();
+  return {{"bc_loss", loss.item<double>()}};
+}
+
+void BC::apply_gradients() {
   optimizer_->step();
   ++updates_;
-  return {{"bc_loss", loss.item<double>()}};
 }
 
 double BC::loss(const Batch& b) {

@@ -22,8 +22,11 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(BcOptions, lr, weight_decay)
 /// Owns the actor's optimiser. Not thread-safe.
 class BC : public Algorithm {
  public:
-  BC(std::shared_ptr<models::Actor> actor, BcOptions options);
-  std::map<std::string, double> update(const Batch& batch) override;
+  /// The actor's deterministic action is mapped into `bounds` (the expert's action space).
+  BC(std::shared_ptr<models::Actor> actor, BcOptions options, models::ActionBounds bounds = {});
+  std::map<std::string, double> compute_gradients(const Batch& batch) override;
+  void apply_gradients() override;
+  std::vector<torch::Tensor> parameters() const override { return actor_->parameters(); }
   std::vector<std::string> stat_names() const override { return {"bc_loss"}; }
   bool interacts() const override { return false; }
   int64_t updates() const override { return updates_; }
@@ -35,6 +38,7 @@ class BC : public Algorithm {
  private:
   torch::Tensor compute_loss(const Batch& batch);
   std::shared_ptr<models::Actor> actor_;
+  models::ActionBounds bounds_;
   std::unique_ptr<torch::optim::RMSprop> optimizer_;
   int64_t updates_ = 0;
 };

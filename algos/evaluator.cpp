@@ -18,7 +18,7 @@ std::map<std::string, SplitResult> evaluate(models::Actor& actor, const envs::Ta
   std::vector<std::unique_ptr<envs::Env>> list;
   for (int i = 0; i < options.envs; ++i) list.push_back(suite.make_env());
   envs::VecEnv vec(std::move(list), 0, threads);
-  DemoPolicy policy(actor);
+  DemoPolicy policy(actor, action_bounds(suite.spec()));
   for (const auto& split : core::split_names()) {
     if (!only_split.empty() && report_name(split) != only_split && split != only_split) continue;
     std::vector<int> indices = demos.indices(split);

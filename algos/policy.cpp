@@ -4,6 +4,13 @@
 
 namespace itorl::algos {
 
+models::ActionBounds action_bounds(const envs::EnvSpec& spec) {
+  models::ActionBounds b;
+  b.low.assign(spec.action_low.begin(), spec.action_low.end());
+  b.high.assign(spec.action_high.begin(), spec.action_high.end());
+  return b;
+}
+
 void DemoPolicy::set_demos(const std::vector<const core::Demo*>& demos) {
   if (valid_ && demos == demos_) return;
   demos_ = demos;
@@ -36,9 +43,9 @@ core::MatrixRF DemoPolicy::act(const core::MatrixRF& observations, bool determin
   std::vector<torch::Tensor> weights;
   const auto out = actor_.forward(obs, context_, batch_, attention ? &weights : nullptr);
   if (attention && !weights.empty()) *attention = weights.back();
-  const torch::Tensor a =
-      (deterministic ? torch::tanh(out.mean) : models::sample_policy(out, false).action)
-          .contiguous();
+  const torch::Tensor a = (deterministic ? models::squash(out.mean, bounds_)
+                                         : models::sample_policy(out, false, bounds_).action)
+                              .contiguous();
   core::MatrixRF actions(a.size(0), a.size(1));
   std::copy(a.data_ptr<float>(), a.data_ptr<float>() + a.numel(), actions.data());
   return actions;

@@ -8,23 +8,31 @@
 #include <vector>
 
 #include "core/demo.h"
+#include "envs/env.h"
 #include "models/networks.h"
 
 namespace itorl::algos {
 
+/// The env's action bounds, as the networks take them.
+models::ActionBounds action_bounds(const envs::EnvSpec& spec);
+
 class DemoPolicy {
  public:
-  explicit DemoPolicy(models::Actor& actor) : actor_(actor) {}
+  /// Acts with `actor` (not owned; must outlive this), its actions mapped into `bounds`.
+  explicit DemoPolicy(models::Actor& actor, models::ActionBounds bounds = {})
+      : actor_(actor), bounds_(std::move(bounds)) {}
   /// Sets the demo of each of the N envs (encodes the unique ones once).
   void set_demos(const std::vector<const core::Demo*>& demos);
   /// Forgets the cached encoding (call after the actor's weights change).
   void invalidate() { valid_ = false; }
-  /// Actions (N, A) for observations (N, S); `attention`, if given, gets the last layer's (N, T).
+  /// Actions (N, A), inside the bounds, for observations (N, S); `attention`, if given, gets the
+  /// last layer's (N, T).
   core::MatrixRF act(const core::MatrixRF& observations, bool deterministic,
                      torch::Tensor* attention = nullptr);
 
  private:
   models::Actor& actor_;
+  models::ActionBounds bounds_;
   std::vector<const core::Demo*> demos_;
   models::DemoBatch batch_;
   models::DemoContext context_;

@@ -2,30 +2,10 @@
 
 #include <cmath>
 
+#include "algos/checkpoint.h"
 #include "core/error.h"
 
 namespace itorl::algos {
-
-void load_checked(torch::serialize::InputArchive& archive, torch::nn::Module& module,
-                  const std::string& where) {
-  std::vector<std::pair<std::string, std::vector<int64_t>>> shapes;
-  for (const auto& p : module.named_parameters(true))
-    shapes.emplace_back(p.key(), p.value().sizes().vec());
-  for (const auto& b : module.named_buffers(true))
-    shapes.emplace_back(b.key(), b.value().sizes().vec());
-  module.load(archive);
-  auto now = module.named_parameters(true);
-  auto buffers = module.named_buffers(true);
-  for (const auto& [key, shape] : shapes) {
-    const torch::Tensor* t = now.find(key);
-    if (!t) t = buffers.find(key);
-    if (t && t->sizes().vec() != shape)
-      throw core::Error("", where + "/" + key,
-                        "has shape " + c10::str(t->sizes()) +
-                            " in the checkpoint, this configuration builds " +
-                            c10::str(c10::IntArrayRef(shape)) + " (another architecture or size)");
-  }
-}
 
 void copy_parameters(const torch::nn::Module& from, torch::nn::Module& to) {
   torch::NoGradGuard no_grad;
@@ -51,13 +31,15 @@ void soft_update(const torch::nn::Module& from, torch::nn::Module& to, double ta
 
 SAC::SAC(std::shared_ptr<models::Actor> actor, std::shared_ptr<models::Critic> critic1,
          std::shared_ptr<models::Critic> critic2, std::shared_ptr<models::Critic> target1,
-         std::shared_ptr<models::Critic> target2, int64_t action_dim, SacOptions options)
+         std::shared_ptr<models::Critic> target2, int64_t action_dim, SacOptions options,
+         models::ActionBounds bounds)
     : actor_(std::move(actor)),
       critic1_(std::move(critic1)),
       critic2_(std::move(critic2)),
       target1_(std::move(target1)),
       target2_(std::move(target2)),
-      options_(options) {
+      options_(options),
+      bounds_(std::move(bounds)) {
   if (!(options.initial_alpha > 0)) throw core::Error("", "sac.initial_alpha", "must be positive");
   if (options.batch_size < 1) throw core::Error("", "sac.batch_size", "must be >= 1");
   copy_parameters(*critic1_, *target1_);
@@ -79,7 +61,15 @@ SAC::SAC(std::shared_ptr<models::Actor> actor, std::shared_ptr<models::Critic> c
                                                        rmsprop(options.alpha_lr, 0.0));
 }
 
-std::map<std::string, double> SAC::update(const Batch& b) {
+std::vector<torch::Tensor> SAC::parameters() const {
+  std::vector<torch::Tensor> out = actor_->parameters();
+  for (const auto* critic : {&critic1_, &critic2_})
+    for (const auto& p : (*critic)->parameters()) out.push_back(p);
+  out.push_back(log_alpha_);
+  return out;
+}
+
+std::map<std::string, double> SAC::compute_gradients(const Batch& b) {
   actor_->train();
   critic1_->train();
   critic2_->train();
@@ -98,14 +88,14 @@ std::map<std::string, double> SAC::update(const Batch& b) {
     // The actor's action on every expert state: the critics' values (paper Fig. 9).
     const models::DemoBatch over_states = demos.over_demo_states();
     const auto D = demos.demos(), T = demos.states.size(1), S = demos.states.size(2);
-    policy_on_demo =
-        models::sample_policy(
-            actor_->forward(demos.states.reshape({D * T, S}), actor_fixed, over_states), true)
-            .action.reshape({D, T, -1});
+    policy_on_demo = models::sample_policy(actor_->forward(demos.states.reshape({D * T, S}),
+                                                           actor_fixed, over_states),
+                                           true, bounds_)
+                         .action.reshape({D, T, -1});
     target1_ctx = target1_->encode(demos, policy_on_demo);
     target2_ctx = target2_->encode(demos, policy_on_demo);
-    const models::Sample next =
-        models::sample_policy(actor_->forward(b.next_observations, actor_fixed, demos), false);
+    const models::Sample next = models::sample_policy(
+        actor_->forward(b.next_observations, actor_fixed, demos), false, bounds_);
     const torch::Tensor q_next =
         torch::min(target1_->forward(b.next_observations, next.action, target1_ctx, demos),
                    target2_->forward(b.next_observations, next.action, target2_ctx, demos));
@@ -122,7 +112,7 @@ std::map<std::string, double> SAC::update(const Batch& b) {
       0.5 * ((q1 - target).pow(2).mean() + (q2 - target).pow(2).mean());
 
   const models::Sample pi =
-      models::sample_policy(actor_->forward(b.observations, actor_ctx, demos), false);
+      models::sample_policy(actor_->forward(b.observations, actor_ctx, demos), false, bounds_);
   const torch::Tensor q_pi =
       torch::min(critic1_->forward(b.observations, pi.action, critic1_ctx, demos),
                  critic2_->forward(b.observations, pi.action, critic2_ctx, demos));
@@ -144,17 +134,20 @@ std::map<std::string, double> SAC::update(const Batch& b) {
   for (size_t i = 0; i < actor_params.size(); ++i) actor_params[i].mutable_grad() = actor_grads[i];
   critic_loss.backward();
   alpha_loss.backward();
+  return {{"critic_loss", critic_loss.item<double>()},
+          {"actor_loss", actor_loss.item<double>()},
+          {"alpha", alpha.item<double>()},
+          {"q", q1.mean().item<double>()},
+          {"entropy", -pi.log_prob.mean().item<double>()}};
+}
+
+void SAC::apply_gradients() {
   actor_opt_->step();
   critic_opt_->step();
   alpha_opt_->step();
   soft_update(*critic1_, *target1_, options_.tau);
   soft_update(*critic2_, *target2_, options_.tau);
   ++updates_;
-  return {{"critic_loss", critic_loss.item<double>()},
-          {"actor_loss", actor_loss.item<double>()},
-          {"alpha", alpha.item<double>()},
-          {"q", q1.mean().item<double>()},
-          {"entropy", -pi.log_prob.mean().item<double>()}};
 }
 
 void SAC::save(torch::serialize::OutputArchive& archive) const {

@@ -38,14 +38,20 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(SacOptions, gamma, tau, actor_lr
 class SAC : public Algorithm {
  public:
   /// `critic1`, `critic2` and their targets must be four networks of one architecture; the
-  /// targets start as copies of the critics.
+  /// targets start as copies of the critics. The actor's actions are mapped into `bounds`, as
+  /// the env's and the demos' actions are (models::sample_policy).
   SAC(std::shared_ptr<models::Actor> actor, std::shared_ptr<models::Critic> critic1,
       std::shared_ptr<models::Critic> critic2, std::shared_ptr<models::Critic> target1,
-      std::shared_ptr<models::Critic> target2, int64_t action_dim, SacOptions options);
+      std::shared_ptr<models::Critic> target2, int64_t action_dim, SacOptions options,
+      models::ActionBounds bounds = {});
 
-  /// One update on `batch`: critics, actor and temperature from the same parameters, then the
-  /// targets. Every network encodes the batch's demos once. Returns the losses and statistics.
-  std::map<std::string, double> update(const Batch& batch) override;
+  /// The gradients of one update on `batch`: critics, actor and temperature from the same
+  /// parameters. Every network encodes the batch's demos once. Returns the losses and statistics.
+  std::map<std::string, double> compute_gradients(const Batch& batch) override;
+  /// The optimiser steps, then the targets' soft update.
+  void apply_gradients() override;
+  /// The actor's, then both critics', then log α.
+  std::vector<torch::Tensor> parameters() const override;
   std::vector<std::string> stat_names() const override {
     return {"critic_loss", "actor_loss", "alpha", "q", "entropy"};
   }
@@ -66,15 +72,10 @@ class SAC : public Algorithm {
   torch::Tensor log_alpha_;
   std::unique_ptr<torch::optim::RMSprop> actor_opt_, critic_opt_, alpha_opt_;
   SacOptions options_;
+  models::ActionBounds bounds_;
   double target_entropy_;
   int64_t updates_ = 0;
 };
-
-/// Loads `module` from `archive` and checks that every parameter and buffer kept its shape
-/// (torch's own load silently replaces a tensor of another shape); an Error names the first
-/// that differs, under `where`.
-void load_checked(torch::serialize::InputArchive& archive, torch::nn::Module& module,
-                  const std::string& where);
 
 /// Copies `from`'s parameters and buffers into `to` (same architecture).
 void copy_parameters(const torch::nn::Module& from, torch::nn::Module& to);

@@ -1,14 +1,14 @@
 #include "algos/trainer.h"
 
-#include <ATen/CPUGeneratorImpl.h>
-
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <optional>
 
 #include "algos/bc.h"
+#include "algos/collector.h"
 #include "algos/methods.h"
 #include "algos/policy.h"
 #include "core/atomic_file.h"
@@ -16,8 +16,7 @@
 #include "core/metrics.h"
 #include "core/progress.h"
 #include "core/rng.h"
-#include "envs/vec_env.h"
-#include "models/da_networks.h"
+#include "envs/registry.h"
 #include "models/registry.h"
 
 namespace itorl::algos {
@@ -30,134 +29,58 @@ std::atomic<bool>& stop_requested() {
 
 namespace {
 
-models::ModelSpec model_spec(const core::DemoSet& demos) {
-  models::ModelSpec spec;
-  spec.observation_dim = demos.spec.observation_dim;
-  spec.action_dim = demos.spec.action_dim;
-  spec.task_param_dim = demos.spec.task_param_dim;
-  // Normalisation from the training demos' states, measured once at start-up.
-  const auto S = static_cast<size_t>(spec.observation_dim);
-  std::vector<double> sum(S, 0), sq(S, 0);
-  double n = 0;
-  for (int i : demos.indices(core::kSplitTrain)) {
-    const auto& o = demos.demos[static_cast<size_t>(i)].observations;
-    for (Eigen::Index r = 0; r < o.rows(); ++r, ++n)
-      for (size_t c = 0; c < S; ++c) {
-        sum[c] += o(r, static_cast<Eigen::Index>(c));
-        sq[c] += o(r, static_cast<Eigen::Index>(c)) * o(r, static_cast<Eigen::Index>(c));
-      }
+// Calls `action` when the env steps cross a multiple of `every`, and once at the end: always
+// (kAlways), or unless the loop was stopped or the action just ran at that step (kIfNew).
+class PeriodicHook : public TrainHook {
+ public:
+  enum class AtEnd { kAlways, kIfNew };
+  PeriodicHook(int64_t every, AtEnd at_end, std::function<void(const TrainStatus&)> action)
+      : every_(every), at_end_(at_end), action_(std::move(action)) {}
+  void after_iteration(const TrainStatus& s) override {
+    if (crossed(s, every_)) run(s);
   }
-  for (size_t c = 0; c < S; ++c) {
-    const double mean = n > 0 ? sum[c] / n : 0;
-    spec.observation_mean.push_back(static_cast<float>(mean));
-    spec.observation_std.push_back(
-        static_cast<float>(n > 0 ? std::sqrt(std::max(0.0, sq[c] / n - mean * mean)) : 1));
+  void at_end(const TrainStatus& s) override {
+    if (at_end_ == AtEnd::kIfNew && (s.stopped || last_ == s.env_steps)) return;
+    run(s);
   }
-  return spec;
-}
 
-// The architecture a config section names (`actor.arch`, `critic.arch`) and its options.
-std::string arch(const nlohmann::json& config, const char* section) {
-  return config.at(section).value("arch", std::string());
-}
-// The critic architecture of a SAC method: it must have one.
-std::string sac_critic_arch(const nlohmann::json& config, const Method& m) {
-  std::string c = arch(config, "critic");
-  if (c.empty())
-    throw core::Error("", "critic.arch", "method " + m.name + " (SAC) needs a critic architecture");
-  return c;
-}
-nlohmann::json arch_options(const nlohmann::json& config, const char* section) {
-  nlohmann::json options = config.at(section);
-  options.erase("arch");
-  return options;
-}
+ private:
+  void run(const TrainStatus& s) {
+    action_(s);
+    last_ = s.env_steps;
+  }
+  int64_t every_;
+  AtEnd at_end_;
+  std::function<void(const TrainStatus&)> action_;
+  int64_t last_ = -1;
+};
 
-torch::Tensor generator_state() { return at::detail::getDefaultCPUGenerator().get_state(); }
-void set_generator_state(const torch::Tensor& s) {
-  at::Generator generator = at::detail::getDefaultCPUGenerator();  // a handle to the global one
-  generator.set_state(s);
-}
+// The live progress line: steps, rates, ETA (the earlier of the step count and the time
+// budget), train success and the last evaluation.
+class ProgressHook : public TrainHook {
+ public:
+  ProgressHook(int64_t total, int64_t start, double seconds_left,
+               std::function<std::string()> last_eval)
+      : progress_("train", total, "steps", 2.0), last_eval_(std::move(last_eval)) {
+    progress_.set_start(start);
+    progress_.set_time_limit(seconds_left);
+  }
+  void after_iteration(const TrainStatus& s) override {
+    char note[160];
+    std::snprintf(note, sizeof note, "updates %lld  %.1f upd/s  train success %.2f%s",
+                  static_cast<long long>(s.updates),
+                  s.sitting_updates / std::max(1e-9, s.sitting_seconds), s.train_success,
+                  last_eval_().c_str());
+    progress_.update(s.env_steps, note);
+  }
+  void at_end(const TrainStatus&) override { progress_.finish(); }
 
-torch::Tensor rng_tensor(const core::Rng& rng) {
-  const auto st = rng.state();
-  std::vector<int64_t> v(st.begin(), st.end());
-  return torch::tensor(v, torch::kLong);
-}
-core::Rng rng_from(const torch::Tensor& t) {
-  core::Rng r;
-  core::Rng::State st{};
-  for (size_t i = 0; i < st.size(); ++i)
-    st[i] = static_cast<uint64_t>(t[static_cast<int64_t>(i)].item<int64_t>());
-  r.set_state(st);
-  return r;
-}
+ private:
+  core::Progress progress_;
+  std::function<std::string()> last_eval_;
+};
 
 }  // namespace
-
-void check_networks(const nlohmann::json& config, int observation_dim, int action_dim,
-                    int task_param_dim) {
-  models::ModelSpec spec;
-  spec.observation_dim = observation_dim;
-  spec.action_dim = action_dim;
-  spec.task_param_dim = task_param_dim;
-  spec.observation_mean.assign(static_cast<size_t>(observation_dim), 0.0f);
-  spec.observation_std.assign(static_cast<size_t>(observation_dim), 1.0f);
-  auto& registry = models::Registry::global();
-  const Method& m = method(config.at("method").get<std::string>());
-  // Each section's errors name it: "actor.heads", not "heads".
-  auto build = [&](const char* section, const auto& make) {
-    const std::string name = arch(config, section);
-    try {
-      make(name, arch_options(config, section));
-    } catch (const core::Error& e) {
-      throw core::Error(e.file(),
-                        e.field().empty() ? std::string(section) : section + ("." + e.field()),
-                        "(" + name + ") " + e.message());
-    } catch (const c10::Error& e) {
-      throw core::Error("", section, name + ": cannot build: " + e.what_without_backtrace());
-    } catch (const std::exception& e) {
-      throw core::Error("", section, name + ": cannot build: " + e.what());
-    }
-  };
-  build("actor", [&](const std::string& name, const nlohmann::json& options) {
-    registry.make_actor(name, spec, options);
-  });
-  if (m.algorithm == "bc") return;
-  sac_critic_arch(config, m);
-  build("critic", [&](const std::string& name, const nlohmann::json& options) {
-    registry.make_critic(name, spec, options);
-  });
-}
-
-std::shared_ptr<models::Actor> make_run_actor(const nlohmann::json& config,
-                                              const core::DemoSet& demos) {
-  return models::Registry::global().make_actor(arch(config, "actor"), model_spec(demos),
-                                               arch_options(config, "actor"));
-}
-
-void load_actor(const std::string& checkpoint, models::Actor& actor) {
-  try {
-    torch::serialize::InputArchive archive, sub;
-    archive.load_from(checkpoint);
-    archive.read("actor", sub);
-    load_checked(sub, actor, "actor");
-  } catch (const core::Error& e) {
-    throw core::Error(checkpoint, e.field(), e.message());
-  } catch (const c10::Error& e) {
-    throw core::Error(checkpoint, "actor",
-                      std::string("cannot load (truncated, or another architecture?): ") +
-                          e.what_without_backtrace());
-  }
-}
-
-// An episode in progress: enough to rebuild it exactly (reset, then replay its actions).
-struct Episode {
-  int demo = 0;
-  uint64_t seed = 0;
-  std::vector<double> start;
-  std::vector<float> actions;
-};
 
 struct Trainer::State {
   nlohmann::json config;
@@ -174,14 +97,15 @@ struct Trainer::State {
   std::shared_ptr<models::Actor> actor;
   std::shared_ptr<models::Critic> critic1;  // null without a critic (BC)
   std::unique_ptr<Algorithm> algo;          // SAC or BC
-  std::unique_ptr<envs::VecEnv> vec;
   std::unique_ptr<DemoPolicy> policy;
-  core::Rng rng;
-  std::vector<Episode> episodes;
-  core::MatrixRF observations;
-  int64_t env_steps = 0, finished = 0, successes = 0;
+  core::Rng rng;  // starts, warm-up actions and batches, in the order the loop draws them
+  std::unique_ptr<Collector> collector;
+  std::vector<std::shared_ptr<TrainHook>> user_hooks;
+  GradientHook gradient_hook;
+  int64_t env_steps = 0;
   std::map<std::string, double> stat_sum;
   int64_t stat_count = 0;
+  nlohmann::json last_eval;    // the latest evaluation of this sitting
   double elapsed_before = 0;   // seconds of earlier sittings (resume) and finished run() calls
   double sitting_minutes = 0;  // limit_sitting(); 0: none
   bool run_over = false;       // the last run() ended the run (Trainer::finished)
@@ -194,14 +118,16 @@ struct Trainer::State {
                 ? std::chrono::duration<double>(std::chrono::steady_clock::now() - *sitting).count()
                 : 0.0);
   }
+  double train_success() const {
+    return collector->finished()
+               ? static_cast<double>(collector->successes()) / collector->finished()
+               : 0.0;
+  }
 
-  void start_episode(int i);  // draws a new episode for env i and resets it
-  void reset_env(int i);      // resets env i to episodes[i] (its demo, start and seed)
-  void collect();
+  void iterate();  // one iteration of Algorithm 2: collect (unless BC), update
   void update();
   nlohmann::json evaluate_now();
-  void log_row(const nlohmann::json& eval, double seconds, int64_t steps_this_sitting,
-               int64_t updates_this_sitting);
+  void log_row(const nlohmann::json& eval, const TrainStatus& status);
 };
 
 Trainer::Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoSet> demos,
@@ -223,17 +149,17 @@ Trainer::Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoS
   for (int i : s.demos->indices(core::kSplitTrain))
     s.train_demos.push_back(&s.demos->demos[static_cast<size_t>(i)]);
   if (s.train_demos.empty()) throw core::Error("", "demos", "the demo set has no train split");
-  RewardOptions reward_options = config.at("reward").get<RewardOptions>();
-  s.reward = ImitatorReward(reward_options);
+  s.reward = ImitatorReward(config.at("reward").get<RewardOptions>());
   s.replay = std::make_unique<ReplayBuffer>(s.train_demos, config.at("replay").get<ReplayOptions>(),
                                             s.reward);
 
   const auto spec = model_spec(*s.demos);
+  const models::ActionBounds bounds = action_bounds(s.suite->spec());
   auto& registry = models::Registry::global();
   const Method& m = method(config.at("method").get<std::string>());
   s.actor = registry.make_actor(arch(config, "actor"), spec, arch_options(config, "actor"));
   if (m.algorithm == "bc") {
-    s.algo = std::make_unique<BC>(s.actor, config.at("bc").get<BcOptions>());
+    s.algo = std::make_unique<BC>(s.actor, config.at("bc").get<BcOptions>(), bounds);
   } else {
     const std::string c = sac_critic_arch(config, m);
     const nlohmann::json options = arch_options(config, "critic");
@@ -243,15 +169,17 @@ Trainer::Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoS
     s.critic1 = critic();
     auto critic2 = critic(), target1 = critic(), target2 = critic();
     s.algo = std::make_unique<SAC>(s.actor, s.critic1, critic2, target1, target2, spec.action_dim,
-                                   s.sac_options);
+                                   s.sac_options, bounds);
   }
-  std::vector<std::unique_ptr<envs::Env>> list;
-  for (int i = 0; i < s.train.envs; ++i) list.push_back(s.suite->make_env());
-  s.vec = std::make_unique<envs::VecEnv>(std::move(list), 0, s.threads);
-  s.policy = std::make_unique<DemoPolicy>(*s.actor);
-  s.episodes.resize(static_cast<size_t>(s.train.envs));
-  s.observations.resize(s.train.envs, spec.observation_dim);
-  for (int i = 0; i < s.train.envs; ++i) s.start_episode(i);
+  s.policy = std::make_unique<DemoPolicy>(*s.actor, bounds);
+  s.collector =
+      std::make_unique<Collector>(*s.suite, s.train_demos, s.train.envs, s.threads,
+                                  s.train.start_noise, s.reward, *s.replay, *s.policy, s.rng);
+  if (!s.collector->starts_on_demo_states())
+    std::fprintf(stderr,
+                 "itorl: note: %s envs cannot restore demo states; every episode starts at its "
+                 "demo's first state (no random starts)\n",
+                 s.suite->name().c_str());
 }
 
 Trainer::~Trainer() = default;
@@ -267,74 +195,35 @@ bool Trainer::finished() const { return s_->run_over; }
 
 double Trainer::elapsed_seconds() const { return s_->elapsed(); }
 
+void Trainer::add_hook(std::shared_ptr<TrainHook> hook) {
+  s_->user_hooks.push_back(std::move(hook));
+}
+
+void Trainer::set_gradient_hook(GradientHook hook) { s_->gradient_hook = std::move(hook); }
+
 std::pair<int64_t, int64_t> Trainer::parameter_counts() const {
   return {models::parameter_count(*s_->actor),
           s_->critic1 ? models::parameter_count(*s_->critic1) : 0};
 }
 
-void Trainer::State::start_episode(int i) {
-  Episode& e = episodes[static_cast<size_t>(i)];
-  e.demo = static_cast<int>(rng.below(train_demos.size()));
-  e.seed = rng.next();
-  const core::Demo& d = *train_demos[static_cast<size_t>(e.demo)];
-  // A random demo state with noise on the position (paper App. C.2).
-  const auto t = static_cast<Eigen::Index>(rng.below(static_cast<uint64_t>(d.length())));
-  e.start.clear();
-  for (size_t k = 0; k < d.task.start.size(); ++k)
-    e.start.push_back(d.features(t, static_cast<Eigen::Index>(k)) +
-                      train.start_noise * rng.normal());
-  e.actions.clear();
-  reset_env(i);
-}
-
-void Trainer::State::reset_env(int i) {
-  const Episode& e = episodes[static_cast<size_t>(i)];
-  const core::Demo& d = *train_demos[static_cast<size_t>(e.demo)];
-  envs::Task task;
-  task.info = d.task;
-  task.demo = &d;
-  task.start = e.start;
-  observations.row(i) = vec->env(i).reset(task, e.seed).transpose();
-}
-
-void Trainer::State::collect() {
-  const int N = train.envs;
-  core::MatrixRF actions(N, suite->spec().action_dim);
-  if (env_steps < train.warmup_steps) {
-    for (Eigen::Index i = 0; i < actions.size(); ++i)
-      actions.data()[i] = static_cast<float>(rng.uniform(-1, 1));
+void Trainer::State::iterate() {
+  if (algo->interacts()) {
+    env_steps += collector->collect(env_steps < train.warmup_steps);
+    if (env_steps >= train.warmup_steps) update();
   } else {
-    std::vector<const core::Demo*> current;
-    for (const auto& e : episodes) current.push_back(train_demos[static_cast<size_t>(e.demo)]);
-    policy->set_demos(current);
-    actions = policy->act(observations, false);
+    // Learning from the demos alone: the step counter follows SAC's schedule (the env steps
+    // at which SAC would have made as many updates), so curves share their x-axis.
+    env_steps += train.envs;
+    update();
   }
-  std::vector<Eigen::VectorXf> features(static_cast<size_t>(N));
-  for (int i = 0; i < N; ++i) features[static_cast<size_t>(i)] = vec->env(i).features();
-  const auto results = vec->step(actions);
-  for (int i = 0; i < N; ++i) {
-    Episode& e = episodes[static_cast<size_t>(i)];
-    const auto& r = results[static_cast<size_t>(i)];
-    const core::Demo& d = *train_demos[static_cast<size_t>(e.demo)];
-    const float rew = static_cast<float>(
-        reward(d, features[static_cast<size_t>(i)].data(), actions.row(i).data(), r.reward));
-    replay->add(e.demo, observations.row(i).data(), actions.row(i).data(), rew,
-                r.observation.data(), r.terminated);
-    for (Eigen::Index k = 0; k < actions.cols(); ++k) e.actions.push_back(actions(i, k));
-    observations.row(i) = r.observation.transpose();
-    if (r.terminated || r.truncated) {
-      ++finished;
-      successes += r.info.success;
-      start_episode(i);
-    }
-  }
-  env_steps += N;
 }
 
 void Trainer::State::update() {
   for (int u = 0; u < train.updates_per_collect; ++u) {
     const Batch batch = replay->sample(sac_options.batch_size, rng, !algo->interacts());
-    for (const auto& [k, v] : algo->update(batch)) stat_sum[k] += v;
+    for (const auto& [k, v] : algo->compute_gradients(batch)) stat_sum[k] += v;
+    if (gradient_hook) gradient_hook(*algo);
+    algo->apply_gradients();
     ++stat_count;
   }
   policy->invalidate();
@@ -349,15 +238,15 @@ nlohmann::json Trainer::State::evaluate_now() {
   return j;
 }
 
-void Trainer::State::log_row(const nlohmann::json& eval_json, double seconds,
-                             int64_t steps_this_sitting, int64_t updates_this_sitting) {
+void Trainer::State::log_row(const nlohmann::json& eval_json, const TrainStatus& t) {
+  const double seconds = t.sitting_seconds;
   std::map<std::string, double> row{
       {"env_steps", static_cast<double>(env_steps)},
       {"updates", static_cast<double>(algo->updates())},
-      {"episodes", static_cast<double>(finished)},
-      {"train_success", finished ? static_cast<double>(successes) / finished : 0.0},
-      {"env_steps_per_s", seconds > 0 ? steps_this_sitting / seconds : 0.0},
-      {"updates_per_s", seconds > 0 ? updates_this_sitting / seconds : 0.0},
+      {"episodes", static_cast<double>(collector->finished())},
+      {"train_success", train_success()},
+      {"env_steps_per_s", seconds > 0 ? t.sitting_env_steps / seconds : 0.0},
+      {"updates_per_s", seconds > 0 ? t.sitting_updates / seconds : 0.0},
       {"elapsed_s", elapsed()}};
   for (const auto& key : algo->stat_names())
     row[key] = stat_count ? stat_sum[key] / stat_count : NAN;
@@ -371,48 +260,32 @@ void Trainer::State::log_row(const nlohmann::json& eval_json, double seconds,
 
 void Trainer::checkpoint() {
   State& s = *s_;
-  fs::create_directories(s.run_dir + "/checkpoints");
-  const std::string path = s.run_dir + "/checkpoints/latest.pt";
-  core::AtomicFile out(path);
-  torch::serialize::OutputArchive archive;
-  s.algo->save(archive);
-  s.replay->save(archive);
-  archive.write("trainer/counters",
-                torch::tensor({s.env_steps, s.finished, s.successes, s.stat_count}, torch::kLong));
-  std::vector<double> sums;
-  for (const auto& key : s.algo->stat_names()) sums.push_back(s.stat_sum[key]);
-  archive.write("trainer/stat_sum", torch::tensor(sums, torch::kDouble));
-  archive.write("trainer/elapsed", torch::tensor({s.elapsed()}, torch::kDouble));
-  archive.write("trainer/rng", rng_tensor(s.rng));
-  archive.write("trainer/torch_rng", generator_state());
-  for (size_t i = 0; i < s.episodes.size(); ++i) {
-    const Episode& e = s.episodes[i];
-    const std::string p = "episode/" + std::to_string(i) + "/";
-    archive.write(
-        p + "demo_seed",
-        torch::tensor({static_cast<int64_t>(e.demo), static_cast<int64_t>(e.seed)}, torch::kLong));
-    archive.write(p + "start", torch::tensor(e.start, torch::kDouble));
-    archive.write(p + "actions",
-                  torch::tensor(e.actions.empty() ? std::vector<float>{} : e.actions));
-  }
-  archive.save_to(out.temp_path());
-  out.commit();
+  save_archive(s.run_dir + "/checkpoints/latest.pt", [&](torch::serialize::OutputArchive& archive) {
+    s.algo->save(archive);
+    s.replay->save(archive);
+    archive.write("trainer/counters", torch::tensor({s.env_steps, s.collector->finished(),
+                                                     s.collector->successes(), s.stat_count},
+                                                    torch::kLong));
+    std::vector<double> sums;
+    for (const auto& key : s.algo->stat_names()) sums.push_back(s.stat_sum[key]);
+    archive.write("trainer/stat_sum", torch::tensor(sums, torch::kDouble));
+    archive.write("trainer/elapsed", torch::tensor({s.elapsed()}, torch::kDouble));
+    archive.write("trainer/rng", rng_tensor(s.rng));
+    archive.write("trainer/torch_rng", generator_state());
+    s.collector->save(archive);
+  });
 }
 
 void Trainer::resume() {
   State& s = *s_;
   const std::string path = s.run_dir + "/checkpoints/latest.pt";
-  if (!fs::exists(path)) throw core::Error(path, "", "no checkpoint to resume from");
-  try {
-    torch::serialize::InputArchive archive;
-    archive.load_from(path);
+  load_archive(path, [&](torch::serialize::InputArchive& archive) {
     s.algo->load(archive);
     s.replay->load(archive);
     torch::Tensor counters, sums, elapsed, rng, torch_rng;
     archive.read("trainer/counters", counters);
     s.env_steps = counters[0].item<int64_t>();
-    s.finished = counters[1].item<int64_t>();
-    s.successes = counters[2].item<int64_t>();
+    s.collector->set_counts(counters[1].item<int64_t>(), counters[2].item<int64_t>());
     s.stat_count = counters[3].item<int64_t>();
     archive.read("trainer/stat_sum", sums);
     const std::vector<std::string> names = s.algo->stat_names();
@@ -424,39 +297,10 @@ void Trainer::resume() {
     s.elapsed_before = elapsed[0].item<double>();
     archive.read("trainer/rng", rng);
     archive.read("trainer/torch_rng", torch_rng);
-    for (size_t i = 0; i < s.episodes.size(); ++i) {
-      Episode& e = s.episodes[i];
-      const std::string p = "episode/" + std::to_string(i) + "/";
-      torch::Tensor ds, start, actions;
-      archive.read(p + "demo_seed", ds);
-      archive.read(p + "start", start);
-      archive.read(p + "actions", actions);
-      e.demo = static_cast<int>(ds[0].item<int64_t>());
-      e.seed = static_cast<uint64_t>(ds[1].item<int64_t>());
-      if (e.demo < 0 || e.demo >= static_cast<int>(s.train_demos.size()))
-        throw core::Error(path, p + "demo_seed", "demo index out of range for this run's demos");
-      e.start.assign(start.data_ptr<double>(), start.data_ptr<double>() + start.numel());
-      e.actions.assign(actions.data_ptr<float>(), actions.data_ptr<float>() + actions.numel());
-      // Rebuild the episode exactly: reset with its seed and start, replay its actions.
-      s.reset_env(static_cast<int>(i));
-      const int A = s.suite->spec().action_dim;
-      for (size_t t = 0; t + static_cast<size_t>(A) <= e.actions.size();
-           t += static_cast<size_t>(A)) {
-        const Eigen::Map<const Eigen::VectorXf> a(e.actions.data() + t, A);
-        s.observations.row(static_cast<Eigen::Index>(i)) =
-            s.vec->env(static_cast<int>(i)).step(a).observation.transpose();
-      }
-    }
+    s.collector->load(archive);
     s.rng = rng_from(rng);
     set_generator_state(torch_rng);
-  } catch (const core::Error& e) {
-    throw core::Error(path, e.field(), e.message());
-  } catch (const c10::Error& e) {
-    throw core::Error(
-        path, "",
-        std::string("cannot resume (truncated, or made by another configuration?): ") +
-            e.what_without_backtrace());
-  }
+  });
   s.policy->invalidate();
   // Rows logged after the checkpoint (a crash, not a clean stop) would repeat: drop them.
   const std::string metrics = s.run_dir + "/metrics.csv";
@@ -477,23 +321,48 @@ nlohmann::json Trainer::run() {
   State& s = *s_;
   const auto t0 = std::chrono::steady_clock::now();
   s.sitting = t0;
+  s.last_eval = nlohmann::json();
   const int64_t steps0 = s.env_steps, updates0 = s.algo->updates();
   auto seconds = [&] {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   };
-  core::Progress progress("train", s.train.env_steps, "steps", 2.0);
-  progress.set_start(s.env_steps);
-  {
-    double limit = -1;  // seconds this sitting may train: the run's budget and --minutes
-    if (s.train.max_minutes > 0) limit = std::max(0.0, 60 * s.train.max_minutes - s.elapsed());
-    if (s.sitting_minutes > 0)
-      limit = limit < 0 ? 60 * s.sitting_minutes : std::min(limit, 60 * s.sitting_minutes);
-    progress.set_time_limit(limit);
-  }
-  nlohmann::json last_eval;
-  auto crossed = [&](int64_t before, int64_t every) {
-    return every > 0 && before / every != s.env_steps / every;
+  double seconds_left = -1;  // what this sitting may train: the run's budget and --minutes
+  if (s.train.max_minutes > 0) seconds_left = std::max(0.0, 60 * s.train.max_minutes - s.elapsed());
+  if (s.sitting_minutes > 0)
+    seconds_left =
+        seconds_left < 0 ? 60 * s.sitting_minutes : std::min(seconds_left, 60 * s.sitting_minutes);
+
+  // The hooks, in the order they run after each iteration: evaluation (and its metrics row),
+  // checkpoint, progress line, then the user's. At the end: a final evaluation unless the loop
+  // was stopped, the checkpoint, the progress line's last update.
+  std::vector<std::shared_ptr<TrainHook>> hooks{
+      std::make_shared<PeriodicHook>(s.train.eval_every, PeriodicHook::AtEnd::kIfNew,
+                                     [&](const TrainStatus& t) {
+                                       s.last_eval = s.evaluate_now();
+                                       TrainStatus now = t;  // rates over the sitting so far,
+                                       now.sitting_seconds = seconds();  // evaluations included
+                                       s.log_row(s.last_eval, now);
+                                     }),
+      std::make_shared<PeriodicHook>(s.train.checkpoint_every, PeriodicHook::AtEnd::kAlways,
+                                     [&](const TrainStatus&) { checkpoint(); }),
+      std::make_shared<ProgressHook>(s.train.env_steps, s.env_steps, seconds_left, [&] {
+        if (!s.last_eval.contains("seen")) return std::string();
+        return "  eval seen " +
+               std::to_string(s.last_eval["seen"]["success"].get<double>()).substr(0, 4);
+      })};
+  hooks.insert(hooks.end(), s.user_hooks.begin(), s.user_hooks.end());
+  auto status = [&](int64_t before) {
+    TrainStatus t;
+    t.env_steps = s.env_steps;
+    t.env_steps_before = before;
+    t.updates = s.algo->updates();
+    t.sitting_env_steps = s.env_steps - steps0;
+    t.sitting_updates = s.algo->updates() - updates0;
+    t.sitting_seconds = seconds();
+    t.train_success = s.train_success();
+    return t;
   };
+
   bool stopped = false;
   s.run_over = false;
   while (s.env_steps < s.train.env_steps) {
@@ -507,42 +376,17 @@ nlohmann::json Trainer::run() {
     }
     if (s.sitting_minutes > 0 && seconds() > 60 * s.sitting_minutes) break;
     const int64_t before = s.env_steps;
-    if (s.algo->interacts()) {
-      s.collect();
-      if (s.env_steps >= s.train.warmup_steps) s.update();
-    } else {
-      // Learning from the demos alone: the step counter follows SAC's schedule (the env steps
-      // at which SAC would have made as many updates), so curves share their x-axis.
-      s.env_steps += s.train.envs;
-      s.update();
-    }
-    if (crossed(before, s.train.eval_every)) {
-      last_eval = s.evaluate_now();
-      s.log_row(last_eval, seconds(), s.env_steps - steps0, s.algo->updates() - updates0);
-    }
-    if (crossed(before, s.train.checkpoint_every)) checkpoint();
-    char note[160];
-    std::snprintf(note, sizeof note, "updates %lld  %.1f upd/s  train success %.2f%s",
-                  static_cast<long long>(s.algo->updates()),
-                  (s.algo->updates() - updates0) / std::max(1e-9, seconds()),
-                  s.finished ? static_cast<double>(s.successes) / s.finished : 0.0,
-                  last_eval.contains("seen")
-                      ? ("  eval seen " +
-                         std::to_string(last_eval["seen"]["success"].get<double>()).substr(0, 4))
-                            .c_str()
-                      : "");
-    progress.update(s.env_steps, note);
+    s.iterate();
+    const TrainStatus t = status(before);
+    for (const auto& hook : hooks) hook->after_iteration(t);
   }
-  progress.finish();
   if (s.env_steps >= s.train.env_steps) s.run_over = true;
-  if (!stopped && (last_eval.empty() || last_eval["env_steps"].get<int64_t>() != s.env_steps)) {
-    last_eval = s.evaluate_now();
-    s.log_row(last_eval, seconds(), s.env_steps - steps0, s.algo->updates() - updates0);
-  }
-  checkpoint();
+  TrainStatus end = status(s.env_steps);
+  end.stopped = stopped;
+  for (const auto& hook : hooks) hook->at_end(end);
   s.elapsed_before = s.elapsed();
   s.sitting.reset();
-  return last_eval;
+  return s.last_eval;
 }
 
 }  // namespace itorl::algos

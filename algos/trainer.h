@@ -1,18 +1,23 @@
 #pragma once
-// algos::Trainer: the DAAC training loop (paper Alg. 2): collect with a VecEnv, store per demo,
-// update with SAC, evaluate every N steps, checkpoint every M steps, log metrics.csv and a live
-// progress line. Resumable exactly: a checkpoint holds everything a run needs to continue.
+// algos::Trainer: the DAAC training loop (paper Alg. 2): collect with R_Itor (algos::Collector),
+// store per demo, update with SAC (or BC); evaluation with its metrics.csv row, checkpoints and
+// the live progress line are hooks the loop calls (algos::TrainHook). Resumable exactly: a
+// checkpoint (algos/checkpoint.h) holds everything a run needs to continue.
 
 #include <atomic>
+#include <functional>
 #include <memory>
 #include <string>
 
 #include <nlohmann/json.hpp>
 
+#include "algos/checkpoint.h"
 #include "algos/evaluator.h"
 #include "algos/imitator_reward.h"
 #include "algos/replay.h"
+#include "algos/run_networks.h"
 #include "algos/sac.h"
+#include "algos/train_hooks.h"
 #include "core/demo.h"
 
 namespace itorl::algos {
@@ -32,6 +37,9 @@ struct TrainOptions {
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(TrainOptions, env_steps, envs, updates_per_collect,
                                                 warmup_steps, eval_every, checkpoint_every,
                                                 start_noise, max_minutes)
+
+/// Called between an update's compute_gradients() and apply_gradients().
+using GradientHook = std::function<void(Algorithm& algorithm)>;
 
 /// Set from a signal handler: the trainer checkpoints and returns at the next step.
 std::atomic<bool>& stop_requested();
@@ -61,16 +69,16 @@ class Trainer {
   void checkpoint();
   /// The actor's and the critic's parameter counts.
   std::pair<int64_t, int64_t> parameter_counts() const;
+  /// Adds a hook the loop calls after its own (evaluation, checkpoint, progress) in each
+  /// iteration and at the end.
+  void add_hook(std::shared_ptr<TrainHook> hook);
+  /// Sets the function each update calls between computing the gradients and applying them
+  /// (data-parallel training all-reduces them there). Not set: nothing runs between.
+  void set_gradient_hook(GradientHook hook);
 
  private:
   struct State;
   std::unique_ptr<State> s_;
 };
-
-/// Builds the actor a run's config describes (for eval and render of a trained run).
-std::shared_ptr<models::Actor> make_run_actor(const nlohmann::json& config,
-                                              const core::DemoSet& demos);
-/// Loads the actor of a checkpoint file into `actor`.
-void load_actor(const std::string& checkpoint, models::Actor& actor);
 
 }  // namespace itorl::algos

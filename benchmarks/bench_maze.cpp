@@ -4,8 +4,8 @@
 #include <benchmark/benchmark.h>
 
 #include "core/rng.h"
-#include "envs/maze_env.h"
-#include "envs/maze_suite.h"
+#include "envs/maze/maze_env.h"
+#include "envs/maze/maze_suite.h"
 
 namespace {
 using namespace itorl;

@@ -10,12 +10,13 @@ add_library(itorl_core
   error.cpp
   line_plot.cpp
   metrics.cpp
+  plugin.cpp
   progress.cpp
   rng.cpp
   thread_pool.cpp)
 itorl_target_settings(itorl_core)
 target_include_directories(itorl_core SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
 target_link_libraries(itorl_core
-  PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
+  PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads ${CMAKE_DL_LIBS}
   PRIVATE ${HDF5_C_LIBRARIES} PkgConfig::CAIRO)
 target_compile_definitions(itorl_core PRIVATE ${HDF5_C_DEFINITIONS})

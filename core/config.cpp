@@ -70,6 +70,13 @@ std::vector<std::string> split_dots(const std::string& key) {
   return parts;
 }
 
+// "a.b" as the JSON pointer "/a/b".
+json::json_pointer pointer(const std::string& dotted) {
+  std::string p = "/" + dotted;
+  std::replace(p.begin(), p.end(), '.', '/');
+  return json::json_pointer(p);
+}
+
 }  // namespace
 
 size_t edit_distance(const std::string& a, const std::string& b) {
@@ -137,9 +144,28 @@ void Config::merge_into(json& target, const json& schema, const json& values,
   }
 }
 
-void Config::merge(const json& values, const std::string& source) {
+void Config::rename_key(const std::string& from, const std::string& to) {
+  renamed_keys_.emplace_back(from, to);
+}
+
+json Config::renamed(const json& values) const {
+  if (renamed_keys_.empty() || !values.is_object()) return values;
+  json out = values;
+  for (const auto& [from, to] : renamed_keys_) {
+    const json::json_pointer old_path = pointer(from), new_path = pointer(to);
+    if (!out.contains(old_path)) continue;
+    if (!out.contains(new_path)) out[new_path] = out[old_path];
+    out[old_path.parent_pointer()].erase(old_path.back());
+    if (out[old_path.parent_pointer()].empty() && !old_path.parent_pointer().empty())
+      out[old_path.parent_pointer().parent_pointer()].erase(old_path.parent_pointer().back());
+  }
+  return out;
+}
+
+void Config::merge(const json& raw, const std::string& source) {
   json copy = values_;  // all or nothing: a failed merge leaves the config unchanged
   const auto keys_before = user_keys_;
+  const json values = renamed(raw);
   try {
     merge_into(copy, schema_, values, "", source, false);
   } catch (...) {

@@ -24,6 +24,9 @@ class Config {
   /// A configuration holding `defaults`, which also define the valid keys and their types.
   explicit Config(nlohmann::json defaults);
 
+  /// Reads the dotted key `from` as `to` in everything merged from now on: a key that an
+  /// earlier version kept elsewhere (its run folders still load). Not used by presets.
+  void rename_key(const std::string& from, const std::string& to);
   /// Merges `values` (an object); `source` (a file name, "--set") is named in errors.
   /// Merged keys count as set by the user: presets no longer change them.
   void merge(const nlohmann::json& values, const std::string& source);
@@ -78,7 +81,10 @@ class Config {
                   const nlohmann::json& values, const std::string& prefix,
                   const std::string& source, bool preset);
 
+  nlohmann::json renamed(const nlohmann::json& values) const;
+
   nlohmann::json schema_;
+  std::vector<std::pair<std::string, std::string>> renamed_keys_;
   nlohmann::json values_;
   std::set<std::string> user_keys_;
 };

@@ -60,6 +60,14 @@ void DemoSet::validate(const std::string& source) const {
                  "(T+1, observation_dim)");
     check_matrix(source, ep + "/infos/features", d.features, T + 1, spec.feature_dim,
                  "(T+1, feature_dim)");
+    if (d.env_states.size() > 0) {
+      if (d.env_states.rows() != T + 1)
+        throw Error(source, ep + "/infos/env_states",
+                    "expected T+1 = " + std::to_string(T + 1) + " rows, got " +
+                        std::to_string(d.env_states.rows()));
+      if (!d.env_states.allFinite())
+        throw Error(source, ep + "/infos/env_states", "non-finite value");
+    }
     auto check_length = [&](size_t n, const std::string& field) {
       if (static_cast<Eigen::Index>(n) != T)
         throw Error(source, ep + "/" + field,

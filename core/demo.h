@@ -15,6 +15,8 @@ namespace itorl::core {
 /// Row-major float matrix: rows are time steps, so a row is one observation or action and the
 /// memory layout matches HDF5 datasets and torch tensors.
 using MatrixRF = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+/// The same in double precision (an env's full state, restored exactly).
+using MatrixRD = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
 /// The split names of a DemoSet. Evaluation calls the train split "seen".
 inline constexpr const char* kSplitTrain = "train";
@@ -43,6 +45,9 @@ struct Demo {
   std::vector<double> rewards;        ///< (T) env reward after a_t
   std::vector<uint8_t> terminations;  ///< (T) 1 where the episode ended inside the MDP
   std::vector<uint8_t> truncations;   ///< (T) 1 where the time limit ended it
+  /// (T+1, E) the env's full state at each step, for envs that restore demo states from more
+  /// than the observation shows (physics: positions and velocities); empty (0 columns) if none.
+  MatrixRD env_states;
 
   /// Number of steps T.
   int length() const { return static_cast<int>(actions.rows()); }

@@ -210,12 +210,13 @@ struct Reader {
     return set;
   }
 
-  MatrixRF matrix(hid_t group, const std::string& name, const std::string& field) const {
+  template <class M = MatrixRF>
+  M matrix(hid_t group, const std::string& name, const std::string& field,
+           hid_t mem_type = H5T_NATIVE_FLOAT) const {
     Handle set = open_dataset(group, name, field);
     const auto dims = shape(set.get(), H5T_FLOAT, 2, field);
-    MatrixRF m(static_cast<Eigen::Index>(dims[0]), static_cast<Eigen::Index>(dims[1]));
-    if (m.size() > 0 &&
-        H5Dread(set.get(), H5T_NATIVE_FLOAT, H5S_ALL, H5S_ALL, H5P_DEFAULT, m.data()) < 0)
+    M m(static_cast<Eigen::Index>(dims[0]), static_cast<Eigen::Index>(dims[1]));
+    if (m.size() > 0 && H5Dread(set.get(), mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, m.data()) < 0)
       fail(field, "cannot read data (truncated file?)");
     return m;
   }
@@ -292,6 +293,9 @@ void write_demo_file(const std::string& path, const DemoSet& demos) {
       if (!infos.ok()) throw Error(path, where + "infos", "cannot create group");
       w.dataset(infos.get(), "features", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, d.features.data(), T + 1,
                 static_cast<hsize_t>(d.features.cols()), 2, where + "infos/");
+      if (d.env_states.size() > 0)
+        w.dataset(infos.get(), "env_states", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, d.env_states.data(),
+                  T + 1, static_cast<hsize_t>(d.env_states.cols()), 2, where + "infos/");
     }
     if (H5Fflush(root, H5F_SCOPE_GLOBAL) < 0 || file.close() < 0)
       throw Error(path, "", "HDF5 flush failed (disk full?)");
@@ -368,6 +372,9 @@ DemoSet read_demo_file(const std::string& path) {
     Handle infos(H5Gopen2(g, "infos", H5P_DEFAULT), H5Gclose);
     if (!infos.ok()) r.fail(where + "infos", "not a group");
     d.features = r.matrix(infos.get(), "features", where + "infos/features");
+    if (H5Lexists(infos.get(), "env_states", H5P_DEFAULT) > 0)  // optional
+      d.env_states = r.matrix<MatrixRD>(infos.get(), "env_states", where + "infos/env_states",
+                                        H5T_NATIVE_DOUBLE);
     for (const auto* flags : {&d.terminations, &d.truncations})
       for (uint8_t f : *flags)
         if (f > 1)

@@ -1,13 +1,18 @@
-# itorl_envs: the Env interface, the demo-navigation maze (Box2D), experts and task suites.
-# No torch here (ARCHITECTURE.md).
+# itorl_envs: the Env and TaskSuite interfaces, the suite registry, VecEnv; one folder per domain
+# (maze/: the demo-navigation maze on Box2D). No torch here (ARCHITECTURE.md).
 add_library(itorl_envs
-  maze_env.cpp
-  maze_expert.cpp
-  maze_layout.cpp
-  maze_obstacles.cpp
-  maze_options.cpp
-  maze_suite.cpp
+  conformance.cpp
+  env.cpp
+  registry.cpp
   task_suite.cpp
-  vec_env.cpp)
+  vec_env.cpp
+  maze/maze_domain.cpp
+  maze/maze_env.cpp
+  maze/maze_expert.cpp
+  maze/maze_layout.cpp
+  maze/maze_obstacles.cpp
+  maze/maze_options.cpp
+  maze/maze_picture.cpp
+  maze/maze_suite.cpp)
 itorl_target_settings(itorl_envs)
 target_link_libraries(itorl_envs PUBLIC itorl_core PRIVATE box2d::box2d)

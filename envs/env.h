@@ -12,7 +12,8 @@
 
 namespace itorl::core {
 class Canvas;
-}
+class Rng;
+}  // namespace itorl::core
 
 namespace itorl::envs {
 
@@ -24,8 +25,19 @@ struct EnvSpec {
   int feature_dim = 0;                     ///< F, the reward feature space (maze: x, y)
   int task_param_dim = 0;                  ///< W, the task parameter ω
   std::vector<std::string> feature_names;  ///< F names
-  double action_low = -1.0;                ///< actions are clipped to [action_low, action_high]
-  double action_high = 1.0;
+  std::vector<double> action_low;          ///< (A) per-dimension bounds; actions are clipped
+  std::vector<double> action_high;         ///< (A) to [action_low, action_high]
+  /// Bounds [-1, 1] on each of the A dimensions.
+  static std::vector<double> unit_bounds(int A, double value) {
+    return std::vector<double>(static_cast<size_t>(A), value);
+  }
+  /// True when every dimension's bounds are [-1, 1] (a policy's tanh output needs no mapping).
+  bool unit_actions() const;
+  /// Maps a policy's squashed action u ∈ [-1, 1] (A) to the bounds: centre + half-width · u,
+  /// computed so that unit bounds return u unchanged, bit for bit.
+  void to_bounds(float* action) const;
+  /// The inverse of to_bounds: an action inside the bounds to [-1, 1].
+  void from_bounds(float* action) const;
 };
 
 /// One task to run: the task a demonstration defines, optionally that demonstration (envs that
@@ -33,7 +45,7 @@ struct EnvSpec {
 struct Task {
   core::TaskInfo info;               ///< map, start, goal, ω
   const core::Demo* demo = nullptr;  ///< not owned; must outlive the episode; null when recording
-  std::vector<double> start;         ///< empty: info.start
+  std::vector<double> start;         ///< empty: info.start; else a state from Env::start_state
   int time_limit = 0;                ///< steps before truncation; 0: the env's rule
 };
 
@@ -55,6 +67,16 @@ struct StepResult {
 
 /// An environment. An env's immutable description (a maze layout) is kept apart from its mutable
 /// state; an Env object is one simulation and is not thread-safe (VecEnv runs one per thread).
+///
+/// The contract every env keeps (the conformance check, tests/test_env_conformance.cpp, holds
+/// every registered suite to it):
+/// - reset(task, seed) is a pure function of (task, seed): the same pair gives the same episode;
+/// - after reset(task, seed), replaying an episode's actions reproduces its observations exactly,
+///   bit for bit (exact resume rebuilds an episode in progress this way);
+/// - actions outside the spec's bounds are clipped; a non-finite action is an Error;
+/// - stepping after the episode ended (terminated or truncated) is an Error;
+/// - reset with task.start = start_state(demo, k, 0, rng) and no task.demo (the world as the demo
+///   was recorded) starts at the demo's state k: observation k of the demo, up to float rounding.
 class Env {
  public:
   virtual ~Env() = default;
@@ -72,6 +94,17 @@ class Env {
   virtual int steps() const = 0;
   /// Draws the current state (world, agent, its view).
   virtual void render(core::Canvas& canvas) const = 0;
+  /// The state to start an episode from near step `step` of `demo`, with noise of scale `noise`
+  /// drawn from `rng` (paper App. C.2: random starts on the demo's states): a value for
+  /// Task::start, in the env's own terms (the maze: a position; a physics env: its full state).
+  /// Empty when this env cannot start anywhere but at the demo's first state (the default).
+  virtual std::vector<double> start_state(const core::Demo& demo, int step, double noise,
+                                          core::Rng& rng) const {
+    (void)demo, (void)step, (void)noise, (void)rng;
+    return {};
+  }
+  /// A few words on the current episode's world for a command's output ("2 obstacles"), or "".
+  virtual std::string summary() const { return ""; }
 };
 
 }  // namespace itorl::envs

@@ -12,6 +12,8 @@
 #include "core/demo.h"
 #include "envs/env.h"
 
+#include "core/canvas.h"
+
 namespace itorl::core {
 class Progress;
 }
@@ -19,22 +21,28 @@ class Progress;
 namespace itorl::envs {
 
 /// How many maps and demos a suite has (config section "suite"). The defaults are the paper's
-/// single-map sizes; suite_preset() gives each suite's paper, small and tiny sizes.
+/// single-map sizes; a domain's presets give each of its suites the paper, small and tiny sizes.
+/// What a "map" is belongs to the domain (the maze: a layout; a table scene; one world).
 struct SuiteOptions {
-  std::string name = "maze/single/noobs/coord";  ///< one of suite_names()
-  std::string preset = "paper";                  ///< "paper", "small" or "tiny"
-  int maps = 1;                                  ///< training maps
-  int train_demos_per_map = 261;                 ///< demos per training map in the train split
-  int new_demos_per_map = 29;  ///< further demos per training map, held out (new_demo)
-  int new_maps = 0;            ///< maps never trained on (new_map)
-  int new_map_demos = 0;       ///< demos per new map
-  double goal_offset = 0.5;    ///< goals: a cell centre + U(±goal_offset)² (keeps walls away)
-  /// Goal cells at most this many passages from the start square (0: any cell). 20 keeps demos
-  /// near 40 steps (2 per cell), as the paper's 50-step horizon and the reference's T = 40 imply.
-  int max_goal_distance = 20;
+  std::string name = "maze/single/noobs/coord";  ///< a registered suite (envs::suite_names())
+  std::string preset;  ///< one of its domain's presets; "": the domain's first (maze: "paper")
+  int maps = 1;        ///< training maps
+  int train_demos_per_map = 261;  ///< demos per training map in the train split
+  int new_demos_per_map = 29;     ///< further demos per training map, held out (new_demo)
+  int new_maps = 0;               ///< maps never trained on (new_map)
+  int new_map_demos = 0;          ///< demos per new map
 };
 /// JSON with every field; missing keys keep their defaults.
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(SuiteOptions, name, preset, maps, train_demos_per_map, new_demos_per_map, new_maps, new_map_demos, goal_offset, max_goal_distance)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(SuiteOptions, name, preset, maps,
+                                                train_demos_per_map, new_demos_per_map, new_maps,
+                                                new_map_demos)
+
+/// Checks the sizes (maps >= 1, counts >= 0); an Error names the key ("suite.maps").
+void validate(const SuiteOptions& suite);
+
+/// The spec a suite's demo file records: its name, env options and the EnvSpec's dimensions.
+core::DemoSetSpec demo_set_spec(const std::string& suite, const EnvSpec& spec,
+                                const nlohmann::json& env_options);
 
 /// A benchmark task. Immutable; thread-safe to share once built.
 class TaskSuite {
@@ -50,20 +58,14 @@ class TaskSuite {
   /// Generates every demo of every split from `seed` (same seed, same demos); reports on
   /// `progress` (may be null).
   virtual core::DemoSet generate(uint64_t seed, core::Progress* progress) const = 0;
+  /// The world box of this suite's pictures: draw() draws inside it (a 3-D domain lays a top and
+  /// a side view side by side in it). Pictures keep its aspect.
+  virtual core::Box picture_world() const = 0;
+  /// Draws `demo` onto `canvas`, with `env` (made by make_env(), in an episode of the demo's
+  /// task) in its current state, an agent's `path` (one row of features per step: env.features();
+  /// none drawn below two rows) and a `title`. The canvas spans picture_world().
+  virtual void draw(core::Canvas& canvas, const Env& env, const core::Demo& demo,
+                    const core::MatrixRF& path, const std::string& title) const = 0;
 };
-
-/// The names of every suite, e.g. the 8 maze tasks maze/{single,multi}/{noobs,obs}/{coord,nocoord}.
-const std::vector<std::string>& suite_names();
-/// True if `name` is a suite.
-bool is_suite(const std::string& name);
-/// The config overlay of a suite and preset: its sizes (section "suite") and env settings that
-/// depend on the task (section "maze", e.g. view_length 1.5 for noobs/coord). An Error naming
-/// the valid names for an unknown suite or preset.
-nlohmann::json suite_preset(const std::string& name, const std::string& preset);
-/// Builds suite `suite.name` with env options `env` (the "maze" section) and sizes `suite`.
-std::unique_ptr<TaskSuite> make_suite(const SuiteOptions& suite, const nlohmann::json& env);
-/// Rebuilds the suite a demo file was made with (its suite name and recorded env options) and
-/// checks that the file's dimensions are the suite's; Errors name `source` (the file).
-std::unique_ptr<TaskSuite> make_suite(const core::DemoSetSpec& spec, const std::string& source);
 
 }  // namespace itorl::envs

@@ -3,6 +3,6 @@ add_library(itorl_models baseline_networks.cpp da_networks.cpp demo_batch.cpp la
 itorl_target_settings(itorl_models)
 # Installed, the package links torch through find_dependency(Torch), not this machine's paths.
 target_link_libraries(itorl_models PUBLIC itorl_core "$<BUILD_INTERFACE:${TORCH_LIBRARIES}>"
-                                          "$<INSTALL_INTERFACE:torch>" ${CMAKE_DL_LIBS})
+                                          "$<INSTALL_INTERFACE:torch>")
 # torch/torch.h costs ~15 s per file to parse on this machine: precompile it once.
 target_precompile_headers(itorl_models PRIVATE <torch/torch.h>)

@@ -15,12 +15,33 @@ DemoContext DemoContext::detached() const {
   return c;
 }
 
-Sample sample_policy(const PolicyOutput& policy, bool deterministic) {
+bool ActionBounds::unit() const {
+  for (size_t i = 0; i < low.size(); ++i)
+    if (low[i] != -1.0f || high[i] != 1.0f) return false;
+  return low.size() == high.size();
+}
+
+torch::Tensor squash(const torch::Tensor& u, const ActionBounds& bounds) {
+  const torch::Tensor t = torch::tanh(u);
+  if (bounds.unit()) return t;
+  const auto A = static_cast<int64_t>(bounds.low.size());
+  if (u.size(-1) != A)
+    throw std::invalid_argument("action bounds have " + std::to_string(A) +
+                                " dimensions, the policy " + std::to_string(u.size(-1)));
+  std::vector<float> centre(bounds.low.size()), half(bounds.low.size());
+  for (size_t i = 0; i < centre.size(); ++i) {
+    centre[i] = (bounds.high[i] + bounds.low[i]) / 2;
+    half[i] = (bounds.high[i] - bounds.low[i]) / 2;
+  }
+  return torch::tensor(centre) + torch::tensor(half) * t;
+}
+
+Sample sample_policy(const PolicyOutput& policy, bool deterministic, const ActionBounds& bounds) {
   const torch::Tensor std = policy.log_std.exp();
   const torch::Tensor noise =
       deterministic ? torch::zeros_like(policy.mean) : torch::randn_like(policy.mean);
   const torch::Tensor u = policy.mean + std * noise;
-  const torch::Tensor action = torch::tanh(u);
+  const torch::Tensor action = squash(u, bounds);
   // log N(u; mean, std) - Σ log(1 - tanh(u)²), the latter in the stable form 2(log 2 - u -
   // softplus(-2u)).
   const torch::Tensor gaussian =

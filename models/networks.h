@@ -12,6 +12,14 @@
 
 namespace itorl::models {
 
+/// The box a policy acts in, per dimension: a = centre + half-width · tanh(u). Empty (the
+/// default) or [-1, 1] everywhere: tanh(u) itself, bit for bit.
+struct ActionBounds {
+  std::vector<float> low, high;  // (A) each, or both empty
+  /// True when the bounds are [-1, 1] on every dimension (or not given).
+  bool unit() const;
+};
+
 /// What a network needs to know of the task: dimensions, and input normalisation measured on
 /// the training demos.
 struct ModelSpec {
@@ -62,12 +70,17 @@ class Critic : public torch::nn::Module {
 };
 
 /// A squashed-Gaussian sample: action = tanh(u), u ~ N(mean, std) (the mean when deterministic),
-/// and log π(action) with the tanh correction. action (B, A), log_prob (B).
+/// mapped into the bounds, and log π of tanh(u) with the tanh correction. The bounds' constant
+/// Jacobian is left out of log_prob (as Spinning Up does), so SAC's target entropy keeps its
+/// meaning on [-1, 1]^A whatever the bounds. action (B, A), log_prob (B).
 struct Sample {
   torch::Tensor action;
   torch::Tensor log_prob;
 };
-Sample sample_policy(const PolicyOutput& policy, bool deterministic);
+Sample sample_policy(const PolicyOutput& policy, bool deterministic,
+                     const ActionBounds& bounds = {});
+/// tanh(u) mapped into `bounds`: (B, A) → (B, A).
+torch::Tensor squash(const torch::Tensor& u, const ActionBounds& bounds = {});
 
 /// Number of scalar parameters of a module.
 int64_t parameter_count(const torch::nn::Module& module);

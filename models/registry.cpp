@@ -1,11 +1,5 @@
 #include "models/registry.h"
 
-#include <dlfcn.h>
-
-#include <filesystem>
-#include <mutex>
-#include <set>
-
 #include "core/error.h"
 
 namespace itorl::models {
@@ -46,36 +40,6 @@ void Registry::add_critic(const std::string& name, CriticFactory factory, nlohma
   if (name.empty()) throw core::Error("", "critic", "an architecture needs a name");
   if (!critics_.emplace(name, std::make_pair(std::move(factory), std::move(defaults))).second)
     throw core::Error("", "critic", "architecture '" + name + "' is registered twice");
-}
-
-void load_plugin(const std::string& path) {
-  namespace fs = std::filesystem;
-  static std::mutex mutex;
-  static std::set<std::string> loaded;
-  std::lock_guard<std::mutex> lock(mutex);
-  std::error_code ec;
-  if (!fs::is_regular_file(path, ec))
-    throw core::Error(path, "plugin", "no such file (a shared library built against itorl)");
-  const std::string key = fs::canonical(path).string();
-  if (loaded.count(key)) return;
-  Registry& registry = Registry::global();
-  const size_t before = registry.actor_names().size() + registry.critic_names().size();
-  // The plugin's static initialisers register its architectures (errors are reported to the
-  // registry: an exception must not unwind through dlopen).
-  registry.take_errors();
-  void* handle = dlopen(key.c_str(), RTLD_NOW | RTLD_LOCAL);
-  if (!handle) {
-    const char* why = dlerror();
-    throw core::Error(path, "plugin",
-                      std::string("cannot load: ") + (why ? why : "unknown dlopen error"));
-  }
-  loaded.insert(key);
-  const auto errors = registry.take_errors();
-  if (!errors.empty()) throw core::Error(path, "plugin", errors.front());
-  if (registry.actor_names().size() + registry.critic_names().size() == before)
-    throw core::Error(path, "plugin",
-                      "loaded, but it registers no architecture (use ITORL_REGISTER_ACTOR / "
-                      "ITORL_REGISTER_CRITIC from models/registry.h)");
 }
 
 std::shared_ptr<Actor> Registry::make_actor(const std::string& name, const ModelSpec& spec,

@@ -54,11 +54,6 @@ void register_da_networks(Registry& registry);
 /// Registers the baselines' "transformer" and "gru" networks (called by Registry::global()).
 void register_baseline_networks(Registry& registry);
 
-/// Loads a shared library of architectures (registered with ITORL_REGISTER_ACTOR / _CRITIC when
-/// it loads). An Error names the file and says why when it cannot be loaded or registers
-/// nothing. Loading the same path twice is harmless.
-void load_plugin(const std::string& path);
-
 }  // namespace itorl::models
 
 // Registration at load time, for architectures in their own files or in a plugin library

@@ -1,8 +1,11 @@
 # One test executable per unit; ctest runs each (gtest_discover_tests lists every case).
 include(GoogleTest)
 
-function(itorl_test name)
-  add_executable(${name} ${name}.cpp test_support.cpp)
+# itorl_test(path libs...): the test tests/<path>.cpp, target named after the file (a domain's
+# tests live in its folder, tests/<domain>/, as the domain does in envs/<domain>/).
+function(itorl_test path)
+  get_filename_component(name ${path} NAME)
+  add_executable(${name} ${path}.cpp test_support.cpp)
   itorl_target_settings(${name})
   target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE ITORL_EXE="$<TARGET_FILE:itorl>")
@@ -18,11 +21,13 @@ itorl_test(test_metrics itorl_core)
 itorl_test(test_curve itorl_core)
 itorl_test(test_line_plot itorl_core)
 itorl_test(test_thread_pool itorl_core)
-itorl_test(test_maze_layout itorl_envs)
-itorl_test(test_maze_env itorl_envs)
-itorl_test(test_maze_obstacles itorl_envs)
-itorl_test(test_task_suite itorl_envs)
+itorl_test(maze/test_maze_layout itorl_envs)
+itorl_test(maze/test_maze_env itorl_envs)
+itorl_test(maze/test_maze_obstacles itorl_envs)
+itorl_test(maze/test_task_suite itorl_envs)
 itorl_test(test_vec_env itorl_envs)
+itorl_test(test_env_conformance itorl_envs)
+itorl_test(test_registry itorl_envs)
 itorl_test(test_cli itorl_cli)
 add_dependencies(test_cli itorl)
 itorl_test(test_methods itorl_cli)
@@ -36,7 +41,8 @@ target_compile_definitions(test_suite PRIVATE ITORL_SOURCE_DIR="${PROJECT_SOURCE
 # (executables compile with -fPIE, libraries with -fPIC: they cannot share one).
 itorl_test(test_da_networks itorl_algos itorl_cli)
 target_precompile_headers(test_da_networks PRIVATE <torch/torch.h>)
-foreach(t test_baseline_networks test_bc test_imitator_reward test_replay test_sac test_trainer)
+foreach(t test_action_bounds test_baseline_networks test_bc test_imitator_reward test_replay test_sac
+          test_trainer)
   itorl_test(${t} itorl_algos itorl_cli)
   target_precompile_headers(${t} REUSE_FROM test_da_networks)
 endforeach()
@@ -47,3 +53,8 @@ add_test(NAME Plugin.BuildsAgainstTheInstalledPackageLoadsAndTrains
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_plugin.sh ${PROJECT_SOURCE_DIR}
                  ${PROJECT_BINARY_DIR})
 set_tests_properties(Plugin.BuildsAgainstTheInstalledPackageLoadsAndTrains PROPERTIES TIMEOUT 900)
+add_test(NAME Plugin.DomainBuildsAgainstTheInstalledPackageChecksTrainsAndRenders
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_domain_plugin.sh ${PROJECT_SOURCE_DIR}
+                 ${PROJECT_BINARY_DIR})
+set_tests_properties(Plugin.DomainBuildsAgainstTheInstalledPackageChecksTrainsAndRenders
+                     PROPERTIES TIMEOUT 900)

@@ -131,6 +131,35 @@ TEST(ItorlConfig, UnknownSuiteAndPresetAreErrors) {
   EXPECT_THROW(itorl::tools::load_config("", {"maze.obstacles=true"}), Error);
 }
 
+TEST(ItorlConfig, KeysMovedToTheDomainSectionStillLoadFromOldRunConfigs) {
+  // Before 0.2 the maze's goal settings were suite.goal_offset and suite.max_goal_distance; the
+  // committed run folders' config.json still say so.
+  itorl::testing::TempDir dir;
+  const std::string file = dir.file("config.json");
+  itorl::core::write_file_atomic(file,
+                                 R"({"suite": {"name": "maze/single/obs/coord", "goal_offset": 0.25,
+                          "max_goal_distance": 7}})");
+  const auto c = itorl::tools::load_config(file, {});
+  EXPECT_EQ(c.get<double>("maze.goal_offset"), 0.25);
+  EXPECT_EQ(c.get<int>("maze.max_goal_distance"), 7);
+  EXPECT_FALSE(c.values().at("suite").contains("goal_offset"));
+  const auto d = itorl::tools::load_config("", {"suite.max_goal_distance=3"});
+  EXPECT_EQ(d.get<int>("maze.max_goal_distance"), 3);
+}
+
+TEST(ItorlConfig, TheSuitesDomainAddsItsSectionAndItsFirstPreset) {
+  const auto c = itorl::tools::load_config("", {});
+  EXPECT_TRUE(c.values().contains("maze"));
+  EXPECT_EQ(c.get<std::string>("suite.preset"), "paper");  // the maze's first preset
+  EXPECT_EQ(c.get<int>("suite.train_demos_per_map"), 261);
+  const std::string e = message_of([] { itorl::tools::load_config("", {"maze.view_lenght=3"}); });
+  EXPECT_NE(e.find("maze.view_length"), std::string::npos) << e;
+  const std::string u =
+      message_of([] { itorl::tools::load_config("", {"suite.name=maze/single/foo/coord"}); });
+  EXPECT_NE(u.find("suite.name"), std::string::npos) << u;
+  EXPECT_NE(u.find("maze/multi/obs/nocoord"), std::string::npos) << u;  // lists the known ones
+}
+
 TEST(EditDistance, CountsEdits) {
   EXPECT_EQ(itorl::core::edit_distance("kitten", "sitting"), 3u);
   EXPECT_EQ(itorl::core::edit_distance("", "abc"), 3u);

@@ -4,25 +4,9 @@
 # architecture for a few updates with the installed itorl, then evaluates the run (which must
 # find the plugin from the run's own config.json).
 # usage: test_plugin.sh SOURCE_DIR BUILD_DIR
-set -euo pipefail
-src=$1
-build=$2
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
+source "$(dirname "$0")/plugin_support.sh"
+plugin_setup "$1" "$2" mean_pool_plugin libmean_pool.so
 
-fail() { echo "FAIL: $*" >&2; exit 1; }
-
-cmake --install "$build" --prefix "$tmp/prefix" >/dev/null
-[ -f "$tmp/prefix/include/itorl/models/registry.h" ] || fail "headers not installed"
-[ -f "$tmp/prefix/lib/cmake/itorl/itorlConfig.cmake" ] || fail "CMake package not installed"
-
-cmake -S "$src/examples/mean_pool_plugin" -B "$tmp/plugin" -DCMAKE_PREFIX_PATH="$tmp/prefix" \
-  >"$tmp/configure.log" 2>&1 || { cat "$tmp/configure.log"; fail "plugin configure"; }
-cmake --build "$tmp/plugin" -j2 >"$tmp/build.log" 2>&1 || { cat "$tmp/build.log"; fail "plugin build"; }
-plugin="$tmp/plugin/libmean_pool.so"
-[ -f "$plugin" ] || fail "no $plugin"
-
-itorl="$tmp/prefix/bin/itorl"
 out=$("$itorl" train --plugin "$plugin" --run "$tmp/run" --set suite.preset=tiny \
   --set actor.arch=mean_pool --set critic.arch=mean_pool --set actor.hidden=32 \
   --set train.env_steps=400 --set train.warmup_steps=200 --set train.eval_every=0 \

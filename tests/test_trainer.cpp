@@ -6,7 +6,7 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/metrics.h"
-#include "envs/task_suite.h"
+#include "envs/registry.h"
 #include "tests/test_support.h"
 #include "tools/config_schema.h"
 
@@ -32,7 +32,7 @@ nlohmann::json config(int64_t env_steps, std::vector<std::string> extra = {}) {
 }
 
 std::shared_ptr<core::DemoSet> demos(const nlohmann::json& c) {
-  const auto suite = envs::make_suite(c.at("suite").get<envs::SuiteOptions>(), c.at("maze"));
+  const auto suite = envs::make_suite(c);
   return std::make_shared<core::DemoSet>(suite->generate(c.at("seed").get<uint64_t>(), nullptr));
 }
 

@@ -3,7 +3,7 @@
 #include <set>
 
 #include "core/rng.h"
-#include "envs/maze_suite.h"
+#include "envs/maze/maze_suite.h"
 #include "envs/vec_env.h"
 
 using namespace itorl;
@@ -62,8 +62,9 @@ TEST(VecEnv, EachEnvHasItsOwnStream) {
   s.name = "maze/single/obs/coord";
   s.train_demos_per_map = 1;
   s.new_demos_per_map = 0;
-  s.max_goal_distance = 0;
-  envs::MazeSuite suite(s, {});
+  envs::MazeOptions maze;
+  maze.max_goal_distance = 0;
+  envs::MazeSuite suite(s, maze);
   core::DemoSet set = suite.generate(8, nullptr);
   // The longest demo of a few, so that obstacles are likely.
   for (uint64_t seed = 9; set.demos[0].length() < 60 && seed < 100; ++seed)

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <numeric>
 
@@ -9,15 +10,18 @@
 
 #include "tools/cli_args.h"
 
+#include "algos/methods.h"
 #include "core/atomic_file.h"
 #include "core/canvas.h"
 #include "core/demo_file.h"
 #include "core/error.h"
 #include "core/progress.h"
-#include "envs/maze_env.h"
-#include "envs/task_suite.h"
+#include "envs/conformance.h"
+#include "envs/registry.h"
+#include "models/registry.h"
 #include "tools/config_schema.h"
-#include "tools/maze_picture.h"
+#include "tools/picture.h"
+#include "tools/plugins.h"
 
 namespace itorl::tools {
 namespace {
@@ -68,6 +72,32 @@ void print_summary(const core::DemoSet& set, const std::string& source) {
   }
 }
 
+std::vector<std::string> plugin_paths(const cxxopts::ParseResult& r) {
+  return r.count("plugin") ? r["plugin"].as<std::vector<std::string>>()
+                           : std::vector<std::string>{};
+}
+
+void load_plugins(const cxxopts::ParseResult& r) {
+  for (const auto& p : plugin_paths(r)) load_plugin(p);
+}
+
+std::string joined(const std::vector<std::string>& names) {
+  std::string out;
+  for (const auto& n : names) out += (out.empty() ? "" : ", ") + n;
+  return out;
+}
+
+// Every registered suite, domain by domain.
+void print_suites() {
+  for (const envs::Domain& d : envs::SuiteRegistry::global().domains()) {
+    std::printf("domain %s: %s\n  presets: %s; config section \"%s\"\n", d.name.c_str(),
+                d.description.c_str(), joined(d.presets).c_str(), d.name.c_str());
+    for (const envs::SuiteEntry& e : d.suites)
+      std::printf("  %-26s %s (splits: %s)\n", e.name.c_str(), e.description.c_str(),
+                  joined(e.splits).c_str());
+  }
+}
+
 }  // namespace
 
 int command_demos(const std::vector<std::string>& args) {
@@ -78,11 +108,19 @@ int command_demos(const std::vector<std::string>& args) {
       "preset", "sizes: paper, small or tiny", cxxopts::value<std::string>())(
       "config", "JSON config file", cxxopts::value<std::string>())(
       "set", "override a config key: key=value (repeatable)",
-      cxxopts::value<std::vector<std::string>>())("h,help", "show this help");
+      cxxopts::value<std::vector<std::string>>())(
+      "plugin", "load domains or architectures from this shared library (repeatable)",
+      cxxopts::value<std::vector<std::string>>())("list", "list the registered suites")(
+      "h,help", "show this help");
   const auto r = parse_args(options, "demos", args);
+  load_plugins(r);
   if (r.count("help")) {
-    std::cout << options.help() << "\nSuites:\n";
-    for (const auto& n : envs::suite_names()) std::cout << "  " << n << "\n";
+    std::cout << options.help() << "\n";
+    print_suites();
+    return 0;
+  }
+  if (r.count("list")) {
+    print_suites();
     return 0;
   }
   const auto out = required<std::string>(r, "out", "demos");
@@ -92,9 +130,9 @@ int command_demos(const std::vector<std::string>& args) {
   if (r.count("set"))
     for (const auto& s : r["set"].as<std::vector<std::string>>()) sets.push_back(s);
   const core::Config config =
-      load_config(r.count("config") ? r["config"].as<std::string>() : "", sets);
+      load_config(r.count("config") ? r["config"].as<std::string>() : "", sets, plugin_paths(r));
   const auto suite_options = config.at("suite").get<envs::SuiteOptions>();
-  const auto suite = envs::make_suite(suite_options, config.at("maze"));
+  const auto suite = envs::make_suite(config.values());
   core::AtomicFile check(out);  // fail on an unwritable output before generating anything
   (void)check;
 
@@ -110,26 +148,40 @@ int command_demos(const std::vector<std::string>& args) {
 }
 
 int command_info(const std::vector<std::string>& args) {
-  cxxopts::Options options("itorl info", "Summarise a demo file.");
-  options.add_options()("file", "demo file", cxxopts::value<std::string>())("h,help",
-                                                                            "show this help");
+  cxxopts::Options options("itorl info",
+                           "Summarise a demo file; without one, list what is registered (domains "
+                           "and their suites, methods, architectures).");
+  options.add_options()("file", "demo file", cxxopts::value<std::string>())(
+      "plugin", "load domains or architectures from this shared library first (repeatable)",
+      cxxopts::value<std::vector<std::string>>())("h,help", "show this help");
   options.parse_positional({"file"});
-  options.positional_help("FILE");
+  options.positional_help("[FILE]");
   const auto r = parse_args(options, "info", args);
   if (r.count("help")) {
     std::cout << options.help() << "\n";
     return 0;
   }
-  const auto file = required<std::string>(r, "file", "info");
-  print_summary(core::read_demo_file(file), file);
+  load_plugins(r);
+  if (r.count("file")) {
+    const auto file = r["file"].as<std::string>();
+    print_summary(core::read_demo_file(file), file);
+    return 0;
+  }
+  print_suites();
+  const auto& models = models::Registry::global();
+  std::vector<std::string> method_names;
+  for (const auto& m : algos::methods()) method_names.push_back(m.name);
+  std::printf("methods:              %s\n", joined(method_names).c_str());
+  std::printf("actor architectures:  %s\ncritic architectures: %s\n",
+              joined(models.actor_names()).c_str(), joined(models.critic_names()).c_str());
   return 0;
 }
 
 int command_render(const std::vector<std::string>& args) {
   cxxopts::Options options(
       "itorl render",
-      "Draw a demo over its maze: walls (black), obstacles (brown), demo states "
-      "(gray), start (blue), goal (green), agent path (red).");
+      "Draw a demo as its suite draws it (the maze: walls black, obstacles brown, demo states "
+      "gray, start blue, goal green, agent path red).");
   options.add_options()("demos", "demo file", cxxopts::value<std::string>())(
       "run", "a trained run: draw its agent on --demo N", cxxopts::value<std::string>())(
       "demo", "with --run: demo index in the run's demos.h5 (within --split if given)",
@@ -139,16 +191,19 @@ int command_render(const std::vector<std::string>& args) {
       cxxopts::value<std::string>())("index", "episode index in the file",
                                      cxxopts::value<int>()->default_value("0"))(
       "out", "output picture (.png or .svg)", cxxopts::value<std::string>())(
-      "obstacles", "draw the obstacles of the episode with this seed (obstacle suites)",
+      "obstacles",
+      "draw the episode with this seed, the world changed as in training (maze: its obstacles)",
       cxxopts::value<uint64_t>())(
       "replay", "replay the demo's actions in that episode and draw the path (red)")(
-      "size", "picture side in pixels", cxxopts::value<int>()->default_value("640"))(
-      "h,help", "show this help");
+      "size", "picture width in pixels", cxxopts::value<int>()->default_value("640"))(
+      "plugin", "load domains from this shared library first (repeatable)",
+      cxxopts::value<std::vector<std::string>>())("h,help", "show this help");
   const auto r = parse_args(options, "render", args);
   if (r.count("help")) {
     std::cout << options.help() << "\n";
     return 0;
   }
+  load_plugins(r);
   if (r.count("run")) {
     const auto out = required<std::string>(r, "out", "render");
     const uint64_t seed = r.count("obstacles") ? r["obstacles"].as<uint64_t>() : 0;
@@ -169,21 +224,20 @@ int command_render(const std::vector<std::string>& args) {
         "expected 0.." + std::to_string(set.demos.size() - 1) + ", got " + std::to_string(index));
   const core::Demo& demo = set.demos[static_cast<size_t>(index)];
   const auto suite = envs::make_suite(set.spec, file);
-  auto env_base = suite->make_env();
-  auto* env = dynamic_cast<envs::MazeEnv*>(env_base.get());
-  if (!env) throw core::Error(file, "suite", "render draws maze suites only");
+  auto env = suite->make_env();
 
   envs::Task task;
   task.info = demo.task;
   task.demo = r.count("obstacles") ? &demo : nullptr;
   env->reset(task, r.count("obstacles") ? r["obstacles"].as<uint64_t>() : 0);
 
-  std::vector<core::Point> replay{{env->position().x(), env->position().y()}};
+  core::MatrixRF path;
+  append_features(*env, path);
   bool replay_success = false;
   if (r.count("replay")) {
     for (int t = 0; t < demo.length(); ++t) {
       const auto step = env->step(demo.actions.row(t).transpose());
-      replay.push_back({env->position().x(), env->position().y()});
+      append_features(*env, path);
       if (step.terminated || step.truncated) {
         replay_success = step.info.success;
         break;
@@ -194,9 +248,59 @@ int command_render(const std::vector<std::string>& args) {
                       demo.task.split + ", map " + std::to_string(demo.task.map_id) + ", T " +
                       std::to_string(demo.length()) + ")";
   if (r.count("replay")) title += replay_success ? "  replay: reached goal" : "  replay: failed";
-  save_maze_picture(*env, demo, replay, title, size, out);
-  std::printf("wrote %s (%zu obstacles)\n", out.c_str(), env->obstacles().size());
+  save_picture(*suite, *env, demo, path, title, size, out);
+  const std::string summary = env->summary();
+  std::printf("wrote %s%s\n", out.c_str(), summary.empty() ? "" : (" (" + summary + ")").c_str());
   return 0;
+}
+
+int command_check(const std::vector<std::string>& args) {
+  cxxopts::Options options("itorl check",
+                           "Check that suites keep the env contract (envs/env.h): dimensions, "
+                           "determinism, exact replay, clipping, errors, demo states, drawing.");
+  options.add_options()("suite", "only this suite (default: every registered suite)",
+                        cxxopts::value<std::vector<std::string>>())(
+      "preset", "sizes to generate demos at (default: tiny, else the domain's last preset)",
+      cxxopts::value<std::string>())("seed", "seed of the demos and random actions",
+                                     cxxopts::value<uint64_t>()->default_value("1"))(
+      "picture", "save each suite's drawing here (a folder)", cxxopts::value<std::string>())(
+      "plugin", "load domains from this shared library first (repeatable)",
+      cxxopts::value<std::vector<std::string>>())("h,help", "show this help");
+  const auto r = parse_args(options, "check", args);
+  if (r.count("help")) {
+    std::cout << options.help() << "\n";
+    return 0;
+  }
+  load_plugins(r);
+  const auto& registry = envs::SuiteRegistry::global();
+  const std::vector<std::string> names =
+      r.count("suite") ? r["suite"].as<std::vector<std::string>>() : registry.suite_names();
+  const uint64_t seed = r["seed"].as<uint64_t>();
+  int failed = 0;
+  for (const auto& name : names) {
+    const auto& presets = registry.domain_of(name).presets;
+    std::string preset = r.count("preset") ? r["preset"].as<std::string>() : presets.back();
+    if (!r.count("preset") && std::find(presets.begin(), presets.end(), "tiny") != presets.end())
+      preset = "tiny";
+    const auto suite = envs::make_preset_suite(name, preset);
+    const core::DemoSet demos = suite->generate(seed, nullptr);
+    std::string picture;
+    if (r.count("picture")) {
+      std::string file = name;
+      std::replace(file.begin(), file.end(), '/', '_');
+      std::filesystem::create_directories(r["picture"].as<std::string>());
+      picture = r["picture"].as<std::string>() + "/" + file + ".png";
+    }
+    const auto report = envs::check_conformance(*suite, demos, seed, picture);
+    std::printf("%-28s %s (%d checks, %zu demos at preset %s)\n", name.c_str(),
+                report.ok() ? "ok" : "FAILED", report.checks, demos.demos.size(), preset.c_str());
+    for (const auto& n : report.notes) std::printf("  note: %s\n", n.c_str());
+    for (const auto& f : report.failures)
+      std::printf("  %s: %s\n", f.check.c_str(), f.message.c_str());
+    failed += !report.ok();
+  }
+  std::printf("%zu suites checked, %d failed\n", names.size(), failed);
+  return failed ? 1 : 0;
 }
 
 sigset_t stop_signals() {
@@ -218,7 +322,8 @@ int run_cli(int argc, char** argv) {
       "  train   train a method (daac, dcrl, trans_bc, cbmrl, ablations) on a suite's demos\n"
       "  eval    evaluate a trained run on seen, new_demo and new_map demos\n"
       "  plot    draw a run's learning curves\n"
-      "  suite   run methods x tasks x seeds and tabulate them (resumable)\n\n"
+      "  suite   run methods x tasks x seeds and tabulate them (resumable)\n"
+      "  check   check that suites keep the env contract (a new domain's first test)\n\n"
       "itorl <command> --help shows a command's options.\n";
   if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") {
     std::cout << usage;
@@ -233,6 +338,7 @@ int run_cli(int argc, char** argv) {
   if (command == "eval") return command_eval(args);
   if (command == "plot") return command_plot(args);
   if (command == "suite") return command_suite(args);
+  if (command == "check") return command_check(args);
   throw core::Error("", "", "unknown command '" + command + "'\n" + usage);
 }
 

@@ -9,9 +9,9 @@
 
 namespace itorl::tools {
 
-/// itorl demos --suite NAME --out FILE [--preset P] [--config FILE] [--set k=v]...
+/// itorl demos --suite NAME --out FILE [--preset P] [--config FILE] [--set k=v]... [--list]
 int command_demos(const std::vector<std::string>& args);
-/// itorl info FILE
+/// itorl info [FILE] [--plugin LIB]: a demo file's summary, or what is registered.
 int command_info(const std::vector<std::string>& args);
 /// itorl render --demos FILE --index N --out FILE.png|svg [--obstacles SEED] [--replay]
 int command_render(const std::vector<std::string>& args);
@@ -27,6 +27,8 @@ int render_run(const std::string& run, const std::string& split, int index, cons
                const std::string& attention_out, const uint64_t* obstacle_seed, int size);
 /// itorl suite FILE.json [--parallel N] [--out DIR] [--list] [--table]
 int command_suite(const std::vector<std::string>& args);
+/// itorl check [--suite NAME]... [--preset P] [--plugin LIB]: the env conformance check.
+int command_check(const std::vector<std::string>& args);
 /// The signals that stop `itorl train` and `itorl suite` with a checkpoint: INT, TERM, HUP.
 sigset_t stop_signals();
 /// Dispatches argv[1] to a command; prints usage for none or --help.

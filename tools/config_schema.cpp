@@ -12,9 +12,9 @@
 #include "algos/replay.h"
 #include "algos/sac.h"
 #include "algos/trainer.h"
-#include "envs/maze_options.h"
-#include "envs/task_suite.h"
+#include "envs/registry.h"
 #include "models/registry.h"
+#include "tools/plugins.h"
 
 namespace itorl::tools {
 
@@ -25,6 +25,7 @@ namespace {
 // Malformed input is ignored here; the schema pass reports it with its file and key.
 struct Choices {
   std::string method = "daac";
+  std::string suite = envs::SuiteOptions{}.name;
   std::optional<std::string> actor, critic;  // set only if the user names one
   std::vector<std::string> plugins;
 };
@@ -33,6 +34,7 @@ struct Choices {
 void peek_value(Choices& c, const std::string& key, const nlohmann::json& v,
                 const std::filesystem::path& base = std::filesystem::current_path()) {
   if (key == "method" && v.is_string()) c.method = v.get<std::string>();
+  if (key == "suite.name" && v.is_string()) c.suite = v.get<std::string>();
   if (key == "actor.arch" && v.is_string()) c.actor = v.get<std::string>();
   if (key == "critic.arch" && v.is_string()) c.critic = v.get<std::string>();
   if (key == "plugins" && v.is_array()) {
@@ -53,6 +55,8 @@ Choices peek(const std::string& config_file, const std::vector<std::string>& set
       if (j.contains("method")) peek_value(c, "method", j["method"]);
       if (j.contains("plugins"))
         peek_value(c, "plugins", j["plugins"], std::filesystem::path(config_file).parent_path());
+      if (j.contains("suite") && j["suite"].is_object() && j["suite"].contains("name"))
+        peek_value(c, "suite.name", j["suite"]["name"]);
       for (const char* section : {"actor", "critic"})
         if (j.contains(section) && j[section].is_object() && j[section].contains("arch"))
           peek_value(c, std::string(section) + ".arch", j[section]["arch"]);
@@ -79,7 +83,8 @@ nlohmann::json section(const std::string& arch, const nlohmann::json& defaults) 
 
 nlohmann::json config_defaults(const std::string& method_name,
                                const std::optional<std::string>& actor_arch,
-                               const std::optional<std::string>& critic_arch) {
+                               const std::optional<std::string>& critic_arch,
+                               const std::string& suite) {
   const algos::Method& m = algos::method(method_name);
   const std::string actor = actor_arch.value_or(m.actor);
   const std::string critic = critic_arch.value_or(m.critic);
@@ -95,24 +100,25 @@ nlohmann::json config_defaults(const std::string& method_name,
     } catch (const core::Error& e) {
       throw core::Error("", "critic.arch", e.message());
     }
-  nlohmann::json maze = envs::MazeOptions{};
-  maze.erase("coordinates");  // from the suite name
-  maze.erase("obstacles");
-  return {{"seed", 0},     // every random draw derives from it (core::Rng::split)
-          {"threads", 1},  // worker threads: env stepping and torch's intra-op work
-          {"method", m.name},
-          {"plugins", nlohmann::json::array()},  // shared libraries of architectures
-          {"demos", ""},  // a demo file to train on; "": generate the suite's demos from seed
-          {"suite", envs::SuiteOptions{}},
-          {"maze", maze},
-          {"actor", section(actor, actor_defaults)},
-          {"critic", section(critic, critic_defaults)},
-          {"sac", algos::SacOptions{}},
-          {"bc", algos::BcOptions{}},
-          {"reward", algos::RewardOptions{}},
-          {"replay", algos::ReplayOptions{}},
-          {"train", algos::TrainOptions{}},
-          {"eval", algos::EvalOptions{}}};
+  const envs::Domain& domain = envs::SuiteRegistry::global().domain_of(suite);
+  nlohmann::json defaults = {
+      {"seed", 0},     // every random draw derives from it (core::Rng::split)
+      {"threads", 1},  // worker threads: env stepping and torch's intra-op work
+      {"method", m.name},
+      {"plugins", nlohmann::json::array()},  // shared libraries of architectures
+      {"demos", ""},  // a demo file to train on; "": generate the suite's demos from seed
+      {"suite", envs::SuiteOptions{}},
+      {"actor", section(actor, actor_defaults)},
+      {"critic", section(critic, critic_defaults)},
+      {"sac", algos::SacOptions{}},
+      {"bc", algos::BcOptions{}},
+      {"reward", algos::RewardOptions{}},
+      {"replay", algos::ReplayOptions{}},
+      {"train", algos::TrainOptions{}},
+      {"eval", algos::EvalOptions{}}};
+  defaults["suite"]["name"] = suite;
+  defaults[domain.name] = domain.defaults;  // the suite's domain section, e.g. "maze"
+  return defaults;
 }
 
 core::Config load_config(const std::string& config_file, const std::vector<std::string>& sets,
@@ -124,17 +130,23 @@ core::Config load_config(const std::string& config_file, const std::vector<std::
     if (std::find(choices.plugins.begin(), choices.plugins.end(), path) == choices.plugins.end())
       choices.plugins.push_back(path);
   }
-  for (const auto& plugin : choices.plugins) models::load_plugin(plugin);
+  for (const auto& plugin : choices.plugins) load_plugin(plugin);
   const algos::Method& m = algos::method(choices.method);
   // A method's own architectures unless the config names others; a method without a critic
-  // (BC) keeps an empty critic section unless one is named.
-  core::Config config(config_defaults(m.name, choices.actor, choices.critic));
+  // (BC) keeps an empty critic section unless one is named. The suite's domain adds its section.
+  core::Config config(config_defaults(m.name, choices.actor, choices.critic, choices.suite));
+  for (const auto& [from, to] : envs::SuiteRegistry::global().domain_of(choices.suite).renamed_keys)
+    config.rename_key(from, to);
   if (!config_file.empty()) config.merge_file(config_file);
   for (const auto& s : sets) config.set(s);
   // Absolute paths in the resolved config, so the run finds its plugins from any folder.
   if (!choices.plugins.empty()) config.merge({{"plugins", choices.plugins}}, "plugins");
   config.apply_preset(m.preset, "method " + m.name);
   const auto name = config.get<std::string>("suite.name");
+  if (config.get<std::string>("suite.preset").empty())  // the domain's first (default) preset
+    config.apply_preset(
+        {{"suite", {{"preset", envs::SuiteRegistry::global().domain_of(name).presets.front()}}}},
+        "the default preset");
   const auto preset = config.get<std::string>("suite.preset");
   config.apply_preset(envs::suite_preset(name, preset), "preset " + preset + " of " + name);
   if (config.get<int>("threads") < 1) throw core::Error("", "threads", "must be at least 1");

@@ -10,13 +10,14 @@
 
 namespace itorl::tools {
 
-/// The schema for `method`: top-level keys, sections "suite" (envs::SuiteOptions), "maze"
-/// (envs::MazeOptions without coordinates and obstacles, which the suite name decides),
-/// "actor" and "critic" (`arch` and that architecture's options; without `actor_arch` /
-/// `critic_arch`, the method's own), "sac", "bc", "reward", "replay", "train", "eval".
+/// The schema for `method` on `suite`: top-level keys, sections "suite" (envs::SuiteOptions),
+/// the suite's domain section (e.g. "maze": its registered defaults), "actor" and "critic"
+/// (`arch` and that architecture's options; without `actor_arch` / `critic_arch`, the method's
+/// own), "sac", "bc", "reward", "replay", "train", "eval".
 nlohmann::json config_defaults(const std::string& method = "daac",
                                const std::optional<std::string>& actor_arch = std::nullopt,
-                               const std::optional<std::string>& critic_arch = std::nullopt);
+                               const std::optional<std::string>& critic_arch = std::nullopt,
+                               const std::string& suite = "maze/single/noobs/coord");
 
 /// Builds the configuration: loads the `plugins` it names, then defaults for its method and
 /// architectures, then `config_file` (if not empty), then each of `sets` ("a.b=value"), then

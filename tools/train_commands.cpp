@@ -21,11 +21,10 @@
 #include "core/line_plot.h"
 #include "core/metrics.h"
 #include "core/progress.h"
-#include "envs/maze_env.h"
-#include "envs/task_suite.h"
+#include "envs/registry.h"
 #include "tools/commands.h"
 #include "tools/config_schema.h"
-#include "tools/maze_picture.h"
+#include "tools/picture.h"
 
 namespace itorl::tools {
 namespace fs = std::filesystem;
@@ -38,8 +37,7 @@ void on_signal(int) { algos::stop_requested().store(true); }
 std::shared_ptr<core::DemoSet> run_demos(const core::Config& config) {
   const auto file = config.get<std::string>("demos");
   if (!file.empty()) return std::make_shared<core::DemoSet>(core::read_demo_file(file));
-  const auto suite =
-      envs::make_suite(config.at("suite").get<envs::SuiteOptions>(), config.at("maze"));
+  const auto suite = envs::make_suite(config.values());
   core::Progress progress("demos " + suite->name(), 0, "demos", 2.0);
   auto set =
       std::make_shared<core::DemoSet>(suite->generate(config.get<uint64_t>("seed"), &progress));
@@ -210,18 +208,17 @@ int render_run(const std::string& run, const std::string& split, int index, cons
   const auto suite = envs::make_suite(demos.spec, demo_file);
   auto actor = algos::make_run_actor(config.values(), demos);
   algos::load_actor(run + "/checkpoints/latest.pt", *actor);
-  auto env_base = suite->make_env();
-  auto* env = dynamic_cast<envs::MazeEnv*>(env_base.get());
-  if (!env) throw core::Error(demo_file, "suite", "render draws maze suites only");
+  auto env = suite->make_env();
   const core::Demo& demo = demos.demos[static_cast<size_t>(index)];
   envs::Task task;
   task.info = demo.task;
   task.demo = &demo;
   const auto eval = config.at("eval").get<algos::EvalOptions>();
   core::MatrixRF obs = env->reset(task, obstacle_seed ? *obstacle_seed : eval.seed).transpose();
-  algos::DemoPolicy policy(*actor);
+  algos::DemoPolicy policy(*actor, algos::action_bounds(suite->spec()));
   policy.set_demos({&demo});
-  std::vector<core::Point> path{{env->position().x(), env->position().y()}};
+  core::MatrixRF path;
+  append_features(*env, path);
   std::vector<torch::Tensor> rows;
   envs::StepResult last;
   const bool want_attention = !attention_out.empty();
@@ -237,18 +234,19 @@ int render_run(const std::string& run, const std::string& split, int index, cons
     }
     last = env->step(a.row(0).transpose());
     obs = last.observation.transpose();
-    path.push_back({env->position().x(), env->position().y()});
+    append_features(*env, path);
   } while (!last.terminated && !last.truncated);
 
   const std::string outcome =
       last.info.success ? "reached the goal" : (last.info.dead ? "crashed" : "timed out");
-  save_maze_picture(*env, demo, path,
-                    demos.spec.suite + "  demo " + std::to_string(index) + " (" +
-                        algos::report_name(demo.task.split) + ")  agent " + outcome + " in " +
-                        std::to_string(env->steps()) + " steps",
-                    size, out);
-  std::printf("wrote %s: agent %s in %d steps (%zu obstacles)\n", out.c_str(), outcome.c_str(),
-              env->steps(), env->obstacles().size());
+  save_picture(*suite, *env, demo, path,
+               demos.spec.suite + "  demo " + std::to_string(index) + " (" +
+                   algos::report_name(demo.task.split) + ")  agent " + outcome + " in " +
+                   std::to_string(env->steps()) + " steps",
+               size, out);
+  const std::string summary = env->summary();
+  std::printf("wrote %s: agent %s in %d steps%s\n", out.c_str(), outcome.c_str(), env->steps(),
+              summary.empty() ? "" : (" (" + summary + ")").c_str());
   if (!attention_out.empty()) {
     // Paper Fig. 6(b): rows are agent steps, columns demo steps; the last layer, mean over heads.
     const torch::Tensor m = torch::stack(rows).contiguous();

@@ -1,6 +1,6 @@
 #include <gtest/gtest.h>
 
-#include "envs/maze_layout.h"
+#include "envs/maze/maze_layout.h"
 
 using itorl::envs::MazeLayout;
 

@@ -14,9 +14,9 @@
 #include <vector>
 
 #include "envs/env.h"
-#include "envs/maze_layout.h"
-#include "envs/maze_obstacles.h"
-#include "envs/maze_options.h"
+#include "envs/maze/maze_layout.h"
+#include "envs/maze/maze_obstacles.h"
+#include "envs/maze/maze_options.h"
 
 class b2World;
 class b2Body;
@@ -43,6 +43,11 @@ class MazeEnv : public Env {
   const std::vector<float>& task_param() const override { return task_param_; }
   int steps() const override { return steps_; }
   void render(core::Canvas& canvas) const override;
+  /// The demo's position at `step`, plus N(0, noise²) on x and y.
+  std::vector<double> start_state(const core::Demo& demo, int step, double noise,
+                                  core::Rng& rng) const override;
+  /// "N obstacles".
+  std::string summary() const override;
 
   /// Uses `layout` for the following resets whose map seed matches it (skips generation).
   void set_layout(std::shared_ptr<const MazeLayout> layout);

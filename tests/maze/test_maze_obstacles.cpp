@@ -1,8 +1,9 @@
 #include <gtest/gtest.h>
 
 #include "core/demo.h"
-#include "envs/maze_env.h"
-#include "envs/maze_suite.h"
+#include "envs/maze/maze_env.h"
+#include "envs/maze/maze_suite.h"
+#include "envs/registry.h"
 
 using namespace itorl;
 

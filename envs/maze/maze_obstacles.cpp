@@ -1,4 +1,4 @@
-#include "envs/maze_obstacles.h"
+#include "envs/maze/maze_obstacles.h"
 
 #include <algorithm>
 #include <cmath>

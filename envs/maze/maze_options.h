@@ -20,7 +20,9 @@ struct ObstacleOptions {
   int skip_after = 4;              ///< demo steps skipped after one is placed
 };
 /// JSON with every field; missing keys keep their defaults.
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(ObstacleOptions, probability, max_count, length_min, length_max, near_side, far_side, block_probability, start_clearance, skip_after)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(ObstacleOptions, probability, max_count, length_min,
+                                                length_max, near_side, far_side, block_probability,
+                                                start_clearance, skip_after)
 
 /// The maze env's options. `coordinates` and `obstacles` come from the suite name.
 struct MazeOptions {
@@ -35,12 +37,20 @@ struct MazeOptions {
   int time_limit_margin = 10;
   int record_time_limit = 1000;  ///< time limit when there is no demo (recording the expert)
   ObstacleOptions obstacle;
+  // Task generation (the suite's demos); before 0.2 these were suite.goal_offset and
+  // suite.max_goal_distance.
+  double goal_offset = 0.5;  ///< goals: a cell centre + U(±goal_offset)² (keeps walls away)
+  /// Goal cells at most this many passages from the start square (0: any cell). 20 keeps demos
+  /// near 40 steps (2 per cell), as the paper's 50-step horizon and the reference's T = 40 imply.
+  int max_goal_distance = 20;
 };
 /// JSON with every field; missing keys keep their defaults.
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(MazeOptions, cells, cell_size, coordinates, obstacles, view_length, goal_radius, reward, time_limit_factor, time_limit_margin, record_time_limit, obstacle)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(MazeOptions, cells, cell_size, coordinates,
+                                                obstacles, view_length, goal_radius, reward,
+                                                time_limit_factor, time_limit_margin,
+                                                record_time_limit, obstacle, goal_offset,
+                                                max_goal_distance)
 
 /// Checks every option's range; an Error names the key (e.g. "maze.obstacle.far_side").
 void validate(const MazeOptions& o);
-
-
 }  // namespace itorl::envs

@@ -1,7 +1,7 @@
 #pragma once
 // envs::MazeSuite: the 8 demo-navigation tasks maze/{single,multi}/{noobs,obs}/{coord,nocoord}.
 
-#include "envs/maze_env.h"
+#include "envs/maze/maze_env.h"
 #include "envs/task_suite.h"
 
 namespace itorl::envs {
@@ -16,6 +16,12 @@ class MazeSuite : public TaskSuite {
   nlohmann::json env_options() const override { return options_; }
   std::unique_ptr<Env> make_env() const override;
   core::DemoSet generate(uint64_t seed, core::Progress* progress) const override;
+  /// The maze's square, with a line above it for the title.
+  core::Box picture_world() const override;
+  /// The paper's figures: walls black, the episode's obstacles brown, the agent and its rays
+  /// red, demo states gray, start blue, goal green, the path red.
+  void draw(core::Canvas& canvas, const Env& env, const core::Demo& demo,
+            const core::MatrixRF& path, const std::string& title) const override;
 
   const MazeOptions& options() const { return options_; }
   /// Records the expert on `layout` from `start` to `goal` (no obstacles); an Error if it

@@ -1,4 +1,4 @@
-#include "envs/maze_suite.h"
+#include "envs/maze/maze_suite.h"
 
 #include <algorithm>
 #include <climits>
@@ -7,7 +7,8 @@
 #include "core/error.h"
 #include "core/progress.h"
 #include "core/rng.h"
-#include "envs/maze_expert.h"
+#include "envs/maze/maze_expert.h"
+#include "envs/maze/maze_picture.h"
 
 namespace itorl::envs {
 
@@ -48,20 +49,7 @@ MazeSuite::MazeSuite(const SuiteOptions& suite, MazeOptions options)
   if (!parse_maze_name(suite.name, &multi, &options_.obstacles, &options_.coordinates))
     throw core::Error("", "suite.name", "not a maze suite: '" + suite.name + "'");
   validate(options_);
-  auto positive = [](int v, const char* key, bool allow_zero) {
-    if (v < (allow_zero ? 0 : 1))
-      throw core::Error(
-          "", key,
-          std::string("must be ") + (allow_zero ? ">= 0" : ">= 1") + ", got " + std::to_string(v));
-  };
-  positive(suite.maps, "suite.maps", false);
-  positive(suite.train_demos_per_map, "suite.train_demos_per_map", false);
-  positive(suite.new_demos_per_map, "suite.new_demos_per_map", true);
-  positive(suite.new_maps, "suite.new_maps", true);
-  positive(suite.new_map_demos, "suite.new_map_demos", true);
-  if (!(suite.goal_offset >= 0 && suite.goal_offset < options_.cell_size / 2))
-    throw core::Error("", "suite.goal_offset", "must be in [0, cell_size / 2)");
-  if (suite.max_goal_distance < 0) throw core::Error("", "suite.max_goal_distance", "must be >= 0");
+  envs::validate(suite);
   spec_ = maze_spec(options_, suite.name);
 }
 
@@ -118,13 +106,7 @@ core::Demo MazeSuite::record_expert(MazeEnv& env, std::shared_ptr<const MazeLayo
 
 core::DemoSet MazeSuite::generate(uint64_t seed, core::Progress* progress) const {
   core::DemoSet set;
-  set.spec.suite = suite_.name;
-  set.spec.env_options = options_;
-  set.spec.observation_dim = spec_.observation_dim;
-  set.spec.action_dim = spec_.action_dim;
-  set.spec.feature_dim = spec_.feature_dim;
-  set.spec.task_param_dim = spec_.task_param_dim;
-  set.spec.feature_names = spec_.feature_names;
+  set.spec = demo_set_spec(suite_.name, spec_, options_);
 
   MazeEnv env(options_, suite_.name);
   const core::Rng root(seed);
@@ -137,7 +119,7 @@ core::DemoSet MazeSuite::generate(uint64_t seed, core::Progress* progress) const
     core::Rng goals = root.split(2).split(static_cast<uint64_t>(m));
     auto layout = std::make_shared<const MazeLayout>(
         MazeLayout::generate(map_seed, options_.cells, options_.cell_size));
-    const std::vector<int> cells = goal_cells(*layout, suite_.max_goal_distance);
+    const std::vector<int> cells = goal_cells(*layout, options_.max_goal_distance);
     const int count =
         new_map ? suite_.new_map_demos : suite_.train_demos_per_map + suite_.new_demos_per_map;
     std::vector<int> order = cells;
@@ -150,8 +132,8 @@ core::DemoSet MazeSuite::generate(uint64_t seed, core::Progress* progress) const
       const int cell = order[next_cell++];
       const Eigen::Vector2d goal =
           layout->cell_center(cell) +
-          Eigen::Vector2d(goals.uniform(-suite_.goal_offset, suite_.goal_offset),
-                          goals.uniform(-suite_.goal_offset, suite_.goal_offset));
+          Eigen::Vector2d(goals.uniform(-options_.goal_offset, options_.goal_offset),
+                          goals.uniform(-options_.goal_offset, options_.goal_offset));
       core::TaskInfo task;
       task.split = new_map
                        ? core::kSplitNewMap
@@ -166,6 +148,18 @@ core::DemoSet MazeSuite::generate(uint64_t seed, core::Progress* progress) const
     }
   }
   return set;
+}
+
+core::Box MazeSuite::picture_world() const {
+  const double h = options_.cells * options_.cell_size / 2 + 0.5;
+  return {-h, -h, h, h + 1.0};  // room for the title
+}
+
+void MazeSuite::draw(core::Canvas& canvas, const Env& env, const core::Demo& demo,
+                     const core::MatrixRF& path, const std::string& title) const {
+  const auto* maze = dynamic_cast<const MazeEnv*>(&env);
+  if (!maze) throw core::Error("", "draw", "a maze suite draws a maze env (one of make_env())");
+  draw_maze_picture(canvas, *maze, demo, path, title);
 }
 
 }  // namespace itorl::envs

@@ -5,8 +5,8 @@
 
 #include "core/error.h"
 #include "core/rng.h"
-#include "envs/maze_env.h"
-#include "envs/maze_expert.h"
+#include "envs/maze/maze_env.h"
+#include "envs/maze/maze_expert.h"
 
 using namespace itorl;
 using envs::MazeEnv;

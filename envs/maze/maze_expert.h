@@ -5,7 +5,7 @@
 
 #include <Eigen/Core>
 
-#include "envs/maze_layout.h"
+#include "envs/maze/maze_layout.h"
 
 namespace itorl::envs {
 

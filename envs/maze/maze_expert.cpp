@@ -1,4 +1,4 @@
-#include "envs/maze_expert.h"
+#include "envs/maze/maze_expert.h"
 
 #include <algorithm>
 #include <climits>

@@ -1,4 +1,4 @@
-#include "envs/maze_env.h"
+#include "envs/maze/maze_env.h"
 
 #include <box2d/box2d.h>
 
@@ -42,6 +42,8 @@ EnvSpec maze_spec(const MazeOptions& options, const std::string& name) {
   s.name = name;
   s.observation_dim = options.coordinates ? 10 : 8;
   s.action_dim = 2;
+  s.action_low = EnvSpec::unit_bounds(2, -1.0);
+  s.action_high = EnvSpec::unit_bounds(2, 1.0);
   s.feature_dim = 2;
   s.feature_names = {"x", "y"};
   s.task_param_dim = 2 + 2 * options.cells * options.cells;
@@ -194,8 +196,8 @@ StepResult MazeEnv::step(const Eigen::Ref<const Eigen::VectorXf>& action) {
     throw core::Error("", "action", "expected 2 values, got " + std::to_string(action.size()));
   if (!std::isfinite(action[0]) || !std::isfinite(action[1]))
     throw core::Error("", "action", "non-finite value");
-  const Eigen::Vector2d a(std::clamp<double>(action[0], spec_.action_low, spec_.action_high),
-                          std::clamp<double>(action[1], spec_.action_low, spec_.action_high));
+  const Eigen::Vector2d a(std::clamp<double>(action[0], spec_.action_low[0], spec_.action_high[0]),
+                          std::clamp<double>(action[1], spec_.action_low[1], spec_.action_high[1]));
   StepResult r;
   ++steps_;
   const Eigen::Vector2d next = position_ + a;
@@ -216,6 +218,21 @@ StepResult MazeEnv::step(const Eigen::Ref<const Eigen::VectorXf>& action) {
   r.observation = observation();
   return r;
 }
+
+std::vector<double> MazeEnv::start_state(const core::Demo& demo, int step, double noise,
+                                         core::Rng& rng) const {
+  // The demo's position at `step` with Gaussian noise on each coordinate (paper App. C.2).
+  if (step < 0 || step > demo.length() || demo.features.cols() < 2)
+    throw core::Error("", "start_state",
+                      "step " + std::to_string(step) + " is not a state of a demo of " +
+                          std::to_string(demo.length()) + " steps with (x, y) features");
+  std::vector<double> start;
+  for (Eigen::Index k = 0; k < 2; ++k)
+    start.push_back(demo.features(step, k) + noise * rng.normal());
+  return start;
+}
+
+std::string MazeEnv::summary() const { return std::to_string(obstacles_.size()) + " obstacles"; }
 
 void MazeEnv::render(core::Canvas& canvas) const {
   if (!layout_) return;

@@ -3,8 +3,8 @@
 #include <set>
 
 #include "core/error.h"
-#include "envs/maze_suite.h"
-#include "envs/task_suite.h"
+#include "envs/maze/maze_suite.h"
+#include "envs/registry.h"
 
 using namespace itorl;
 
@@ -62,7 +62,7 @@ TEST(TaskSuite, ExpertReachesTheGoalInEveryTaskOfEveryPreset) {
         const Eigen::Vector2f goal(static_cast<float>(d.task.goal[0]),
                                    static_cast<float>(d.task.goal[1]));
         ASSERT_LT((end - goal).norm(), 0.5f);
-        ASSERT_LE(T, 2 * (s.max_goal_distance + 2) + 2);
+        ASSERT_LE(T, 2 * (envs::MazeOptions{}.max_goal_distance + 2) + 2);
       }
     }
 }
@@ -110,7 +110,7 @@ TEST(TaskSuite, GoalsAreSpreadOverTheReachableCells) {
     cells.insert({static_cast<int>(std::floor(d.task.goal[0] / 2)),
                   static_cast<int>(std::floor(d.task.goal[1] / 2))});
   const auto layout = envs::MazeLayout::generate(set.demos[0].task.map_seed);
-  EXPECT_EQ(cells.size(), envs::goal_cells(layout, s.max_goal_distance).size());
+  EXPECT_EQ(cells.size(), envs::goal_cells(layout, envs::MazeOptions{}.max_goal_distance).size());
 }
 
 TEST(TaskSuite, BadSizesAreErrors) {

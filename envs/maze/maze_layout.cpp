@@ -1,4 +1,4 @@
-#include "envs/maze_layout.h"
+#include "envs/maze/maze_layout.h"
 
 #include <algorithm>
 #include <cmath>

@@ -9,7 +9,7 @@
 
 #include "core/demo.h"
 #include "core/rng.h"
-#include "envs/maze_options.h"
+#include "envs/maze/maze_options.h"
 
 namespace itorl::envs {
 

@@ -1,4 +1,4 @@
-#include "envs/maze_options.h"
+#include "envs/maze/maze_options.h"
 
 #include <cmath>
 #include <string>
@@ -42,10 +42,9 @@ void validate(const MazeOptions& o) {
   // Both rectangles (across the path, width near + far; beside it, width far - near) need a width.
   require(finite(b.far_side) && b.far_side >= b.near_side + 0.01, "obstacle.far_side",
           ">= obstacle.near_side + 0.01", b.far_side);
+  require(finite(o.goal_offset) && o.goal_offset >= 0 && o.goal_offset < o.cell_size / 2,
+          "goal_offset", "in [0, cell_size / 2)", o.goal_offset);
+  require(o.max_goal_distance >= 0, "max_goal_distance", ">= 0", o.max_goal_distance);
 }
-
-
-
-
 
 }  // namespace itorl::envs

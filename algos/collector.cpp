@@ -1,0 +1,138 @@
+#include "algos/collector.h"
+
+#include "core/error.h"
+
+namespace itorl::algos {
+
+Collector::Collector(const envs::TaskSuite& suite, std::vector<const core::Demo*> train_demos,
+                     int envs, int threads, double start_noise, const ImitatorReward& reward,
+                     ReplayBuffer& replay, DemoPolicy& policy, core::Rng& rng)
+    : spec_(suite.spec()),
+      train_demos_(std::move(train_demos)),
+      start_noise_(start_noise),
+      reward_(reward),
+      replay_(replay),
+      policy_(policy),
+      rng_(rng) {
+  if (envs < 1) throw core::Error("", "train.envs", "must be >= 1");
+  if (train_demos_.empty()) throw core::Error("", "demos", "the demo set has no train split");
+  std::vector<std::unique_ptr<envs::Env>> list;
+  for (int i = 0; i < envs; ++i) list.push_back(suite.make_env());
+  vec_ = std::make_unique<envs::VecEnv>(std::move(list), 0, threads);
+  {
+    core::Rng probe(0);  // its own stream: asking must not move the trainer's
+    restores_ = !vec_->env(0).start_state(*train_demos_.front(), 0, 0.0, probe).empty();
+  }
+  episodes_.resize(static_cast<size_t>(envs));
+  observations_.resize(envs, spec_.observation_dim);
+  for (int i = 0; i < envs; ++i) start_episode(i);
+}
+
+void Collector::set_counts(int64_t finished, int64_t successes) {
+  finished_ = finished;
+  successes_ = successes;
+}
+
+void Collector::start_episode(int i) {
+  Episode& e = episodes_[static_cast<size_t>(i)];
+  e.demo = static_cast<int>(rng_.below(train_demos_.size()));
+  e.seed = rng_.next();
+  const core::Demo& d = *train_demos_[static_cast<size_t>(e.demo)];
+  // A random demo state with noise, restored as the env does it; an env that cannot restore
+  // states starts at the demo's first one (an empty start).
+  const auto t = static_cast<int>(rng_.below(static_cast<uint64_t>(d.length())));
+  e.start = vec_->env(i).start_state(d, t, start_noise_, rng_);
+  e.actions.clear();
+  reset_env(i);
+}
+
+void Collector::reset_env(int i) {
+  const Episode& e = episodes_[static_cast<size_t>(i)];
+  const core::Demo& d = *train_demos_[static_cast<size_t>(e.demo)];
+  envs::Task task;
+  task.info = d.task;
+  task.demo = &d;
+  task.start = e.start;
+  observations_.row(i) = vec_->env(i).reset(task, e.seed).transpose();
+}
+
+int Collector::collect(bool warmup) {
+  const int N = vec_->size();
+  core::MatrixRF actions(N, spec_.action_dim);
+  if (warmup) {
+    for (Eigen::Index i = 0; i < actions.size(); ++i) {
+      const auto k = static_cast<size_t>(i % actions.cols());
+      actions.data()[i] =
+          static_cast<float>(rng_.uniform(spec_.action_low[k], spec_.action_high[k]));
+    }
+  } else {
+    std::vector<const core::Demo*> current;
+    for (const auto& e : episodes_) current.push_back(train_demos_[static_cast<size_t>(e.demo)]);
+    policy_.set_demos(current);
+    actions = policy_.act(observations_, false);
+  }
+  std::vector<Eigen::VectorXf> features(static_cast<size_t>(N));
+  for (int i = 0; i < N; ++i) features[static_cast<size_t>(i)] = vec_->env(i).features();
+  const auto results = vec_->step(actions);
+  for (int i = 0; i < N; ++i) {
+    Episode& e = episodes_[static_cast<size_t>(i)];
+    const auto& r = results[static_cast<size_t>(i)];
+    const core::Demo& d = *train_demos_[static_cast<size_t>(e.demo)];
+    const float rew = static_cast<float>(
+        reward_(d, features[static_cast<size_t>(i)].data(), actions.row(i).data(), r.reward));
+    replay_.add(e.demo, observations_.row(i).data(), actions.row(i).data(), rew,
+                r.observation.data(), r.terminated);
+    for (Eigen::Index k = 0; k < actions.cols(); ++k) e.actions.push_back(actions(i, k));
+    observations_.row(i) = r.observation.transpose();
+    if (r.terminated || r.truncated) {
+      ++finished_;
+      successes_ += r.info.success;
+      start_episode(i);
+    }
+  }
+  return N;
+}
+
+void Collector::save(torch::serialize::OutputArchive& archive) const {
+  for (size_t i = 0; i < episodes_.size(); ++i) {
+    const Episode& e = episodes_[i];
+    const std::string p = "episode/" + std::to_string(i) + "/";
+    archive.write(
+        p + "demo_seed",
+        torch::tensor({static_cast<int64_t>(e.demo), static_cast<int64_t>(e.seed)}, torch::kLong));
+    archive.write(p + "start", torch::tensor(e.start, torch::kDouble));
+    archive.write(p + "actions",
+                  torch::tensor(e.actions.empty() ? std::vector<float>{} : e.actions));
+  }
+}
+
+void Collector::load(torch::serialize::InputArchive& archive) {
+  const int A = spec_.action_dim;
+  for (size_t i = 0; i < episodes_.size(); ++i) {
+    Episode& e = episodes_[i];
+    const std::string p = "episode/" + std::to_string(i) + "/";
+    torch::Tensor ds, start, actions;
+    archive.read(p + "demo_seed", ds);
+    archive.read(p + "start", start);
+    archive.read(p + "actions", actions);
+    e.demo = static_cast<int>(ds[0].item<int64_t>());
+    e.seed = static_cast<uint64_t>(ds[1].item<int64_t>());
+    if (e.demo < 0 || e.demo >= static_cast<int>(train_demos_.size()))
+      throw core::Error("", p + "demo_seed", "demo index out of range for this run's demos");
+    if (actions.numel() % A != 0)
+      throw core::Error("", p + "actions",
+                        "expected a multiple of " + std::to_string(A) + " values (action_dim)");
+    e.start.assign(start.data_ptr<double>(), start.data_ptr<double>() + start.numel());
+    e.actions.assign(actions.data_ptr<float>(), actions.data_ptr<float>() + actions.numel());
+    // Rebuild the episode exactly: reset with its seed and start, replay its actions.
+    reset_env(static_cast<int>(i));
+    for (size_t t = 0; t + static_cast<size_t>(A) <= e.actions.size();
+         t += static_cast<size_t>(A)) {
+      const Eigen::Map<const Eigen::VectorXf> a(e.actions.data() + t, A);
+      observations_.row(static_cast<Eigen::Index>(i)) =
+          vec_->env(static_cast<int>(i)).step(a).observation.transpose();
+    }
+  }
+}
+
+}  // namespace itorl::algos

@@ -1,0 +1,92 @@
+#include "algos/run_networks.h"
+
+#include <cmath>
+
+#include "core/error.h"
+#include "models/registry.h"
+
+namespace itorl::algos {
+
+models::ModelSpec model_spec(const core::DemoSet& demos) {
+  models::ModelSpec spec;
+  spec.observation_dim = demos.spec.observation_dim;
+  spec.action_dim = demos.spec.action_dim;
+  spec.task_param_dim = demos.spec.task_param_dim;
+  // Normalisation from the training demos' states, measured once at start-up.
+  const auto S = static_cast<size_t>(spec.observation_dim);
+  std::vector<double> sum(S, 0), sq(S, 0);
+  double n = 0;
+  for (int i : demos.indices(core::kSplitTrain)) {
+    const auto& o = demos.demos[static_cast<size_t>(i)].observations;
+    for (Eigen::Index r = 0; r < o.rows(); ++r, ++n)
+      for (size_t c = 0; c < S; ++c) {
+        sum[c] += o(r, static_cast<Eigen::Index>(c));
+        sq[c] += o(r, static_cast<Eigen::Index>(c)) * o(r, static_cast<Eigen::Index>(c));
+      }
+  }
+  for (size_t c = 0; c < S; ++c) {
+    const double mean = n > 0 ? sum[c] / n : 0;
+    spec.observation_mean.push_back(static_cast<float>(mean));
+    spec.observation_std.push_back(
+        static_cast<float>(n > 0 ? std::sqrt(std::max(0.0, sq[c] / n - mean * mean)) : 1));
+  }
+  return spec;
+}
+
+std::string arch(const nlohmann::json& config, const char* section) {
+  return config.at(section).value("arch", std::string());
+}
+std::string sac_critic_arch(const nlohmann::json& config, const Method& m) {
+  std::string c = arch(config, "critic");
+  if (c.empty())
+    throw core::Error("", "critic.arch", "method " + m.name + " (SAC) needs a critic architecture");
+  return c;
+}
+nlohmann::json arch_options(const nlohmann::json& config, const char* section) {
+  nlohmann::json options = config.at(section);
+  options.erase("arch");
+  return options;
+}
+
+void check_networks(const nlohmann::json& config, int observation_dim, int action_dim,
+                    int task_param_dim) {
+  models::ModelSpec spec;
+  spec.observation_dim = observation_dim;
+  spec.action_dim = action_dim;
+  spec.task_param_dim = task_param_dim;
+  spec.observation_mean.assign(static_cast<size_t>(observation_dim), 0.0f);
+  spec.observation_std.assign(static_cast<size_t>(observation_dim), 1.0f);
+  auto& registry = models::Registry::global();
+  const Method& m = method(config.at("method").get<std::string>());
+  // Each section's errors name it: "actor.heads", not "heads".
+  auto build = [&](const char* section, const auto& make) {
+    const std::string name = arch(config, section);
+    try {
+      make(name, arch_options(config, section));
+    } catch (const core::Error& e) {
+      throw core::Error(e.file(),
+                        e.field().empty() ? std::string(section) : section + ("." + e.field()),
+                        "(" + name + ") " + e.message());
+    } catch (const c10::Error& e) {
+      throw core::Error("", section, name + ": cannot build: " + e.what_without_backtrace());
+    } catch (const std::exception& e) {
+      throw core::Error("", section, name + ": cannot build: " + e.what());
+    }
+  };
+  build("actor", [&](const std::string& name, const nlohmann::json& options) {
+    registry.make_actor(name, spec, options);
+  });
+  if (m.algorithm == "bc") return;
+  sac_critic_arch(config, m);
+  build("critic", [&](const std::string& name, const nlohmann::json& options) {
+    registry.make_critic(name, spec, options);
+  });
+}
+
+std::shared_ptr<models::Actor> make_run_actor(const nlohmann::json& config,
+                                              const core::DemoSet& demos) {
+  return models::Registry::global().make_actor(arch(config, "actor"), model_spec(demos),
+                                               arch_options(config, "actor"));
+}
+
+}  // namespace itorl::algos

@@ -1,0 +1,37 @@
+#pragma once
+// algos::TrainHook: what the training loop calls after each iteration and when it ends, as
+// Stable-Baselines3's callbacks. Evaluation, checkpointing and the progress line are hooks of
+// the trainer; a user adds more with Trainer::add_hook (a logger, an early stop).
+
+#include <cstdint>
+
+namespace itorl::algos {
+
+/// The loop's counters as a hook sees them.
+struct TrainStatus {
+  int64_t env_steps = 0;          ///< after this iteration
+  int64_t env_steps_before = 0;   ///< before it
+  int64_t updates = 0;            ///< SAC/BC updates so far
+  int64_t sitting_env_steps = 0;  ///< env steps in this sitting (since run() began)
+  int64_t sitting_updates = 0;    ///< updates in this sitting
+  double sitting_seconds = 0;     ///< seconds of this sitting
+  double train_success = 0;       ///< finished training episodes that reached the goal
+  bool stopped = false;           ///< at_end: the loop ended on a stop request
+};
+
+/// True when the env-step counter crossed a multiple of `every` (> 0) in this iteration.
+inline bool crossed(const TrainStatus& s, int64_t every) {
+  return every > 0 && s.env_steps_before / every != s.env_steps / every;
+}
+
+class TrainHook {
+ public:
+  virtual ~TrainHook() = default;
+  /// After each iteration of the loop (collect, update), in the order the hooks were added.
+  virtual void after_iteration(const TrainStatus& status) { (void)status; }
+  /// Once, when the loop has ended (budget, stop request or the sitting's limit), before the
+  /// trainer's final checkpoint.
+  virtual void at_end(const TrainStatus& status) { (void)status; }
+};
+
+}  // namespace itorl::algos

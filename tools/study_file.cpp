@@ -1,0 +1,217 @@
+#include "tools/study_file.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <set>
+
+#include "algos/methods.h"
+#include "core/atomic_file.h"
+#include "core/config.h"
+#include "core/error.h"
+#include "envs/registry.h"
+#include "tools/config_schema.h"
+#include "tools/plugins.h"
+
+namespace itorl::tools {
+namespace fs = std::filesystem;
+
+namespace {
+
+template <class T>
+T field(const nlohmann::json& j, const std::string& file, const char* key, T fallback) {
+  if (!j.contains(key)) return fallback;
+  try {
+    return j.at(key).get<T>();
+  } catch (const nlohmann::json::exception& e) {
+    throw core::Error(file, key, std::string("wrong type: ") + e.what());
+  }
+}
+
+std::string registered_suites() {
+  std::string known;
+  for (const auto& n : envs::suite_names()) known += (known.empty() ? "" : ", ") + n;
+  return known;
+}
+
+}  // namespace
+
+std::string task_dir(const std::string& task) {
+  std::string s = task;
+  std::replace(s.begin(), s.end(), '/', '_');
+  return s;
+}
+
+Study read_study(const std::string& file) {
+  std::ifstream in(file);
+  if (!in) throw core::Error(file, "", "cannot open the suite file");
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw core::Error(file, "", std::string("not valid JSON: ") + e.what());
+  }
+  if (!j.is_object()) throw core::Error(file, "", "expected a JSON object");
+  static const std::set<std::string> known = {"name",          "out",      "methods",
+                                              "tasks",         "seeds",    "config",
+                                              "method_config", "parallel", "description"};
+  for (const auto& [key, value] : j.items())
+    if (!known.count(key))
+      throw core::Error(file, key,
+                        "unknown key (known: name, description, out, methods, tasks, seeds, "
+                        "config, method_config, parallel)");
+  Study s;
+  s.name = field<std::string>(j, file, "name", fs::path(file).stem().string());
+  s.out = field<std::string>(j, file, "out", "runs/suites/" + s.name);
+  s.methods = field<std::vector<std::string>>(j, file, "methods", {});
+  s.tasks = field<std::vector<std::string>>(j, file, "tasks", {});
+  // Integers as written: nlohmann would turn -1 into 2^64 - 1 and 1.5 into 1.
+  if (j.contains("seeds")) {
+    if (!j["seeds"].is_array()) throw core::Error(file, "seeds", "expected a list of seeds");
+    for (const auto& v : j["seeds"])
+      if (!v.is_number_unsigned())
+        throw core::Error(file, "seeds", "expected non-negative integers, got " + v.dump());
+  }
+  if (j.contains("parallel") &&
+      (!j["parallel"].is_number_integer() || j["parallel"].get<int64_t>() < 1 ||
+       j["parallel"].get<int64_t>() > 256))
+    throw core::Error(file, "parallel",
+                      "expected an integer from 1 to 256, got " + j["parallel"].dump());
+  s.seeds = field<std::vector<uint64_t>>(j, file, "seeds", {});
+  s.config = field<nlohmann::json>(j, file, "config", nlohmann::json::object());
+  s.method_config = field<nlohmann::json>(j, file, "method_config", nlohmann::json::object());
+  s.parallel = field<int>(j, file, "parallel", 1);
+  if (s.methods.empty()) throw core::Error(file, "methods", "needs at least one method");
+  if (s.tasks.empty()) throw core::Error(file, "tasks", "needs at least one task");
+  if (s.seeds.empty()) throw core::Error(file, "seeds", "needs at least one seed");
+  if (!s.config.is_object()) throw core::Error(file, "config", "expected an object");
+  if (!s.method_config.is_object())
+    throw core::Error(file, "method_config", "expected an object: method → config overrides");
+  for (const auto& m : s.methods) try {
+      algos::method(m);
+    } catch (const core::Error& e) {
+      throw core::Error(file, "methods", e.message());
+    }
+  auto unique = [&](const auto& list, const char* key) {
+    for (size_t a = 0; a < list.size(); ++a)
+      for (size_t b = a + 1; b < list.size(); ++b)
+        if (list[a] == list[b])
+          throw core::Error(file, key,
+                            "lists the same entry twice (two runs would share a folder)");
+  };
+  unique(s.methods, "methods");
+  unique(s.tasks, "tasks");
+  unique(s.seeds, "seeds");
+  for (const auto& [m, overrides] : s.method_config.items())
+    if (std::find(s.methods.begin(), s.methods.end(), m) == s.methods.end() ||
+        !overrides.is_object())
+      throw core::Error(file, "method_config." + m,
+                        "expected an object of config overrides for one of the suite's methods");
+  // What the suite sets per run cannot also be set by its config; plugin paths are the suite
+  // file's (each run's config is written into the run's own folder).
+  const fs::path base = fs::absolute(file).parent_path();
+  auto check_run_config = [&](nlohmann::json& c, const std::string& where) {
+    static const std::pair<const char*, const char*> per_run[] = {{"method", "methods"},
+                                                                  {"seed", "seeds"}};
+    for (const auto& [key, by] : per_run)
+      if (c.contains(key))
+        throw core::Error(file, where + "." + key,
+                          std::string("set by the suite for each run: list it in `") + by + "`");
+    if (c.contains("suite")) {
+      if (!c["suite"].is_object()) throw core::Error(file, where + ".suite", "expected an object");
+      if (c["suite"].contains("name"))
+        throw core::Error(file, where + ".suite.name",
+                          "set by the suite for each run: list it in `tasks`");
+    }
+    if (c.contains("plugins") && c["plugins"].is_array())
+      for (auto& p : c["plugins"])
+        if (p.is_string() && fs::path(p.get<std::string>()).is_relative())
+          p = (base / p.get<std::string>()).lexically_normal().string();
+  };
+  check_run_config(s.config, "config");
+  for (auto it = s.method_config.begin(); it != s.method_config.end(); ++it)
+    check_run_config(it.value(), "method_config." + it.key());
+  // A task may be a plugin's domain: the study's plugins load before the tasks are checked.
+  if (s.config.contains("plugins") && s.config["plugins"].is_array())
+    for (const auto& p : s.config["plugins"]) try {
+        if (p.is_string()) load_plugin(p.get<std::string>());
+      } catch (const core::Error& e) {
+        throw core::Error(file, "config.plugins", e.what());
+      }
+  for (const auto& t : s.tasks)
+    if (!envs::is_suite(t))
+      throw core::Error(file, "tasks",
+                        "unknown task '" + t + "' (known: " + registered_suites() + ")");
+  return s;
+}
+
+std::vector<StudyRun> expand(const Study& s, const std::string& file) {
+  std::vector<StudyRun> runs;
+  for (const auto& task : s.tasks)
+    for (const auto& method : s.methods)
+      for (uint64_t seed : s.seeds) {
+        StudyRun r;
+        r.method = method;
+        r.task = task;
+        r.seed = seed;
+        r.dir = s.out + "/" + task_dir(task) + "/" + method + "/seed" + std::to_string(seed);
+        r.config = s.config;
+        if (s.method_config.contains(method)) r.config.merge_patch(s.method_config[method]);
+        r.config["method"] = method;
+        r.config["seed"] = seed;
+        r.config["suite"]["name"] = task;
+        runs.push_back(std::move(r));
+      }
+  // Every run's config must load, and its networks build, before any run starts (a typo fails
+  // now, not in an hour). The scratch file is this process's own, outside the output folder
+  // (`--list` writes nothing there), and removed however the check ends.
+  const std::string tmp =
+      (fs::temp_directory_path() / ("itorl-suite-check-" + std::to_string(getpid()) + ".json"))
+          .string();
+  struct Cleanup {
+    const std::string& path;
+    ~Cleanup() {
+      std::error_code ignored;
+      fs::remove(path, ignored);
+    }
+  } cleanup{tmp};
+  std::set<std::string> built;  // method|task pairs whose networks were built
+  for (const auto& r : runs) {
+    core::write_file_atomic(tmp, r.config.dump(2) + "\n");
+    try {
+      const core::Config config = load_config(tmp, {});
+      // The networks, once per method and task (seeds do not change them): a demo file's
+      // dimensions are known only once it is read, when the run starts.
+      const nlohmann::json& v = config.values();
+      if (built.insert(r.method + "|" + r.task).second &&
+          v.at("demos").get<std::string>().empty()) {
+        const auto suite = envs::make_suite(v);
+        const envs::EnvSpec& spec = suite->spec();
+        algos::check_networks(v, spec.observation_dim, spec.action_dim, spec.task_param_dim);
+      }
+    } catch (const core::Error& e) {
+      // The error's own file (a plugin, a demo file) matters; the scratch file does not.
+      const std::string what =
+          e.file().empty() || e.file() == tmp ? e.message() : e.file() + ": " + e.message();
+      throw core::Error(file, e.field(), "run " + r.dir + ": " + what);
+    }
+  }
+  return runs;
+}
+
+RunState run_state(const StudyRun& r) {
+  if (fs::exists(r.dir + "/final.json")) return RunState::kDone;
+  if (fs::exists(r.dir + "/checkpoints/latest.pt")) return RunState::kResume;
+  return RunState::kNew;
+}
+
+bool stale(const StudyRun& r) {
+  std::ifstream in(r.dir + "/suite_config.json");
+  if (!in) return false;
+  const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  return !j.is_discarded() && j != r.config;
+}
+
+}  // namespace itorl::tools

@@ -1,0 +1,47 @@
+#pragma once
+// The study file of `itorl suite`: a comparison study of methods × task suites × seeds (JSON,
+// benchmarks/suites/*.json), read and checked, expanded into its runs, and each run's state on
+// disk. ("Study" here, since a "suite" is also one benchmark task: envs::TaskSuite.)
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace itorl::tools {
+
+/// A study file, read and checked.
+struct Study {
+  std::string name, out;
+  std::vector<std::string> methods, tasks;  ///< tasks: registered suite names
+  std::vector<uint64_t> seeds;
+  nlohmann::json config = nlohmann::json::object();         ///< every run
+  nlohmann::json method_config = nlohmann::json::object();  ///< method → overrides
+  int parallel = 1;
+};
+
+/// One run of a study: a method on a task with a seed, in its own folder.
+struct StudyRun {
+  std::string method, task, dir;
+  uint64_t seed = 0;
+  nlohmann::json config;  ///< what the study gives it (written as suite_config.json)
+};
+
+/// Reads and checks a study file; loads the plugins its config names (a task may be a plugin's
+/// domain). Errors name the file and the key.
+Study read_study(const std::string& file);
+/// Every run of the study, each run's config loaded and its networks built once per method and
+/// task before any run starts (errors name the file and the run).
+std::vector<StudyRun> expand(const Study& s, const std::string& file);
+
+enum class RunState { kDone, kResume, kNew };
+/// kDone: final.json exists; kResume: a checkpoint; kNew: neither.
+RunState run_state(const StudyRun& r);
+/// Whether a started run's own suite_config.json differs from what the study file now gives it
+/// (the file was edited after the run started: the run keeps its config).
+bool stale(const StudyRun& r);
+/// The folder name of a task: "maze/single/obs/coord" → "maze_single_obs_coord".
+std::string task_dir(const std::string& task);
+
+}  // namespace itorl::tools

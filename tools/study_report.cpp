@@ -1,0 +1,162 @@
+#include "tools/study_report.h"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "core/atomic_file.h"
+#include "core/curve.h"
+#include "core/error.h"
+#include "core/line_plot.h"
+#include "core/metrics.h"
+#include "envs/registry.h"
+
+namespace itorl::tools {
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Cell {
+  std::vector<double> values;
+};
+
+// Mean and sample standard deviation (n - 1; 0 for one value) of a non-empty list.
+std::pair<double, double> mean_and_std(const std::vector<double>& v) {
+  double mean = 0, var = 0;
+  for (double x : v) mean += x;
+  mean /= static_cast<double>(v.size());
+  for (double x : v) var += (x - mean) * (x - mean);
+  return {mean, v.size() > 1 ? std::sqrt(var / static_cast<double>(v.size() - 1)) : 0.0};
+}
+
+std::string mean_std(const std::vector<double>& v, int seeds) {
+  if (v.empty()) return "–";
+  const auto [mean, sd] = mean_and_std(v);
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.2f ± %.2f", mean, sd);
+  std::string out = buf;
+  if (static_cast<int>(v.size()) < seeds)
+    out += " (" + std::to_string(v.size()) + "/" + std::to_string(seeds) + ")";
+  return out;
+}
+
+}  // namespace
+
+// table.md, table.csv, runs.csv and plots/<task>.png from the finished runs.
+void write_results(const Study& s, const std::vector<StudyRun>& runs) {
+  std::map<std::string, std::map<std::string, std::map<std::string, Cell>>> cells;  // t, m, split
+  std::map<std::string, std::vector<std::string>> task_splits;
+  for (const auto& task : s.tasks)
+    task_splits[task] = envs::SuiteRegistry::global().suite(task).splits;
+  auto cell = [](double v, const char* format) {  // a CSV cell; empty when not measured
+    if (!std::isfinite(v)) return std::string();
+    char b[32];
+    std::snprintf(b, sizeof b, format, v);
+    return std::string(b);
+  };
+  int finished = 0;
+  std::ostringstream per_run;  // runs.csv: every finished run's final evaluation and its budget
+  per_run << "task,method,seed,env_steps,updates,minutes,seen,new_demo,new_map\n";
+  for (const auto& r : runs) {
+    if (run_state(r) != RunState::kDone) continue;
+    std::ifstream in(r.dir + "/final.json");
+    const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+    if (j.is_discarded()) throw core::Error(r.dir + "/final.json", "", "not valid JSON");
+    ++finished;
+    std::map<std::string, double> success;
+    for (const auto& split : task_splits[r.task]) {
+      if (!j.contains(split)) continue;
+      const nlohmann::json v =
+          j[split].is_object() ? j[split].value("success", nlohmann::json()) : nlohmann::json();
+      if (!v.is_number())
+        throw core::Error(r.dir + "/final.json", split + ".success", "expected a number");
+      cells[r.task][r.method][split].values.push_back(v.get<double>());
+      success[split] = v.get<double>();
+    }
+    // Updates and training minutes from the run's last metrics row (its final evaluation).
+    double updates = NAN, minutes = NAN;
+    if (fs::exists(r.dir + "/metrics.csv")) {
+      const core::MetricsTable m = core::read_metrics_csv(r.dir + "/metrics.csv");
+      if (!m.rows.empty()) {
+        updates = m.column("updates").back();
+        minutes = m.column("elapsed_s").back() / 60;
+      }
+    }
+    auto split_cell = [&](const char* split) {
+      const auto it = success.find(split);
+      return it == success.end() ? std::string() : cell(it->second, "%.4f");
+    };
+    per_run << r.task << "," << r.method << "," << r.seed << ","
+            << j.value("env_steps", nlohmann::json(0)).get<int64_t>() << ","
+            << cell(updates, "%.0f") << "," << cell(minutes, "%.2f") << "," << split_cell("seen")
+            << "," << split_cell("new_demo") << "," << split_cell("new_map") << "\n";
+  }
+  core::write_file_atomic(s.out + "/runs.csv", per_run.str());
+  const int seeds = static_cast<int>(s.seeds.size());
+  std::ostringstream md, csv;
+  md << "# " << s.name << "\n\nSuccess rate, mean ± sample std over " << seeds
+     << " seeds (final evaluation of each run; (k/n): only k of n seeds finished). " << finished
+     << " of " << runs.size() << " runs finished.\n\n| method |";
+  std::string rule = "|---|";
+  for (const auto& task : s.tasks)
+    for (const auto& split : task_splits[task]) {
+      md << " " << envs::SuiteRegistry::global().suite(task).label << " " << split << " |";
+      rule += "---|";
+    }
+  md << "\n" << rule << "\n";
+  csv << "task,method,split,mean,std,seeds\n";
+  for (const auto& method : s.methods) {
+    md << "| " << method << " |";
+    for (const auto& task : s.tasks)
+      for (const auto& split : task_splits[task]) {
+        const auto& v = cells[task][method][split].values;
+        md << " " << mean_std(v, seeds) << " |";
+        if (v.empty()) continue;
+        const auto [mean, sd] = mean_and_std(v);
+        char line[256];
+        std::snprintf(line, sizeof line, "%s,%s,%s,%.4f,%.4f,%zu\n", task.c_str(), method.c_str(),
+                      split.c_str(), mean, sd, v.size());
+        csv << line;
+      }
+    md << "\n";
+  }
+  core::write_file_atomic(s.out + "/table.md", md.str());
+  core::write_file_atomic(s.out + "/table.csv", csv.str());
+
+  // One plot per task: the held-out success (new_demo; new_map for multi-map tasks) of every
+  // method against training minutes (the budget every run shares; env steps per minute differ
+  // by method, BC's iterations being far cheaper), the mean over seeds with each seed
+  // interpolated at the others' evaluation times (core::mean_curve).
+  fs::create_directories(s.out + "/plots");
+  for (const auto& task : s.tasks) {
+    const std::string split = task_splits[task].back();
+    core::LinePlot plot(task + ": " + split + " success, mean over seeds", "training minutes",
+                        "success");
+    size_t k = 0, drawn = 0;
+    for (const auto& method : s.methods) {
+      std::vector<core::Curve> curves;  // one per seed
+      for (const auto& r : runs) {
+        // The runs the table has: an unfinished seed would cut every seed's curve short
+        // (mean_curve keeps the range all of them cover).
+        if (r.task != task || r.method != method || run_state(r) != RunState::kDone ||
+            !fs::exists(r.dir + "/metrics.csv"))
+          continue;
+        const core::MetricsTable m = core::read_metrics_csv(r.dir + "/metrics.csv");
+        core::Curve c{m.column("elapsed_s"), m.column("success_" + split)};
+        for (double& x : c.x) x /= 60;
+        curves.push_back(std::move(c));
+      }
+      const core::Curve mean = core::mean_curve(curves);
+      if (!mean.x.empty()) plot.add(method, mean.x, mean.y, core::series_color(k)), ++drawn;
+      ++k;
+    }
+    if (drawn == 0) continue;
+    plot.set_y_range(0, 1);
+    plot.save(s.out + "/plots/" + task_dir(task) + ".png");
+  }
+}
+
+}  // namespace itorl::tools

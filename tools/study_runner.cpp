@@ -1,0 +1,295 @@
+// itorl suite: runs a study (tools/study_file.h): methods × tasks × seeds, each an
+// `itorl train` child process; resumable, several at a time, one study per output folder (a
+// lock), stop signals forwarded so every run checkpoints; then the report (tools/study_report.h).
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/file.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+
+#include <cxxopts.hpp>
+#include <nlohmann/json.hpp>
+
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "tools/cli_args.h"
+#include "tools/commands.h"
+#include "tools/study_file.h"
+#include "tools/study_report.h"
+
+namespace itorl::tools {
+namespace fs = std::filesystem;
+
+namespace {
+
+volatile sig_atomic_t g_stop = 0;  // the stop signal's number, 0 while none came
+void on_suite_signal(int sig) { g_stop = sig; }
+
+// <out>/.suite.lock, held (flock) by the suite that runs or tabulates in `out`: a second suite
+// on the same folder would restart or resume runs the first is training.
+class OutLock {
+ public:
+  // Takes the lock when `take`; otherwise only looks whether another holds it.
+  OutLock(const std::string& out, bool take) {
+    const std::string path = out + "/.suite.lock";
+    if (take) fs::create_directories(out);
+    fd_ = open(path.c_str(), take ? O_RDWR | O_CREAT | O_CLOEXEC : O_RDONLY | O_CLOEXEC, 0644);
+    if (fd_ < 0) {
+      if (take) throw core::Error(path, "", "cannot create the suite's lock file");
+      return;  // no suite ever ran here
+    }
+    if (flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      if (errno != EWOULDBLOCK)
+        throw core::Error(path, "", std::string("cannot lock: ") + std::strerror(errno));
+      held_by_other_ = true;
+    }
+    if (!take) flock(fd_, LOCK_UN);
+    if (take && held_by_other_)
+      throw core::Error(out, "",
+                        "another `itorl suite` is working in this folder (it holds .suite.lock): "
+                        "wait for it, or stop it (Ctrl-C; its runs checkpoint) and run again");
+  }
+  ~OutLock() {
+    if (fd_ >= 0) close(fd_);
+  }
+  OutLock(const OutLock&) = delete;
+  OutLock& operator=(const OutLock&) = delete;
+  bool held_by_other() const { return held_by_other_; }
+
+ private:
+  int fd_ = -1;
+  bool held_by_other_ = false;
+};
+
+// Starts `itorl train` for r, its output to r.dir/train.log; returns the child's pid.
+pid_t launch(const StudyRun& r, RunState state) {
+  // A new run starts clean: what a run that died before its first checkpoint left (metrics
+  // rows, evaluations) would otherwise mix into this one.
+  if (state == RunState::kNew) fs::remove_all(r.dir);
+  fs::create_directories(r.dir);
+  const std::string config_file = r.dir + "/suite_config.json";
+  std::vector<std::string> args = {"itorl", "train", "--run", r.dir};
+  if (state == RunState::kResume) {
+    args.push_back("--resume");
+  } else {
+    core::write_file_atomic(config_file, r.config.dump(2) + "\n");
+    args.push_back("--config");
+    args.push_back(config_file);
+  }
+  const std::string log = r.dir + "/train.log";
+  // Everything the child needs is prepared before fork: the child only calls
+  // async-signal-safe functions. /proc/self/exe is this very binary, even if rebuilt meanwhile.
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  // The stop signals stay blocked from before the fork until `itorl train` has its handlers
+  // (it unblocks them then): a Ctrl-C while the child starts (loading libtorch takes a while)
+  // waits for it instead of killing it without a checkpoint, or being swallowed by the
+  // suite's own handler between fork and exec.
+  const sigset_t block = stop_signals();
+  sigset_t previous;
+  sigprocmask(SIG_BLOCK, &block, &previous);
+  const pid_t pid = fork();
+  if (pid != 0) sigprocmask(SIG_SETMASK, &previous, nullptr);
+  if (pid < 0) throw core::Error(r.dir, "", "cannot start a process (fork failed)");
+  if (pid == 0) {
+    const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+    if (fd >= 0) {
+      dup2(fd, 1);
+      dup2(fd, 2);
+      close(fd);
+    }
+    execv("/proc/self/exe", argv.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+}  // namespace
+
+int command_suite(const std::vector<std::string>& args) {
+  cxxopts::Options options(
+      "itorl suite",
+      "Run methods x tasks x seeds (each an `itorl train`), skipping finished runs and resuming\n"
+      "interrupted ones; then write table.md, table.csv, runs.csv and plots/<task>.png.");
+  options.add_options()("suite", "suite file (JSON)", cxxopts::value<std::string>())(
+      "parallel", "runs at a time (default: the suite's `parallel`)", cxxopts::value<int>())(
+      "out", "output folder (default: the suite's `out`, else runs/suites/<name>)",
+      cxxopts::value<std::string>())("list", "print every run and its state, run nothing")(
+      "table", "only (re)write the table and plots from the finished runs")("h,help",
+                                                                            "show this help");
+  options.parse_positional({"suite"});
+  options.positional_help("SUITE.json");
+  const auto r = parse_args(options, "suite", args);
+  if (r.count("help")) {
+    std::cout << options.help() << "\n";
+    return 0;
+  }
+  if (!r.count("suite"))
+    throw core::Error("", "suite", "missing SUITE.json (see itorl suite --help)");
+  const std::string file = r["suite"].as<std::string>();
+  Study s = read_study(file);
+  if (r.count("out")) s.out = r["out"].as<std::string>();
+  if (r.count("parallel")) s.parallel = r["parallel"].as<int>();
+  if (s.parallel < 1) throw core::Error("", "--parallel", "must be at least 1");
+  const std::vector<StudyRun> runs = expand(s, file);
+  const OutLock lock(s.out, !r.count("list"));
+  if (lock.held_by_other())
+    std::printf(
+        "note: another `itorl suite` is working in %s: runs shown as new or resume may be "
+        "training now\n",
+        s.out.c_str());
+
+  std::vector<std::pair<const StudyRun*, RunState>> todo;
+  int done = 0, stale_runs = 0;
+  for (const auto& run : runs) {
+    const RunState st = run_state(run);
+    if (st != RunState::kNew && stale(run)) {
+      ++stale_runs;
+      std::printf(
+          "warning: %s started with another config than %s now gives it "
+          "(its suite_config.json): it keeps its own; delete the folder to rerun it\n",
+          run.dir.c_str(), file.c_str());
+    }
+    if (r.count("list"))
+      std::printf("%-9s %s\n",
+                  st == RunState::kDone     ? "finished"
+                  : st == RunState::kResume ? "resume"
+                                            : "new",
+                  run.dir.c_str());
+    if (st == RunState::kDone)
+      ++done;
+    else
+      todo.emplace_back(&run, st);
+  }
+  std::printf(
+      "suite %s: %zu runs (%zu methods x %zu tasks x %zu seeds), %d finished, %zu to run, "
+      "%d at a time; output in %s\n",
+      s.name.c_str(), runs.size(), s.methods.size(), s.tasks.size(), s.seeds.size(), done,
+      todo.size(), s.parallel, s.out.c_str());
+  if (r.count("list")) return 0;
+
+  int failed = 0;
+  if (!r.count("table")) {
+    g_stop = 0;
+    struct sigaction action {};
+    action.sa_handler = on_suite_signal;
+    sigemptyset(&action.sa_mask);
+    std::map<pid_t, std::pair<const StudyRun*, std::chrono::steady_clock::time_point>> running;
+    // Whatever happens below, no run is left behind: on an error every child is stopped (it
+    // checkpoints) and reaped, and the signal handlers are restored.
+    struct Reaper {
+      decltype(running)& children;
+      struct sigaction previous_int {
+      }, previous_term{}, previous_hup{};
+      ~Reaper() {
+        for (const auto& [child, info] : children) kill(child, SIGTERM);
+        for (const auto& [child, info] : children) waitpid(child, nullptr, 0);
+        sigaction(SIGINT, &previous_int, nullptr);
+        sigaction(SIGTERM, &previous_term, nullptr);
+        sigaction(SIGHUP, &previous_hup, nullptr);
+      }
+    } reaper{running};
+    sigaction(SIGINT, &action, &reaper.previous_int);
+    sigaction(SIGTERM, &action, &reaper.previous_term);
+    // A hang-up (the terminal closed) stops the runs with a checkpoint too, unless the suite was
+    // started to ignore it (nohup), which its runs then inherit.
+    sigaction(SIGHUP, nullptr, &reaper.previous_hup);
+    if (reaper.previous_hup.sa_handler != SIG_IGN) sigaction(SIGHUP, &action, nullptr);
+    const sigset_t stop_signals_set = stop_signals();
+    int started = 0;
+    bool forwarded = false;
+    size_t next = 0;
+    while ((next < todo.size() && !g_stop) || !running.empty()) {
+      while (!g_stop && next < todo.size() && static_cast<int>(running.size()) < s.parallel) {
+        const auto& [run, st] = todo[next++];
+        running[launch(*run, st)] = {run, std::chrono::steady_clock::now()};
+        std::printf("[%d/%zu] %s %s %s seed %llu (log: %s/train.log)\n", ++started, todo.size(),
+                    st == RunState::kResume ? "resume" : "start", run->method.c_str(),
+                    run->task.c_str(), static_cast<unsigned long long>(run->seed),
+                    run->dir.c_str());
+        std::fflush(stdout);
+      }
+      // A stop request goes on to every run (Ctrl-C reaches them from the terminal as well; a
+      // SIGTERM sent to the suite alone only this way): each checkpoints and exits.
+      if (g_stop && !forwarded) {
+        for (const auto& [child, info] : running) kill(child, SIGTERM);
+        forwarded = true;
+      }
+      int status = 0;
+      const pid_t pid = waitpid(-1, &status, WNOHANG);
+      if (pid == 0 || (pid < 0 && errno == EINTR)) {
+        usleep(100 * 1000);  // polling: a signal at any moment is seen within 0.1 s
+        continue;
+      }
+      if (pid < 0) break;  // no children left
+      const auto it = running.find(pid);
+      if (it == running.end()) continue;
+      const StudyRun& run = *it->second.first;
+      const double minutes =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - it->second.second)
+              .count() /
+          60.0;
+      running.erase(it);
+      const bool ok = WIFEXITED(status) && WEXITSTATUS(status) == 0;
+      if (ok && run_state(run) == RunState::kDone) {
+        ++done;
+        std::ifstream in(run.dir + "/final.json");
+        const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+        std::string rates;
+        for (const char* split : {"seen", "new_demo", "new_map"})
+          if (j.is_object() && j.contains(split) && j[split].is_object() &&
+              j[split].value("success", nlohmann::json()).is_number()) {
+            char buf[64];
+            std::snprintf(buf, sizeof buf, "  %s %.2f", split, j[split]["success"].get<double>());
+            rates += buf;
+          }
+        std::printf("finished %s %s seed %llu in %.1f min:%s\n", run.method.c_str(),
+                    run.task.c_str(), static_cast<unsigned long long>(run.seed), minutes,
+                    rates.c_str());
+      } else if (ok) {
+        std::printf("stopped %s (checkpoint written; the next `itorl suite` resumes it)\n",
+                    run.dir.c_str());
+      } else if (g_stop && WIFSIGNALED(status) &&
+                 sigismember(&stop_signals_set, WTERMSIG(status)) == 1) {
+        // Should not happen (runs get the stop signals only once they handle them), but a
+        // run killed by the stop it was sent was stopped, not failed.
+        const RunState now = run_state(run);
+        std::printf("stopped %s by signal %d (the next `itorl suite` %s it)\n", run.dir.c_str(),
+                    WTERMSIG(status),
+                    now == RunState::kDone     ? "skips: it finished"
+                    : now == RunState::kResume ? "resumes"
+                                               : "restarts");
+      } else {
+        ++failed;
+        std::printf("FAILED %s (exit %d): see %s/train.log\n", run.dir.c_str(),
+                    WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status),
+                    run.dir.c_str());
+      }
+      std::fflush(stdout);
+    }
+  }
+  write_results(s, runs);
+  std::printf("wrote %s/table.md, table.csv, runs.csv and plots/ (%d of %zu runs finished%s)\n",
+              s.out.c_str(), done, runs.size(),
+              failed ? (", " + std::to_string(failed) + " failed").c_str() : "");
+  if (stale_runs)
+    std::printf("%d run(s) kept a config the suite file no longer gives (warnings above)\n",
+                stale_runs);
+  if (g_stop) std::printf("interrupted: run the same command again to continue\n");
+  // Interrupted is non-zero too (128 + the signal, as a shell reports it), so
+  // `itorl suite ... && git add ...` stops there.
+  return failed ? 1 : g_stop ? 128 + g_stop : 0;
+}
+
+}  // namespace itorl::tools
