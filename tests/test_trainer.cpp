@@ -131,3 +131,65 @@ TEST(Trainer, WritesMetricsEvalAndParameterCounts) {
   EXPECT_GT(m.column("updates")[0], 0);
   EXPECT_TRUE(std::filesystem::exists(dir.file("run/eval/80.json")));
 }
+
+TEST(Trainer, HooksRunAfterEveryIterationAndOnceAtTheEnd) {
+  itorl::testing::TempDir dir;
+  const auto c = config(120);  // 4 envs: 30 iterations; warm-up until 40
+  struct Counting : algos::TrainHook {
+    int iterations = 0, ends = 0;
+    int64_t last_steps = 0;
+    bool stopped = true;
+    void after_iteration(const algos::TrainStatus& s) override {
+      ++iterations;
+      EXPECT_EQ(s.env_steps, s.env_steps_before + 4);
+      last_steps = s.env_steps;
+    }
+    void at_end(const algos::TrainStatus& s) override {
+      ++ends;
+      stopped = s.stopped;
+    }
+  };
+  auto hook = std::make_shared<Counting>();
+  algos::Trainer t(c, demos(c), dir.file("run"));
+  t.add_hook(hook);
+  int gradient_calls = 0;
+  bool had_gradients = true;
+  t.set_gradient_hook([&](algos::Algorithm& algo) {
+    ++gradient_calls;
+    // Between the halves of an update: every parameter holds its gradient, none applied yet.
+    for (const auto& p : algo.parameters()) had_gradients = had_gradients && p.grad().defined();
+  });
+  t.run();
+  EXPECT_EQ(hook->iterations, 30);
+  EXPECT_EQ(hook->last_steps, 120);
+  EXPECT_EQ(hook->ends, 1);
+  EXPECT_FALSE(hook->stopped);
+  // Updates start once the warm-up's 40 steps are collected: iterations 10 to 30, one each.
+  EXPECT_EQ(gradient_calls, 21);
+  EXPECT_TRUE(had_gradients);
+}
+
+TEST(Trainer, GradientHookChangesWhatIsApplied) {
+  // A hook that scales the gradients to zero (and no weight decay): the actor does not move.
+  itorl::testing::TempDir dir;
+  const auto c = config(80, {"sac.weight_decay=0", "train.eval_every=0"});
+  const auto set = demos(c);
+  auto first_actor_weight = [&](const std::string& run) {
+    auto actor = algos::make_run_actor(c, *set);
+    algos::load_actor(run + "/checkpoints/latest.pt", *actor);
+    return actor->named_parameters()["head.weight"].clone();
+  };
+  algos::Trainer zeroed(c, set, dir.file("zeroed"));
+  torch::Tensor initial;
+  zeroed.set_gradient_hook([&](algos::Algorithm& algo) {
+    for (auto& p : algo.parameters())
+      if (p.grad().defined()) p.mutable_grad().zero_();
+  });
+  zeroed.checkpoint();
+  initial = first_actor_weight(dir.file("zeroed")).clone();
+  zeroed.run();
+  EXPECT_TRUE(torch::equal(first_actor_weight(dir.file("zeroed")), initial));
+  algos::Trainer plain(c, set, dir.file("plain"));
+  plain.run();
+  EXPECT_FALSE(torch::equal(first_actor_weight(dir.file("plain")), initial));
+}
