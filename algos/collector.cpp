@@ -19,13 +19,10 @@ Collector::Collector(const envs::TaskSuite& suite, std::vector<const core::Demo*
   std::vector<std::unique_ptr<envs::Env>> list;
   for (int i = 0; i < envs; ++i) list.push_back(suite.make_env());
   vec_ = std::make_unique<envs::VecEnv>(std::move(list), 0, threads);
-  {
-    core::Rng probe(0);  // its own stream: asking must not move the trainer's
-    restores_ = !vec_->env(0).start_state(*train_demos_.front(), 0, 0.0, probe).empty();
-  }
   episodes_.resize(static_cast<size_t>(envs));
   observations_.resize(envs, spec_.observation_dim);
   for (int i = 0; i < envs; ++i) start_episode(i);
+  restores_ = !episodes_.front().start.empty();
 }
 
 void Collector::set_counts(int64_t finished, int64_t successes) {

@@ -39,7 +39,8 @@ class Collector {
   int64_t finished() const { return finished_; }
   int64_t successes() const { return successes_; }
   void set_counts(int64_t finished, int64_t successes);
-  /// False when the env cannot restore demo states (every episode starts at a demo's start).
+  /// False when the env cannot restore demo states (every episode starts at its demo's first
+  /// state): its start_state() returned nothing for the first episode.
   bool starts_on_demo_states() const { return restores_; }
 
   /// The episodes in progress (demo, seed, start, actions so far) under episode/<i>/.

@@ -1,7 +1,8 @@
 #pragma once
 // algos::TrainHook: what the training loop calls after each iteration and when it ends, as
 // Stable-Baselines3's callbacks. Evaluation, checkpointing and the progress line are hooks of
-// the trainer; a user adds more with Trainer::add_hook (a logger, an early stop).
+// the trainer; a user adds more with Trainer::add_hook (a logger, an early stop), and they run
+// after the trainer's own.
 
 #include <cstdint>
 
@@ -29,8 +30,14 @@ class TrainHook {
   virtual ~TrainHook() = default;
   /// After each iteration of the loop (collect, update), in the order the hooks were added.
   virtual void after_iteration(const TrainStatus& status) { (void)status; }
-  /// Once, when the loop has ended (budget, stop request or the sitting's limit), before the
-  /// trainer's final checkpoint.
+  /// Asked after each iteration: true ends the run there, as reaching its budget does (final
+  /// evaluation, checkpoint, and `itorl train` writes final.json).
+  virtual bool done(const TrainStatus& status) {
+    (void)status;
+    return false;
+  }
+  /// Once, when the loop has ended (budget, stop request, the sitting's limit or done()), after
+  /// the trainer's final evaluation and checkpoint.
   virtual void at_end(const TrainStatus& status) { (void)status; }
 };
 

@@ -333,8 +333,8 @@ nlohmann::json Trainer::run() {
         seconds_left < 0 ? 60 * s.sitting_minutes : std::min(seconds_left, 60 * s.sitting_minutes);
 
   // The hooks, in the order they run after each iteration: evaluation (and its metrics row),
-  // checkpoint, progress line, then the user's. At the end: a final evaluation unless the loop
-  // was stopped, the checkpoint, the progress line's last update.
+  // checkpoint, progress line, then the user's. At the end, in the same order: a final
+  // evaluation unless the loop was stopped, the checkpoint, the progress line's last update.
   std::vector<std::shared_ptr<TrainHook>> hooks{
       std::make_shared<PeriodicHook>(s.train.eval_every, PeriodicHook::AtEnd::kIfNew,
                                      [&](const TrainStatus& t) {
@@ -379,6 +379,12 @@ nlohmann::json Trainer::run() {
     s.iterate();
     const TrainStatus t = status(before);
     for (const auto& hook : hooks) hook->after_iteration(t);
+    bool done = false;
+    for (const auto& hook : hooks) done = hook->done(t) || done;
+    if (done) {
+      s.run_over = true;  // a hook ended the run (early stop)
+      break;
+    }
   }
   if (s.env_steps >= s.train.env_steps) s.run_over = true;
   TrainStatus end = status(s.env_steps);

@@ -154,6 +154,11 @@ json Config::renamed(const json& values) const {
   for (const auto& [from, to] : renamed_keys_) {
     const json::json_pointer old_path = pointer(from), new_path = pointer(to);
     if (!out.contains(old_path)) continue;
+    // The new key's parents must be objects (or absent) to take the value.
+    for (json::json_pointer p = new_path.parent_pointer(); !p.empty(); p = p.parent_pointer())
+      if (out.contains(p) && !out[p].is_object())
+        throw Error("", p.to_string().substr(1),
+                    "expected a JSON object, got " + type_name(out[p]));
     if (!out.contains(new_path)) out[new_path] = out[old_path];
     out[old_path.parent_pointer()].erase(old_path.back());
     if (out[old_path.parent_pointer()].empty() && !old_path.parent_pointer().empty())
@@ -165,7 +170,12 @@ json Config::renamed(const json& values) const {
 void Config::merge(const json& raw, const std::string& source) {
   json copy = values_;  // all or nothing: a failed merge leaves the config unchanged
   const auto keys_before = user_keys_;
-  const json values = renamed(raw);
+  json values;
+  try {
+    values = renamed(raw);
+  } catch (const Error& e) {
+    throw Error(source, e.field(), e.message());
+  }
   try {
     merge_into(copy, schema_, values, "", source, false);
   } catch (...) {

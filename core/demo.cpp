@@ -60,14 +60,20 @@ void DemoSet::validate(const std::string& source) const {
                  "(T+1, observation_dim)");
     check_matrix(source, ep + "/infos/features", d.features, T + 1, spec.feature_dim,
                  "(T+1, feature_dim)");
-    if (d.env_states.size() > 0) {
-      if (d.env_states.rows() != T + 1)
-        throw Error(source, ep + "/infos/env_states",
-                    "expected T+1 = " + std::to_string(T + 1) + " rows, got " +
-                        std::to_string(d.env_states.rows()));
-      if (!d.env_states.allFinite())
-        throw Error(source, ep + "/infos/env_states", "non-finite value");
-    }
+    // env_states: absent in every demo, or (T+1, E) with one E for the whole set.
+    const Eigen::Index E = demos.front().env_states.cols();
+    if (d.env_states.cols() != E || (E > 0 && d.env_states.rows() != T + 1))
+      throw Error(source, ep + "/infos/env_states",
+                  "expected shape (" + std::to_string(T + 1) + ", " + std::to_string(E) +
+                      ") (T+1, the first episode's width; or none in every episode), got (" +
+                      std::to_string(d.env_states.rows()) + ", " +
+                      std::to_string(d.env_states.cols()) + ")");
+    for (Eigen::Index r = 0; r < d.env_states.rows(); ++r)
+      for (Eigen::Index c = 0; c < d.env_states.cols(); ++c)
+        if (!std::isfinite(d.env_states(r, c)))
+          throw Error(
+              source, ep + "/infos/env_states",
+              "non-finite value at row " + std::to_string(r) + ", column " + std::to_string(c));
     auto check_length = [&](size_t n, const std::string& field) {
       if (static_cast<Eigen::Index>(n) != T)
         throw Error(source, ep + "/" + field,

@@ -1,27 +1,38 @@
 #include "envs/env.h"
 
+#include <cmath>
+
+#include "core/error.h"
+
 namespace itorl::envs {
 
-bool EnvSpec::unit_actions() const {
-  for (size_t i = 0; i < action_low.size(); ++i)
-    if (action_low[i] != -1.0 || action_high[i] != 1.0) return false;
-  return action_low.size() == action_high.size();
+void validate(const EnvSpec& s, const std::string& what) {
+  auto fail = [&](const char* field, const std::string& message) {
+    throw core::Error("", std::string("spec.") + field, what + ": " + message);
+  };
+  if (s.observation_dim < 1) fail("observation_dim", "must be >= 1");
+  if (s.action_dim < 1) fail("action_dim", "must be >= 1");
+  if (s.feature_dim < 1) fail("feature_dim", "must be >= 1");
+  if (s.task_param_dim < 0) fail("task_param_dim", "must be >= 0");
+  const auto A = static_cast<size_t>(s.action_dim);
+  if (s.action_low.size() != A || s.action_high.size() != A)
+    fail("action_low", "action_low and action_high need action_dim = " + std::to_string(A) +
+                           " values each, got " + std::to_string(s.action_low.size()) + " and " +
+                           std::to_string(s.action_high.size()));
+  for (size_t i = 0; i < A; ++i)
+    if (!(std::isfinite(s.action_low[i]) && std::isfinite(s.action_high[i]) &&
+          s.action_low[i] < s.action_high[i]))
+      fail("action_low", "dimension " + std::to_string(i) + ": bounds must be finite, low < high");
+  if (s.feature_names.size() != static_cast<size_t>(s.feature_dim))
+    fail("feature_names", std::to_string(s.feature_names.size()) + " names for feature_dim " +
+                              std::to_string(s.feature_dim));
 }
 
-void EnvSpec::to_bounds(float* action) const {
-  for (size_t i = 0; i < action_low.size(); ++i) {
-    const double centre = (action_high[i] + action_low[i]) / 2;
-    const double half = (action_high[i] - action_low[i]) / 2;
-    action[i] = static_cast<float>(centre + half * static_cast<double>(action[i]));
-  }
-}
-
-void EnvSpec::from_bounds(float* action) const {
-  for (size_t i = 0; i < action_low.size(); ++i) {
-    const double centre = (action_high[i] + action_low[i]) / 2;
-    const double half = (action_high[i] - action_low[i]) / 2;
-    action[i] = static_cast<float>((static_cast<double>(action[i]) - centre) / half);
-  }
+bool same_spec(const EnvSpec& a, const EnvSpec& b) {
+  return a.observation_dim == b.observation_dim && a.action_dim == b.action_dim &&
+         a.feature_dim == b.feature_dim && a.task_param_dim == b.task_param_dim &&
+         a.feature_names == b.feature_names && a.action_low == b.action_low &&
+         a.action_high == b.action_high;
 }
 
 }  // namespace itorl::envs

@@ -27,18 +27,13 @@ struct EnvSpec {
   std::vector<std::string> feature_names;  ///< F names
   std::vector<double> action_low;          ///< (A) per-dimension bounds; actions are clipped
   std::vector<double> action_high;         ///< (A) to [action_low, action_high]
-  /// Bounds [-1, 1] on each of the A dimensions.
-  static std::vector<double> unit_bounds(int A, double value) {
-    return std::vector<double>(static_cast<size_t>(A), value);
-  }
-  /// True when every dimension's bounds are [-1, 1] (a policy's tanh output needs no mapping).
-  bool unit_actions() const;
-  /// Maps a policy's squashed action u ∈ [-1, 1] (A) to the bounds: centre + half-width · u,
-  /// computed so that unit bounds return u unchanged, bit for bit.
-  void to_bounds(float* action) const;
-  /// The inverse of to_bounds: an action inside the bounds to [-1, 1].
-  void from_bounds(float* action) const;
 };
+
+/// Checks a spec: dimensions >= 1 (W >= 0), A finite bounds with low < high, F feature names;
+/// an Error names `what` (e.g. "suite maze/single/obs/coord") and the field.
+void validate(const EnvSpec& spec, const std::string& what);
+/// True if two specs agree in every dimension, bound and name but `name`.
+bool same_spec(const EnvSpec& a, const EnvSpec& b);
 
 /// One task to run: the task a demonstration defines, optionally that demonstration (envs that
 /// change the world along it, such as the maze's obstacles, need it) and another start.
@@ -97,7 +92,9 @@ class Env {
   /// The state to start an episode from near step `step` of `demo`, with noise of scale `noise`
   /// drawn from `rng` (paper App. C.2: random starts on the demo's states): a value for
   /// Task::start, in the env's own terms (the maze: a position; a physics env: its full state).
-  /// Empty when this env cannot start anywhere but at the demo's first state (the default).
+  /// Empty when this env never restores states (the default: episodes start at the demo's first
+  /// state); an env that does restores every demo's, or throws an Error for a demo it cannot
+  /// read (its env_states missing or of another width).
   virtual std::vector<double> start_state(const core::Demo& demo, int step, double noise,
                                           core::Rng& rng) const {
     (void)demo, (void)step, (void)noise, (void)rng;

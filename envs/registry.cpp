@@ -1,5 +1,7 @@
 #include "envs/registry.h"
 
+#include <cctype>
+
 #include "core/error.h"
 #include "envs/maze/maze_domain.h"  // the one place that names a built-in domain
 
@@ -28,6 +30,9 @@ void SuiteRegistry::add(Domain domain) {
     throw core::Error("", "domain", "cannot register domain '" + domain.name + "': " + why);
   };
   if (domain.name.empty()) refuse("a domain needs a name (its config section)");
+  for (const char c : domain.name)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_'))
+      refuse("its name must be letters, digits and '_' (it is a config section)");
   if (domain.suites.empty()) refuse("it has no suites");
   if (!domain.make) refuse("it has no make() factory");
   if (!domain.preset) refuse("it has no preset() function");
@@ -40,13 +45,19 @@ void SuiteRegistry::add(Domain domain) {
     if (domain.name == r) refuse("'" + domain.name + "' is a config section of the framework");
   for (const Domain& d : domains_)
     if (d.name == domain.name) refuse("a domain of that name is registered already");
-  for (const SuiteEntry& s : domain.suites) {
-    if (s.name.empty()) refuse("a suite needs a name");
+  for (SuiteEntry& s : domain.suites) {
+    if (s.name.rfind(domain.name + "/", 0) != 0 || s.name.size() == domain.name.size() + 1)
+      refuse("suite '" + s.name + "': a suite's name begins with '" + domain.name + "/'");
+    if (s.label.empty()) s.label = s.name;
     if (s.splits.empty() || s.splits.front() != "seen")
       refuse("suite '" + s.name + "': its splits must begin with \"seen\"");
-    for (const auto& split : s.splits)
+    for (size_t i = 0; i < s.splits.size(); ++i) {
+      const std::string& split = s.splits[i];
       if (split != "seen" && split != "new_demo" && split != "new_map")
         refuse("suite '" + s.name + "': unknown split '" + split + "'");
+      for (size_t j = 0; j < i; ++j)
+        if (s.splits[j] == split) refuse("suite '" + s.name + "': split '" + split + "' twice");
+    }
     if (has_suite(s.name)) refuse("suite '" + s.name + "' is registered already");
   }
   domains_.push_back(std::move(domain));
@@ -63,9 +74,11 @@ const Domain& SuiteRegistry::domain_of(const std::string& name) const {
   for (const Domain& d : domains_)
     for (const SuiteEntry& s : d.suites)
       if (s.name == name) return d;
+  std::string failed;
+  for (const auto& e : errors_) failed += "; a registration failed: " + e;
   throw core::Error("", "suite.name",
                     "unknown suite '" + name + "' (known: " + joined(suite_names()) +
-                        "; a domain in a plugin library needs --plugin)");
+                        "; a domain in a plugin library needs --plugin" + failed + ")");
 }
 
 const SuiteEntry& SuiteRegistry::suite(const std::string& name) const {
@@ -95,12 +108,41 @@ nlohmann::json suite_preset(const std::string& name, const std::string& preset) 
   return d.preset(name, preset);
 }
 
+namespace {
+
+// What a domain's factory returned, checked: a suite, of that name, whose spec holds together
+// and whose envs have the same spec.
+std::unique_ptr<TaskSuite> checked(std::unique_ptr<TaskSuite> suite, const std::string& name) {
+  if (!suite) throw core::Error("", "suite.name", "the domain made no suite for '" + name + "'");
+  if (suite->name() != name)
+    throw core::Error(
+        "", "suite.name",
+        "the domain made suite '" + suite->name() + "' when asked for '" + name + "'");
+  validate(suite->spec(), "suite " + name);
+  const auto env = suite->make_env();
+  if (!env) throw core::Error("", "suite.name", "suite " + name + " made no env");
+  if (!same_spec(env->spec(), suite->spec()))
+    throw core::Error("", "suite.name",
+                      "the envs of suite " + name + " have another spec than the suite");
+  return suite;
+}
+
+}  // namespace
+
 std::unique_ptr<TaskSuite> make_suite(const SuiteOptions& suite, const nlohmann::json& section) {
   const Domain& d = SuiteRegistry::global().domain_of(suite.name);
   validate(suite);
   nlohmann::json merged = d.defaults;
   if (section.is_object()) merged.update(section, /*merge_objects=*/true);
-  return d.make(suite, merged);
+  try {
+    return checked(d.make(suite, merged), suite.name);
+  } catch (const core::Error&) {
+    throw;
+  } catch (const nlohmann::json::exception& e) {
+    throw core::Error("", d.name, std::string("not valid options: ") + e.what());
+  } catch (const std::exception& e) {
+    throw core::Error("", "suite.name", "suite " + suite.name + ": cannot build: " + e.what());
+  }
 }
 
 std::unique_ptr<TaskSuite> make_suite(const nlohmann::json& config) {
@@ -122,21 +164,29 @@ std::unique_ptr<TaskSuite> make_preset_suite(const std::string& name, const std:
 
 std::unique_ptr<TaskSuite> make_suite(const core::DemoSetSpec& spec, const std::string& source) {
   std::unique_ptr<TaskSuite> out;
+  const Domain* d = nullptr;
   try {
-    const Domain& d = SuiteRegistry::global().domain_of(spec.suite);
-    if (d.from_demos) {
-      out = d.from_demos(spec);
+    d = &SuiteRegistry::global().domain_of(spec.suite);
+  } catch (const core::Error& e) {
+    throw core::Error(source, "suite", e.message());
+  }
+  try {
+    if (d->from_demos) {
+      out = checked(d->from_demos(spec), spec.suite);
     } else {
       SuiteOptions suite;
       suite.name = spec.suite;
-      nlohmann::json section = d.defaults;
-      section.update(spec.env_options, /*merge_objects=*/true);
-      out = d.make(suite, section);
+      nlohmann::json section = d->defaults;
+      if (spec.env_options.is_object()) section.update(spec.env_options, /*merge_objects=*/true);
+      out = checked(d->make(suite, section), spec.suite);
     }
   } catch (const core::Error& e) {
-    throw core::Error(source, "env_options", e.what());
+    throw core::Error(source, "env_options",
+                      e.field().empty() ? e.message() : e.field() + ": " + e.message());
   } catch (const nlohmann::json::exception& e) {
     throw core::Error(source, "env_options", std::string("not valid env options: ") + e.what());
+  } catch (const std::exception& e) {
+    throw core::Error(source, "env_options", std::string("cannot rebuild the suite: ") + e.what());
   }
   const EnvSpec& s = out->spec();
   auto check = [&](const char* field, int file_value, int suite_value) {

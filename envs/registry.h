@@ -6,6 +6,7 @@
 // through this registry, so a new domain is a new folder (or a --plugin library), never an edit
 // of the framework. No torch here.
 
+#include <deque>
 #include <functional>
 #include <memory>
 #include <string>
@@ -48,8 +49,6 @@ struct Domain {
   std::function<std::unique_ptr<TaskSuite>(const SuiteOptions& suite,
                                            const nlohmann::json& section)>
       make;
-  /// Builds suite `name` at `preset` with its domain's defaults (the conformance check, tests).
-  std::unique_ptr<TaskSuite> make_preset_suite(const std::string& name, const std::string& preset);
   /// Rebuilds the suite a demo file was made with from the env options recorded in it. Unset:
   /// make() with the file's suite name, default sizes and the recorded options as the section.
   std::function<std::unique_ptr<TaskSuite>(const core::DemoSetSpec& spec)> from_demos;
@@ -65,12 +64,15 @@ class SuiteRegistry {
   /// The process-wide registry, with the built-in domains registered.
   static SuiteRegistry& global();
 
-  /// Adds a domain; an Error if it lacks a name, a suite, make() or preset(), or if its name or
-  /// one of its suites' names is taken.
+  /// Adds a domain; an Error if it lacks a name (an identifier: its config section), a suite,
+  /// make() or preset(), if a suite's name does not begin with "<domain>/" or its splits are not
+  /// "seen" then distinct held-out splits, or if a name is taken. A suite without a label gets
+  /// its name.
   void add(Domain domain);
-  /// The domains, in registration order.
-  const std::vector<Domain>& domains() const { return domains_; }
-  /// The domain of suite `name`; an Error naming `suite.name` and listing the known suites.
+  /// The domains, in registration order. References stay valid while domains are added.
+  const std::deque<Domain>& domains() const { return domains_; }
+  /// The domain of suite `name`; an Error naming `suite.name` and listing the known suites (and
+  /// any registration that failed).
   const Domain& domain_of(const std::string& suite) const;
   /// The entry of suite `name` (same Error).
   const SuiteEntry& suite(const std::string& name) const;
@@ -80,12 +82,12 @@ class SuiteRegistry {
   std::vector<std::string> suite_names() const;
 
   /// Registration errors of static initialisers (exceptions must not escape them); plugin
-  /// loading reports them.
+  /// loading and unknown-suite errors report them.
   void report_error(const std::string& message) { errors_.push_back(message); }
-  std::vector<std::string> take_errors() { return std::exchange(errors_, {}); }
+  const std::vector<std::string>& errors() const { return errors_; }
 
  private:
-  std::vector<Domain> domains_;
+  std::deque<Domain> domains_;
   std::vector<std::string> errors_;
 };
 

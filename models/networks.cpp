@@ -16,16 +16,17 @@ DemoContext DemoContext::detached() const {
 }
 
 bool ActionBounds::unit() const {
+  if (low.size() != high.size()) return false;
   for (size_t i = 0; i < low.size(); ++i)
     if (low[i] != -1.0f || high[i] != 1.0f) return false;
-  return low.size() == high.size();
+  return true;
 }
 
 torch::Tensor squash(const torch::Tensor& u, const ActionBounds& bounds) {
   const torch::Tensor t = torch::tanh(u);
   if (bounds.unit()) return t;
   const auto A = static_cast<int64_t>(bounds.low.size());
-  if (u.size(-1) != A)
+  if (bounds.high.size() != bounds.low.size() || u.size(-1) != A)
     throw std::invalid_argument("action bounds have " + std::to_string(A) +
                                 " dimensions, the policy " + std::to_string(u.size(-1)));
   std::vector<float> centre(bounds.low.size()), half(bounds.low.size());

@@ -149,27 +149,18 @@ TEST(ActionBounds, UnitBoundsLeaveTanhUnchangedBitForBit) {
   models::ActionBounds unit{{-1, -1, -1}, {1, 1, 1}};
   EXPECT_TRUE(unit.unit());
   EXPECT_TRUE(torch::equal(models::squash(u, unit), torch::tanh(u)));
-  envs::EnvSpec spec;
-  spec.action_low = {-1, -1};
-  spec.action_high = {1, 1};
-  float a[2] = {0.123456789f, -0.987654321f};
-  const float before[2] = {a[0], a[1]};
-  spec.to_bounds(a);
-  EXPECT_EQ(a[0], before[0]);
-  EXPECT_EQ(a[1], before[1]);
 }
 
-TEST(ActionBounds, EnvSpecMapsToAndFromItsBounds) {
+TEST(ActionBounds, ASuiteWithoutValidBoundsIsRefused) {
   envs::EnvSpec spec;
+  spec.observation_dim = spec.action_dim = spec.feature_dim = 2;
+  spec.feature_names = {"x", "y"};
+  EXPECT_THROW(envs::validate(spec, "test"), core::Error);  // no bounds
   spec.action_low = {-2, 0};
+  spec.action_high = {2, 0};  // low == high on dimension 1
+  EXPECT_THROW(envs::validate(spec, "test"), core::Error);
   spec.action_high = {2, 1};
-  float a[2] = {1.0f, -1.0f};
-  spec.to_bounds(a);
-  EXPECT_FLOAT_EQ(a[0], 2.0f);
-  EXPECT_FLOAT_EQ(a[1], 0.0f);
-  spec.from_bounds(a);
-  EXPECT_FLOAT_EQ(a[0], 1.0f);
-  EXPECT_FLOAT_EQ(a[1], -1.0f);
+  EXPECT_NO_THROW(envs::validate(spec, "test"));
 }
 
 TEST(ActionBounds, TrainingDrivesAnEnvToItsBoundsAndNeverPastThem) {

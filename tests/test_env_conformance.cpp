@@ -1,13 +1,17 @@
 // The conformance check (envs/conformance.h) on every registered suite at its tiny preset: a
-// new domain is held to envs/env.h's contract without a test of its own.
+// new domain is held to envs/env.h's contract without a test of its own. And the check itself:
+// envs that break one promise each must fail the check that names it.
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 
+#include "core/canvas.h"
+#include "core/error.h"
 #include "envs/conformance.h"
 #include "envs/registry.h"
-#include "test_support.h"
+#include "tests/test_support.h"
 
 using namespace itorl;
 
@@ -17,9 +21,133 @@ class Conformance : public ::testing::TestWithParam<std::string> {};
 
 std::string smallest_preset(const std::string& suite) {
   const auto& presets = envs::SuiteRegistry::global().domain_of(suite).presets;
-  for (const auto& p : presets)
-    if (p == "tiny") return p;
-  return presets.back();
+  return std::find(presets.begin(), presets.end(), "tiny") != presets.end() ? "tiny"
+                                                                            : presets.back();
+}
+
+std::string suite_case_name(const ::testing::TestParamInfo<std::string>& info) {
+  std::string s = info.param;
+  for (char& c : s)
+    if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+  return s;
+}
+
+// What a broken env gets wrong.
+enum class Flaw {
+  kNone,
+  kAcceptsNan,        // step() takes a NaN
+  kStepsAfterTheEnd,  // no Error once the episode ended
+  kNoClipping,        // actions beyond the bounds move further
+  kRandomPerEnv,      // each env object draws its own noise: replay in a fresh env differs
+  kNanReward,         // reward NaN at the second step
+  kWrongRestore,      // start_state() lands next to the demo's state
+  kDrawsNothing,      // draw() leaves the canvas blank
+  kBadBounds,         // action_high below action_low
+};
+
+// A point on a plane; demos move +0.1 in x for 5 steps. Honest unless given a flaw.
+class ToyEnv : public envs::Env {
+ public:
+  explicit ToyEnv(Flaw flaw) : flaw_(flaw) {
+    spec_.observation_dim = 2;
+    spec_.action_dim = 2;
+    spec_.feature_dim = 2;
+    spec_.feature_names = {"x", "y"};
+    spec_.task_param_dim = 1;
+    spec_.action_low = {-1, -1};
+    spec_.action_high = {1, flaw == Flaw::kBadBounds ? -2.0 : 1.0};
+    static int objects = 0;
+    noise_ = flaw == Flaw::kRandomPerEnv ? 1e-3f * static_cast<float>(++objects) : 0.0f;
+  }
+  const envs::EnvSpec& spec() const override { return spec_; }
+  Eigen::VectorXf reset(const envs::Task& task, uint64_t) override {
+    const auto& s = task.start.empty() ? task.info.start : task.start;
+    p_ = Eigen::Vector2f(static_cast<float>(s[0]), static_cast<float>(s[1]));
+    steps_ = 0;
+    done_ = false;
+    return p_;
+  }
+  envs::StepResult step(const Eigen::Ref<const Eigen::VectorXf>& a) override {
+    if (done_ && flaw_ != Flaw::kStepsAfterTheEnd) throw core::Error("", "step", "ended");
+    if (!a.allFinite() && flaw_ != Flaw::kAcceptsNan) throw core::Error("", "action", "NaN");
+    for (int i = 0; i < 2; ++i)
+      p_[i] += 0.1f * (flaw_ == Flaw::kNoClipping ? a[i] : std::clamp(a[i], -1.0f, 1.0f)) + noise_;
+    envs::StepResult r;
+    r.observation = p_;
+    r.reward = flaw_ == Flaw::kNanReward && steps_ == 1 ? NAN : 0.0;
+    r.truncated = ++steps_ >= 8;
+    done_ = r.truncated;
+    return r;
+  }
+  Eigen::VectorXf features() const override { return p_; }
+  const std::vector<float>& task_param() const override { return omega_; }
+  int steps() const override { return steps_; }
+  void render(core::Canvas& canvas) const override {
+    canvas.circle({p_[0], p_[1]}, 4, core::colors::kRed);
+  }
+  std::vector<double> start_state(const core::Demo& demo, int step, double noise,
+                                  core::Rng& rng) const override {
+    (void)rng;
+    const double off = flaw_ == Flaw::kWrongRestore ? 0.05 : 0.0;
+    return {demo.features(step, 0) + off + noise * 0, demo.features(step, 1)};
+  }
+
+ private:
+  Flaw flaw_;
+  envs::EnvSpec spec_;
+  Eigen::Vector2f p_ = Eigen::Vector2f::Zero();
+  std::vector<float> omega_{0.0f};
+  float noise_ = 0;
+  int steps_ = 0;
+  bool done_ = true;
+};
+
+class ToySuite : public envs::TaskSuite {
+ public:
+  explicit ToySuite(Flaw flaw) : flaw_(flaw), env_(flaw) {}
+  const std::string& name() const override { return name_; }
+  const envs::EnvSpec& spec() const override { return env_.spec(); }
+  nlohmann::json env_options() const override { return nlohmann::json::object(); }
+  std::unique_ptr<envs::Env> make_env() const override { return std::make_unique<ToyEnv>(flaw_); }
+  core::DemoSet generate(uint64_t, core::Progress*) const override {
+    core::DemoSet set;
+    set.spec = envs::demo_set_spec(name_, spec(), env_options());
+    for (int i = 0; i < 2; ++i) {
+      core::Demo d;
+      d.task.start = {0.0, 0.1 * i};
+      d.task.goal = {0.5, 0.1 * i};
+      d.task.task_param = {0.0f};
+      d.actions = core::MatrixRF::Zero(5, 2);
+      d.actions.col(0).setOnes();
+      d.observations.resize(6, 2);
+      for (int k = 0; k <= 5; ++k) d.observations.row(k) << 0.1f * k, 0.1f * i;
+      d.features = d.observations;
+      d.rewards.assign(5, 0.0);
+      d.terminations.assign(5, 0);
+      d.truncations.assign(5, 0);
+      set.demos.push_back(d);
+    }
+    return set;
+  }
+  core::Box picture_world() const override { return {-1, -1, 1, 1}; }
+  void draw(core::Canvas& canvas, const envs::Env& env, const core::Demo&, const core::MatrixRF&,
+            const std::string&) const override {
+    canvas.clear();
+    if (flaw_ != Flaw::kDrawsNothing) env.render(canvas);
+  }
+
+ private:
+  std::string name_ = "toy/plane";
+  Flaw flaw_;
+  ToyEnv env_;
+};
+
+std::vector<std::string> failed_checks(Flaw flaw) {
+  const ToySuite suite(flaw);
+  const auto report = envs::check_conformance(suite, suite.generate(0, nullptr));
+  std::vector<std::string> out;
+  for (const auto& f : report.failures) out.push_back(f.check);
+  return out;
 }
 
 }  // namespace
@@ -33,16 +161,29 @@ TEST_P(Conformance, SuiteKeepsTheEnvContract) {
   const envs::ConformanceReport report = envs::check_conformance(*suite, demos, 5, picture);
   for (const auto& f : report.failures)
     ADD_FAILURE() << name << ": " << f.check << ": " << f.message;
-  EXPECT_GE(report.checks, 9);
+  EXPECT_EQ(report.checks, 10);  // every check ran (none skipped after a failed spec)
   EXPECT_TRUE(std::filesystem::exists(picture));
-}
-
-std::string suite_case_name(const ::testing::TestParamInfo<std::string>& info) {
-  std::string s = info.param;
-  for (char& c : s)
-    if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
-  return s;
 }
 
 INSTANTIATE_TEST_SUITE_P(EveryRegisteredSuite, Conformance,
                          ::testing::ValuesIn(envs::suite_names()), suite_case_name);
+
+TEST(ConformanceCheck, AnHonestToyEnvPasses) { EXPECT_TRUE(failed_checks(Flaw::kNone).empty()); }
+
+TEST(ConformanceCheck, EachBrokenPromiseFailsTheCheckThatNamesIt) {
+  const std::pair<Flaw, const char*> cases[] = {
+      {Flaw::kAcceptsNan, "non-finite actions refused"},
+      {Flaw::kStepsAfterTheEnd, "no step after the end"},
+      {Flaw::kNoClipping, "clipping"},
+      {Flaw::kRandomPerEnv, "replay"},
+      {Flaw::kNanReward, "dimensions and finiteness"},
+      {Flaw::kWrongRestore, "restoring demo states"},
+      {Flaw::kDrawsNothing, "drawing"},
+      {Flaw::kBadBounds, "spec"},
+  };
+  for (const auto& [flaw, check] : cases) {
+    const auto failed = failed_checks(flaw);
+    EXPECT_NE(std::find(failed.begin(), failed.end(), check), failed.end())
+        << "flaw " << static_cast<int>(flaw) << " did not fail '" << check << "'";
+  }
+}

@@ -59,7 +59,35 @@ TEST(SuiteRegistry, RefusesNamelessDuplicateAndIncompleteDomains) {
   auto bad_split = minimal("z", "z/a");
   bad_split.suites[0].splits = {"seen", "held_out"};
   EXPECT_NE(refusal(r, bad_split).find("held_out"), std::string::npos);
+  auto twice = minimal("w", "w/a");
+  twice.suites[0].splits = {"seen", "new_demo", "new_demo"};
+  EXPECT_NE(refusal(r, twice).find("twice"), std::string::npos);
+  EXPECT_NE(refusal(r, minimal("v", "elsewhere/a")).find("begins with 'v/'"), std::string::npos);
+  EXPECT_NE(refusal(r, minimal("a.b", "a.b/x")).find("letters, digits"), std::string::npos);
   EXPECT_EQ(r.suite_names(), (std::vector<std::string>{"toy/a"}));
+}
+
+TEST(SuiteRegistry, ASuiteWithoutALabelIsLabelledByItsName) {
+  envs::SuiteRegistry r;
+  auto d = minimal("toy", "toy/a");
+  d.suites[0].label.clear();
+  r.add(d);
+  EXPECT_EQ(r.suite("toy/a").label, "toy/a");
+}
+
+TEST(SuiteRegistry, AFactoryThatMakesNoSuiteIsAnErrorNamingTheSuite) {
+  // The global registry's maze factory works; a domain whose factory returns nothing is refused
+  // when the suite is built, not dereferenced.
+  auto& g = envs::SuiteRegistry::global();
+  if (!g.has_suite("nullfactory/a")) g.add(minimal("nullfactory", "nullfactory/a"));
+  envs::SuiteOptions s;
+  s.name = "nullfactory/a";
+  try {
+    envs::make_suite(s, nlohmann::json::object());
+    FAIL();
+  } catch (const core::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("nullfactory/a"), std::string::npos) << e.what();
+  }
 }
 
 TEST(SuiteRegistry, UnknownSuiteOrPresetListsWhatIsKnown) {

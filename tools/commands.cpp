@@ -105,8 +105,8 @@ int command_demos(const std::vector<std::string>& args) {
   options.add_options()("suite", "suite name, e.g. maze/single/obs/coord",
                         cxxopts::value<std::string>())("out", "output demo file (HDF5)",
                                                        cxxopts::value<std::string>())(
-      "preset", "sizes: paper, small or tiny", cxxopts::value<std::string>())(
-      "config", "JSON config file", cxxopts::value<std::string>())(
+      "preset", "one of the suite's presets (maze: paper, small or tiny; itorl demos --list)",
+      cxxopts::value<std::string>())("config", "JSON config file", cxxopts::value<std::string>())(
       "set", "override a config key: key=value (repeatable)",
       cxxopts::value<std::vector<std::string>>())(
       "plugin", "load domains or architectures from this shared library (repeatable)",
@@ -282,8 +282,17 @@ int command_check(const std::vector<std::string>& args) {
     std::string preset = r.count("preset") ? r["preset"].as<std::string>() : presets.back();
     if (!r.count("preset") && std::find(presets.begin(), presets.end(), "tiny") != presets.end())
       preset = "tiny";
-    const auto suite = envs::make_preset_suite(name, preset);
-    const core::DemoSet demos = suite->generate(seed, nullptr);
+    std::unique_ptr<envs::TaskSuite> suite;
+    core::DemoSet demos;
+    try {
+      suite = envs::make_preset_suite(name, preset);
+      demos = suite->generate(seed, nullptr);
+    } catch (const std::exception& e) {
+      std::printf("%-28s FAILED (building it or generating its demos at preset %s)\n  %s\n",
+                  name.c_str(), preset.c_str(), e.what());
+      ++failed;
+      continue;
+    }
     std::string picture;
     if (r.count("picture")) {
       std::string file = name;

@@ -1,5 +1,7 @@
 #include "tools/plugins.h"
 
+#include <vector>
+
 #include "core/error.h"
 #include "core/plugin.h"
 #include "envs/registry.h"
@@ -15,13 +17,18 @@ void load_plugin(const std::string& path) {
   };
   const size_t before = registered();
   // The plugin's static initialisers register what it holds; their errors are reported to the
-  // registries (an exception must not unwind through dlopen).
+  // registries (an exception must not unwind through dlopen): this library's are the new ones.
   models.take_errors();
-  suites.take_errors();
+  const size_t suite_errors = suites.errors().size();
   if (!core::open_library(path)) return;
-  auto errors = models.take_errors();
-  for (auto& e : suites.take_errors()) errors.push_back(std::move(e));
-  if (!errors.empty()) throw core::Error(path, "plugin", errors.front());
+  std::vector<std::string> errors = models.take_errors();
+  for (size_t i = suite_errors; i < suites.errors().size(); ++i)
+    errors.push_back(suites.errors()[i]);
+  if (!errors.empty()) {
+    std::string all;
+    for (const auto& e : errors) all += (all.empty() ? "" : "; ") + e;
+    throw core::Error(path, "plugin", all);
+  }
   if (registered() == before)
     throw core::Error(path, "plugin",
                       "loaded, but it registers no architecture or domain (use "

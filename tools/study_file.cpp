@@ -134,12 +134,17 @@ Study read_study(const std::string& file) {
   for (auto it = s.method_config.begin(); it != s.method_config.end(); ++it)
     check_run_config(it.value(), "method_config." + it.key());
   // A task may be a plugin's domain: the study's plugins load before the tasks are checked.
-  if (s.config.contains("plugins") && s.config["plugins"].is_array())
-    for (const auto& p : s.config["plugins"]) try {
+  auto load_plugins = [&](const nlohmann::json& c, const std::string& where) {
+    if (!c.contains("plugins") || !c["plugins"].is_array()) return;
+    for (const auto& p : c["plugins"]) try {
         if (p.is_string()) load_plugin(p.get<std::string>());
       } catch (const core::Error& e) {
-        throw core::Error(file, "config.plugins", e.what());
+        throw core::Error(file, where + ".plugins", e.what());
       }
+  };
+  load_plugins(s.config, "config");
+  for (auto it = s.method_config.begin(); it != s.method_config.end(); ++it)
+    load_plugins(it.value(), "method_config." + it.key());
   for (const auto& t : s.tasks)
     if (!envs::is_suite(t))
       throw core::Error(file, "tasks",

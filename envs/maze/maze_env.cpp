@@ -42,8 +42,8 @@ EnvSpec maze_spec(const MazeOptions& options, const std::string& name) {
   s.name = name;
   s.observation_dim = options.coordinates ? 10 : 8;
   s.action_dim = 2;
-  s.action_low = EnvSpec::unit_bounds(2, -1.0);
-  s.action_high = EnvSpec::unit_bounds(2, 1.0);
+  s.action_low = {-1.0, -1.0};
+  s.action_high = {1.0, 1.0};
   s.feature_dim = 2;
   s.feature_names = {"x", "y"};
   s.task_param_dim = 2 + 2 * options.cells * options.cells;

@@ -1,4 +1,5 @@
-# A domain built outside the itorl tree, against the installed package (no torch needed):
+# A domain built outside the itorl tree, against the installed package. It neither includes nor
+# links torch (find_package(itorl) still finds Torch, for the package's other targets):
 #
 #   cmake --install build --prefix /tmp/itorl
 #   cmake -S examples/point_reach_plugin -B /tmp/point_reach -DCMAKE_PREFIX_PATH=/tmp/itorl

@@ -133,7 +133,12 @@ class Env : public envs::Env {
   /// The demo's full state at `step` (its env_states), with noise on the position.
   std::vector<double> start_state(const core::Demo& demo, int step, double noise,
                                   core::Rng& rng) const override {
-    if (demo.env_states.cols() != 4 || step < 0 || step >= demo.env_states.rows()) return {};
+    if (demo.env_states.cols() != 4 || step < 0 || step >= demo.env_states.rows())
+      throw core::Error("", "env_states",
+                        "a point_reach demo needs (T+1, 4) env states (x, y, vx, vy), got (" +
+                            std::to_string(demo.env_states.rows()) + ", " +
+                            std::to_string(demo.env_states.cols()) + ") asked for step " +
+                            std::to_string(step));
     std::vector<double> s(4);
     for (int i = 0; i < 4; ++i)
       s[i] = demo.env_states(step, i) + (i < 2 ? noise * rng.normal() : 0);
