@@ -4,3 +4,9 @@ add_executable(itorl_bench bench_maze.cpp bench_sac.cpp)
 itorl_target_settings(itorl_bench)
 target_link_libraries(itorl_bench PRIVATE itorl_algos itorl_envs benchmark::benchmark_main)
 target_precompile_headers(itorl_bench PRIVATE <torch/torch.h>)  # its own: -fPIE, not the libraries' -fPIC
+
+# itorl_profile: one SAC update's time by torch operator (torch's autograd profiler).
+add_executable(itorl_profile profile_sac.cpp)
+itorl_target_settings(itorl_profile)
+target_link_libraries(itorl_profile PRIVATE itorl_algos)
+target_precompile_headers(itorl_profile REUSE_FROM itorl_bench)
