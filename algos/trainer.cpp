@@ -83,7 +83,6 @@ class ProgressHook : public TrainHook {
 }  // namespace
 
 struct Trainer::State {
-  nlohmann::json config;
   std::shared_ptr<const core::DemoSet> demos;
   std::string run_dir;
   TrainOptions train;
@@ -134,7 +133,6 @@ Trainer::Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoS
                  std::string run_dir)
     : s_(std::make_unique<State>()) {
   State& s = *s_;
-  s.config = config;
   s.demos = std::move(demos);
   s.run_dir = std::move(run_dir);
   s.train = config.at("train").get<TrainOptions>();

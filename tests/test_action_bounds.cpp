@@ -90,17 +90,8 @@ class LineSuite : public envs::TaskSuite {
     set.spec.task_param_dim = 1;
     set.spec.feature_names = {"x", "y"};
     for (int i = 0; i < s_.train_demos_per_map + s_.new_demos_per_map; ++i) {
-      core::Demo d;
+      core::Demo d = itorl::testing::straight_demo(5, 0, 0, 0.5f, 0.5f, 0.01f, 1);
       d.task.split = i < s_.train_demos_per_map ? core::kSplitTrain : core::kSplitNewDemo;
-      d.task.start = {0, 0};
-      d.task.goal = {1, 1};
-      d.task.task_param = {0.0f};
-      d.observations = core::MatrixRF::Zero(6, 2);
-      d.features = core::MatrixRF::Zero(6, 2);
-      d.actions = core::MatrixRF::Constant(5, 2, 0.5f);
-      d.rewards.assign(5, 0.0);
-      d.terminations.assign(5, 0);
-      d.truncations.assign(5, 0);
       set.demos.push_back(d);
     }
     return set;

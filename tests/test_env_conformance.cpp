@@ -112,21 +112,8 @@ class ToySuite : public envs::TaskSuite {
   core::DemoSet generate(uint64_t, core::Progress*) const override {
     core::DemoSet set;
     set.spec = envs::demo_set_spec(name_, spec(), env_options());
-    for (int i = 0; i < 2; ++i) {
-      core::Demo d;
-      d.task.start = {0.0, 0.1 * i};
-      d.task.goal = {0.5, 0.1 * i};
-      d.task.task_param = {0.0f};
-      d.actions = core::MatrixRF::Zero(5, 2);
-      d.actions.col(0).setOnes();
-      d.observations.resize(6, 2);
-      for (int k = 0; k <= 5; ++k) d.observations.row(k) << 0.1f * k, 0.1f * i;
-      d.features = d.observations;
-      d.rewards.assign(5, 0.0);
-      d.terminations.assign(5, 0);
-      d.truncations.assign(5, 0);
-      set.demos.push_back(d);
-    }
+    for (int i = 0; i < 2; ++i)
+      set.demos.push_back(itorl::testing::straight_demo(5, 0, 0.1f * i, 1, 0, 0.1f, 1));
     return set;
   }
   core::Box picture_world() const override { return {-1, -1, 1, 1}; }

@@ -37,6 +37,8 @@ struct Case {
   const char* actor;
   const char* critic;  // "" for none
 };
+// ctest lists the case by its method, not as a byte dump.
+void PrintTo(const Case& c, std::ostream* os) { *os << c.method; }
 
 class Method : public ::testing::TestWithParam<Case> {};
 

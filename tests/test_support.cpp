@@ -40,4 +40,21 @@ int count_files(const std::string& dir) {
   return n;
 }
 
+core::Demo straight_demo(int T, float x0, float y0, float ax, float ay, float step, int W) {
+  core::Demo d;
+  d.task.start = {x0, y0};
+  d.task.goal = {x0 + T * step * ax, y0 + T * step * ay};
+  d.task.task_param.assign(static_cast<size_t>(W), 0.0f);
+  d.actions.resize(T, 2);
+  d.actions.col(0).setConstant(ax);
+  d.actions.col(1).setConstant(ay);
+  d.observations.resize(T + 1, 2);
+  for (int k = 0; k <= T; ++k) d.observations.row(k) << x0 + k * step * ax, y0 + k * step * ay;
+  d.features = d.observations;
+  d.rewards.assign(static_cast<size_t>(T), 0.0);
+  d.terminations.assign(static_cast<size_t>(T), 0);
+  d.truncations.assign(static_cast<size_t>(T), 0);
+  return d;
+}
+
 }  // namespace itorl::testing

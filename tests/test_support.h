@@ -3,6 +3,8 @@
 
 #include <string>
 
+#include "core/demo.h"
+
 namespace itorl::testing {
 
 /// A fresh empty folder under the system's temp dir, removed when the object dies.
@@ -26,5 +28,8 @@ struct Run {
 Run run_itorl(const std::string& args);
 /// Number of entries in a folder.
 int count_files(const std::string& dir);
+/// A demo of T steps on a plane: it starts at (x0, y0) and each action (ax, ay) moves it by
+/// `step` · (ax, ay); observations and features are the positions; ω has W zeros; split train.
+core::Demo straight_demo(int T, float x0, float y0, float ax, float ay, float step, int W);
 
 }  // namespace itorl::testing
