@@ -2,7 +2,8 @@
 // profiler, CPU). Runs the update of BM_SacUpdateReduced (or BM_SacUpdate's shapes with
 // --reference) a few times unprofiled, then K times profiled, and prints per operator: calls
 // per update, total time per update (inclusive of the operators it calls) and the share of the
-// update's wall time, the largest first; then the operator count and wall time per update.
+// update's wall time, the largest first; then the operator count and wall time per update, split
+// into computing the gradients and applying them (optimisers, target update).
 //
 //   build/benchmarks/itorl_profile [--reference] [--updates K] [--dropout P] [--top N]
 //                                  [--callers OP]   (who calls OP, e.g. aten::select)
@@ -56,11 +57,21 @@ int main(int argc, char** argv) {
   auto sac = make_sac(actor, critic);
   for (int i = 0; i < 3; ++i) sac->update(batch);  // warm-up
 
-  const auto t0 = std::chrono::steady_clock::now();
-  for (int i = 0; i < updates; ++i) sac->update(batch);
-  const double plain_ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() /
-      updates;
+  // The two halves of an update, unprofiled: the losses and their gradients, then the
+  // optimiser steps and the targets' soft update.
+  double compute_ms = 0, apply_ms = 0;
+  for (int i = 0; i < updates; ++i) {
+    const auto a = std::chrono::steady_clock::now();
+    sac->compute_gradients(batch);
+    const auto b = std::chrono::steady_clock::now();
+    sac->apply_gradients();
+    const auto c = std::chrono::steady_clock::now();
+    compute_ms += std::chrono::duration<double, std::milli>(b - a).count();
+    apply_ms += std::chrono::duration<double, std::milli>(c - b).count();
+  }
+  compute_ms /= updates;
+  apply_ms /= updates;
+  const double plain_ms = compute_ms + apply_ms;
 
   profiler::enableProfilerLegacy(
       torch::profiler::impl::ProfilerConfig(torch::profiler::impl::ProfilerState::CPU));
@@ -112,6 +123,8 @@ int main(int argc, char** argv) {
   }
   std::printf("operators per update (every recorded call, nested included): %.0f\n",
               static_cast<double>(ops) / updates);
-  std::printf("wall time per update: %.2f ms unprofiled\n", plain_ms);
+  std::printf(
+      "wall time per update: %.2f ms unprofiled (gradients %.2f ms, applying them %.2f ms)\n",
+      plain_ms, compute_ms, apply_ms);
   return 0;
 }
