@@ -312,3 +312,45 @@ TEST(DemoFile, FailedRewriteKeepsTheOldFile) {
   EXPECT_THROW(write_demo_file(path, bad), Error);
   EXPECT_EQ(read_demo_file(path).demos.size(), 3u);
 }
+
+TEST(DemoFile, EnvStatesRoundTripExactlyAndAreOptional) {
+  TempDir dir;
+  DemoSet set = make_set();
+  for (auto& d : set.demos) {
+    d.env_states = MatrixRD::Random(d.length() + 1, 4);
+    d.env_states(0, 0) = 0.1234567890123456789;  // double precision survives
+  }
+  const std::string path = dir.file("states.h5");
+  write_demo_file(path, set);
+  const DemoSet back = read_demo_file(path);
+  for (size_t i = 0; i < set.demos.size(); ++i)
+    EXPECT_EQ(back.demos[i].env_states, set.demos[i].env_states);
+  // Without env states nothing is written and nothing comes back.
+  write_demo_file(dir.file("plain.h5"), make_set());
+  EXPECT_EQ(read_demo_file(dir.file("plain.h5")).demos[0].env_states.size(), 0);
+}
+
+TEST(DemoFile, EnvStatesOfAnotherWidthOrNotFiniteAreRefusedWithTheirPlace) {
+  TempDir dir;
+  DemoSet set = make_set();
+  for (auto& d : set.demos) d.env_states = MatrixRD::Zero(d.length() + 1, 4);
+  set.demos[1].env_states = MatrixRD::Zero(set.demos[1].length() + 1, 3);
+  try {
+    write_demo_file(dir.file("a.h5"), set);
+    FAIL() << "another width was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("episode_1/infos/env_states"), std::string::npos)
+        << e.what();
+  }
+  set.demos[1].env_states = MatrixRD::Zero(set.demos[1].length() + 1, 4);
+  set.demos[2].env_states(2, 3) = NAN;
+  try {
+    write_demo_file(dir.file("b.h5"), set);
+    FAIL() << "a NaN was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("episode_2/infos/env_states"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("row 2, column 3"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir.file("a.h5")));
+  EXPECT_FALSE(std::filesystem::exists(dir.file("b.h5")));
+}
