@@ -5,10 +5,8 @@
 namespace itorl::algos {
 
 models::ActionBounds action_bounds(const envs::EnvSpec& spec) {
-  models::ActionBounds b;
-  b.low.assign(spec.action_low.begin(), spec.action_low.end());
-  b.high.assign(spec.action_high.begin(), spec.action_high.end());
-  return b;
+  return {std::vector<float>(spec.action_low.begin(), spec.action_low.end()),
+          std::vector<float>(spec.action_high.begin(), spec.action_high.end())};
 }
 
 void DemoPolicy::set_demos(const std::vector<const core::Demo*>& demos) {

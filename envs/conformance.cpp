@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <exception>
@@ -124,6 +125,11 @@ std::string read_bytes(const std::string& path) {
 }
 
 }  // namespace
+
+std::string conformance_preset(const Domain& domain) {
+  const auto& p = domain.presets;
+  return std::find(p.begin(), p.end(), "tiny") != p.end() ? "tiny" : p.back();
+}
 
 ConformanceReport check_conformance(const TaskSuite& suite, const core::DemoSet& demos,
                                     uint64_t seed, const std::string& picture) {

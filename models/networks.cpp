@@ -15,26 +15,29 @@ DemoContext DemoContext::detached() const {
   return c;
 }
 
-bool ActionBounds::unit() const {
-  if (low.size() != high.size()) return false;
-  for (size_t i = 0; i < low.size(); ++i)
-    if (low[i] != -1.0f || high[i] != 1.0f) return false;
-  return true;
+ActionBounds::ActionBounds(const std::vector<float>& low, const std::vector<float>& high) {
+  if (low.size() != high.size())
+    throw std::invalid_argument("action bounds: low and high differ in length");
+  bool unit = true;
+  std::vector<float> centre(low.size()), half(low.size());
+  for (size_t i = 0; i < low.size(); ++i) {
+    if (!(low[i] < high[i])) throw std::invalid_argument("action bounds: low must be < high");
+    unit = unit && low[i] == -1.0f && high[i] == 1.0f;
+    centre[i] = (high[i] + low[i]) / 2;
+    half[i] = (high[i] - low[i]) / 2;
+  }
+  if (unit) return;  // tanh itself
+  centre_ = torch::tensor(centre);
+  half_ = torch::tensor(half);
 }
 
 torch::Tensor squash(const torch::Tensor& u, const ActionBounds& bounds) {
   const torch::Tensor t = torch::tanh(u);
   if (bounds.unit()) return t;
-  const auto A = static_cast<int64_t>(bounds.low.size());
-  if (bounds.high.size() != bounds.low.size() || u.size(-1) != A)
-    throw std::invalid_argument("action bounds have " + std::to_string(A) +
+  if (u.size(-1) != bounds.dims())
+    throw std::invalid_argument("action bounds have " + std::to_string(bounds.dims()) +
                                 " dimensions, the policy " + std::to_string(u.size(-1)));
-  std::vector<float> centre(bounds.low.size()), half(bounds.low.size());
-  for (size_t i = 0; i < centre.size(); ++i) {
-    centre[i] = (bounds.high[i] + bounds.low[i]) / 2;
-    half[i] = (bounds.high[i] - bounds.low[i]) / 2;
-  }
-  return torch::tensor(centre) + torch::tensor(half) * t;
+  return bounds.centre() + bounds.half() * t;
 }
 
 Sample sample_policy(const PolicyOutput& policy, bool deterministic, const ActionBounds& bounds) {

@@ -12,12 +12,22 @@
 
 namespace itorl::models {
 
-/// The box a policy acts in, per dimension: a = centre + half-width · tanh(u). Empty (the
-/// default) or [-1, 1] everywhere: tanh(u) itself, bit for bit.
-struct ActionBounds {
-  std::vector<float> low, high;  // (A) each, or both empty
+/// The box a policy acts in, per dimension: a = centre + half-width · tanh(u). Not given (the
+/// default) or [-1, 1] everywhere: tanh(u) itself, bit for bit. The centre and half-widths are
+/// tensors made once, here, not at every action.
+class ActionBounds {
+ public:
+  ActionBounds() = default;
+  /// `low` and `high` (A each, low < high); std::invalid_argument otherwise.
+  ActionBounds(const std::vector<float>& low, const std::vector<float>& high);
   /// True when the bounds are [-1, 1] on every dimension (or not given).
-  bool unit() const;
+  bool unit() const { return !centre_.defined(); }
+  int64_t dims() const { return unit() ? 0 : centre_.size(0); }
+  const torch::Tensor& centre() const { return centre_; }  // (A), undefined when unit()
+  const torch::Tensor& half() const { return half_; }      // (A), undefined when unit()
+
+ private:
+  torch::Tensor centre_, half_;
 };
 
 /// What a network needs to know of the task: dimensions, and input normalisation measured on

@@ -19,12 +19,6 @@ namespace {
 
 class Conformance : public ::testing::TestWithParam<std::string> {};
 
-std::string smallest_preset(const std::string& suite) {
-  const auto& presets = envs::SuiteRegistry::global().domain_of(suite).presets;
-  return std::find(presets.begin(), presets.end(), "tiny") != presets.end() ? "tiny"
-                                                                            : presets.back();
-}
-
 std::string suite_case_name(const ::testing::TestParamInfo<std::string>& info) {
   std::string s = info.param;
   for (char& c : s)
@@ -141,7 +135,8 @@ std::vector<std::string> failed_checks(Flaw flaw) {
 
 TEST_P(Conformance, SuiteKeepsTheEnvContract) {
   const std::string name = GetParam();
-  const auto suite = envs::make_preset_suite(name, smallest_preset(name));
+  const auto suite = envs::make_preset_suite(
+      name, envs::conformance_preset(envs::SuiteRegistry::global().domain_of(name)));
   const core::DemoSet demos = suite->generate(3, nullptr);
   const itorl::testing::TempDir dir;
   const std::string picture = dir.file("picture.png");

@@ -278,10 +278,9 @@ int command_check(const std::vector<std::string>& args) {
   const uint64_t seed = r["seed"].as<uint64_t>();
   int failed = 0;
   for (const auto& name : names) {
-    const auto& presets = registry.domain_of(name).presets;
-    std::string preset = r.count("preset") ? r["preset"].as<std::string>() : presets.back();
-    if (!r.count("preset") && std::find(presets.begin(), presets.end(), "tiny") != presets.end())
-      preset = "tiny";
+    const std::string preset = r.count("preset")
+                                   ? r["preset"].as<std::string>()
+                                   : envs::conformance_preset(registry.domain_of(name));
     std::unique_ptr<envs::TaskSuite> suite;
     core::DemoSet demos;
     try {

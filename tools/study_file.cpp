@@ -30,12 +30,6 @@ T field(const nlohmann::json& j, const std::string& file, const char* key, T fal
   }
 }
 
-std::string registered_suites() {
-  std::string known;
-  for (const auto& n : envs::suite_names()) known += (known.empty() ? "" : ", ") + n;
-  return known;
-}
-
 }  // namespace
 
 std::string task_dir(const std::string& task) {
@@ -145,10 +139,11 @@ Study read_study(const std::string& file) {
   load_plugins(s.config, "config");
   for (auto it = s.method_config.begin(); it != s.method_config.end(); ++it)
     load_plugins(it.value(), "method_config." + it.key());
-  for (const auto& t : s.tasks)
-    if (!envs::is_suite(t))
-      throw core::Error(file, "tasks",
-                        "unknown task '" + t + "' (known: " + registered_suites() + ")");
+  for (const auto& t : s.tasks) try {
+      envs::SuiteRegistry::global().domain_of(t);
+    } catch (const core::Error& e) {
+      throw core::Error(file, "tasks", e.message());
+    }
   return s;
 }
 
