@@ -33,6 +33,12 @@ class Algorithm {
   /// Every parameter that compute_gradients() gives a gradient, in a fixed order (the same in
   /// every process of a data-parallel run).
   virtual std::vector<torch::Tensor> parameters() const = 0;
+  /// The gradients of parameters() as one contiguous buffer, if the algorithm keeps them so
+  /// (the all-reduce's bucket); undefined otherwise.
+  virtual torch::Tensor gradient_buffer() const { return {}; }
+  /// Every tensor of its state that data-parallel ranks must hold equal (parameters, targets,
+  /// optimiser averages): broadcast from rank 0 at start and at resume.
+  virtual std::vector<torch::Tensor> state_buffers() const { return parameters(); }
   /// The statistics update() returns (the metrics.csv columns it adds).
   virtual std::vector<std::string> stat_names() const = 0;
   /// True if it learns from the env (the trainer collects); false: from the demos alone.

@@ -1,5 +1,7 @@
 #include "algos/bc.h"
 
+#include <cstdio>
+
 #include "algos/checkpoint.h"
 #include "core/error.h"
 
@@ -8,9 +10,8 @@ namespace itorl::algos {
 BC::BC(std::shared_ptr<models::Actor> actor, BcOptions options, models::ActionBounds bounds)
     : actor_(std::move(actor)), bounds_(std::move(bounds)) {
   if (!(options.lr > 0)) throw core::Error("", "bc.lr", "must be positive");
-  optimizer_ = std::make_unique<torch::optim::RMSprop>(
-      actor_->parameters(),
-      torch::optim::RMSpropOptions(options.lr).weight_decay(options.weight_decay));
+  flat_ = FlatParameters(actor_->parameters());
+  optimizer_ = FlatRMSprop(flat_.values(), flat_.grads(), options.lr, options.weight_decay);
 }
 
 torch::Tensor BC::compute_loss(const Batch& b) {
@@ -23,13 +24,14 @@ torch::Tensor BC::compute_loss(const Batch& b) {
 std::map<std::string, double> BC::compute_gradients(const Batch& b) {
   actor_->train();
   const torch::Tensor loss = compute_loss(b);
-  optimizer_->zero_grad();
+  if (!flat_.attached()) flat_.rebind();
+  flat_.zero_grad();
   loss.backward();
   return {{"bc_loss", loss.item<double>()}};
 }
 
 void BC::apply_gradients() {
-  optimizer_->step();
+  optimizer_.step();
   ++updates_;
 }
 
@@ -45,8 +47,8 @@ void BC::save(torch::serialize::OutputArchive& archive) const {
   torch::serialize::OutputArchive a, o;
   actor_->save(a);
   archive.write("actor", a);
-  optimizer_->save(o);
-  archive.write("bc_opt", o);
+  optimizer_.save(o);
+  archive.write("bc_rmsprop", o);
   archive.write("updates", torch::tensor({updates_}, torch::kLong));
 }
 
@@ -54,8 +56,19 @@ void BC::load(torch::serialize::InputArchive& archive) {
   torch::serialize::InputArchive a, o;
   archive.read("actor", a);
   load_checked(a, *actor_, "actor");
-  archive.read("bc_opt", o);
-  optimizer_->load(o);
+  flat_.rebind();  // torch's Module::load gives every parameter new storage
+  if (archive.try_read("bc_rmsprop", o)) {
+    try {
+      optimizer_.load(o);
+    } catch (const core::Error& e) {
+      throw core::Error("", "bc_rmsprop/" + e.field(), e.message());
+    }
+  } else {
+    optimizer_.reset();
+    std::fprintf(stderr,
+                 "itorl: note: this checkpoint was written by itorl < 0.3; the RMSprop averages "
+                 "restart\n");
+  }
   torch::Tensor up;
   archive.read("updates", up);
   updates_ = up[0].item<int64_t>();

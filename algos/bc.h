@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "algos/algorithm.h"
+#include "algos/flat_parameters.h"
 #include "models/networks.h"
 
 namespace itorl::algos {
@@ -27,6 +28,10 @@ class BC : public Algorithm {
   std::map<std::string, double> compute_gradients(const Batch& batch) override;
   void apply_gradients() override;
   std::vector<torch::Tensor> parameters() const override { return actor_->parameters(); }
+  torch::Tensor gradient_buffer() const override { return flat_.grads(); }
+  std::vector<torch::Tensor> state_buffers() const override {
+    return {flat_.values(), optimizer_.square_avg()};
+  }
   std::vector<std::string> stat_names() const override { return {"bc_loss"}; }
   bool interacts() const override { return false; }
   int64_t updates() const override { return updates_; }
@@ -39,7 +44,8 @@ class BC : public Algorithm {
   torch::Tensor compute_loss(const Batch& batch);
   std::shared_ptr<models::Actor> actor_;
   models::ActionBounds bounds_;
-  std::unique_ptr<torch::optim::RMSprop> optimizer_;
+  FlatParameters flat_;  // the actor's parameters and gradients, one buffer each
+  FlatRMSprop optimizer_;
   int64_t updates_ = 0;
 };
 

@@ -5,8 +5,12 @@
 // leaves a half-written checkpoint).
 //
 // Layout of a trainer checkpoint (checkpoints/latest.pt, a torch archive):
-//   actor, critic1, critic2, target1, target2, actor_opt, critic_opt, alpha_opt, log_alpha,
-//   updates                        the algorithm (SAC; BC: actor, bc_opt, updates)
+//   actor, critics, targets, actor_rmsprop, critic_rmsprop, alpha_rmsprop, log_alpha, updates
+//                                  the algorithm (SAC; BC: actor, bc_rmsprop, updates). critics
+//                                  and targets are ensembles (CriticEnsemble); *_rmsprop hold
+//                                  square_avg (one flat buffer) and steps (FlatRMSprop). itorl
+//                                  < 0.3 wrote critic1, critic2, target1, target2 and torch
+//                                  optimisers (actor_opt, ...): those still load, mapped.
 //   replay/...                     the replay buffers (ReplayBuffer::save)
 //   trainer/counters               env steps, finished episodes, successes, statistics count
 //   trainer/stat_sum, trainer/elapsed, trainer/rng, trainer/torch_rng

@@ -1,6 +1,7 @@
 #include "algos/sac.h"
 
 #include <cmath>
+#include <cstdio>
 
 #include "algos/checkpoint.h"
 #include "core/error.h"
@@ -15,64 +16,65 @@ void copy_parameters(const torch::nn::Module& from, torch::nn::Module& to) {
   for (const auto& b : db) b.value().copy_(sb[b.key()]);
 }
 
-namespace {
+namespace {}  // namespace
 
-torch::optim::RMSpropOptions rmsprop(double lr, double weight_decay) {
-  return torch::optim::RMSpropOptions(lr).weight_decay(weight_decay);
-}
-
-void soft_update(const torch::nn::Module& from, torch::nn::Module& to, double tau) {
-  torch::NoGradGuard no_grad;
-  const auto src = from.named_parameters(true);
-  for (const auto& p : to.named_parameters(true)) p.value().mul_(1 - tau).add_(src[p.key()], tau);
-}
-
-}  // namespace
-
-SAC::SAC(std::shared_ptr<models::Actor> actor, std::shared_ptr<models::Critic> critic1,
-         std::shared_ptr<models::Critic> critic2, std::shared_ptr<models::Critic> target1,
-         std::shared_ptr<models::Critic> target2, int64_t action_dim, SacOptions options,
+SAC::SAC(std::shared_ptr<models::Actor> actor, std::shared_ptr<models::CriticEnsemble> critics,
+         std::shared_ptr<models::CriticEnsemble> targets, int64_t action_dim, SacOptions options,
          models::ActionBounds bounds)
     : actor_(std::move(actor)),
-      critic1_(std::move(critic1)),
-      critic2_(std::move(critic2)),
-      target1_(std::move(target1)),
-      target2_(std::move(target2)),
+      critics_(std::move(critics)),
+      targets_(std::move(targets)),
       options_(options),
       bounds_(std::move(bounds)) {
   if (!(options.initial_alpha > 0)) throw core::Error("", "sac.initial_alpha", "must be positive");
   if (options.batch_size < 1) throw core::Error("", "sac.batch_size", "must be >= 1");
-  copy_parameters(*critic1_, *target1_);
-  copy_parameters(*critic2_, *target2_);
-  for (auto& p : target1_->parameters()) p.set_requires_grad(false);
-  for (auto& p : target2_->parameters()) p.set_requires_grad(false);
-  target1_->eval();
-  target2_->eval();
+  if (!actor_ || !critics_ || !targets_) throw core::Error("", "sac", "needs an actor and critics");
+  if (critics_->size() < 2 || targets_->size() != critics_->size())
+    throw core::Error("", "critic",
+                      "SAC needs two or more critics and as many targets (got " +
+                          std::to_string(critics_->size()) + " and " +
+                          std::to_string(targets_->size()) + ")");
+  copy_parameters(*critics_, *targets_);
+  for (auto& p : targets_->parameters()) p.set_requires_grad(false);
+  targets_->eval();
   log_alpha_ = torch::full({1}, std::log(options.initial_alpha)).set_requires_grad(true);
   target_entropy_ =
       options.target_entropy != 0 ? options.target_entropy : -static_cast<double>(action_dim);
-  actor_opt_ = std::make_unique<torch::optim::RMSprop>(
-      actor_->parameters(), rmsprop(options.actor_lr, options.weight_decay));
-  auto critic_params = critic1_->parameters();
-  for (const auto& p : critic2_->parameters()) critic_params.push_back(p);
-  critic_opt_ = std::make_unique<torch::optim::RMSprop>(
-      critic_params, rmsprop(options.critic_lr, options.weight_decay));
-  alpha_opt_ = std::make_unique<torch::optim::RMSprop>(std::vector<torch::Tensor>{log_alpha_},
-                                                       rmsprop(options.alpha_lr, 0.0));
+  const auto actor_params = actor_->parameters(), critic_params = critics_->parameters();
+  std::vector<torch::Tensor> all = actor_params;
+  all.insert(all.end(), critic_params.begin(), critic_params.end());
+  all.push_back(log_alpha_);
+  flat_ = FlatParameters(all, {actor_params.size(), critic_params.size(), 1});
+  // The soft update pairs the buffers element by element: the same layout, parameter by parameter.
+  const auto target_params = targets_->parameters();
+  if (target_params.size() != critic_params.size())
+    throw core::Error("", "critic", "the targets are not of the critics' architecture");
+  for (size_t i = 0; i < target_params.size(); ++i)
+    if (target_params[i].sizes() != critic_params[i].sizes())
+      throw core::Error("", "critic", "the targets are not of the critics' architecture");
+  target_flat_ = FlatParameters(target_params, {}, /*with_grads=*/false);
+  actor_opt_ = FlatRMSprop(flat_.section_values(0), flat_.section_grads(0), options.actor_lr,
+                           options.weight_decay);
+  critic_opt_ = FlatRMSprop(flat_.section_values(1), flat_.section_grads(1), options.critic_lr,
+                            options.weight_decay);
+  alpha_opt_ = FlatRMSprop(flat_.section_values(2), flat_.section_grads(2), options.alpha_lr, 0.0);
+}
+
+std::vector<torch::Tensor> SAC::state_buffers() const {
+  return {flat_.values(), target_flat_.values(), actor_opt_.square_avg(), critic_opt_.square_avg(),
+          alpha_opt_.square_avg()};
 }
 
 std::vector<torch::Tensor> SAC::parameters() const {
   std::vector<torch::Tensor> out = actor_->parameters();
-  for (const auto* critic : {&critic1_, &critic2_})
-    for (const auto& p : (*critic)->parameters()) out.push_back(p);
+  for (const auto& p : critics_->parameters()) out.push_back(p);
   out.push_back(log_alpha_);
   return out;
 }
 
 std::map<std::string, double> SAC::compute_gradients(const Batch& b) {
   actor_->train();
-  critic1_->train();
-  critic2_->train();
+  critics_->train();
   const models::DemoBatch& demos = b.demos;
   const torch::Tensor alpha = log_alpha_.exp().detach();
 
@@ -80,7 +82,7 @@ std::map<std::string, double> SAC::compute_gradients(const Batch& b) {
   const models::DemoContext actor_ctx = actor_->encode(demos);
   const models::DemoContext actor_fixed = actor_ctx.detached();
   torch::Tensor policy_on_demo, target;
-  models::DemoContext target1_ctx, target2_ctx;
+
   {
     torch::NoGradGuard no_grad;
     // The query path without dropout here, as the actor acts (the demo encoding is shared).
@@ -92,61 +94,53 @@ std::map<std::string, double> SAC::compute_gradients(const Batch& b) {
                                                            actor_fixed, over_states),
                                            true, bounds_)
                          .action.reshape({D, T, -1});
-    target1_ctx = target1_->encode(demos, policy_on_demo);
-    target2_ctx = target2_->encode(demos, policy_on_demo);
+    const models::DemoContext target_ctx = targets_->encode(demos, policy_on_demo);
     const models::Sample next = models::sample_policy(
         actor_->forward(b.next_observations, actor_fixed, demos), false, bounds_);
     const torch::Tensor q_next =
-        torch::min(target1_->forward(b.next_observations, next.action, target1_ctx, demos),
-                   target2_->forward(b.next_observations, next.action, target2_ctx, demos));
+        targets_->forward(b.next_observations, next.action, target_ctx, demos).amin(0);
     target = b.rewards + options_.gamma * (1 - b.terminated) * (q_next - alpha * next.log_prob);
     if (options_.target_clip > 0)
       target = target.clamp(-options_.target_clip, options_.target_clip);
     actor_->train();
   }
-  const models::DemoContext critic1_ctx = critic1_->encode(demos, policy_on_demo);
-  const models::DemoContext critic2_ctx = critic2_->encode(demos, policy_on_demo);
-  const torch::Tensor q1 = critic1_->forward(b.observations, b.actions, critic1_ctx, demos);
-  const torch::Tensor q2 = critic2_->forward(b.observations, b.actions, critic2_ctx, demos);
-  const torch::Tensor critic_loss =
-      0.5 * ((q1 - target).pow(2).mean() + (q2 - target).pow(2).mean());
+  // Every critic's loss, summed: 0.5 Σ_e mean_i (Q_e(s_i, a_i) - y_i)².
+  const models::DemoContext critic_ctx = critics_->encode(demos, policy_on_demo);
+  const torch::Tensor q =
+      critics_->forward(b.observations, b.actions, critic_ctx, demos);  // (E, B)
+  const torch::Tensor critic_loss = 0.5 * (q - target).pow(2).mean(1).sum();
 
   const models::Sample pi =
       models::sample_policy(actor_->forward(b.observations, actor_ctx, demos), false, bounds_);
   const torch::Tensor q_pi =
-      torch::min(critic1_->forward(b.observations, pi.action, critic1_ctx, demos),
-                 critic2_->forward(b.observations, pi.action, critic2_ctx, demos));
+      critics_->forward(b.observations, pi.action, critic_ctx, demos).amin(0);
   const torch::Tensor actor_loss = (alpha * pi.log_prob - q_pi).mean();
   const torch::Tensor alpha_loss = -(log_alpha_ * (pi.log_prob.detach() + target_entropy_)).mean();
 
   // The actor's gradient is taken for the actor's parameters only: autograd then skips the
   // critics' weight gradients on the Q(s, π(s)) path and the critics' demo encodings, which
   // the actor loss would otherwise pay for and throw away. The graph is kept for the critic
-  // loss, which shares the critics' encodings.
-  // The gradients are handed over as they come (some are views, which torch 1.13's
-  // zero_grad cannot detach in place: the actor's are replaced, never zeroed).
-  critic_opt_->zero_grad();
-  alpha_opt_->zero_grad();
-  const std::vector<torch::Tensor> actor_params = actor_->parameters();
-  const auto actor_grads = torch::autograd::grad({actor_loss}, actor_params, {},
-                                                 /*retain_graph=*/true, /*create_graph=*/false,
-                                                 /*allow_unused=*/true);
-  for (size_t i = 0; i < actor_params.size(); ++i) actor_params[i].mutable_grad() = actor_grads[i];
+  // loss, which shares the critics' encodings. Every gradient accumulates into the one
+  // buffer (flat_), zeroed here in one operation.
+  if (!flat_.attached()) flat_.rebind();  // a caller replaced a parameter's data or .grad
+  flat_.zero_grad();
+  torch::autograd::backward({actor_loss}, {}, /*retain_graph=*/true, /*create_graph=*/false,
+                            actor_->parameters());
   critic_loss.backward();
   alpha_loss.backward();
   return {{"critic_loss", critic_loss.item<double>()},
           {"actor_loss", actor_loss.item<double>()},
           {"alpha", alpha.item<double>()},
-          {"q", q1.mean().item<double>()},
+          {"q", q[0].mean().item<double>()},
           {"entropy", -pi.log_prob.mean().item<double>()}};
 }
 
 void SAC::apply_gradients() {
-  actor_opt_->step();
-  critic_opt_->step();
-  alpha_opt_->step();
-  soft_update(*critic1_, *target1_, options_.tau);
-  soft_update(*critic2_, *target2_, options_.tau);
+  actor_opt_.step();
+  critic_opt_.step();
+  alpha_opt_.step();
+  torch::NoGradGuard no_grad;
+  target_flat_.values().mul_(1 - options_.tau).add_(flat_.section_values(1), options_.tau);
   ++updates_;
 }
 
@@ -157,18 +151,16 @@ void SAC::save(torch::serialize::OutputArchive& archive) const {
     archive.write(name, a);
   };
   sub("actor", *actor_);
-  sub("critic1", *critic1_);
-  sub("critic2", *critic2_);
-  sub("target1", *target1_);
-  sub("target2", *target2_);
-  auto opt = [&](const char* name, const torch::optim::Optimizer& o) {
+  sub("critics", *critics_);
+  sub("targets", *targets_);
+  auto opt = [&](const char* name, const FlatRMSprop& o) {
     torch::serialize::OutputArchive a;
     o.save(a);
     archive.write(name, a);
   };
-  opt("actor_opt", *actor_opt_);
-  opt("critic_opt", *critic_opt_);
-  opt("alpha_opt", *alpha_opt_);
+  opt("actor_rmsprop", actor_opt_);
+  opt("critic_rmsprop", critic_opt_);
+  opt("alpha_rmsprop", alpha_opt_);
   archive.write("log_alpha", log_alpha_.detach());
   archive.write("updates", torch::tensor({updates_}, torch::kLong));
 }
@@ -180,18 +172,47 @@ void SAC::load(torch::serialize::InputArchive& archive) {
     load_checked(a, m, name);
   };
   sub("actor", *actor_);
-  sub("critic1", *critic1_);
-  sub("critic2", *critic2_);
-  sub("target1", *target1_);
-  sub("target2", *target2_);
-  auto opt = [&](const char* name, torch::optim::Optimizer& o) {
-    torch::serialize::InputArchive a;
-    archive.read(name, a);
-    o.load(a);
-  };
-  opt("actor_opt", *actor_opt_);
-  opt("critic_opt", *critic_opt_);
-  opt("alpha_opt", *alpha_opt_);
+  torch::serialize::InputArchive probe;
+  const bool separate = !archive.try_read("critics", probe) && archive.try_read("critic1", probe);
+  if (separate) {
+    // itorl < 0.3: critic1, critic2 (target1, target2) are the members of the ensembles.
+    auto members = [&](const char* prefix, models::CriticEnsemble& ensemble) {
+      for (int64_t i = 0; i < ensemble.size(); ++i) {
+        const std::string name = prefix + std::to_string(i + 1);
+        auto single = ensemble.make_member();
+        sub(name.c_str(), *single);
+        ensemble.load_member(i, *single);
+      }
+    };
+    members("critic", *critics_);
+    members("target", *targets_);
+  } else {
+    sub("critics", *critics_);
+    sub("targets", *targets_);
+  }
+  // torch's Module::load gives every parameter new storage: back into the buffers.
+  flat_.rebind();
+  target_flat_.rebind();
+  if (archive.try_read("actor_rmsprop", probe)) {
+    auto opt = [&](const char* name, FlatRMSprop& o) {
+      torch::serialize::InputArchive a;
+      archive.read(name, a);
+      try {
+        o.load(a);
+      } catch (const core::Error& e) {
+        throw core::Error("", std::string(name) + "/" + e.field(), e.message());
+      }
+    };
+    opt("actor_rmsprop", actor_opt_);
+    opt("critic_rmsprop", critic_opt_);
+    opt("alpha_rmsprop", alpha_opt_);
+  } else {
+    for (FlatRMSprop* o : {&actor_opt_, &critic_opt_, &alpha_opt_}) o->reset();
+    std::fprintf(stderr,
+                 "itorl: note: this checkpoint was written by itorl < 0.3%s; the RMSprop "
+                 "averages restart\n",
+                 separate ? " (separate twin critics, mapped into the critic ensemble)" : "");
+  }
   torch::Tensor la, up;
   archive.read("log_alpha", la);
   {

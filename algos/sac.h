@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "algos/algorithm.h"
+#include "algos/flat_parameters.h"
 #include "algos/replay.h"
 #include "models/networks.h"
 
@@ -37,12 +38,12 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(SacOptions, gamma, tau, actor_lr
 /// Owns the networks and their optimisers. Not thread-safe.
 class SAC : public Algorithm {
  public:
-  /// `critic1`, `critic2` and their targets must be four networks of one architecture; the
-  /// targets start as copies of the critics. The actor's actions are mapped into `bounds`, as
-  /// the env's and the demos' actions are (models::sample_policy).
-  SAC(std::shared_ptr<models::Actor> actor, std::shared_ptr<models::Critic> critic1,
-      std::shared_ptr<models::Critic> critic2, std::shared_ptr<models::Critic> target1,
-      std::shared_ptr<models::Critic> target2, int64_t action_dim, SacOptions options,
+  /// `critics` (SAC's twin critics: two members, or more, the minimum taken over all) and
+  /// `targets`, two ensembles of one architecture and size; the targets start as copies of the
+  /// critics. The actor's actions are mapped into `bounds`, as the env's and the demos' actions
+  /// are (models::sample_policy).
+  SAC(std::shared_ptr<models::Actor> actor, std::shared_ptr<models::CriticEnsemble> critics,
+      std::shared_ptr<models::CriticEnsemble> targets, int64_t action_dim, SacOptions options,
       models::ActionBounds bounds = {});
 
   /// The gradients of one update on `batch`: critics, actor and temperature from the same
@@ -50,27 +51,38 @@ class SAC : public Algorithm {
   std::map<std::string, double> compute_gradients(const Batch& batch) override;
   /// The optimiser steps, then the targets' soft update.
   void apply_gradients() override;
-  /// The actor's, then both critics', then log α.
+  /// The actor's, then the critics', then log α.
   std::vector<torch::Tensor> parameters() const override;
+  /// Every gradient, in parameters() order, as one buffer.
+  torch::Tensor gradient_buffer() const override { return flat_.grads(); }
+  /// Parameters, targets and the optimisers' averages.
+  std::vector<torch::Tensor> state_buffers() const override;
   std::vector<std::string> stat_names() const override {
     return {"critic_loss", "actor_loss", "alpha", "q", "entropy"};
   }
   bool interacts() const override { return true; }
 
   models::Actor& actor() { return *actor_; }
+  models::CriticEnsemble& critics() { return *critics_; }
   double alpha() const { return log_alpha_.exp().item<double>(); }
   int64_t updates() const override { return updates_; }
   const SacOptions& options() const { return options_; }
 
-  /// Networks, optimisers, temperature and the update count.
+  /// Networks, optimisers, temperature and the update count. load() also reads checkpoints of
+  /// itorl < 0.3, whose twin critics were separate modules (critic1, critic2, target1,
+  /// target2): their weights are mapped into the ensembles' members and the RMSprop averages
+  /// restart (a note on stderr says so).
   void save(torch::serialize::OutputArchive& archive) const override;
   void load(torch::serialize::InputArchive& archive) override;
 
  private:
   std::shared_ptr<models::Actor> actor_;
-  std::shared_ptr<models::Critic> critic1_, critic2_, target1_, target2_;
+  std::shared_ptr<models::CriticEnsemble> critics_, targets_;
   torch::Tensor log_alpha_;
-  std::unique_ptr<torch::optim::RMSprop> actor_opt_, critic_opt_, alpha_opt_;
+  // Actor, critics and log α in one buffer (sections 0, 1, 2), the targets in another of the
+  // critics' layout: each optimiser step and the soft update are a few operations in all.
+  FlatParameters flat_, target_flat_;
+  FlatRMSprop actor_opt_, critic_opt_, alpha_opt_;
   SacOptions options_;
   models::ActionBounds bounds_;
   double target_entropy_;

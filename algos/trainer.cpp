@@ -94,8 +94,8 @@ struct Trainer::State {
   ImitatorReward reward{RewardOptions{}};
   std::unique_ptr<ReplayBuffer> replay;
   std::shared_ptr<models::Actor> actor;
-  std::shared_ptr<models::Critic> critic1;  // null without a critic (BC)
-  std::unique_ptr<Algorithm> algo;          // SAC or BC
+  std::shared_ptr<models::CriticEnsemble> critics;  // null without a critic (BC)
+  std::unique_ptr<Algorithm> algo;                  // SAC or BC
   std::unique_ptr<DemoPolicy> policy;
   core::Rng rng;  // starts, warm-up actions and batches, in the order the loop draws them
   std::unique_ptr<Collector> collector;
@@ -161,13 +161,12 @@ Trainer::Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoS
   } else {
     const std::string c = sac_critic_arch(config, m);
     const nlohmann::json options = arch_options(config, "critic");
-    auto critic = [&] { return registry.make_critic(c, spec, options); };
-    // One statement each: the order of construction draws the initial weights, and the order
-    // in which function arguments are evaluated is up to the compiler.
-    s.critic1 = critic();
-    auto critic2 = critic(), target1 = critic(), target2 = critic();
-    s.algo = std::make_unique<SAC>(s.actor, s.critic1, critic2, target1, target2, spec.action_dim,
-                                   s.sac_options, bounds);
+    // One statement each: the order of construction draws the initial weights (the critics',
+    // then the targets', which then start as copies of the critics).
+    s.critics = registry.make_critics(c, spec, options, 2);
+    auto targets = registry.make_critics(c, spec, options, 2);
+    s.algo =
+        std::make_unique<SAC>(s.actor, s.critics, targets, spec.action_dim, s.sac_options, bounds);
   }
   s.policy = std::make_unique<DemoPolicy>(*s.actor, bounds);
   s.collector =
@@ -201,7 +200,7 @@ void Trainer::set_gradient_hook(GradientHook hook) { s_->gradient_hook = std::mo
 
 std::pair<int64_t, int64_t> Trainer::parameter_counts() const {
   return {models::parameter_count(*s_->actor),
-          s_->critic1 ? models::parameter_count(*s_->critic1) : 0};
+          s_->critics ? models::parameter_count(*s_->critics) / s_->critics->size() : 0};
 }
 
 void Trainer::State::iterate() {

@@ -58,9 +58,10 @@ inline algos::Batch random_batch(const std::vector<core::Demo>& demos, int64_t p
 inline std::unique_ptr<algos::SAC> make_sac(const models::DaActorOptions& actor_options,
                                             const models::DaCriticOptions& critic_options) {
   const auto s = spec();
-  auto critic = [&] { return std::make_shared<models::DaCritic>(s, critic_options); };
-  return std::make_unique<algos::SAC>(std::make_shared<models::DaActor>(s, actor_options), critic(),
-                                      critic(), critic(), critic(), kA, algos::SacOptions{});
+  auto critics = [&] { return std::make_shared<models::DaCriticEnsemble>(s, critic_options, 2); };
+  auto actor = std::make_shared<models::DaActor>(s, actor_options);
+  auto c = critics(), t = critics();
+  return std::make_unique<algos::SAC>(actor, c, t, kA, algos::SacOptions{});
 }
 
 /// The acceptance run's reduced sizes (benchmarks/configs/dn_single_noobs_coord.json), with the

@@ -100,6 +100,64 @@ torch::Tensor DaCritic::forward(const torch::Tensor& observations, const torch::
   return demos.ungroup(head_(x, c.task));
 }
 
+DaCriticEnsemble::DaCriticEnsemble(const ModelSpec& spec, const DaCriticOptions& o, int64_t E)
+    : spec_(spec), options_(o), members_(E) {
+  if (E < 1) throw core::Error("", "critic", "an ensemble needs at least one member");
+  const int64_t S = spec.observation_dim, A = spec.action_dim;
+  normalizer_ = register_module("normalizer", std::make_shared<Normalizer>(spec));
+  key_encoder_ = register_module("key_encoder", EnsembleTokenEncoder(E, S, o.embed, o.feed_forward,
+                                                                     o.encoder_layers, o.dropout));
+  value_encoder_ = register_module(
+      "value_encoder",
+      EnsembleTokenEncoder(E, S + 2 * A, o.embed, o.feed_forward, o.encoder_layers, o.dropout));
+  query_encoder_ = register_module(
+      "query_encoder",
+      EnsembleTokenEncoder(E, S + A, o.embed, o.feed_forward, o.encoder_layers, o.dropout));
+  layers_ = ensemble_attention_layers(*this, "cross", o.cross_layers, E, o.embed, o.heads,
+                                      o.feed_forward, o.dropout);
+  head_ = register_module(
+      "head", EnsembleTaskHead(E, spec.task_param_dim, o.embed, o.task_embed, o.hidden));
+}
+
+DemoContext DaCriticEnsemble::encode(const DemoBatch& demos, const torch::Tensor& policy_actions) {
+  DemoContext c;
+  const torch::Tensor states = normalizer_->forward(demos.states);  // (D, T, S), shared
+  const torch::Tensor keys = key_encoder_->forward_shared(states);  // (E, D, T, d)
+  const torch::Tensor values =
+      value_encoder_->forward_shared(torch::cat({states, policy_actions, demos.actions}, -1));
+  for (auto& layer : layers_) {
+    c.keys.push_back(layer->project_keys(keys));  // (E, D, h, T, hd)
+    c.values.push_back(layer->project_values(values));
+  }
+  c.padding = demos.padding;
+  c.bias = attention_bias(demos.padding);        // (D, 1, 1, T), broadcast over the members
+  c.task = head_->embed_task(demos.task_param);  // (E, D, task_embed)
+  return c;
+}
+
+torch::Tensor DaCriticEnsemble::forward(const torch::Tensor& observations,
+                                        const torch::Tensor& actions, const DemoContext& c,
+                                        const DemoBatch& demos) {
+  torch::Tensor x = query_encoder_->forward_shared(
+      torch::cat({normalizer_->forward(demos.group(observations)), demos.group(actions)}, -1));
+  for (size_t l = 0; l < layers_.size(); ++l)
+    x = layers_[l]->forward(x, c.keys[l], c.values[l], c.bias);
+  const torch::Tensor q = head_(x, c.task);        // (E, D, n)
+  return demos.ungroup(q.permute({1, 2, 0})).t();  // (B, E) → (E, B)
+}
+
+std::shared_ptr<Critic> DaCriticEnsemble::make_member() const {
+  return std::make_shared<DaCritic>(spec_, options_);
+}
+
+void DaCriticEnsemble::load_member(int64_t i, const Critic& from) {
+  load_stacked_member(*this, i, from);
+}
+
+void DaCriticEnsemble::store_member(int64_t i, Critic& to) const {
+  store_stacked_member(*this, i, to);
+}
+
 void register_da_networks(Registry& registry) {
   registry.add_actor(
       "da",
@@ -113,6 +171,12 @@ void register_da_networks(Registry& registry) {
         return std::make_shared<DaCritic>(spec, options.get<DaCriticOptions>());
       },
       DaCriticOptions{});
+  registry.add_critic_ensemble("da",
+                               [](const ModelSpec& spec, const nlohmann::json& options,
+                                  int64_t members) -> std::shared_ptr<CriticEnsemble> {
+                                 return std::make_shared<DaCriticEnsemble>(
+                                     spec, options.get<DaCriticOptions>(), members);
+                               });
 }
 
 }  // namespace itorl::models

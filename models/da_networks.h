@@ -3,6 +3,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "models/ensemble_layers.h"
 #include "models/layers.h"
 #include "models/networks.h"
 
@@ -81,6 +82,31 @@ class DaCritic : public Critic {
   TokenEncoder key_encoder_{nullptr}, value_encoder_{nullptr}, query_encoder_{nullptr};
   std::vector<DemoAttentionLayer> layers_;
   TaskHead head_{nullptr};
+};
+
+/// E DaCritics as one stacked module (the DA critic's registered ensemble): every layer one
+/// batched product for all members, the shared inputs (normalised expert states and actions,
+/// the visited state and action) encoded once and broadcast. Member i computes what a DaCritic
+/// with member i's weights computes; parameter "x" is (E, <DaCritic's "x">).
+class DaCriticEnsemble : public CriticEnsemble {
+ public:
+  DaCriticEnsemble(const ModelSpec& spec, const DaCriticOptions& options, int64_t members);
+  int64_t size() const override { return members_; }
+  DemoContext encode(const DemoBatch& demos, const torch::Tensor& policy_actions) override;
+  torch::Tensor forward(const torch::Tensor& observations, const torch::Tensor& actions,
+                        const DemoContext& context, const DemoBatch& demos) override;
+  std::shared_ptr<Critic> make_member() const override;
+  void load_member(int64_t i, const Critic& from) override;
+  void store_member(int64_t i, Critic& to) const override;
+
+ private:
+  ModelSpec spec_;
+  DaCriticOptions options_;
+  int64_t members_;
+  std::shared_ptr<Normalizer> normalizer_;
+  EnsembleTokenEncoder key_encoder_{nullptr}, value_encoder_{nullptr}, query_encoder_{nullptr};
+  std::vector<EnsembleAttentionLayer> layers_;
+  EnsembleTaskHead head_{nullptr};
 };
 
 }  // namespace itorl::models

@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "core/error.h"
+
 namespace itorl::models {
 
 DemoContext DemoContext::detached() const {
@@ -12,7 +14,56 @@ DemoContext DemoContext::detached() const {
   c.bias = bias;
   if (task.defined()) c.task = task.detach();
   for (const auto& e : extra) c.extra.push_back(e.defined() ? e.detach() : e);
+  for (const auto& m : members) c.members.push_back(m.detached());
   return c;
+}
+
+void copy_by_name(const torch::nn::Module& from, torch::nn::Module& to) {
+  torch::NoGradGuard no_grad;
+  auto copy = [](const auto& src, const auto& dst) {
+    for (const auto& d : dst) {
+      const torch::Tensor* s = src.find(d.key());
+      if (!s)
+        throw core::Error("", d.key(),
+                          "missing from the network copied from (another architecture?)");
+      if (s->sizes() != d.value().sizes())
+        throw core::Error("", d.key(),
+                          "has shape " + c10::str(s->sizes()) + " in the network copied from, " +
+                              c10::str(d.value().sizes()) + " here (another size?)");
+      d.value().copy_(*s);
+    }
+  };
+  copy(from.named_parameters(true), to.named_parameters(true));
+  copy(from.named_buffers(true), to.named_buffers(true));
+}
+
+CriticList::CriticList(std::vector<std::shared_ptr<Critic>> members,
+                       std::function<std::shared_ptr<Critic>()> factory)
+    : members_(std::move(members)), factory_(std::move(factory)) {
+  if (members_.empty()) throw core::Error("", "critic", "an ensemble needs at least one member");
+  for (size_t i = 0; i < members_.size(); ++i) register_module(std::to_string(i), members_[i]);
+}
+
+DemoContext CriticList::encode(const DemoBatch& demos, const torch::Tensor& policy_actions) {
+  DemoContext c;
+  for (auto& m : members_) c.members.push_back(m->encode(demos, policy_actions));
+  return c;
+}
+
+torch::Tensor CriticList::forward(const torch::Tensor& observations, const torch::Tensor& actions,
+                                  const DemoContext& context, const DemoBatch& demos) {
+  std::vector<torch::Tensor> q;
+  for (size_t i = 0; i < members_.size(); ++i)
+    q.push_back(members_[i]->forward(observations, actions, context.members.at(i), demos));
+  return torch::stack(q);
+}
+
+void CriticList::load_member(int64_t i, const Critic& from) {
+  copy_by_name(from, *members_.at(static_cast<size_t>(i)));
+}
+
+void CriticList::store_member(int64_t i, Critic& to) const {
+  copy_by_name(*members_.at(static_cast<size_t>(i)), to);
 }
 
 ActionBounds::ActionBounds(const std::vector<float>& low, const std::vector<float>& high) {

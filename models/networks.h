@@ -4,6 +4,7 @@
 
 #include <torch/torch.h>
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -49,6 +50,7 @@ struct DemoContext {
   torch::Tensor bias;  // (D, 1, 1, T) additive attention mask (models::attention_bias)
   torch::Tensor task;  // (D, ·) task features (critics), may be undefined
   std::vector<torch::Tensor> extra;  // anything else an architecture keeps
+  std::vector<DemoContext> members;  // CriticList: each member critic's own context
   /// A copy with every tensor detached (no gradient to the encoder).
   DemoContext detached() const;
 };
@@ -78,6 +80,53 @@ class Critic : public torch::nn::Module {
   virtual torch::Tensor forward(const torch::Tensor& observations, const torch::Tensor& actions,
                                 const DemoContext& context, const DemoBatch& demos) = 0;
 };
+
+/// E critics of one architecture evaluated together: SAC's twin critics (and their targets) as
+/// one module. An architecture may register a stacked implementation (its weights along a
+/// leading ensemble dimension, one batched product per layer for all members: see
+/// DaCriticEnsemble); any other critic is run member by member (CriticList). Either way member i is
+/// the function a single critic with member i's weights computes (within float rounding).
+class CriticEnsemble : public torch::nn::Module {
+ public:
+  /// E, the number of members.
+  virtual int64_t size() const = 0;
+  /// Encodes the demos for every member; `policy_actions` as Critic::encode.
+  virtual DemoContext encode(const DemoBatch& demos, const torch::Tensor& policy_actions) = 0;
+  /// Every member's Q(s, a): (E, B).
+  virtual torch::Tensor forward(const torch::Tensor& observations, const torch::Tensor& actions,
+                                const DemoContext& context, const DemoBatch& demos) = 0;
+  /// A new single critic of the members' architecture and options (random weights).
+  virtual std::shared_ptr<Critic> make_member() const = 0;
+  /// Member i's parameters and buffers from `from`, a single critic made by make_member() (or
+  /// with its names and shapes); an Error naming the parameter otherwise.
+  virtual void load_member(int64_t i, const Critic& from) = 0;
+  /// Member i's parameters and buffers into `to` (made by make_member()).
+  virtual void store_member(int64_t i, Critic& to) const = 0;
+};
+
+/// The generic ensemble: E single critics registered as submodules "0", "1", ..., run one after
+/// the other, their contexts in DemoContext::members.
+class CriticList : public CriticEnsemble {
+ public:
+  /// `members` (at least one) made by `factory`, which make_member() calls again.
+  CriticList(std::vector<std::shared_ptr<Critic>> members,
+             std::function<std::shared_ptr<Critic>()> factory);
+  int64_t size() const override { return static_cast<int64_t>(members_.size()); }
+  DemoContext encode(const DemoBatch& demos, const torch::Tensor& policy_actions) override;
+  torch::Tensor forward(const torch::Tensor& observations, const torch::Tensor& actions,
+                        const DemoContext& context, const DemoBatch& demos) override;
+  std::shared_ptr<Critic> make_member() const override { return factory_(); }
+  void load_member(int64_t i, const Critic& from) override;
+  void store_member(int64_t i, Critic& to) const override;
+
+ private:
+  std::vector<std::shared_ptr<Critic>> members_;
+  std::function<std::shared_ptr<Critic>()> factory_;
+};
+
+/// Copies parameters and buffers by name from `from` into `to`: each of `to`'s must exist in
+/// `from` with the same shape (an Error naming it otherwise).
+void copy_by_name(const torch::nn::Module& from, torch::nn::Module& to);
 
 /// A squashed-Gaussian sample: action = tanh(u), u ~ N(mean, std) (the mean when deterministic),
 /// mapped into the bounds, and log π of tanh(u) with the tanh correction. The bounds' constant

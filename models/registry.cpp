@@ -42,6 +42,36 @@ void Registry::add_critic(const std::string& name, CriticFactory factory, nlohma
     throw core::Error("", "critic", "architecture '" + name + "' is registered twice");
 }
 
+void Registry::add_critic_ensemble(const std::string& name, CriticEnsembleFactory factory) {
+  if (name.empty()) throw core::Error("", "critic", "an architecture needs a name");
+  if (!ensembles_.emplace(name, std::move(factory)).second)
+    throw core::Error("", "critic", "the ensemble of '" + name + "' is registered twice");
+}
+
+std::shared_ptr<CriticEnsemble> Registry::make_critics(const std::string& name,
+                                                       const ModelSpec& spec,
+                                                       const nlohmann::json& options,
+                                                       int64_t members) const {
+  const auto it = critics_.find(name);
+  if (it == critics_.end()) unknown("critic", name, critics_);
+  if (members < 1) throw core::Error("", "critic", "an ensemble needs at least one member");
+  const nlohmann::json o = merged(it->second.second, options);
+  // The singles first, one after another: their draws are the members' initial weights.
+  std::vector<std::shared_ptr<Critic>> singles;
+  for (int64_t i = 0; i < members; ++i) singles.push_back(it->second.first(spec, o));
+  const auto stacked = ensembles_.find(name);
+  if (stacked == ensembles_.end())
+    return std::make_shared<CriticList>(
+        std::move(singles), [make = it->second.first, spec, o] { return make(spec, o); });
+  std::shared_ptr<CriticEnsemble> ensemble = stacked->second(spec, o, members);
+  if (!ensemble || ensemble->size() != members)
+    throw core::Error(
+        "", "critic",
+        "the ensemble of '" + name + "' did not build " + std::to_string(members) + " members");
+  for (int64_t i = 0; i < members; ++i) ensemble->load_member(i, *singles[static_cast<size_t>(i)]);
+  return ensemble;
+}
+
 std::shared_ptr<Actor> Registry::make_actor(const std::string& name, const ModelSpec& spec,
                                             const nlohmann::json& options) const {
   const auto it = actors_.find(name);

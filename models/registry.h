@@ -19,6 +19,9 @@ using ActorFactory =
     std::function<std::shared_ptr<Actor>(const ModelSpec&, const nlohmann::json& options)>;
 using CriticFactory =
     std::function<std::shared_ptr<Critic>(const ModelSpec&, const nlohmann::json& options)>;
+/// A stacked ensemble of `members` critics of one architecture (options merged as for the single).
+using CriticEnsembleFactory = std::function<std::shared_ptr<CriticEnsemble>(
+    const ModelSpec&, const nlohmann::json& options, int64_t members)>;
 
 /// Name → factory, with each architecture's default options (its config schema). The global
 /// registry holds the built-in architectures; not thread-safe while being modified.
@@ -29,11 +32,22 @@ class Registry {
 
   void add_actor(const std::string& name, ActorFactory factory, nlohmann::json defaults);
   void add_critic(const std::string& name, CriticFactory factory, nlohmann::json defaults);
+  /// A stacked implementation of critic `name`'s ensembles (optional: without one, ensembles of
+  /// `name` are CriticLists). It must compute what `members` single critics compute.
+  void add_critic_ensemble(const std::string& name, CriticEnsembleFactory factory);
   /// Builds actor `name`; options are merged over its defaults. An Error lists the known names.
   std::shared_ptr<Actor> make_actor(const std::string& name, const ModelSpec& spec,
                                     const nlohmann::json& options) const;
   std::shared_ptr<Critic> make_critic(const std::string& name, const ModelSpec& spec,
                                       const nlohmann::json& options) const;
+  /// `members` critics of architecture `name` as one ensemble: the stacked implementation if
+  /// one is registered, else a CriticList. Either way member i starts with the weights the i-th
+  /// of `members` single critics built one after another would draw.
+  std::shared_ptr<CriticEnsemble> make_critics(const std::string& name, const ModelSpec& spec,
+                                               const nlohmann::json& options,
+                                               int64_t members) const;
+  /// True if critic `name` has a stacked ensemble.
+  bool has_stacked_ensemble(const std::string& name) const { return ensembles_.count(name) > 0; }
   const nlohmann::json& actor_defaults(const std::string& name) const;
   const nlohmann::json& critic_defaults(const std::string& name) const;
   std::vector<std::string> actor_names() const;
@@ -46,6 +60,7 @@ class Registry {
  private:
   std::map<std::string, std::pair<ActorFactory, nlohmann::json>> actors_;
   std::map<std::string, std::pair<CriticFactory, nlohmann::json>> critics_;
+  std::map<std::string, CriticEnsembleFactory> ensembles_;
   std::vector<std::string> errors_;
 };
 
@@ -69,6 +84,24 @@ void register_baseline_networks(Registry& registry);
   ITORL_REGISTER_ARCHITECTURE_(add_actor, Actor, actor, NAME, TYPE, OPTIONS)
 #define ITORL_REGISTER_CRITIC(NAME, TYPE, OPTIONS) \
   ITORL_REGISTER_ARCHITECTURE_(add_critic, Critic, critic, NAME, TYPE, OPTIONS)
+// A stacked ensemble of a registered critic: TYPE is a CriticEnsemble constructible from
+// (const ModelSpec&, const OPTIONS&, int64_t members), OPTIONS the critic's.
+//
+//   ITORL_REGISTER_CRITIC_ENSEMBLE("mine", MyCriticEnsemble, MyCriticOptions);
+#define ITORL_REGISTER_CRITIC_ENSEMBLE(NAME, TYPE, OPTIONS)                            \
+  static const bool ITORL_REGISTRY_CONCAT(itorl_registered_ensemble_, __LINE__) = [] { \
+    try {                                                                              \
+      ::itorl::models::Registry::global().add_critic_ensemble(                         \
+          NAME,                                                                        \
+          [](const ::itorl::models::ModelSpec& spec, const nlohmann::json& options,    \
+             int64_t members) -> std::shared_ptr<::itorl::models::CriticEnsemble> {    \
+            return std::make_shared<TYPE>(spec, options.get<OPTIONS>(), members);      \
+          });                                                                          \
+    } catch (const std::exception& e) {                                                \
+      ::itorl::models::Registry::global().report_error(e.what());                      \
+    }                                                                                  \
+    return true;                                                                       \
+  }()
 // Registration errors are reported, not thrown: an exception must not escape a static
 // initialiser (or unwind through dlopen).
 #define ITORL_REGISTER_ARCHITECTURE_(ADD, BASE, KIND, NAME, TYPE, OPTIONS)              \

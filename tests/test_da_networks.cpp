@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include "da_fixture.h"
 #include "models/da_networks.h"
 #include "models/registry.h"
 
@@ -8,56 +9,11 @@ using models::DemoBatch;
 
 namespace {
 
-constexpr int64_t S = 5, A = 2, W = 3;
-
-models::ModelSpec spec() {
-  models::ModelSpec s;
-  s.observation_dim = S;
-  s.action_dim = A;
-  s.task_param_dim = W;
-  return s;
-}
-
-core::Demo demo(int T, float shift) {
-  core::Demo d;
-  d.observations = core::MatrixRF::Random(T + 1, S).array() + shift;
-  d.actions = core::MatrixRF::Random(T, A);
-  d.task.task_param = {shift, 0.5f, -0.5f};
-  return d;
-}
-
-models::DaActorOptions small_actor() {
-  models::DaActorOptions o;
-  o.embed = 16;
-  o.heads = 4;
-  o.encoder_layers = 2;
-  o.cross_layers = 2;
-  o.feed_forward = 32;
-  return o;
-}
-
-models::DaCriticOptions small_critic() {
-  models::DaCriticOptions o;
-  o.embed = 16;
-  o.heads = 2;
-  o.encoder_layers = 1;
-  o.cross_layers = 2;
-  o.feed_forward = 32;
-  o.hidden = 32;
-  return o;
-}
-
-// Three demos of different lengths, 7 samples in no particular order.
-struct Fixture {
-  std::vector<core::Demo> demos{demo(6, 0.f), demo(4, 1.f), demo(9, -1.f)};
-  std::vector<int64_t> index{2, 0, 1, 2, 2, 0, 1};
-  DemoBatch batch() const {
-    std::vector<const core::Demo*> p{&demos[0], &demos[1], &demos[2]};
-    return models::make_demo_batch(p, index);
-  }
-  torch::Tensor obs = torch::randn({7, S});
-  torch::Tensor act = torch::rand({7, A}) * 2 - 1;
-};
+using itorl::testing::small_actor;
+using itorl::testing::small_critic;
+constexpr int64_t S = itorl::testing::kS, A = itorl::testing::kA;
+models::ModelSpec spec() { return itorl::testing::da_spec(); }
+using Fixture = itorl::testing::DemoFixture;
 
 }  // namespace
 

@@ -31,13 +31,13 @@ TEST(SAC, LearnsToCopyTheDemoActionQuickly) {
   co.feed_forward = 64;
   co.hidden = 64;
   co.dropout = 0;
-  auto critic = [&] { return std::make_shared<models::DaCritic>(spec, co); };
+  auto critics = [&] { return std::make_shared<models::DaCriticEnsemble>(spec, co, 2); };
   algos::SacOptions so;
   so.actor_lr = so.critic_lr = so.alpha_lr = 3e-3;
   so.initial_alpha = 0.01;
   auto actor = std::make_shared<models::DaActor>(spec, ao);
-  auto c1 = critic(), c2 = critic(), t1 = critic(), t2 = critic();  // a fixed order of draws
-  algos::SAC sac(actor, c1, c2, t1, t2, 2, so);
+  auto c = critics(), t = critics();  // a fixed order of draws
+  algos::SAC sac(actor, c, t, 2, so);
 
   core::Rng rng(4);
   std::vector<core::Demo> demos(8);

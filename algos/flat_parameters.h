@@ -1,0 +1,73 @@
+#pragma once
+// algos::FlatParameters and algos::FlatRMSprop: an algorithm's parameters and their gradients
+// each in one contiguous buffer, so that an optimiser step, a target's soft update and the
+// all-reduce of data-parallel training are a few operations over the whole buffer rather than
+// a few per tensor (about 100 tensors per network).
+
+#include <torch/torch.h>
+
+#include <string>
+#include <vector>
+
+namespace itorl::algos {
+
+/// The parameters given (in their order, each at a fixed offset) become views of one value
+/// buffer, and their .grad views of one gradient buffer; values are kept. Autograd then
+/// accumulates straight into the gradient buffer. Sections (consecutive ranges of the
+/// parameters, such as the actor's and the critics') are narrow views of both buffers.
+class FlatParameters {
+ public:
+  FlatParameters() = default;
+  /// `params` must be distinct float32 tensors; `sections` the number of parameters in each
+  /// section, in order, summing to params.size() (empty: one section of all).
+  explicit FlatParameters(std::vector<torch::Tensor> params, std::vector<size_t> sections = {},
+                          bool with_grads = true);
+
+  const torch::Tensor& values() const { return values_; }  // (N)
+  const torch::Tensor& grads() const { return grads_; }    // (N), undefined without gradients
+  int64_t numel() const { return values_.defined() ? values_.numel() : 0; }
+  size_t sections() const { return section_begin_.size(); }
+  torch::Tensor section_values(size_t k) const;
+  torch::Tensor section_grads(size_t k) const;
+  const std::vector<torch::Tensor>& params() const { return params_; }
+
+  /// Zeroes the gradient buffer (every parameter's .grad).
+  void zero_grad();
+  /// Re-attaches every parameter whose data or .grad was replaced (torch's Module::load sets
+  /// new storage into each parameter): its current values are copied into the buffer first.
+  void rebind();
+  /// True while every parameter and .grad is a view of the buffers.
+  bool attached() const;
+
+ private:
+  std::vector<torch::Tensor> params_;
+  std::vector<int64_t> offsets_;                       // per parameter
+  std::vector<int64_t> section_begin_, section_size_;  // in elements
+  torch::Tensor values_, grads_;
+};
+
+/// RMSprop as torch::optim::RMSprop computes it (not centred, no momentum): with g the gradient
+/// plus weight_decay · θ, v ← α v + (1 - α) g², θ ← θ - lr g / (√v + ε); over one flat range
+/// in five operations.
+class FlatRMSprop {
+ public:
+  FlatRMSprop() = default;
+  FlatRMSprop(torch::Tensor values, torch::Tensor grads, double lr, double weight_decay,
+              double alpha = 0.99, double eps = 1e-8);
+  void step();
+  /// The running average v ("square_avg") and the step count ("steps").
+  void save(torch::serialize::OutputArchive& archive) const;
+  /// An Error naming the field if the saved average has another size.
+  void load(torch::serialize::InputArchive& archive);
+  /// Restarts the running average (v = 0) and the step count.
+  void reset();
+  int64_t steps() const { return steps_; }
+  const torch::Tensor& square_avg() const { return square_avg_; }
+
+ private:
+  torch::Tensor values_, grads_, square_avg_;
+  double lr_ = 0, weight_decay_ = 0, alpha_ = 0.99, eps_ = 1e-8;
+  int64_t steps_ = 0;
+};
+
+}  // namespace itorl::algos
