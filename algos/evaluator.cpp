@@ -13,6 +13,25 @@ std::string report_name(const std::string& split) {
 std::map<std::string, SplitResult> evaluate(models::Actor& actor, const envs::TaskSuite& suite,
                                             const core::DemoSet& demos, const EvalOptions& options,
                                             int threads, const std::string& only_split) {
+  return means_of(evaluate_sums(actor, suite, demos, options, threads, only_split, {}));
+}
+
+std::map<std::string, SplitResult> means_of(std::map<std::string, SplitResult> sums) {
+  for (auto& [split, r] : sums)
+    if (r.episodes > 0) {
+      r.success /= r.episodes;
+      r.ret /= r.episodes;
+      r.length /= r.episodes;
+    }
+  return sums;
+}
+
+std::map<std::string, SplitResult> evaluate_sums(models::Actor& actor, const envs::TaskSuite& suite,
+                                                 const core::DemoSet& demos,
+                                                 const EvalOptions& options, int threads,
+                                                 const std::string& only_split, EvalShard shard) {
+  if (shard.count < 1 || shard.index < 0 || shard.index >= shard.count)
+    throw core::Error("", "eval", "bad evaluation part");
   if (options.envs < 1) throw core::Error("", "eval.envs", "must be >= 1");
   std::map<std::string, SplitResult> results;
   std::vector<std::unique_ptr<envs::Env>> list;
@@ -24,10 +43,15 @@ std::map<std::string, SplitResult> evaluate(models::Actor& actor, const envs::Ta
     std::vector<int> indices = demos.indices(split);
     if (indices.empty()) continue;
     // An even spread over the split when it has more demos than episodes.
+    // Episode j: the j-th chosen demo, obstacles from seed + j; this part's episodes only.
     std::vector<int> chosen;
+    std::vector<uint64_t> episode;
     const int n = std::min<int>(options.episodes, static_cast<int>(indices.size()));
-    for (int i = 0; i < n; ++i)
-      chosen.push_back(indices[static_cast<size_t>(i) * indices.size() / static_cast<size_t>(n)]);
+    for (int j = 0; j < n; ++j)
+      if (j % shard.count == shard.index) {
+        chosen.push_back(indices[static_cast<size_t>(j) * indices.size() / static_cast<size_t>(n)]);
+        episode.push_back(static_cast<uint64_t>(j));
+      }
     SplitResult r;
     for (size_t first = 0; first < chosen.size(); first += static_cast<size_t>(options.envs)) {
       const int m = static_cast<int>(
@@ -35,14 +59,13 @@ std::map<std::string, SplitResult> evaluate(models::Actor& actor, const envs::Ta
       std::vector<const core::Demo*> episode_demos;
       core::MatrixRF obs(m, suite.spec().observation_dim);
       for (int i = 0; i < m; ++i) {
-        const core::Demo* d =
-            &demos.demos[static_cast<size_t>(chosen[first + static_cast<size_t>(i)])];
+        const size_t k = first + static_cast<size_t>(i);
+        const core::Demo* d = &demos.demos[static_cast<size_t>(chosen[k])];
         episode_demos.push_back(d);
         envs::Task t;
         t.info = d->task;
         t.demo = d;
-        obs.row(i) =
-            vec.env(i).reset(t, options.seed + first + static_cast<uint64_t>(i)).transpose();
+        obs.row(i) = vec.env(i).reset(t, options.seed + episode[k]).transpose();
       }
       policy.set_demos(episode_demos);
       std::vector<bool> done(static_cast<size_t>(m), false);
@@ -70,9 +93,6 @@ std::map<std::string, SplitResult> evaluate(models::Actor& actor, const envs::Ta
         }
       }
     }
-    r.success /= r.episodes;
-    r.ret /= r.episodes;
-    r.length /= r.episodes;
     results[report_name(split)] = r;
   }
   return results;

@@ -31,6 +31,20 @@ std::map<std::string, SplitResult> evaluate(models::Actor& actor, const envs::Ta
                                             const core::DemoSet& demos, const EvalOptions& options,
                                             int threads = 1, const std::string& only_split = "");
 
+/// One of `count` parts of an evaluation: episode j of a split (its demo and its seed fixed by
+/// j) belongs to part j mod count, so the parts together are exactly the whole evaluation.
+struct EvalShard {
+  int index = 0, count = 1;
+};
+/// The sums of part `shard` of evaluate(): success, ret and length summed over its episodes;
+/// every split with demos is present, with episodes 0 if the part has none of it.
+std::map<std::string, SplitResult> evaluate_sums(models::Actor& actor, const envs::TaskSuite& suite,
+                                                 const core::DemoSet& demos,
+                                                 const EvalOptions& options, int threads,
+                                                 const std::string& only_split, EvalShard shard);
+/// Sums (of all parts) → means.
+std::map<std::string, SplitResult> means_of(std::map<std::string, SplitResult> sums);
+
 /// The JSON of eval/<step>.json.
 nlohmann::json to_json(const std::map<std::string, SplitResult>& results, int64_t step);
 

@@ -11,6 +11,7 @@
 #include "algos/collector.h"
 #include "algos/methods.h"
 #include "algos/policy.h"
+#include "algos/process_group.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/metrics.h"
@@ -101,6 +102,10 @@ struct Trainer::State {
   std::unique_ptr<Collector> collector;
   std::vector<std::shared_ptr<TrainHook>> user_hooks;
   GradientHook gradient_hook;
+  std::shared_ptr<ProcessGroup> group;  // null: one process
+  int rank = 0, ranks = 1;
+  int local_envs = 0, local_batch = 0;  // this rank's shares of train.envs and sac.batch_size
+  int64_t generation = 0;               // checkpoint sets written by ranks (ranks > 1)
   int64_t env_steps = 0;
   std::map<std::string, double> stat_sum;
   int64_t stat_count = 0;
@@ -123,14 +128,33 @@ struct Trainer::State {
                : 0.0;
   }
 
+  bool lead() const { return rank == 0; }
   void iterate();  // one iteration of Algorithm 2: collect (unless BC), update
   void update();
+  void reduce_gradients();  // ranks: the global batch's mean gradient on every rank
+  /// Ranks: one decision for all from each rank's `local` one (the run() loop's codes): any
+  /// rank's stop request stops every rank; rank 0's clock decides the time limits.
+  int agree(int local) {
+    const torch::Tensor t = torch::zeros({2}, torch::kFloat64);
+    auto a = t.accessor<double, 1>();
+    a[0] = local == 1 ? 1 : 0;
+    a[1] = lead() && local > 1 ? local : 0;
+    group->all_reduce_sum(t);
+    return a[0] > 0 ? 1 : static_cast<int>(a[1]);
+  }
   nlohmann::json evaluate_now();
   void log_row(const nlohmann::json& eval, const TrainStatus& status);
 };
 
+namespace {
+
+// Rank r's share of `total` over `ranks`: equal parts, the first total % ranks one larger.
+int share(int total, int rank, int ranks) { return total / ranks + (rank < total % ranks ? 1 : 0); }
+
+}  // namespace
+
 Trainer::Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoSet> demos,
-                 std::string run_dir)
+                 std::string run_dir, std::shared_ptr<ProcessGroup> group)
     : s_(std::make_unique<State>()) {
   State& s = *s_;
   s.demos = std::move(demos);
@@ -139,10 +163,31 @@ Trainer::Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoS
   s.eval = config.at("eval").get<EvalOptions>();
   s.sac_options = config.at("sac").get<SacOptions>();
   s.threads = config.at("threads").get<int>();
+  s.group = std::move(group);
+  if (s.group) {
+    s.rank = s.group->rank();
+    s.ranks = s.group->size();
+  }
+  const int configured = config.value("ranks", 1);
+  if (configured != s.ranks)
+    throw core::Error("", "ranks",
+                      "the config says " + std::to_string(configured) +
+                          ", but this process is one of " + std::to_string(s.ranks) + " ranks");
   if (s.train.envs < 1) throw core::Error("", "train.envs", "must be >= 1");
+  if (s.train.envs < s.ranks)
+    throw core::Error("", "train.envs",
+                      "is " + std::to_string(s.train.envs) + ": each of the " +
+                          std::to_string(s.ranks) + " ranks needs at least one env");
+  if (s.sac_options.batch_size < s.ranks)
+    throw core::Error("", "sac.batch_size", "must be at least the number of ranks");
+  s.local_envs = share(s.train.envs, s.rank, s.ranks);
+  s.local_batch = share(s.sac_options.batch_size, s.rank, s.ranks);
   torch::set_num_threads(s.threads);
-  torch::manual_seed(config.at("seed").get<uint64_t>());
-  s.rng = core::Rng(config.at("seed").get<uint64_t>()).split(7);
+  const auto seed = config.at("seed").get<uint64_t>();
+  torch::manual_seed(seed);
+  // Rank 0 draws as a single process does; the others from streams of their own.
+  s.rng = core::Rng(seed).split(7);
+  if (s.rank > 0) s.rng = s.rng.split(1000 + static_cast<uint64_t>(s.rank));
   s.suite = envs::make_suite(s.demos->spec, "demos");
   for (int i : s.demos->indices(core::kSplitTrain))
     s.train_demos.push_back(&s.demos->demos[static_cast<size_t>(i)]);
@@ -168,11 +213,17 @@ Trainer::Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoS
     s.algo =
         std::make_unique<SAC>(s.actor, s.critics, targets, spec.action_dim, s.sac_options, bounds);
   }
+  if (s.group) {
+    // One set of networks: rank 0's (the same seed built the same ones; this makes it so).
+    s.group->broadcast(s.algo->state_buffers());
+    // Policy noise and dropout differ by rank from here on.
+    if (s.rank > 0) torch::manual_seed(seed * 1000003 + static_cast<uint64_t>(s.rank));
+  }
   s.policy = std::make_unique<DemoPolicy>(*s.actor, bounds);
   s.collector =
-      std::make_unique<Collector>(*s.suite, s.train_demos, s.train.envs, s.threads,
+      std::make_unique<Collector>(*s.suite, s.train_demos, s.local_envs, s.threads,
                                   s.train.start_noise, s.reward, *s.replay, *s.policy, s.rng);
-  if (!s.collector->starts_on_demo_states())
+  if (s.lead() && !s.collector->starts_on_demo_states())
     std::fprintf(stderr,
                  "itorl: note: %s envs cannot restore demo states; every episode starts at its "
                  "demo's first state (no random starts)\n",
@@ -182,6 +233,10 @@ Trainer::Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoS
 Trainer::~Trainer() = default;
 
 int64_t Trainer::env_steps() const { return s_->env_steps; }
+
+int Trainer::rank() const { return s_->rank; }
+
+int Trainer::ranks() const { return s_->ranks; }
 
 void Trainer::limit_sitting(double minutes) {
   if (!(minutes > 0)) throw core::Error("", "--minutes", "must be positive");
@@ -205,7 +260,8 @@ std::pair<int64_t, int64_t> Trainer::parameter_counts() const {
 
 void Trainer::State::iterate() {
   if (algo->interacts()) {
-    env_steps += collector->collect(env_steps < train.warmup_steps);
+    const int n = collector->collect(env_steps < train.warmup_steps);
+    env_steps += ranks > 1 ? train.envs : n;  // every rank's envs took a step
     if (env_steps >= train.warmup_steps) update();
   } else {
     // Learning from the demos alone: the step counter follows SAC's schedule (the env steps
@@ -217,8 +273,9 @@ void Trainer::State::iterate() {
 
 void Trainer::State::update() {
   for (int u = 0; u < train.updates_per_collect; ++u) {
-    const Batch batch = replay->sample(sac_options.batch_size, rng, !algo->interacts());
+    const Batch batch = replay->sample(local_batch, rng, !algo->interacts());
     for (const auto& [k, v] : algo->compute_gradients(batch)) stat_sum[k] += v;
+    if (group) reduce_gradients();
     if (gradient_hook) gradient_hook(*algo);
     algo->apply_gradients();
     ++stat_count;
@@ -226,9 +283,54 @@ void Trainer::State::update() {
   policy->invalidate();
 }
 
+void Trainer::State::reduce_gradients() {
+  torch::NoGradGuard no_grad;
+  // Each rank's loss is a mean over its share: weighted by the share, the sum over ranks is
+  // the mean over the global batch (exact for unequal shares too).
+  const double weight = static_cast<double>(local_batch) / sac_options.batch_size;
+  torch::Tensor g = algo->gradient_buffer();
+  if (g.defined()) {
+    g.mul_(weight);
+    group->all_reduce_sum(g);
+    return;
+  }
+  // An algorithm without a gradient buffer: one bucket packed and unpacked here.
+  const std::vector<torch::Tensor> params = algo->parameters();
+  std::vector<torch::Tensor> parts;
+  for (const auto& p : params)
+    parts.push_back(p.grad().defined() ? p.grad().reshape({-1}) : torch::zeros({p.numel()}));
+  const torch::Tensor bucket = torch::cat(parts).mul_(weight);
+  group->all_reduce_sum(bucket);
+  int64_t offset = 0;
+  for (const auto& p : params) {
+    if (p.grad().defined()) p.grad().copy_(bucket.narrow(0, offset, p.numel()).view_as(p));
+    offset += p.numel();
+  }
+}
+
 nlohmann::json Trainer::State::evaluate_now() {
-  const auto results = algos::evaluate(*actor, *suite, *demos, eval, threads);
+  std::map<std::string, SplitResult> results;
+  if (!group) {
+    results = algos::evaluate(*actor, *suite, *demos, eval, threads);
+  } else {
+    // This rank's episodes, then every rank's sums: every rank holds the whole evaluation.
+    auto sums = algos::evaluate_sums(*actor, *suite, *demos, eval, threads, "", {rank, ranks});
+    std::vector<double> packed;
+    for (const auto& [split, r] : sums)
+      packed.insert(packed.end(), {r.success, r.ret, r.length, static_cast<double>(r.episodes)});
+    const torch::Tensor t = torch::tensor(packed, torch::kFloat64);
+    group->all_reduce_sum(t);
+    int64_t k = 0;
+    for (auto& [split, r] : sums) {
+      r.success = t[k++].item<double>();
+      r.ret = t[k++].item<double>();
+      r.length = t[k++].item<double>();
+      r.episodes = static_cast<int>(t[k++].item<double>());
+    }
+    results = means_of(sums);
+  }
   const nlohmann::json j = to_json(results, env_steps);
+  if (!lead()) return j;
   fs::create_directories(run_dir + "/eval");
   core::write_file_atomic(run_dir + "/eval/" + std::to_string(env_steps) + ".json",
                           j.dump(2) + "\n");
@@ -236,6 +338,11 @@ nlohmann::json Trainer::State::evaluate_now() {
 }
 
 void Trainer::State::log_row(const nlohmann::json& eval_json, const TrainStatus& t) {
+  if (!lead()) {
+    stat_sum.clear();
+    stat_count = 0;
+    return;
+  }
   const double seconds = t.sitting_seconds;
   std::map<std::string, double> row{
       {"env_steps", static_cast<double>(env_steps)},
@@ -255,9 +362,18 @@ void Trainer::State::log_row(const nlohmann::json& eval_json, const TrainStatus&
   stat_count = 0;
 }
 
+namespace {
+
+std::string rank_file(const std::string& run_dir, int rank, int64_t generation) {
+  return run_dir + "/checkpoints/rank" + std::to_string(rank) + "-" + std::to_string(generation) +
+         ".pt";
+}
+
+}  // namespace
+
 void Trainer::checkpoint() {
   State& s = *s_;
-  save_archive(s.run_dir + "/checkpoints/latest.pt", [&](torch::serialize::OutputArchive& archive) {
+  auto write = [&](torch::serialize::OutputArchive& archive) {
     s.algo->save(archive);
     s.replay->save(archive);
     archive.write("trainer/counters", torch::tensor({s.env_steps, s.collector->finished(),
@@ -269,13 +385,61 @@ void Trainer::checkpoint() {
     archive.write("trainer/elapsed", torch::tensor({s.elapsed()}, torch::kDouble));
     archive.write("trainer/rng", rng_tensor(s.rng));
     archive.write("trainer/torch_rng", generator_state());
+    archive.write("trainer/ranks", torch::tensor({int64_t{s.ranks}, s.generation}, torch::kLong));
     s.collector->save(archive);
-  });
+  };
+  const std::string latest = s.run_dir + "/checkpoints/latest.pt";
+  if (s.ranks == 1) {
+    save_archive(latest, write);
+    return;
+  }
+  // A set: the other ranks' files of the next generation, then rank 0's latest.pt naming it
+  // (the commit: a crash before it leaves the previous set whole), then the old files go.
+  ++s.generation;
+  if (!s.lead()) save_archive(rank_file(s.run_dir, s.rank, s.generation), write);
+  s.group->barrier();
+  if (s.lead()) save_archive(latest, write);
+  s.group->barrier();
+  if (!s.lead()) {
+    const std::string prefix = "rank" + std::to_string(s.rank) + "-";
+    const std::string keep = fs::path(rank_file(s.run_dir, s.rank, s.generation)).filename();
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(s.run_dir + "/checkpoints", ec)) {
+      const std::string name = e.path().filename();
+      if (name.rfind(prefix, 0) == 0 && name != keep && e.path().extension() == ".pt")
+        fs::remove(e.path(), ec);
+    }
+  }
 }
 
 void Trainer::resume() {
   State& s = *s_;
-  const std::string path = s.run_dir + "/checkpoints/latest.pt";
+  const std::string latest = s.run_dir + "/checkpoints/latest.pt";
+  // Rank 0's latest.pt names the set: its ranks and generation, sent to every rank.
+  int64_t written_by = 1, generation = 0;
+  if (s.lead()) {
+    load_archive(latest, [&](torch::serialize::InputArchive& archive) {
+      torch::Tensor t;
+      if (archive.try_read("trainer/ranks", t)) {
+        written_by = t[0].item<int64_t>();
+        generation = t[1].item<int64_t>();
+      }
+    });
+  }
+  if (s.group) {
+    const torch::Tensor set = torch::tensor(
+        {static_cast<double>(written_by), static_cast<double>(generation)}, torch::kFloat64);
+    s.group->broadcast(set);
+    written_by = static_cast<int64_t>(set[0].item<double>());
+    generation = static_cast<int64_t>(set[1].item<double>());
+  }
+  if (written_by != s.ranks)
+    throw core::Error(latest, "ranks",
+                      "this checkpoint was written by " + std::to_string(written_by) +
+                          " rank(s); resume it with --ranks " + std::to_string(written_by) +
+                          " (this run has " + std::to_string(s.ranks) + ")");
+  s.generation = generation;
+  const std::string path = s.lead() ? latest : rank_file(s.run_dir, s.rank, generation);
   load_archive(path, [&](torch::serialize::InputArchive& archive) {
     s.algo->load(archive);
     s.replay->load(archive);
@@ -298,10 +462,11 @@ void Trainer::resume() {
     s.rng = rng_from(rng);
     set_generator_state(torch_rng);
   });
+  if (s.group) s.group->broadcast(s.algo->state_buffers());  // one set of networks, rank 0's
   s.policy->invalidate();
   // Rows logged after the checkpoint (a crash, not a clean stop) would repeat: drop them.
   const std::string metrics = s.run_dir + "/metrics.csv";
-  if (fs::exists(metrics)) {
+  if (s.lead() && fs::exists(metrics)) {
     std::ifstream in(metrics);
     std::string header, line, kept;
     std::getline(in, header);
@@ -341,12 +506,14 @@ nlohmann::json Trainer::run() {
                                        s.log_row(s.last_eval, now);
                                      }),
       std::make_shared<PeriodicHook>(s.train.checkpoint_every, PeriodicHook::AtEnd::kAlways,
-                                     [&](const TrainStatus&) { checkpoint(); }),
-      std::make_shared<ProgressHook>(s.train.env_steps, s.env_steps, seconds_left, [&] {
-        if (!s.last_eval.contains("seen")) return std::string();
-        return "  eval seen " +
-               std::to_string(s.last_eval["seen"]["success"].get<double>()).substr(0, 4);
-      })};
+                                     [&](const TrainStatus&) { checkpoint(); })};
+  if (s.lead())  // one progress line for all ranks
+    hooks.push_back(
+        std::make_shared<ProgressHook>(s.train.env_steps, s.env_steps, seconds_left, [&] {
+          if (!s.last_eval.contains("seen")) return std::string();
+          return "  eval seen " +
+                 std::to_string(s.last_eval["seen"]["success"].get<double>()).substr(0, 4);
+        }));
   hooks.insert(hooks.end(), s.user_hooks.begin(), s.user_hooks.end());
   auto status = [&](int64_t before) {
     TrainStatus t;
@@ -363,15 +530,21 @@ nlohmann::json Trainer::run() {
   bool stopped = false;
   s.run_over = false;
   while (s.env_steps < s.train.env_steps) {
-    if (stop_requested().load()) {
+    // 1: a stop request, 2: the run's time budget, 3: the sitting's limit, 0: go on.
+    int decision = stop_requested().load()                                             ? 1
+                   : s.train.max_minutes > 0 && s.elapsed() > 60 * s.train.max_minutes ? 2
+                   : s.sitting_minutes > 0 && seconds() > 60 * s.sitting_minutes       ? 3
+                                                                                       : 0;
+    if (s.group) decision = s.agree(decision);
+    if (decision == 1) {
       stopped = true;
       break;
     }
-    if (s.train.max_minutes > 0 && s.elapsed() > 60 * s.train.max_minutes) {
+    if (decision == 2) {
       s.run_over = true;  // the run's time budget
       break;
     }
-    if (s.sitting_minutes > 0 && seconds() > 60 * s.sitting_minutes) break;
+    if (decision == 3) break;
     const int64_t before = s.env_steps;
     s.iterate();
     const TrainStatus t = status(before);

@@ -44,12 +44,23 @@ using GradientHook = std::function<void(Algorithm& algorithm)>;
 /// Set from a signal handler: the trainer checkpoints and returns at the next step.
 std::atomic<bool>& stop_requested();
 
+class ProcessGroup;
+
 /// Trains one run. `config` is the resolved configuration (written to run_dir/config.json);
 /// the demos are the run's demo set. Not thread-safe; uses `threads` from the config.
+///
+/// Data-parallel (`group` given, its size the config's `ranks`): this process is one rank of a
+/// synchronous SAC or BC. It runs its share of train.envs (seeds differ by rank) with its own
+/// replay, samples its share of sac.batch_size, and every update's gradients are summed over
+/// the ranks (each weighted by its share of the batch: the mean over the global batch) in one
+/// all-reduce before every rank applies the same step. Parameters are broadcast from rank 0 at
+/// start and at resume. Env steps count over all ranks. Rank 0 writes metrics.csv and eval/
+/// and prints progress; evaluation episodes are split over the ranks and their sums gathered.
+/// A checkpoint is one file per rank, committed as a set (checkpoint()).
 class Trainer {
  public:
   Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoSet> demos,
-          std::string run_dir);
+          std::string run_dir, std::shared_ptr<ProcessGroup> group = nullptr);
   ~Trainer();
   /// Continues from run_dir/checkpoints/latest.pt; an Error naming the file if it is missing,
   /// truncated or does not match this configuration.
@@ -65,8 +76,13 @@ class Trainer {
   nlohmann::json run();
 
   int64_t env_steps() const;
-  /// Writes run_dir/checkpoints/latest.pt atomically.
+  /// Writes run_dir/checkpoints/latest.pt atomically. With ranks: every rank > 0 first writes
+  /// checkpoints/rank<r>-<generation>.pt, then rank 0 writes latest.pt naming the generation
+  /// (the set's commit point), then the previous generation's files go.
   void checkpoint();
+  /// This process's rank and the number of ranks (0 and 1 without a group).
+  int rank() const;
+  int ranks() const;
   /// The actor's and the critic's parameter counts.
   std::pair<int64_t, int64_t> parameter_counts() const;
   /// Adds a hook the loop calls after its own (evaluation, checkpoint, progress) in each

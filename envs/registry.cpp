@@ -38,9 +38,9 @@ void SuiteRegistry::add(Domain domain) {
   if (!domain.preset) refuse("it has no preset() function");
   if (domain.presets.empty()) refuse("it has no presets");
   if (!domain.defaults.is_object()) refuse("its defaults must be a JSON object");
-  static const char* const reserved[] = {"seed",   "threads", "method", "plugins", "demos",
-                                         "suite",  "actor",   "critic", "sac",     "bc",
-                                         "reward", "replay",  "train",  "eval"};
+  static const char* const reserved[] = {"seed",  "threads", "ranks",  "method", "plugins",
+                                         "demos", "suite",   "actor",  "critic", "sac",
+                                         "bc",    "reward",  "replay", "train",  "eval"};
   for (const char* r : reserved)
     if (domain.name == r) refuse("'" + domain.name + "' is a config section of the framework");
   for (const Domain& d : domains_)

@@ -267,9 +267,9 @@ TEST(CriticEnsemble, CheckpointWithSeparateTwinCriticsLoadsIntoTheMembers) {
   torch::serialize::InputArchive in;
   std::istringstream stream(bytes.str());
   in.load_from(stream);
-  testing::internal::CaptureStderr();
+  ::testing::internal::CaptureStderr();
   sac.load(in);
-  EXPECT_NE(testing::internal::GetCapturedStderr().find("RMSprop averages restart"),
+  EXPECT_NE(::testing::internal::GetCapturedStderr().find("RMSprop averages restart"),
             std::string::npos);
   EXPECT_EQ(sac.updates(), 42);
   EXPECT_NEAR(sac.alpha(), std::exp(-1.5), 1e-6);

@@ -104,6 +104,7 @@ nlohmann::json config_defaults(const std::string& method_name,
   nlohmann::json defaults = {
       {"seed", 0},     // every random draw derives from it (core::Rng::split)
       {"threads", 1},  // worker threads: env stepping and torch's intra-op work
+      {"ranks", 1},    // data-parallel processes (itorl train --ranks N)
       {"method", m.name},
       {"plugins", nlohmann::json::array()},  // shared libraries of architectures
       {"demos", ""},  // a demo file to train on; "": generate the suite's demos from seed
@@ -150,6 +151,7 @@ core::Config load_config(const std::string& config_file, const std::vector<std::
   const auto preset = config.get<std::string>("suite.preset");
   config.apply_preset(envs::suite_preset(name, preset), "preset " + preset + " of " + name);
   if (config.get<int>("threads") < 1) throw core::Error("", "threads", "must be at least 1");
+  if (config.get<int>("ranks") < 1) throw core::Error("", "ranks", "must be at least 1");
   return config;
 }
 

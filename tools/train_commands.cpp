@@ -4,6 +4,7 @@
 
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 
@@ -13,6 +14,7 @@
 
 #include "algos/evaluator.h"
 #include "algos/policy.h"
+#include "algos/process_group.h"
 #include "algos/trainer.h"
 #include "core/atomic_file.h"
 #include "core/canvas.h"
@@ -25,6 +27,7 @@
 #include "tools/commands.h"
 #include "tools/config_schema.h"
 #include "tools/picture.h"
+#include "tools/rank_launcher.h"
 
 namespace itorl::tools {
 namespace fs = std::filesystem;
@@ -34,15 +37,32 @@ namespace {
 void on_signal(int) { algos::stop_requested().store(true); }
 
 // The run's demos: the file named by `demos`, or the suite generated from the config's seed.
-std::shared_ptr<core::DemoSet> run_demos(const core::Config& config) {
+// Every rank makes them (the same from the same seed); only the first shows progress.
+std::shared_ptr<core::DemoSet> run_demos(const core::Config& config, bool show_progress) {
   const auto file = config.get<std::string>("demos");
   if (!file.empty()) return std::make_shared<core::DemoSet>(core::read_demo_file(file));
   const auto suite = envs::make_suite(config.values());
+  if (!show_progress)
+    return std::make_shared<core::DemoSet>(suite->generate(config.get<uint64_t>("seed"), nullptr));
   core::Progress progress("demos " + suite->name(), 0, "demos", 2.0);
   auto set =
       std::make_shared<core::DemoSet>(suite->generate(config.get<uint64_t>("seed"), &progress));
   progress.finish();
   return set;
+}
+
+// `args` without --ranks and its value (the launcher's children learn it from WORLD_SIZE).
+std::vector<std::string> without_ranks(const std::vector<std::string>& args) {
+  std::vector<std::string> out;
+  for (size_t i = 0; i < args.size(); ++i) {
+    if (args[i] == "--ranks") {
+      ++i;
+      continue;
+    }
+    if (args[i].rfind("--ranks=", 0) == 0) continue;
+    out.push_back(args[i]);
+  }
+  return out;
 }
 
 void print_eval(const nlohmann::json& eval) {
@@ -65,7 +85,11 @@ int command_train(const std::vector<std::string>& args) {
       "resume", "continue the run from its own config.json and latest checkpoint")(
       "minutes", "train at most this many more minutes in this sitting", cxxopts::value<double>())(
       "plugin", "load architectures from this shared library (repeatable)",
-      cxxopts::value<std::vector<std::string>>())("h,help", "show this help");
+      cxxopts::value<std::vector<std::string>>())(
+      "ranks",
+      "data-parallel processes on this machine (the config key `ranks`; torchrun's RANK, "
+      "WORLD_SIZE, MASTER_ADDR, MASTER_PORT in the environment join a group instead)",
+      cxxopts::value<int>())("h,help", "show this help");
   const auto r = parse_args(options, "train", args);
   if (r.count("help")) {
     std::cout << options.help() << "\n";
@@ -95,20 +119,51 @@ int command_train(const std::vector<std::string>& args) {
         run, "", "this run has a checkpoint: add --resume to continue it, or choose another --run");
   std::vector<std::string> plugins;
   if (r.count("plugin")) plugins = r["plugin"].as<std::vector<std::string>>();
+  // One rank of a data-parallel run, if torchrun's variables (or the launcher's) say so.
+  const auto group_spec = algos::ProcessGroupSpec::from_environment();
+  if (r.count("ranks")) {
+    const int n = r["ranks"].as<int>();
+    if (n < 1) throw core::Error("", "--ranks", "must be at least 1");
+    if (group_spec && n != group_spec->world_size)
+      throw core::Error("", "--ranks",
+                        "is " + std::to_string(n) + ", but WORLD_SIZE is " +
+                            std::to_string(group_spec->world_size));
+    sets.push_back("ranks=" + std::to_string(n));
+  } else if (group_spec) {
+    sets.push_back("ranks=" + std::to_string(group_spec->world_size));
+  }
   core::Config config =
       load_config(resume ? run_config : (r.count("config") ? r["config"].as<std::string>() : ""),
                   sets, plugins);
+  const int ranks = config.get<int>("ranks");
+  if (!group_spec && ranks > 1) {
+    double timeout = 60;
+    if (const char* t = std::getenv("ITORL_RANK_TIMEOUT"); t && *t) timeout = std::atof(t);
+    return launch_ranks(ranks, without_ranks(args), timeout > 0 ? timeout : 60);
+  }
+  const bool lead = !group_spec || group_spec->rank == 0;
 
   fs::create_directories(run);
   // A resumed run trains on the demos it started with (its own demos.h5).
   const auto demos = resume
                          ? std::make_shared<core::DemoSet>(core::read_demo_file(run + "/demos.h5"))
-                         : run_demos(config);
-  if (!resume) {
+                         : run_demos(config, lead);
+  if (!resume && lead) {
     core::write_file_atomic(run_config, config.values().dump(2) + "\n");
     core::write_demo_file(run + "/demos.h5", *demos);
   }
-  algos::Trainer trainer(config.values(), demos, run);
+  std::shared_ptr<algos::ProcessGroup> group;
+  if (group_spec && group_spec->world_size > 1)
+    group = std::make_shared<algos::ProcessGroup>(*group_spec);
+  algos::Trainer trainer(config.values(), demos, run, group);
+  if (!lead) {
+    // A rank > 0: trains in step with the others and writes its checkpoint files; rank 0
+    // reports and writes everything else.
+    if (resume) trainer.resume();
+    if (r.count("minutes")) trainer.limit_sitting(r["minutes"].as<double>());
+    trainer.run();
+    return 0;
+  }
   const auto [actor_params, critic_params] = trainer.parameter_counts();
   const std::string critic_text =
       critic_params > 0 ? config.get<std::string>("critic.arch") + " critic " +
@@ -121,6 +176,10 @@ int command_train(const std::vector<std::string>& args) {
   std::printf("demos: %zu train, %zu new_demo, %zu new_map; run folder %s\n",
               demos->indices("train").size(), demos->indices("new_demo").size(),
               demos->indices("new_map").size(), run.c_str());
+  if (group)
+    std::printf("ranks: %d (this is rank 0; %d envs and %d samples per update each)\n",
+                group->size(), config.get<int>("train.envs") / group->size(),
+                config.get<int>("sac.batch_size") / group->size());
   if (resume) {
     trainer.resume();
     std::printf("resumed at %lld env steps, %.1f minutes trained\n",

@@ -1,0 +1,73 @@
+#pragma once
+// algos::ProcessGroup: the ranks of a data-parallel training, over torch's c10d Gloo backend
+// (the backend torch.distributed uses on CPUs). Ranks find each other the way torchrun's do:
+// RANK, WORLD_SIZE, LOCAL_RANK, MASTER_ADDR, MASTER_PORT in the environment, rank 0 hosting
+// the TCPStore unless ITORL_STORE_HOSTED=1 says the launcher (`itorl train --ranks N`) hosts it.
+// The c10d headers stay in process_group.cpp.
+
+#include <torch/torch.h>
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace itorl::algos {
+
+struct ProcessGroupSpec {
+  int rank = 0;
+  int world_size = 1;
+  int local_rank = 0;
+  std::string master_addr = "127.0.0.1";
+  int master_port = 29500;
+  bool store_hosted = false;    ///< the TCPStore runs elsewhere (the launcher): rank 0 is a client
+  double timeout_seconds = 60;  ///< a collective (or joining) waits this long for a peer
+  /// From RANK, WORLD_SIZE, LOCAL_RANK, MASTER_ADDR, MASTER_PORT, ITORL_STORE_HOSTED and
+  /// ITORL_RANK_TIMEOUT (seconds). Nothing if WORLD_SIZE is not set; an Error naming the
+  /// variable if one is malformed or out of range.
+  static std::optional<ProcessGroupSpec> from_environment();
+};
+
+class ProcessGroup {
+ public:
+  /// Joins the group: blocks until every rank has joined, or the timeout (an Error naming the
+  /// address and how many joined).
+  explicit ProcessGroup(const ProcessGroupSpec& spec);
+  ~ProcessGroup();
+  ProcessGroup(const ProcessGroup&) = delete;
+  ProcessGroup& operator=(const ProcessGroup&) = delete;
+
+  int rank() const { return spec_.rank; }
+  int size() const { return spec_.world_size; }
+  const ProcessGroupSpec& spec() const { return spec_; }
+
+  /// In place, over every rank: the sum. `t` contiguous, float32 or float64.
+  void all_reduce_sum(const torch::Tensor& t);
+  /// In place: rank `root`'s values on every rank.
+  void broadcast(const torch::Tensor& t, int root = 0);
+  /// Several tensors broadcast as one buffer (one collective).
+  void broadcast(const std::vector<torch::Tensor>& tensors, int root = 0);
+  void barrier();
+
+ private:
+  template <class F>
+  void collective(const char* what, const F& f);
+  ProcessGroupSpec spec_;
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// A TCPStore served by this process on a free loopback port, for ranks it launches (they
+/// join with ITORL_STORE_HOSTED=1 and MASTER_PORT = port()). Serves until destroyed.
+class StoreHost {
+ public:
+  StoreHost(int world_size, double timeout_seconds);
+  ~StoreHost();
+  int port() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace itorl::algos
