@@ -31,6 +31,11 @@ find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
 find_package(Torch REQUIRED)
+# c10d's Gloo process group (algos/process_group.cpp) is in libtorch; its headers include Gloo's.
+find_path(GLOO_INCLUDE_DIR gloo/config.h)
+if(NOT GLOO_INCLUDE_DIR)
+  message(FATAL_ERROR "Gloo's headers are missing: install libgloo-dev (tools/setup.sh does)")
+endif()
 
 add_subdirectory(core)
 add_subdirectory(envs)

@@ -21,6 +21,10 @@ struct Batch {
   torch::Tensor rewards;            // (B)
   torch::Tensor next_observations;  // (B, S)
   torch::Tensor terminated;         // (B) 1 where the episode ended inside the MDP (no bootstrap)
+  /// Optional (2, B, A): the policy's Gaussian noise ε for the next action and for π(s), so an
+  /// update is a function of its batch alone (tests of data-parallel equivalence split it with
+  /// the samples). Undefined: SAC draws it from torch's generator.
+  torch::Tensor noise;
 };
 
 struct ReplayOptions {

@@ -95,8 +95,11 @@ std::map<std::string, double> SAC::compute_gradients(const Batch& b) {
                                            true, bounds_)
                          .action.reshape({D, T, -1});
     const models::DemoContext target_ctx = targets_->encode(demos, policy_on_demo);
-    const models::Sample next = models::sample_policy(
-        actor_->forward(b.next_observations, actor_fixed, demos), false, bounds_);
+    const models::PolicyOutput next_policy =
+        actor_->forward(b.next_observations, actor_fixed, demos);
+    const models::Sample next = b.noise.defined()
+                                    ? models::sample_policy(next_policy, b.noise[0], bounds_)
+                                    : models::sample_policy(next_policy, false, bounds_);
     const torch::Tensor q_next =
         targets_->forward(b.next_observations, next.action, target_ctx, demos).amin(0);
     target = b.rewards + options_.gamma * (1 - b.terminated) * (q_next - alpha * next.log_prob);
@@ -110,8 +113,9 @@ std::map<std::string, double> SAC::compute_gradients(const Batch& b) {
       critics_->forward(b.observations, b.actions, critic_ctx, demos);  // (E, B)
   const torch::Tensor critic_loss = 0.5 * (q - target).pow(2).mean(1).sum();
 
-  const models::Sample pi =
-      models::sample_policy(actor_->forward(b.observations, actor_ctx, demos), false, bounds_);
+  const models::PolicyOutput policy = actor_->forward(b.observations, actor_ctx, demos);
+  const models::Sample pi = b.noise.defined() ? models::sample_policy(policy, b.noise[1], bounds_)
+                                              : models::sample_policy(policy, false, bounds_);
   const torch::Tensor q_pi =
       critics_->forward(b.observations, pi.action, critic_ctx, demos).amin(0);
   const torch::Tensor actor_loss = (alpha * pi.log_prob - q_pi).mean();

@@ -92,9 +92,14 @@ torch::Tensor squash(const torch::Tensor& u, const ActionBounds& bounds) {
 }
 
 Sample sample_policy(const PolicyOutput& policy, bool deterministic, const ActionBounds& bounds) {
+  return sample_policy(
+      policy, deterministic ? torch::zeros_like(policy.mean) : torch::randn_like(policy.mean),
+      bounds);
+}
+
+Sample sample_policy(const PolicyOutput& policy, const torch::Tensor& noise,
+                     const ActionBounds& bounds) {
   const torch::Tensor std = policy.log_std.exp();
-  const torch::Tensor noise =
-      deterministic ? torch::zeros_like(policy.mean) : torch::randn_like(policy.mean);
   const torch::Tensor u = policy.mean + std * noise;
   const torch::Tensor action = squash(u, bounds);
   // log N(u; mean, std) - Σ log(1 - tanh(u)²), the latter in the stable form 2(log 2 - u -

@@ -138,6 +138,9 @@ struct Sample {
 };
 Sample sample_policy(const PolicyOutput& policy, bool deterministic,
                      const ActionBounds& bounds = {});
+/// The same with the Gaussian noise ε given: u = mean + std · ε, ε (B, A).
+Sample sample_policy(const PolicyOutput& policy, const torch::Tensor& noise,
+                     const ActionBounds& bounds = {});
 /// tanh(u) mapped into `bounds`: (B, A) → (B, A).
 torch::Tensor squash(const torch::Tensor& u, const ActionBounds& bounds = {});
 

@@ -58,3 +58,7 @@ add_test(NAME Plugin.DomainBuildsAgainstTheInstalledPackageChecksTrainsAndRender
                  ${PROJECT_BINARY_DIR})
 set_tests_properties(Plugin.DomainBuildsAgainstTheInstalledPackageChecksTrainsAndRenders
                      PROPERTIES TIMEOUT 900)
+
+# Data-parallel ranks: each test runs as two processes on loopback (c10d Gloo).
+itorl_test(test_distributed itorl_algos itorl_cli)
+target_precompile_headers(test_distributed REUSE_FROM test_da_networks)

@@ -2,11 +2,13 @@
 # Installs every Debian package itorl needs. Idempotent: silent when all is there.
 # Debian's libtorch links the reference BLAS; libopenblas0-openmp makes its matrix
 # products about 9x faster (≈6 → ≈55 GFLOP/s on one core for a 1024² product).
+# libgloo-dev: the headers of c10d's Gloo process group (data-parallel ranks); its
+# library is already inside Debian's libtorch.
 set -euo pipefail
 
 packages=(
   g++ cmake make pkg-config clang-format
-  libtorch-dev libopenblas0-openmp
+  libtorch-dev libopenblas0-openmp libgloo-dev
   libbox2d-dev libode-dev libmujoco-dev libqhull-dev
   libcxxopts-dev nlohmann-json3-dev libeigen3-dev
   libgtest-dev libgmock-dev libbenchmark-dev

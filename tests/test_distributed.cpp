@@ -1,0 +1,407 @@
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <signal.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include "algos/process_group.h"
+#include "algos/run_networks.h"
+#include "algos/sac.h"
+#include "algos/trainer.h"
+#include "core/atomic_file.h"
+#include "models/registry.h"
+#include "tests/da_fixture.h"
+#include "tests/test_support.h"
+#include "tests/trainer_fixture.h"
+
+// Data-parallel ranks over c10d Gloo on loopback: a test body runs as every rank, this process
+// being rank 0 and the others this binary re-run on the same test alone (ITORL_TEST_RANK).
+
+using namespace itorl;
+namespace it = itorl::testing;
+
+namespace {
+
+int free_port() {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  a.sin_port = 0;
+  bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
+  socklen_t n = sizeof a;
+  getsockname(fd, reinterpret_cast<sockaddr*>(&a), &n);
+  close(fd);
+  return ntohs(a.sin_port);
+}
+
+// The ranks of the running test. In rank 0 (this process) it starts the others; join() waits
+// for them and fails the test if one failed.
+class TestRanks {
+ public:
+  explicit TestRanks(int ranks) {
+    spec_.world_size = ranks;
+    spec_.timeout_seconds = 60;
+    if (const char* r = std::getenv("ITORL_TEST_RANK")) {
+      spec_.rank = std::atoi(r);
+      spec_.master_port = std::atoi(std::getenv("ITORL_TEST_PORT"));
+      return;
+    }
+    spec_.master_port = free_port();
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    const std::string filter =
+        std::string("--gtest_filter=") + info->test_suite_name() + "." + info->name();
+    const std::string port = std::to_string(spec_.master_port);
+    for (int k = 1; k < ranks; ++k) {
+      const std::string rank = std::to_string(k);
+      const pid_t pid = fork();
+      if (pid == 0) {
+        setenv("ITORL_TEST_RANK", rank.c_str(), 1);
+        setenv("ITORL_TEST_PORT", port.c_str(), 1);
+        execl("/proc/self/exe", "test_distributed", filter.c_str(), static_cast<char*>(nullptr));
+        _exit(127);
+      }
+      children_.push_back(pid);
+    }
+  }
+  ~TestRanks() { join(); }
+  void join() {
+    for (size_t k = 0; k < children_.size(); ++k) {
+      int status = 0;
+      waitpid(children_[k], &status, 0);
+      EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "rank " << k + 1 << " failed";
+    }
+    children_.clear();
+  }
+  int rank() const { return spec_.rank; }
+  const algos::ProcessGroupSpec& spec() const { return spec_; }
+
+ private:
+  algos::ProcessGroupSpec spec_;
+  std::vector<pid_t> children_;
+};
+
+// A fixed SAC batch: 3 demos × 4 samples, grouped, with its policy noise.
+struct FixedBatch {
+  it::DemoFixture f;
+  algos::Batch whole;
+  FixedBatch() {
+    torch::manual_seed(11);
+    std::vector<int64_t> index{0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2};
+    std::vector<const core::Demo*> p{&f.demos[0], &f.demos[1], &f.demos[2]};
+    whole.demos = models::make_demo_batch(p, index);
+    whole.observations = torch::randn({12, it::kS});
+    whole.next_observations = torch::randn({12, it::kS});
+    whole.actions = torch::rand({12, it::kA}) * 2 - 1;
+    whole.rewards = torch::randn({12});
+    whole.terminated = (torch::rand({12}) < 0.3).to(torch::kFloat);
+    whole.noise = torch::randn({2, 12, it::kA});
+  }
+  // Rank r of 2: samples 2r, 2r+1 of every demo (the same demos, half the rows).
+  algos::Batch half(int r) const {
+    std::vector<int64_t> rows, index;
+    for (int64_t d = 0; d < 3; ++d)
+      for (int64_t j = 0; j < 2; ++j) {
+        rows.push_back(4 * d + 2 * r + j);
+        index.push_back(d);
+      }
+    std::vector<const core::Demo*> p{&f.demos[0], &f.demos[1], &f.demos[2]};
+    const torch::Tensor at = torch::tensor(rows, torch::kLong);
+    algos::Batch b;
+    b.demos = models::make_demo_batch(p, index);
+    b.observations = whole.observations.index_select(0, at);
+    b.next_observations = whole.next_observations.index_select(0, at);
+    b.actions = whole.actions.index_select(0, at);
+    b.rewards = whole.rewards.index_select(0, at);
+    b.terminated = whole.terminated.index_select(0, at);
+    b.noise = whole.noise.index_select(1, at);
+    return b;
+  }
+};
+
+std::unique_ptr<algos::SAC> tiny_sac(double lr) {
+  torch::manual_seed(3);  // the same networks in every process
+  auto actor_options = it::small_actor();
+  auto critic_options = it::small_critic();
+  actor_options.dropout = critic_options.dropout = 0;
+  auto actor = std::make_shared<models::DaActor>(it::da_spec(), actor_options);
+  auto critics = [&] {
+    return std::make_shared<models::DaCriticEnsemble>(it::da_spec(), critic_options, 2);
+  };
+  auto c = critics(), t = critics();
+  algos::SacOptions o;
+  o.actor_lr = o.critic_lr = o.alpha_lr = lr;
+  return std::make_unique<algos::SAC>(actor, c, t, it::kA, o);
+}
+
+float max_abs(const torch::Tensor& t) { return t.abs().max().item<float>(); }
+
+}  // namespace
+
+// Two ranks on half a batch each, their gradients weighted by their share and summed, against
+// one process on the whole batch: every update's gradient, and the parameters after K updates.
+// (RMSprop's first steps are sign-like, lr·g/√v: a rounding-level difference in a gradient near
+// zero moves a parameter by up to 10·lr, so the parameters are compared at a small lr; the
+// gradient comparison carries the test.)
+TEST(Distributed, TwoRanksOnHalfBatchesEqualOneRankOnTheWholeBatch) {
+  TestRanks ranks(2);
+  algos::ProcessGroup group(ranks.spec());
+  const FixedBatch batch;
+  const double lr = 1e-6;
+  auto parallel = tiny_sac(lr);
+  std::unique_ptr<algos::SAC> single = ranks.rank() == 0 ? tiny_sac(lr) : nullptr;
+  const algos::Batch mine = batch.half(ranks.rank());
+  for (int k = 0; k < 3; ++k) {
+    parallel->compute_gradients(mine);
+    const torch::Tensor g = parallel->gradient_buffer();
+    g.mul_(0.5);
+    group.all_reduce_sum(g);
+    if (single) {
+      single->compute_gradients(batch.whole);
+      const torch::Tensor h = single->gradient_buffer();
+      EXPECT_LT(max_abs(g - h), 1e-5 * (1 + max_abs(h))) << "update " << k;
+      EXPECT_GT(max_abs(h), 0.f);
+      single->apply_gradients();
+    }
+    parallel->apply_gradients();
+  }
+  // Every rank holds the same parameters, and they are the single process's.
+  const auto state = parallel->state_buffers();
+  std::vector<torch::Tensor> mine_copy;
+  for (const auto& t : state) mine_copy.push_back(t.clone());
+  group.broadcast(mine_copy);
+  for (size_t i = 0; i < state.size(); ++i)
+    EXPECT_TRUE(torch::equal(state[i], mine_copy[i])) << "state buffer " << i;
+  if (single) {
+    const auto other = single->state_buffers();
+    EXPECT_LT(max_abs(state[0] - other[0]), 1e-5);
+    EXPECT_GT(max_abs(state[0] - tiny_sac(lr)->state_buffers()[0]), 0.f);  // they moved
+  }
+}
+
+namespace {
+
+// A hook that asks for a stop at its rank once the run passes `step` (as a signal would).
+struct StopAt : algos::TrainHook {
+  int64_t step;
+  explicit StopAt(int64_t s) : step(s) {}
+  void after_iteration(const algos::TrainStatus& s) override {
+    if (s.env_steps >= step) algos::stop_requested().store(true);
+  }
+};
+
+nlohmann::json two_rank_config(int64_t steps) {
+  return it::tiny_train_config(steps, {"ranks=2", "train.checkpoint_every=80"});
+}
+
+}  // namespace
+
+// A 2-rank run stopped by one rank's stop request (rank 1 only: the request must reach rank 0)
+// and resumed gives the uninterrupted 2-rank run's metrics, and both ranks' checkpoints hold
+// bit-identical networks.
+TEST(Distributed, StoppedAndResumedTwoRankRunReproducesTheUninterruptedOne) {
+  TestRanks ranks(2);
+  const auto group = std::make_shared<algos::ProcessGroup>(ranks.spec());
+  it::TempDir scratch;  // only rank 0's is used: the ranks share rank 0's folders
+  std::string root = scratch.path();
+  {
+    const torch::Tensor n = torch::zeros({1}, torch::kFloat64);
+    if (ranks.rank() == 0) n.fill_(static_cast<double>(getpid()));
+    group->broadcast(n);
+    root = "/tmp/itorl-distributed-" + std::to_string(static_cast<long>(n.item<double>()));
+  }
+  if (ranks.rank() == 0) std::filesystem::create_directories(root);
+  group->barrier();
+  const auto set = it::config_demos(two_rank_config(240));
+  {
+    algos::Trainer whole(two_rank_config(240), set, root + "/whole", group);
+    whole.run();
+  }
+  {
+    algos::Trainer first(two_rank_config(240), set, root + "/split", group);
+    if (ranks.rank() == 1) first.add_hook(std::make_shared<StopAt>(120));
+    first.run();
+    EXPECT_EQ(first.env_steps(), 120);  // both ranks stopped after the same iteration
+    EXPECT_FALSE(first.finished());
+  }
+  algos::stop_requested().store(false);
+  {
+    algos::Trainer second(two_rank_config(240), set, root + "/split", group);
+    second.resume();
+    EXPECT_EQ(second.env_steps(), 120);
+    second.run();
+  }
+  group->barrier();
+  if (ranks.rank() == 0) {
+    const auto a = it::comparable_metrics(root + "/whole/metrics.csv");
+    const auto b = it::comparable_metrics(root + "/split/metrics.csv");
+    ASSERT_EQ(a.size(), 3u);  // evaluations at 80, 160, 240
+    ASSERT_EQ(a.size(), b.size());
+    for (size_t r = 0; r < a.size(); ++r)
+      for (size_t c = 0; c < a[r].size(); ++c)
+        if (!(std::isnan(a[r][c]) && std::isnan(b[r][c]))) {
+          EXPECT_EQ(a[r][c], b[r][c]) << "row " << r << " column " << c;
+        }
+    EXPECT_EQ(core::read_file(root + "/whole/eval/240.json"),
+              core::read_file(root + "/split/eval/240.json"));
+    // Rank 1's file of the last set and rank 0's latest.pt: the same networks, bit for bit.
+    std::string rank1;
+    for (const auto& e : std::filesystem::directory_iterator(root + "/whole/checkpoints"))
+      if (e.path().filename().string().rfind("rank1-", 0) == 0) rank1 = e.path();
+    ASSERT_FALSE(rank1.empty());
+    const auto config = two_rank_config(240);
+    auto a0 = algos::make_run_actor(config, *set), a1 = algos::make_run_actor(config, *set);
+    algos::load_actor(root + "/whole/checkpoints/latest.pt", *a0);
+    algos::load_actor(rank1, *a1);
+    const auto p0 = a0->named_parameters(), p1 = a1->named_parameters();
+    for (const auto& p : p0) EXPECT_TRUE(torch::equal(p.value(), p1[p.key()])) << p.key();
+    std::filesystem::remove_all(root);
+  }
+}
+
+namespace {
+
+const std::string kTiny =
+    " --set suite.preset=tiny --set threads=1 --set train.envs=4 --set train.warmup_steps=40"
+    " --set train.eval_every=80 --set train.checkpoint_every=80 --set eval.episodes=2"
+    " --set eval.envs=2 --set actor.embed=16 --set actor.heads=2 --set actor.cross_layers=1"
+    " --set actor.encoder_layers=1 --set critic.embed=16 --set critic.heads=2"
+    " --set critic.cross_layers=1 --set critic.encoder_layers=1 --set sac.batch_size=40";
+
+// Starts `sh -c "exec <command>"` with its output in `log`; returns its pid (our child).
+pid_t start(const std::string& command, const std::string& log) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    const std::string line = "exec " + command + " > " + log + " 2>&1";
+    execl("/bin/sh", "sh", "-c", line.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  return pid;
+}
+
+// Waits up to `seconds` for `pid`; its wait status, or -1 if it still runs.
+int wait_for(pid_t pid, double seconds) {
+  for (int i = 0; i < seconds * 20; ++i) {
+    int status = 0;
+    if (waitpid(pid, &status, WNOHANG) == pid) return status;
+    usleep(50000);
+  }
+  return -1;
+}
+
+bool wait_for_file(const std::string& path, double seconds) {
+  for (int i = 0; i < seconds * 20 && !std::filesystem::exists(path); ++i) usleep(50000);
+  return std::filesystem::exists(path);
+}
+
+// The processes whose parent is `parent` (from /proc).
+std::vector<pid_t> children_of(pid_t parent) {
+  std::vector<pid_t> out;
+  for (const auto& e : std::filesystem::directory_iterator("/proc")) {
+    const std::string name = e.path().filename();
+    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::ifstream stat(e.path() / "stat");
+    std::string pid, comm, state;
+    long ppid = 0;
+    if (stat >> pid >> comm >> state >> ppid && ppid == parent) out.push_back(std::stoi(name));
+  }
+  return out;
+}
+
+bool has_env(pid_t pid, const std::string& var) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/environ");
+  std::string entry;
+  while (std::getline(in, entry, '\0'))
+    if (entry == var) return true;
+  return false;
+}
+
+bool alive(pid_t pid) { return kill(pid, 0) == 0; }
+
+}  // namespace
+
+TEST(Distributed, LauncherPassesSigtermToEveryRankAndTheRunResumes) {
+  it::TempDir dir;
+  const std::string run = dir.file("run");
+  const pid_t launcher = start(std::string(ITORL_EXE) + " train --ranks 2 --run " + run + kTiny +
+                                   " --set train.env_steps=100000000",
+                               dir.file("log"));
+  ASSERT_TRUE(wait_for_file(run + "/metrics.csv", 120)) << core::read_file(dir.file("log"));
+  const auto ranks = children_of(launcher);
+  ASSERT_EQ(ranks.size(), 2u);
+  kill(launcher, SIGTERM);
+  const int status = wait_for(launcher, 90);
+  const std::string log = core::read_file(dir.file("log"));
+  ASSERT_NE(status, -1) << "the launcher did not stop\n" << log;
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << log;
+  EXPECT_NE(log.find("checkpoint written"), std::string::npos) << log;
+  for (pid_t p : ranks) EXPECT_FALSE(alive(p)) << "rank process " << p << " left behind";
+  const auto r = it::run_itorl("train --run " + run + " --resume --set train.env_steps=10");
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("ranks: 2"), std::string::npos) << r.out;  // the run's own ranks
+  EXPECT_TRUE(std::filesystem::exists(run + "/final.json"));
+}
+
+TEST(Distributed, AKilledRankStopsTheLauncherNamingItAndTheCheckpointResumes) {
+  it::TempDir dir;
+  const std::string run = dir.file("run");
+  setenv("ITORL_RANK_TIMEOUT", "20", 1);
+  const pid_t launcher = start(std::string(ITORL_EXE) + " train --ranks 2 --run " + run + kTiny +
+                                   " --set train.env_steps=100000000",
+                               dir.file("log"));
+  unsetenv("ITORL_RANK_TIMEOUT");
+  ASSERT_TRUE(wait_for_file(run + "/checkpoints/latest.pt", 120))
+      << core::read_file(dir.file("log"));
+  const auto ranks = children_of(launcher);
+  ASSERT_EQ(ranks.size(), 2u);
+  pid_t victim = -1;
+  for (pid_t p : ranks)
+    if (has_env(p, "RANK=1")) victim = p;
+  ASSERT_NE(victim, -1);
+  const auto t0 = std::chrono::steady_clock::now();
+  kill(victim, SIGKILL);
+  const int status = wait_for(launcher, 20 + 30);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const std::string log = core::read_file(dir.file("log"));
+  ASSERT_NE(status, -1) << "the launcher did not stop within the timeout + 30 s\n" << log;
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) != 0) << log;
+  EXPECT_NE(log.find("rank 1 was killed by signal 9"), std::string::npos) << log;
+  for (pid_t p : ranks) EXPECT_FALSE(alive(p)) << "rank process " << p << " left behind";
+  std::printf("the launcher stopped %.1f s after rank 1 was killed\n", seconds);
+  const auto r = it::run_itorl("train --run " + run + " --resume --set train.env_steps=10");
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(std::filesystem::exists(run + "/final.json")) << r.out;
+}
+
+TEST(Distributed, TorchrunVariablesJoinTwoProcessesIntoOneRun) {
+  it::TempDir dir;
+  const std::string run = dir.file("run");
+  const std::string port = std::to_string(free_port());
+  std::vector<pid_t> ranks;
+  for (int r = 0; r < 2; ++r)
+    ranks.push_back(start(
+        "env RANK=" + std::to_string(r) + " WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=" +
+            port + " " + ITORL_EXE + " train --run " + run + kTiny + " --set train.env_steps=160",
+        dir.file("log" + std::to_string(r))));
+  for (int r = 0; r < 2; ++r) {
+    const int status = wait_for(ranks[static_cast<size_t>(r)], 180);
+    EXPECT_TRUE(status != -1 && WIFEXITED(status) && WEXITSTATUS(status) == 0)
+        << "rank " << r << ":\n"
+        << core::read_file(dir.file("log" + std::to_string(r)));
+  }
+  EXPECT_TRUE(std::filesystem::exists(run + "/final.json"));
+  const auto config = nlohmann::json::parse(core::read_file(run + "/config.json"));
+  EXPECT_EQ(config.at("ranks").get<int>(), 2);
+  const std::string rank0 = core::read_file(dir.file("log0"));
+  EXPECT_NE(rank0.find("ranks: 2"), std::string::npos) << rank0;
+  EXPECT_EQ(core::read_file(dir.file("log1")), "");  // rank 1 reports nothing
+}
