@@ -82,21 +82,24 @@ std::map<std::string, double> SAC::compute_gradients(const Batch& b) {
   const models::DemoContext actor_ctx = actor_->encode(demos);
   const models::DemoContext actor_fixed = actor_ctx.detached();
   torch::Tensor policy_on_demo, target;
-
+  const int64_t B = b.observations.size(0);
   {
     torch::NoGradGuard no_grad;
     // The query path without dropout here, as the actor acts (the demo encoding is shared).
     actor_->eval();
-    // The actor's action on every expert state: the critics' values (paper Fig. 9).
-    const models::DemoBatch over_states = demos.over_demo_states();
+    // One pass of the actor for both of its uses without gradient: its action on every expert
+    // state (the critics' values, paper Fig. 9) and the next action of every sample.
     const auto D = demos.demos(), T = demos.states.size(1), S = demos.states.size(2);
-    policy_on_demo = models::sample_policy(actor_->forward(demos.states.reshape({D * T, S}),
-                                                           actor_fixed, over_states),
-                                           true, bounds_)
-                         .action.reshape({D, T, -1});
+    const models::DemoBatch both =
+        demos.with_index(torch::cat({torch::arange(D).repeat_interleave(T), demos.index}));
+    const models::PolicyOutput out = actor_->forward(
+        torch::cat({demos.states.reshape({D * T, S}), b.next_observations}), actor_fixed, both);
+    const models::PolicyOutput on_demo{out.mean.narrow(0, 0, D * T),
+                                       out.log_std.narrow(0, 0, D * T)};
+    const models::PolicyOutput next_policy{out.mean.narrow(0, D * T, B),
+                                           out.log_std.narrow(0, D * T, B)};
+    policy_on_demo = models::sample_policy(on_demo, true, bounds_).action.reshape({D, T, -1});
     const models::DemoContext target_ctx = targets_->encode(demos, policy_on_demo);
-    const models::PolicyOutput next_policy =
-        actor_->forward(b.next_observations, actor_fixed, demos);
     const models::Sample next = b.noise.defined()
                                     ? models::sample_policy(next_policy, b.noise[0], bounds_)
                                     : models::sample_policy(next_policy, false, bounds_);
@@ -107,15 +110,16 @@ std::map<std::string, double> SAC::compute_gradients(const Batch& b) {
       target = target.clamp(-options_.target_clip, options_.target_clip);
     actor_->train();
   }
-  // Every critic's loss, summed: 0.5 Σ_e mean_i (Q_e(s_i, a_i) - y_i)².
-  const models::DemoContext critic_ctx = critics_->encode(demos, policy_on_demo);
-  const torch::Tensor q =
-      critics_->forward(b.observations, b.actions, critic_ctx, demos);  // (E, B)
-  const torch::Tensor critic_loss = 0.5 * (q - target).pow(2).mean(1).sum();
-
   const models::PolicyOutput policy = actor_->forward(b.observations, actor_ctx, demos);
   const models::Sample pi = b.noise.defined() ? models::sample_policy(policy, b.noise[1], bounds_)
                                               : models::sample_policy(policy, false, bounds_);
+  // Q(s, a) and Q(s, π(s)) in two passes (one pass over the rows of both would save
+  // operations but double the rows of both backward passes: measured slower).
+  const models::DemoContext critic_ctx = critics_->encode(demos, policy_on_demo);
+  const torch::Tensor q =
+      critics_->forward(b.observations, b.actions, critic_ctx, demos);  // (E, B)
+  // Every critic's loss, summed: 0.5 Σ_e mean_i (Q_e(s_i, a_i) - y_i)².
+  const torch::Tensor critic_loss = 0.5 * (q - target).pow(2).mean(1).sum();
   const torch::Tensor q_pi =
       critics_->forward(b.observations, pi.action, critic_ctx, demos).amin(0);
   const torch::Tensor actor_loss = (alpha * pi.log_prob - q_pi).mean();

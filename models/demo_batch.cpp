@@ -90,6 +90,16 @@ DemoBatch DemoBatch::over_demo_states() const {
   return b;
 }
 
+DemoBatch DemoBatch::with_index(const torch::Tensor& sample_demo) const {
+  DemoBatch b = *this;
+  b.index = sample_demo.to(torch::kLong).contiguous();
+  if (b.index.numel() > 0 &&
+      (b.index.min().item<int64_t>() < 0 || b.index.max().item<int64_t>() >= demos()))
+    throw core::Error("", "DemoBatch", "sample demo index out of range");
+  finish_slots(b);
+  return b;
+}
+
 DemoBatch per_sample(const DemoBatch& batch) {
   DemoBatch b;
   b.states = batch.states.index_select(0, batch.index);

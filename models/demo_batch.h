@@ -33,6 +33,10 @@ struct DemoBatch {
   /// The same demos with every demo state as a sample (n = T, index d for each of its steps):
   /// the critic's values need the actor's action on every expert state.
   DemoBatch over_demo_states() const;
+  /// The same demos for other samples: sample i acting under demo index[i] (B' entries in
+  /// [0, D)), grouped anew. One pass over several sample sets at once: a network's forward on
+  /// the rows of each, concatenated, under this batch's demo encoding.
+  DemoBatch with_index(const torch::Tensor& index) const;
 };
 
 /// Builds a batch over `demos` (the unique demos, D) for samples whose demo is `sample_demo`
