@@ -93,6 +93,8 @@ FlatRMSprop::FlatRMSprop(torch::Tensor values, torch::Tensor grads, double lr, d
     : values_(std::move(values)),
       grads_(std::move(grads)),
       square_avg_(torch::zeros_like(values_)),
+      decayed_(torch::empty_like(values_)),
+      denominator_(torch::empty_like(values_)),
       lr_(lr),
       weight_decay_(weight_decay),
       alpha_(alpha),
@@ -100,9 +102,16 @@ FlatRMSprop::FlatRMSprop(torch::Tensor values, torch::Tensor grads, double lr, d
 
 void FlatRMSprop::step() {
   torch::NoGradGuard no_grad;
-  const torch::Tensor g = weight_decay_ != 0 ? grads_.add(values_, weight_decay_) : grads_;
-  square_avg_.mul_(alpha_).addcmul_(g, g, 1 - alpha_);
-  values_.addcdiv_(g, square_avg_.sqrt().add_(eps_), -lr_);
+  // In place and into buffers made once: a temporary of the whole range per step would be a
+  // fresh mmap of megabytes (page faults: measured 24 % of a training's time in the kernel).
+  const torch::Tensor* g = &grads_;
+  if (weight_decay_ != 0) {
+    torch::add_out(decayed_, grads_, values_, weight_decay_);
+    g = &decayed_;
+  }
+  square_avg_.mul_(alpha_).addcmul_(*g, *g, 1 - alpha_);
+  torch::sqrt_out(denominator_, square_avg_).add_(eps_);
+  values_.addcdiv_(*g, denominator_, -lr_);
   ++steps_;
 }
 

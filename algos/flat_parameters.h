@@ -66,6 +66,7 @@ class FlatRMSprop {
 
  private:
   torch::Tensor values_, grads_, square_avg_;
+  torch::Tensor decayed_, denominator_;  // the step's g and √v + ε, allocated once
   double lr_ = 0, weight_decay_ = 0, alpha_ = 0.99, eps_ = 1e-8;
   int64_t steps_ = 0;
 };

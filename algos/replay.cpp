@@ -67,13 +67,15 @@ int64_t ReplayBuffer::size() const {
   return n;
 }
 
-Batch ReplayBuffer::sample(int batch_size, core::Rng& rng, bool expert_only) const {
+Batch ReplayBuffer::sample(int batch_size, core::Rng& rng, bool expert_only,
+                           int demos_wanted) const {
   std::vector<int> ready;
   for (size_t i = 0; i < buffers_.size(); ++i)
     if (buffers_[i].count > 0 || expert_only) ready.push_back(static_cast<int>(i));
   if (ready.empty()) throw core::Error("", "replay", "sample() before any transition was stored");
   rng.shuffle(ready);
-  const int K = std::min<int>(options_.demos_per_batch, static_cast<int>(ready.size()));
+  const int K = std::min<int>(demos_wanted > 0 ? demos_wanted : options_.demos_per_batch,
+                              static_cast<int>(ready.size()));
   ready.resize(static_cast<size_t>(K));
   std::sort(ready.begin(), ready.end());
   const int64_t n = std::max(1, batch_size / K);

@@ -49,7 +49,9 @@ class ReplayBuffer {
   /// K demos (of those with data) × n = batch / K samples, ⌈demo_fraction · n⌉ of each demo's
   /// from its expert transitions. `expert_only` (behaviour cloning): K of all the demos, every
   /// sample an expert transition.
-  Batch sample(int batch_size, core::Rng& rng, bool expert_only = false) const;
+  /// `demos` > 0 draws that many demos instead of demos_per_batch (a data-parallel rank's share
+  /// of them), batch_size / demos samples each.
+  Batch sample(int batch_size, core::Rng& rng, bool expert_only = false, int demos = 0) const;
 
   int64_t size() const;  ///< transitions stored (all demos)
   int64_t capacity_per_demo() const { return capacity_; }

@@ -105,7 +105,11 @@ struct Trainer::State {
   std::shared_ptr<ProcessGroup> group;  // null: one process
   int rank = 0, ranks = 1;
   int local_envs = 0, local_batch = 0;  // this rank's shares of train.envs and sac.batch_size
-  int64_t generation = 0;               // checkpoint sets written by ranks (ranks > 1)
+  int local_demos = 0;        // ranks: this rank's share of the batch's demos (0: the replay's own)
+  int global_batch = 0;       // the batch all ranks sample together
+  int64_t generation = 0;     // checkpoint sets written by ranks (ranks > 1)
+  double reduce_seconds = 0;  // this sitting's time in the gradients' all-reduce
+  int64_t reduces = 0;
   int64_t env_steps = 0;
   std::map<std::string, double> stat_sum;
   int64_t stat_count = 0;
@@ -181,7 +185,19 @@ Trainer::Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoS
   if (s.sac_options.batch_size < s.ranks)
     throw core::Error("", "sac.batch_size", "must be at least the number of ranks");
   s.local_envs = share(s.train.envs, s.rank, s.ranks);
-  s.local_batch = share(s.sac_options.batch_size, s.rank, s.ranks);
+  // The global batch is one process's: K demos × ⌊batch / K⌋ rows. The ranks share out its
+  // demos (each demo's rows on one rank: fewer demos per rank, fewer attention products),
+  // or, with fewer demos than ranks, every demo's rows.
+  const int K = config.at("replay").at("demos_per_batch").get<int>();
+  if (s.ranks > 1 && K >= s.ranks) {
+    const int rows = std::max(1, s.sac_options.batch_size / K);
+    s.local_demos = share(K, s.rank, s.ranks);
+    s.local_batch = s.local_demos * rows;
+    s.global_batch = K * rows;
+  } else {
+    s.local_batch = share(s.sac_options.batch_size, s.rank, s.ranks);
+    s.global_batch = s.sac_options.batch_size;
+  }
   torch::set_num_threads(s.threads);
   const auto seed = config.at("seed").get<uint64_t>();
   torch::manual_seed(seed);
@@ -273,7 +289,7 @@ void Trainer::State::iterate() {
 
 void Trainer::State::update() {
   for (int u = 0; u < train.updates_per_collect; ++u) {
-    const Batch batch = replay->sample(local_batch, rng, !algo->interacts());
+    const Batch batch = replay->sample(local_batch, rng, !algo->interacts(), local_demos);
     for (const auto& [k, v] : algo->compute_gradients(batch)) stat_sum[k] += v;
     if (group) reduce_gradients();
     if (gradient_hook) gradient_hook(*algo);
@@ -287,7 +303,17 @@ void Trainer::State::reduce_gradients() {
   torch::NoGradGuard no_grad;
   // Each rank's loss is a mean over its share: weighted by the share, the sum over ranks is
   // the mean over the global batch (exact for unequal shares too).
-  const double weight = static_cast<double>(local_batch) / sac_options.batch_size;
+  const double weight = static_cast<double>(local_batch) / global_batch;
+  const auto t0 = std::chrono::steady_clock::now();
+  struct Timer {  // the all-reduce's time, for the sitting's report
+    State& s;
+    std::chrono::steady_clock::time_point t0;
+    ~Timer() {
+      s.reduce_seconds +=
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      ++s.reduces;
+    }
+  } timer{*this, t0};
   torch::Tensor g = algo->gradient_buffer();
   if (g.defined()) {
     g.mul_(weight);
@@ -560,6 +586,15 @@ nlohmann::json Trainer::run() {
   TrainStatus end = status(s.env_steps);
   end.stopped = stopped;
   for (const auto& hook : hooks) hook->at_end(end);
+  if (s.group && s.lead() && s.reduces > 0)
+    std::printf(
+        "ranks: the gradients' all-reduce took %.2f ms per update, %.1f %% of this "
+        "sitting (%lld floats, %.1f MB)\n",
+        1000 * s.reduce_seconds / s.reduces, 100 * s.reduce_seconds / seconds(),
+        static_cast<long long>(s.algo->gradient_buffer().numel()),
+        4e-6 * static_cast<double>(s.algo->gradient_buffer().numel()));
+  s.reduce_seconds = 0;
+  s.reduces = 0;
   s.elapsed_before = s.elapsed();
   s.sitting.reset();
   return s.last_eval;

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "algos/sac.h"
+#include "core/allocator.h"
 #include "models/da_networks.h"
 
 namespace itorl::bench {
@@ -15,6 +16,7 @@ namespace itorl::bench {
 inline constexpr int64_t kS = 10, kA = 2, kT = 40, kW = 290;
 
 inline void set_threads() {
+  core::keep_freed_memory();  // as the itorl executable does
   const char* env = std::getenv("ITORL_THREADS");
   torch::set_num_threads(env ? std::max(1, std::atoi(env)) : 1);
 }

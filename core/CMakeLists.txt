@@ -1,6 +1,7 @@
 # itorl_core: configuration, randomness, errors, demos and their HDF5 files, drawing, metrics,
 # progress. No torch here (ARCHITECTURE.md).
 add_library(itorl_core
+  allocator.cpp
   atomic_file.cpp
   canvas.cpp
   config.cpp

@@ -3,10 +3,12 @@
 #include <cstdio>
 #include <exception>
 
+#include "core/allocator.h"
 #include "core/error.h"
 #include "tools/commands.h"
 
 int main(int argc, char** argv) {
+  itorl::core::keep_freed_memory();  // before the first allocation of a training
   try {
     return itorl::tools::run_cli(argc, argv);
   } catch (const itorl::core::Error& e) {

@@ -210,8 +210,16 @@ int command_suite(const std::vector<std::string>& args) {
     int started = 0;
     bool forwarded = false;
     size_t next = 0;
+    // A run of `ranks` k takes k of the --parallel slots (a run wider than them runs alone).
+    auto slots_of = [](const StudyRun& run) { return std::max(1, run.config.value("ranks", 1)); };
+    auto used = [&] {
+      int n = 0;
+      for (const auto& [child, info] : running) n += slots_of(*info.first);
+      return n;
+    };
     while ((next < todo.size() && !g_stop) || !running.empty()) {
-      while (!g_stop && next < todo.size() && static_cast<int>(running.size()) < s.parallel) {
+      while (!g_stop && next < todo.size() &&
+             (running.empty() || used() + slots_of(*todo[next].first) <= s.parallel)) {
         const auto& [run, st] = todo[next++];
         running[launch(*run, st)] = {run, std::chrono::steady_clock::now()};
         std::printf("[%d/%zu] %s %s %s seed %llu (log: %s/train.log)\n", ++started, todo.size(),

@@ -177,9 +177,11 @@ int command_train(const std::vector<std::string>& args) {
               demos->indices("train").size(), demos->indices("new_demo").size(),
               demos->indices("new_map").size(), run.c_str());
   if (group)
-    std::printf("ranks: %d (this is rank 0; %d envs and %d samples per update each)\n",
-                group->size(), config.get<int>("train.envs") / group->size(),
-                config.get<int>("sac.batch_size") / group->size());
+    std::printf("ranks: %d (this is rank 0: %d of the %d envs, %d of the %d batch's demos)\n",
+                group->size(), (config.get<int>("train.envs") + group->size() - 1) / group->size(),
+                config.get<int>("train.envs"),
+                (config.get<int>("replay.demos_per_batch") + group->size() - 1) / group->size(),
+                config.get<int>("replay.demos_per_batch"));
   if (resume) {
     trainer.resume();
     std::printf("resumed at %lld env steps, %.1f minutes trained\n",
