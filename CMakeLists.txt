@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.18)
-project(itorl VERSION 0.2.0 LANGUAGES C CXX)  # C: FindHDF5 probes with a C compiler
+project(itorl VERSION 0.3.0 LANGUAGES C CXX)  # C: FindHDF5 probes with a C compiler
 
 # Release by default: every number this project reports is measured on an optimised build.
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
