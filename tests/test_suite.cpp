@@ -262,3 +262,26 @@ TEST(Suite, EveryShippedSuiteFileLoadsEveryRunsConfig) {
   }
   EXPECT_GE(files, 3);  // dn_small, dn_small_60, dn_paper
 }
+
+// A run of `ranks` 2 takes two of the --parallel slots: with parallel 2 the second run starts
+// only when the first has finished.
+TEST(Suite, ARunOfTwoRanksTakesTwoParallelSlots) {
+  TempDir dir;
+  const std::string out = dir.file("out"), file = dir.file("s.json");
+  std::string json = suite_json(out);
+  json.replace(json.find("\"threads\": 1,"), std::string("\"threads\": 1,").size(),
+               "\"threads\": 1, \"ranks\": 2,");
+  itorl::core::write_file_atomic(file, json);
+  const auto r = run_itorl("suite " + file);
+  ASSERT_EQ(r.code, 0) << r.out;
+  const size_t first_done = r.out.find("finished "), second_start = r.out.find("[2/4] start");
+  ASSERT_NE(first_done, std::string::npos) << r.out;
+  ASSERT_NE(second_start, std::string::npos) << r.out;
+  EXPECT_LT(first_done, second_start) << r.out;
+  for (const char* m : {"daac", "trans_bc"}) {
+    const std::string run = out + "/maze_single_noobs_coord/" + m + "/seed1";
+    EXPECT_TRUE(fs::exists(run + "/final.json"));
+    const auto config = nlohmann::json::parse(itorl::core::read_file(run + "/config.json"));
+    EXPECT_EQ(config.at("ranks").get<int>(), 2);
+  }
+}
