@@ -8,16 +8,6 @@
 
 namespace itorl::algos {
 
-void copy_parameters(const torch::nn::Module& from, torch::nn::Module& to) {
-  torch::NoGradGuard no_grad;
-  const auto src = from.named_parameters(true), dst = to.named_parameters(true);
-  for (const auto& p : dst) p.value().copy_(src[p.key()]);
-  const auto sb = from.named_buffers(true), db = to.named_buffers(true);
-  for (const auto& b : db) b.value().copy_(sb[b.key()]);
-}
-
-namespace {}  // namespace
-
 SAC::SAC(std::shared_ptr<models::Actor> actor, std::shared_ptr<models::CriticEnsemble> critics,
          std::shared_ptr<models::CriticEnsemble> targets, int64_t action_dim, SacOptions options,
          models::ActionBounds bounds)
@@ -34,7 +24,7 @@ SAC::SAC(std::shared_ptr<models::Actor> actor, std::shared_ptr<models::CriticEns
                       "SAC needs two or more critics and as many targets (got " +
                           std::to_string(critics_->size()) + " and " +
                           std::to_string(targets_->size()) + ")");
-  copy_parameters(*critics_, *targets_);
+  models::copy_by_name(*critics_, *targets_);
   for (auto& p : targets_->parameters()) p.set_requires_grad(false);
   targets_->eval();
   log_alpha_ = torch::full({1}, std::log(options.initial_alpha)).set_requires_grad(true);

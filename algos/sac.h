@@ -89,7 +89,4 @@ class SAC : public Algorithm {
   int64_t updates_ = 0;
 };
 
-/// Copies `from`'s parameters and buffers into `to` (same architecture).
-void copy_parameters(const torch::nn::Module& from, torch::nn::Module& to);
-
 }  // namespace itorl::algos

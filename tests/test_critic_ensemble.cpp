@@ -196,7 +196,7 @@ TEST(CriticEnsemble, SacOnStackedCriticsHasTheGradientsOfSeparateOnes) {
   const algos::Batch batch = sac_batch(f);
   auto actor_a = std::make_shared<models::DaActor>(spec(), small_actor());
   auto actor_b = std::make_shared<models::DaActor>(spec(), small_actor());
-  algos::copy_parameters(*actor_a, *actor_b);
+  models::copy_by_name(*actor_a, *actor_b);
   std::vector<std::shared_ptr<models::Critic>> singles{
       std::make_shared<models::DaCritic>(spec(), small_critic()),
       std::make_shared<models::DaCritic>(spec(), small_critic())};
