@@ -33,6 +33,13 @@ pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
 find_package(Torch REQUIRED)
 # c10d's Gloo process group (algos/process_group.cpp) is in libtorch; its headers include Gloo's.
 find_path(GLOO_INCLUDE_DIR gloo/config.h)
+# models/attention_kernel.cpp calls BLAS's sgemm_ directly, the BLAS torch itself runs on
+# (libblas.so.3: OpenBLAS through Debian's alternatives). libblas-dev has the link-time name.
+set(BLA_VENDOR Generic)
+find_package(BLAS)
+if(NOT BLAS_FOUND)
+  message(FATAL_ERROR "BLAS is missing: install libblas-dev (tools/setup.sh does)")
+endif()
 if(NOT GLOO_INCLUDE_DIR)
   message(FATAL_ERROR "Gloo's headers are missing: install libgloo-dev (tools/setup.sh does)")
 endif()

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "models/attention_kernel.h"
 #include "models/layers.h"
 
 namespace itorl::models {
@@ -113,9 +114,7 @@ torch::Tensor EnsembleAttentionLayerImpl::forward(const torch::Tensor& query,
   // As DemoAttentionLayer: the scale on the query, one additive padding bias per demo.
   const torch::Tensor q =
       split_heads(wq_(query) * (1.0 / std::sqrt(static_cast<double>(head_dim_))));
-  const torch::Tensor w =
-      torch::softmax(torch::matmul(q, keys.transpose(-2, -1)) + bias, -1);  // (E, D, h, n, T)
-  const torch::Tensor attended = torch::matmul(w, values)                   // (E, D, h, n, hd)
+  const torch::Tensor attended = attend(q, keys, values, bias)  // (E, D, h, n, hd)
                                      .transpose(2, 3)
                                      .reshape({E, D, n, heads_ * head_dim_});
   return feed_forward_(norm_(query + dropout_(wo_(attended))));

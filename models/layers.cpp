@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "models/attention_kernel.h"
 
 namespace itorl::models {
 namespace F = torch::nn::functional;
@@ -87,14 +88,11 @@ torch::Tensor DemoAttentionLayerImpl::forward(const torch::Tensor& query, const 
                                               const torch::Tensor& bias, torch::Tensor* weights) {
   const int64_t D = query.size(0), n = query.size(1);
   // The 1/√hd scale goes on the query (n·d values) and the padding is one additive bias per
-  // demo (attention_bias), so the (D, h, n, T) score tensor sees only the product, the bias and
-  // the softmax: with many heads that tensor, not the matrix products, dominates the cost.
+  // demo (attention_bias); attend() runs the products and the softmax group by group, and writes
+  // its output in q's (D, n, h, hd) layout, so the transpose and reshape below are views.
   const torch::Tensor q =
       split_heads(wq_(query) * (1.0 / std::sqrt(static_cast<double>(head_dim_))));
-  const torch::Tensor w =
-      torch::softmax(torch::matmul(q, keys.transpose(-2, -1)) + bias, -1);  // (D, h, n, T)
-  if (weights) *weights = w;
-  const torch::Tensor attended = torch::matmul(w, values)  // (D, h, n, hd)
+  const torch::Tensor attended = attend(q, keys, values, bias, weights)  // (D, h, n, hd)
                                      .transpose(1, 2)
                                      .reshape({D, n, heads_ * head_dim_});
   return feed_forward_(norm_(query + dropout_(wo_(attended))));

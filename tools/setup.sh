@@ -3,12 +3,13 @@
 # Debian's libtorch links the reference BLAS; libopenblas0-openmp makes its matrix
 # products about 9x faster (≈6 → ≈55 GFLOP/s on one core for a 1024² product).
 # libgloo-dev: the headers of c10d's Gloo process group (data-parallel ranks); its
-# library is already inside Debian's libtorch.
+# library is already inside Debian's libtorch. libblas-dev: the link-time name of the BLAS
+# the attention kernel calls (the same libblas.so.3 torch runs on).
 set -euo pipefail
 
 packages=(
   g++ cmake make pkg-config clang-format
-  libtorch-dev libopenblas0-openmp libgloo-dev
+  libtorch-dev libopenblas0-openmp libgloo-dev libblas-dev
   libbox2d-dev libode-dev libmujoco-dev libqhull-dev
   libcxxopts-dev nlohmann-json3-dev libeigen3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
