@@ -30,6 +30,7 @@ find_package(cxxopts REQUIRED)
 find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
+pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode)  # libode-dev 0.16, double precision
 find_package(Torch REQUIRED)
 # c10d's Gloo process group (algos/process_group.cpp) is in libtorch; its headers include Gloo's.
 find_path(GLOO_INCLUDE_DIR gloo/config.h)

@@ -68,6 +68,9 @@ struct DemoSetSpec {
 struct DemoSet {
   DemoSetSpec spec;
   std::vector<Demo> demos;
+  /// What generating the set found worth saying (the experts' success rates), for the command
+  /// that made it to print; not written to demo files.
+  std::vector<std::string> notes;
 
   /// Indices of the demos in `split`, in file order.
   std::vector<int> indices(const std::string& split) const;

@@ -1,5 +1,5 @@
 # itorl_envs: the Env and TaskSuite interfaces, the suite registry, VecEnv; one folder per domain
-# (maze/: the demo-navigation maze on Box2D). No torch here (ARCHITECTURE.md).
+# (maze/: the demo-navigation maze on Box2D; manip/: table-top manipulation on ODE). No torch here (ARCHITECTURE.md).
 add_library(itorl_envs
   conformance.cpp
   env.cpp
@@ -13,6 +13,12 @@ add_library(itorl_envs
   maze/maze_obstacles.cpp
   maze/maze_options.cpp
   maze/maze_picture.cpp
-  maze/maze_suite.cpp)
+  maze/maze_suite.cpp
+  manip/manip_domain.cpp
+  manip/manip_env.cpp
+  manip/manip_expert.cpp
+  manip/manip_options.cpp
+  manip/manip_suite.cpp
+  manip/manip_world.cpp)
 itorl_target_settings(itorl_envs)
-target_link_libraries(itorl_envs PUBLIC itorl_core PRIVATE box2d::box2d)
+target_link_libraries(itorl_envs PUBLIC itorl_core PRIVATE box2d::box2d PkgConfig::ODE)

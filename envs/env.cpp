@@ -35,4 +35,10 @@ bool same_spec(const EnvSpec& a, const EnvSpec& b) {
          a.action_high == b.action_high;
 }
 
+int episode_time_limit(const Task& task, double factor, int margin, int record_limit) {
+  if (task.time_limit > 0) return task.time_limit;
+  if (task.demo) return static_cast<int>(std::ceil(factor * task.demo->length())) + margin;
+  return record_limit;
+}
+
 }  // namespace itorl::envs

@@ -44,6 +44,10 @@ struct Task {
   int time_limit = 0;                ///< steps before truncation; 0: the env's rule
 };
 
+/// The time limit of an episode of `task`, the rule the built-in domains share: task.time_limit
+/// if set, else ⌈factor · T_demo⌉ + margin with a demo, else `record_limit` (the expert records).
+int episode_time_limit(const Task& task, double factor, int margin, int record_limit);
+
 /// Why an episode ended, beyond terminated/truncated.
 struct StepInfo {
   bool success = false;  ///< reached the goal

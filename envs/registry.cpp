@@ -3,7 +3,8 @@
 #include <cctype>
 
 #include "core/error.h"
-#include "envs/maze/maze_domain.h"  // the one place that names a built-in domain
+#include "envs/manip/manip_domain.h"  // the one place that names the built-in domains
+#include "envs/maze/maze_domain.h"
 
 namespace itorl::envs {
 namespace {
@@ -20,6 +21,7 @@ SuiteRegistry& SuiteRegistry::global() {
   static SuiteRegistry registry = [] {
     SuiteRegistry r;
     r.add(maze_domain());
+    r.add(manip_domain());
     return r;
   }();
   return registry;

@@ -143,6 +143,7 @@ int command_demos(const std::vector<std::string>& args) {
   const core::DemoSet set = suite->generate(config.get<uint64_t>("seed"), &progress);
   progress.finish();
   write_demo_file(out, set);
+  for (const std::string& note : set.notes) std::printf("%s\n", note.c_str());
   print_summary(set, out);
   return 0;
 }

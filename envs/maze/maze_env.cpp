@@ -134,13 +134,8 @@ Eigen::VectorXf MazeEnv::reset(const Task& task, uint64_t seed) {
   task_param_ = info.task_param.empty() ? maze_task_param(*layout_, goal_) : info.task_param;
   steps_ = 0;
   done_ = false;
-  if (task.time_limit > 0)
-    time_limit_ = task.time_limit;
-  else if (task.demo)
-    time_limit_ = static_cast<int>(std::ceil(options_.time_limit_factor * task.demo->length())) +
-                  options_.time_limit_margin;
-  else
-    time_limit_ = options_.record_time_limit;
+  time_limit_ = episode_time_limit(task, options_.time_limit_factor, options_.time_limit_margin,
+                                   options_.record_time_limit);
 
   std::vector<Obstacle> obstacles;
   if (options_.obstacles && task.demo) {

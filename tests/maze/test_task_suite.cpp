@@ -24,10 +24,19 @@ nlohmann::json maze_options(const std::string& name, const std::string& preset) 
   return maze;
 }
 
+// The registered suites of the maze domain (other domains register theirs beside them).
+std::vector<std::string> maze_suites() {
+  const auto& suites = envs::SuiteRegistry::global().domain_of("maze/single/noobs/coord").suites;
+  std::vector<std::string> names;
+  for (const auto& s : suites) names.push_back(s.name);
+  return names;
+}
+
 }  // namespace
 
 TEST(TaskSuite, EightMazeSuites) {
-  EXPECT_EQ(envs::suite_names().size(), 8u);
+  EXPECT_EQ(maze_suites().size(), 8u);
+  for (const auto& name : maze_suites()) EXPECT_EQ(name.rfind("maze/", 0), 0u) << name;
   EXPECT_TRUE(envs::is_suite("maze/multi/obs/nocoord"));
   EXPECT_FALSE(envs::is_suite("maze/multi/obs"));
   try {
@@ -40,7 +49,7 @@ TEST(TaskSuite, EightMazeSuites) {
 }
 
 TEST(TaskSuite, ExpertReachesTheGoalInEveryTaskOfEveryPreset) {
-  for (const auto& name : envs::suite_names())
+  for (const auto& name : maze_suites())
     for (const std::string preset : {"tiny", "small", "paper"}) {
       const auto s = preset_options(name, preset);
       const auto suite = envs::make_suite(s, maze_options(name, preset));
@@ -88,7 +97,7 @@ TEST(TaskSuite, SameSeedSameDemosAndNewMapsAreNew) {
 }
 
 TEST(TaskSuite, ObservationsFollowTheTask) {
-  for (const auto& name : envs::suite_names()) {
+  for (const auto& name : maze_suites()) {
     const auto suite = envs::make_suite(preset_options(name, "tiny"), maze_options(name, "tiny"));
     const bool coord = name.find("nocoord") == std::string::npos;
     EXPECT_EQ(suite->spec().observation_dim, coord ? 10 : 8) << name;

@@ -1,0 +1,48 @@
+#include "envs/manip/manip_domain.h"
+
+#include "envs/manip/manip_suite.h"
+
+namespace itorl::envs {
+
+Domain manip_domain() {
+  Domain d;
+  d.name = "manip";
+  d.description =
+      "table-top manipulation with a two-finger gripper, physics through ODE (paper Sec. 5.6)";
+  const std::pair<const char*, const char*> suites[] = {
+      {"grasp",
+       "pick the target box out of clutter and bring it to a point, touching nothing else"},
+      {"stack", "stack three boxes placed anywhere on the table"},
+      {"collect", "put every box into the marked square"},
+      {"multi", "grasp, stack and collect mixed: the demo alone says which"}};
+  for (const auto& [name, description] : suites) {
+    SuiteEntry s;
+    s.label = name;
+    s.name = std::string("manip/") + name;
+    s.description = description;
+    d.suites.push_back(s);
+  }
+  d.defaults = ManipOptions{};
+  d.preset = [](const std::string& name, const std::string& preset) {
+    const bool multi = name == "manip/multi";
+    // Paper App. D.2 / Table 2: 300 demos per task, 60 to train on and 240 held out; multi 100
+    // per task, 20 of each to train on. "small" fits this machine's hour, "tiny" the tests.
+    int train = 60, held_out = 240;
+    if (preset == "small") train = 30, held_out = multi ? 60 : 40;
+    if (preset == "tiny") train = 3, held_out = multi ? 3 : 2;
+    return nlohmann::json{{"suite",
+                           {{"maps", 1},
+                            {"train_demos_per_map", train},
+                            {"new_demos_per_map", held_out},
+                            {"new_maps", 0},
+                            {"new_map_demos", 0}}},
+                          // Paper Table 4: R_Itor's rescale α = 200 for robot manipulation.
+                          {"reward", {{"alpha", 200.0}}}};
+  };
+  d.make = [](const SuiteOptions& suite, const nlohmann::json& section) {
+    return std::make_unique<ManipSuite>(suite, section.get<ManipOptions>());
+  };
+  return d;
+}
+
+}  // namespace itorl::envs

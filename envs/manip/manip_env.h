@@ -1,0 +1,102 @@
+#pragma once
+// envs::ManipEnv: table-top manipulation (paper Sec. 5.6, App. D.2) on ODE: grasping, stacking and
+// collecting boxes with a two-finger gripper.
+//
+// Action (Δx, Δy, Δz, Δc) ∈ [-1, 1]⁴: the palm moves by step · (Δx, Δy, Δz) over one control
+// period (ManipOptions: 2 cm, 0.05 s), clamped to the space over the table; Δc > 0 opens the
+// fingers, Δc ≤ 0 closes them. Observation (the paper's): the palm's position (3), every
+// object's centre (3 each), the fingers' offsets from the palm along y (2), in metres: 14 values
+// with 3 objects. Features (R_Itor's space): the palm and the objects' centres and the mean
+// finger offset, in decimetres, so that R_Itor's distance penalty reaches its clip η = 2 about
+// 14 cm from the demo. ω (the critics' task parameter): the task kind one-hot (grasp, stack,
+// collect), the objects it names one-hot, its target in decimetres.
+//
+// Reward: +c on success, -c on failure (an object off the table; in grasp, the gripper touching
+// another object), 0 otherwise; both end the episode.
+// - grasp: object `target` within target_tolerance of the goal point (in the air).
+// - stack: object 1 on object 0 and object 2 on object 1, at rest, the gripper off them.
+// - collect: every object's centre inside the marked square, on the table, at rest, untouched.
+//
+// A task (core::TaskInfo) is: start = (palm x, y, z, then x, y of every object), goal = (x, y, z,
+// kind, named object): grasp's goal point and object, stack's base position (object 0), collect's
+// square centre (named object -1: all). When an episode of a demo's task starts at its beginning
+// the world differs from the recording (ManipPerturbation): objects are displaced, clutter moved.
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "envs/env.h"
+#include "envs/manip/manip_options.h"
+#include "envs/manip/manip_world.h"
+
+namespace itorl::envs {
+
+/// The three manipulation tasks, in ω's one-hot order.
+enum class ManipKind { kGrasp = 0, kStack = 1, kCollect = 2 };
+/// "grasp", "stack", "collect".
+const char* manip_kind_name(ManipKind kind);
+
+/// The decoded goal of a task.
+struct ManipGoal {
+  ManipKind kind = ManipKind::kGrasp;
+  Eigen::Vector3d target{0, 0, 0};  ///< grasp: the point; stack: the base; collect: the centre
+  int object = 0;                   ///< the object grasp names; -1: every object (collect)
+};
+/// Reads TaskInfo::goal (5 values); an Error naming "task.goal" otherwise.
+ManipGoal manip_goal(const core::TaskInfo& info, int objects);
+/// The 5 values of TaskInfo::goal.
+std::vector<double> manip_goal_values(const ManipGoal& goal);
+/// ω of a task: kind one-hot (3), named objects one-hot (objects), target in decimetres (3).
+std::vector<float> manip_task_param(const ManipGoal& goal, int objects);
+
+/// The manipulation EnvSpec for these options.
+EnvSpec manip_spec(const ManipOptions& options, const std::string& name);
+
+class ManipEnv : public Env {
+ public:
+  explicit ManipEnv(ManipOptions options, std::string name = "manip");
+
+  const EnvSpec& spec() const override { return spec_; }
+  /// Starts `task`: from task.start if given (a full state, as start_state() returns), else from
+  /// info.start, perturbed from `seed` when task.demo is set.
+  Eigen::VectorXf reset(const Task& task, uint64_t seed) override;
+  StepResult step(const Eigen::Ref<const Eigen::VectorXf>& action) override;
+  Eigen::VectorXf features() const override;
+  const std::vector<float>& task_param() const override { return task_param_; }
+  int steps() const override { return steps_; }
+  /// A top view of the table, the objects and the target.
+  void render(core::Canvas& canvas) const override;
+  /// The demo's full world state at `step` (its env_states row). A state is restored exactly:
+  /// `noise` is not applied (moving a held object would break the grasp).
+  std::vector<double> start_state(const core::Demo& demo, int step, double noise,
+                                  core::Rng& rng) const override;
+  /// "grasp object 0" and the like.
+  std::string summary() const override;
+
+  /// The observation of the current state.
+  Eigen::VectorXf observation() const;
+  const ManipWorld& world() const { return world_; }
+  const ManipOptions& options() const { return options_; }
+  const ManipGoal& goal() const { return goal_; }
+  int time_limit() const { return time_limit_; }
+  /// Whether the task is done in the current state, without a contact this step (the expert's
+  /// check). Failure is judged by step().
+  bool succeeded(const ManipContacts& contacts) const;
+
+ private:
+  /// An object fell off the table, or (grasp) the gripper touched another object.
+  bool failed(const ManipContacts& contacts) const;
+  void perturb(std::vector<Eigen::Vector2d>& objects, uint64_t seed) const;
+
+  ManipOptions options_;
+  EnvSpec spec_;
+  ManipWorld world_;
+  ManipGoal goal_;
+  std::vector<float> task_param_;
+  int steps_ = 0;
+  int time_limit_ = 0;
+  bool done_ = true;
+};
+
+}  // namespace itorl::envs
