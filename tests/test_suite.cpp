@@ -260,7 +260,7 @@ TEST(Suite, EveryShippedSuiteFileLoadsEveryRunsConfig) {
     EXPECT_EQ(count(r.out, "new       "), static_cast<int>(runs)) << name << ":\n" << r.out;
     EXPECT_NE(r.out.find(std::to_string(runs) + " runs ("), std::string::npos) << r.out;
   }
-  EXPECT_GE(files, 3);  // dn_small, dn_small_60, dn_paper
+  EXPECT_GE(files, 4);  // dn_small, dn_small_60, dn_paper, manip_small
 }
 
 // A run of `ranks` 2 takes two of the --parallel slots: with parallel 2 the second run starts

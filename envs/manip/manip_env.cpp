@@ -61,6 +61,11 @@ std::vector<float> manip_task_param(const ManipGoal& g, int objects) {
   return w;
 }
 
+core::Color manip_object_color(const ManipGoal& goal, int i) {
+  const bool named = goal.kind != ManipKind::kGrasp || i == goal.object;
+  return named ? core::Color{0.1, 0.75, 0.8, 1} : core::Color{0.6, 0.6, 0.6, 1};
+}
+
 EnvSpec manip_spec(const ManipOptions& o, const std::string& name) {
   EnvSpec s;
   s.name = name;
@@ -253,9 +258,8 @@ void ManipEnv::render(core::Canvas& canvas) const {
   }
   for (int i = 0; i < options_.objects; ++i) {
     const Eigen::Vector3d o = world_.object(i);
-    const bool named = goal_.kind != ManipKind::kGrasp || i == goal_.object;
-    const core::Color fill = named ? core::Color{0.1, 0.75, 0.8, 1} : core::Color{0.6, 0.6, 0.6, 1};
-    canvas.rect({o.x() - h, o.y() - h, o.x() + h, o.y() + h}, fill, core::colors::kBlack);
+    canvas.rect({o.x() - h, o.y() - h, o.x() + h, o.y() + h}, manip_object_color(goal_, i),
+                core::colors::kBlack);
   }
   if (goal_.kind == ManipKind::kGrasp)
     canvas.circle({goal_.target.x(), goal_.target.y()}, 5.0, core::colors::kGreen);

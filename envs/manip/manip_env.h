@@ -26,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include "core/canvas.h"
 #include "envs/env.h"
 #include "envs/manip/manip_options.h"
 #include "envs/manip/manip_world.h"
@@ -49,6 +50,10 @@ ManipGoal manip_goal(const core::TaskInfo& info, int objects);
 std::vector<double> manip_goal_values(const ManipGoal& goal);
 /// ω of a task: kind one-hot (3), named objects one-hot (objects), target in decimetres (3).
 std::vector<float> manip_task_param(const ManipGoal& goal, int objects);
+
+/// The colour pictures give object i: cyan if the task names it (the paper's Fig. 14), gray if
+/// it is clutter.
+core::Color manip_object_color(const ManipGoal& goal, int i);
 
 /// The manipulation EnvSpec for these options.
 EnvSpec manip_spec(const ManipOptions& options, const std::string& name);

@@ -259,7 +259,7 @@ void ManipSuite::draw(core::Canvas& canvas, const Env& env, const core::Demo& de
     const Eigen::Vector3d o = w.object(i);
     const core::Point a = side(o.x() - s / 2, o.z() - s / 2),
                       b = side(o.x() + s / 2, o.z() + s / 2);
-    canvas.rect({a.x, a.y, b.x, b.y}, {0.1, 0.75, 0.8, 1}, core::colors::kBlack);
+    canvas.rect({a.x, a.y, b.x, b.y}, manip_object_color(manip->goal(), i), core::colors::kBlack);
   }
   const Eigen::Vector3d p = w.palm();
   const core::Point pa = side(p.x() - 0.01, p.z() - 0.05), pb = side(p.x() + 0.01, p.z() + 0.01);
@@ -287,6 +287,18 @@ void ManipSuite::draw(core::Canvas& canvas, const Env& env, const core::Demo& de
     }
   };
   draw_path(demo.features, true);
+  // Where the demo left the cubes: outlines in both views.
+  if (demo.features.rows() > 0 && demo.features.cols() >= 3 + 3 * w.objects()) {
+    const Eigen::Index last = demo.features.rows() - 1;
+    const core::Color none{0, 0, 0, 0}, outline{0.85, 0.1, 0.1, 1};
+    for (int i = 0; i < w.objects(); ++i) {
+      const double x = demo.features(last, 3 + 3 * i) / 10, y = demo.features(last, 4 + 3 * i) / 10,
+                   z = demo.features(last, 5 + 3 * i) / 10;
+      canvas.rect({x - s / 2, y - s / 2, x + s / 2, y + s / 2}, none, outline);
+      const core::Point a = side(x - s / 2, z - s / 2), b = side(x + s / 2, z + s / 2);
+      canvas.rect({a.x, a.y, b.x, b.y}, none, outline);
+    }
+  }
   if (path.rows() > 1 && path.cols() >= 3) draw_path(path, false);
   canvas.text({-hx, hy + 0.015}, title, std::max(10.0, canvas.width() / 60.0));
 }

@@ -20,8 +20,9 @@ class ManipSuite : public TaskSuite {
   core::DemoSet generate(uint64_t seed, core::Progress* progress) const override;
   /// A top view (the table) and a side view (x-z) beside it, a line above for the title.
   core::Box picture_world() const override;
-  /// Both views: the table, the objects, the target, the demo's palm path (red, lighter later),
-  /// the agent's (blue dots, lighter later).
+  /// Both views: the table, the objects as they are in `env`, the target, the demo's palm path
+  /// (red, lighter later) and where the demo left the objects (red outlines), the agent's palm
+  /// path (blue dots, lighter later).
   void draw(core::Canvas& canvas, const Env& env, const core::Demo& demo,
             const core::MatrixRF& path, const std::string& title) const override;
 

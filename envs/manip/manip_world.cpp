@@ -3,8 +3,12 @@
 #include <ode/ode.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <cstdarg>
 #include <cstdint>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <mutex>
 #include <string>
@@ -30,9 +34,34 @@ constexpr double kCentringRate = 20;    // 1/s: how fast it returns the fingers'
 
 }  // namespace
 
+namespace {
+std::atomic<int64_t> solver_messages{0};
+
+// ODE's messages are warnings its LCP solver recovers from (degenerate contact sets print
+// "LCP internal error, s <= 0" now and then); counted, not printed into a training's output.
+void count_message(int, const char*, va_list) { solver_messages.fetch_add(1); }
+
+// ODE's errors and debug checks are bugs in the calling code; its default handler exits
+// without saying whose. Said as itorl's, then aborted as ODE would.
+[[noreturn]] void fatal(int number, const char* format, va_list args) {
+  std::fprintf(stderr, "itorl: internal error: ODE error %d: ", number);
+  std::vfprintf(stderr, format, args);
+  std::fprintf(stderr, " (a bug: please report it)\n");
+  std::abort();
+}
+void fatal_handler(int number, const char* format, va_list args) { fatal(number, format, args); }
+}  // namespace
+
+int64_t ode_solver_messages() { return solver_messages.load(); }
+
 void ensure_ode_thread() {
   static std::once_flag once;
-  std::call_once(once, [] { dInitODE2(0); });
+  std::call_once(once, [] {
+    dInitODE2(0);
+    dSetMessageHandler(&count_message);
+    dSetErrorHandler(&fatal_handler);
+    dSetDebugHandler(&fatal_handler);
+  });
   thread_local bool allocated = false;
   if (!allocated) {
     if (!dAllocateODEDataForThread(dAllocateMaskAll))
@@ -158,10 +187,11 @@ ManipWorld::ManipWorld(const ManipOptions& options) : options_(options), ode_(ne
     dGeomSetBody(g, b);
     dGeomSetData(g, reinterpret_cast<void*>(kObject0 + i));
     o.object.push_back(b);
-    objects_.push_back(i);
   }
-  reset(Eigen::Vector3d(0, 0, options_.hover),
-        std::vector<Eigen::Vector2d>(static_cast<size_t>(options_.objects), {0, 0}));
+  std::vector<Eigen::Vector2d> row;  // until the first reset: in a row along y, 8 cm apart
+  for (int i = 0; i < options_.objects; ++i)
+    row.emplace_back(0.0, (i - (options_.objects - 1) / 2.0) * 0.08);
+  reset(Eigen::Vector3d(0, 0, options_.hover), row);
 }
 
 ManipWorld::~ManipWorld() = default;

@@ -16,6 +16,7 @@
 
 #include <Eigen/Core>
 
+#include <cstdint>
 #include <memory>
 #include <vector>
 
@@ -23,8 +24,11 @@
 
 namespace itorl::envs {
 
-/// Initialises ODE once per process and its per-thread data once per calling thread.
+/// Initialises ODE once per process (and its handlers: messages counted, errors reported as
+/// itorl's) and its per-thread data once per calling thread.
 void ensure_ode_thread();
+/// How many warnings ODE's solver has given in this process (it recovers from each).
+int64_t ode_solver_messages();
 
 /// What happened during one env step of the world.
 struct ManipContacts {
@@ -55,7 +59,7 @@ class ManipWorld {
   /// opening (open) or closing; returns which objects the gripper touched.
   ManipContacts advance(const Eigen::Vector3d& delta, bool open);
 
-  int objects() const { return static_cast<int>(objects_.size()); }
+  int objects() const { return options_.objects; }
   Eigen::Vector3d palm() const;
   Eigen::Vector3d object(int i) const;
   /// The fingers' centres relative to the palm along y: (+y finger, -y finger).
@@ -80,7 +84,6 @@ class ManipWorld {
   struct Ode;
   ManipOptions options_;
   std::unique_ptr<Ode> ode_;
-  std::vector<int> objects_;  // indices into the bodies; a count, kept for objects()
 };
 
 }  // namespace itorl::envs
