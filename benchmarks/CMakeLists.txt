@@ -10,3 +10,9 @@ add_executable(itorl_profile profile_sac.cpp)
 itorl_target_settings(itorl_profile)
 target_link_libraries(itorl_profile PRIVATE itorl_algos)
 target_precompile_headers(itorl_profile REUSE_FROM itorl_bench)
+
+# itorl_track_floor: success of following each demo without learning (open-loop replay, and the
+# nearest demo state's action), the floor beside every learned number. No torch.
+add_executable(itorl_track_floor track_floor.cpp)
+itorl_target_settings(itorl_track_floor)
+target_link_libraries(itorl_track_floor PRIVATE itorl_envs cxxopts::cxxopts)
