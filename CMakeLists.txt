@@ -31,6 +31,8 @@ find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
 pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode)  # libode-dev 0.16, double precision
+# libmujoco-dev 2.2.2; its package names /usr/include/libqhull_r (libqhull-dev, in tools/setup.sh).
+find_package(mujoco 2.2 REQUIRED)
 find_package(Torch REQUIRED)
 # c10d's Gloo process group (algos/process_group.cpp) is in libtorch; its headers include Gloo's.
 find_path(GLOO_INCLUDE_DIR gloo/config.h)

@@ -6,14 +6,15 @@ namespace itorl::algos {
 
 Collector::Collector(const envs::TaskSuite& suite, std::vector<const core::Demo*> train_demos,
                      int envs, int threads, double start_noise, const ImitatorReward& reward,
-                     ReplayBuffer& replay, DemoPolicy& policy, core::Rng& rng)
+                     ReplayBuffer& replay, DemoPolicy& policy, core::Rng& rng, bool env_starts)
     : spec_(suite.spec()),
       train_demos_(std::move(train_demos)),
       start_noise_(start_noise),
       reward_(reward),
       replay_(replay),
       policy_(policy),
-      rng_(rng) {
+      rng_(rng),
+      env_starts_(env_starts) {
   if (envs < 1) throw core::Error("", "train.envs", "must be >= 1");
   if (train_demos_.empty()) throw core::Error("", "demos", "the demo set has no train split");
   std::vector<std::unique_ptr<envs::Env>> list;
@@ -21,8 +22,18 @@ Collector::Collector(const envs::TaskSuite& suite, std::vector<const core::Demo*
   vec_ = std::make_unique<envs::VecEnv>(std::move(list), 0, threads);
   episodes_.resize(static_cast<size_t>(envs));
   observations_.resize(envs, spec_.observation_dim);
-  for (int i = 0; i < envs; ++i) start_episode(i);
-  restores_ = !episodes_.front().start.empty();
+  for (int i = 0; i < envs; ++i) {
+    try {
+      start_episode(i);
+    } catch (const core::Error& e) {
+      if (!env_starts_) throw;
+      throw core::Error(
+          "", "train.starts",
+          "env: the envs of suite " + spec_.name +
+              " cannot draw their own episodes (they need a demo's task): " + e.what());
+    }
+  }
+  restores_ = env_starts_ || !episodes_.front().start.empty();
 }
 
 void Collector::set_counts(int64_t finished, int64_t successes) {
@@ -35,10 +46,14 @@ void Collector::start_episode(int i) {
   e.demo = static_cast<int>(rng_.below(train_demos_.size()));
   e.seed = rng_.next();
   const core::Demo& d = *train_demos_[static_cast<size_t>(e.demo)];
-  // A random demo state with noise, restored as the env does it; an env that cannot restore
-  // states starts at the demo's first one (an empty start).
-  const auto t = static_cast<int>(rng_.below(static_cast<uint64_t>(d.length())));
-  e.start = vec_->env(i).start_state(d, t, start_noise_, rng_);
+  if (env_starts_) {
+    e.start.clear();  // the env draws the episode from e.seed
+  } else {
+    // A random demo state with noise, restored as the env does it; an env that cannot restore
+    // states starts at the demo's first one (an empty start).
+    const auto t = static_cast<int>(rng_.below(static_cast<uint64_t>(d.length())));
+    e.start = vec_->env(i).start_state(d, t, start_noise_, rng_);
+  }
   e.actions.clear();
   reset_env(i);
 }
@@ -46,10 +61,12 @@ void Collector::start_episode(int i) {
 void Collector::reset_env(int i) {
   const Episode& e = episodes_[static_cast<size_t>(i)];
   const core::Demo& d = *train_demos_[static_cast<size_t>(e.demo)];
-  envs::Task task;
-  task.info = d.task;
-  task.demo = &d;
-  task.start = e.start;
+  envs::Task task;  // env starts: none of it (the env draws its own episode from the seed)
+  if (!env_starts_) {
+    task.info = d.task;
+    task.demo = &d;
+    task.start = e.start;
+  }
   observations_.row(i) = vec_->env(i).reset(task, e.seed).transpose();
 }
 

@@ -26,9 +26,12 @@ class Collector {
   /// `train_demos` (indexed as the replay buffer is), `reward`, `replay`, `policy` and `rng`
   /// are not owned and must outlive this. `rng` is the trainer's stream: starts, warm-up
   /// actions and batches draw from it in the order the loop runs. Starts every episode.
+  /// `env_starts` (train.starts "env", plain RL): every episode is one the env draws from its
+  /// seed (a Task with no start, goal or demo); a random training demo is still named for it, as
+  /// the replay buffer files transitions by demo (and R_Itor, if on, reads it).
   Collector(const envs::TaskSuite& suite, std::vector<const core::Demo*> train_demos, int envs,
             int threads, double start_noise, const ImitatorReward& reward, ReplayBuffer& replay,
-            DemoPolicy& policy, core::Rng& rng);
+            DemoPolicy& policy, core::Rng& rng, bool env_starts = false);
 
   /// One step of every env: the policy's actions (stochastic), or uniform ones inside the
   /// bounds when `warmup`; stores the transitions and starts new episodes where they ended.
@@ -72,6 +75,7 @@ class Collector {
   core::MatrixRF observations_;  // (N, S) the current observation of each env
   int64_t finished_ = 0, successes_ = 0;
   bool restores_ = true;
+  bool env_starts_ = false;
 };
 
 }  // namespace itorl::algos

@@ -44,12 +44,18 @@ std::map<std::string, SplitResult> evaluate_sums(models::Actor& actor, const env
     if (indices.empty()) continue;
     // An even spread over the split when it has more demos than episodes.
     // Episode j: the j-th chosen demo, obstacles from seed + j; this part's episodes only.
-    std::vector<int> chosen;
+    // With a demo shift, the policy of episode j gets the demo `demo_shift` places further.
+    std::vector<int> chosen, handed;
     std::vector<uint64_t> episode;
     const int n = std::min<int>(options.episodes, static_cast<int>(indices.size()));
+    const auto size = static_cast<int64_t>(indices.size());
     for (int j = 0; j < n; ++j)
       if (j % shard.count == shard.index) {
-        chosen.push_back(indices[static_cast<size_t>(j) * indices.size() / static_cast<size_t>(n)]);
+        const auto at =
+            static_cast<int64_t>(static_cast<size_t>(j) * indices.size() / static_cast<size_t>(n));
+        chosen.push_back(indices[static_cast<size_t>(at)]);
+        handed.push_back(
+            indices[static_cast<size_t>(((at + options.demo_shift) % size + size) % size)]);
         episode.push_back(static_cast<uint64_t>(j));
       }
     SplitResult r;
@@ -61,7 +67,7 @@ std::map<std::string, SplitResult> evaluate_sums(models::Actor& actor, const env
       for (int i = 0; i < m; ++i) {
         const size_t k = first + static_cast<size_t>(i);
         const core::Demo* d = &demos.demos[static_cast<size_t>(chosen[k])];
-        episode_demos.push_back(d);
+        episode_demos.push_back(&demos.demos[static_cast<size_t>(handed[k])]);
         envs::Task t;
         t.info = d->task;
         t.demo = d;

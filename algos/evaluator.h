@@ -17,8 +17,13 @@ struct EvalOptions {
   int episodes = 100;     ///< at most this many demos per split (spread evenly over the split)
   uint64_t seed = 12345;  ///< episode i of a split draws its obstacles from seed + i
   int envs = 16;          ///< episodes run side by side
+  /// A diagnostic, not a config key (`itorl eval --demo-shift K`): the policy is handed, instead
+  /// of the demo of its episode's task, the demo K places further along the same split
+  /// (cyclically). A policy that reads its demo fails; one that recognises the task from the
+  /// scene alone keeps its success. 0: the episode's own demo.
+  int demo_shift = 0;
 };
-/// JSON with every field; missing keys keep their defaults.
+/// JSON with the config's fields (demo_shift is not one); missing keys keep their defaults.
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(EvalOptions, episodes, seed, envs)
 
 /// Per split name ("seen", "new_demo", "new_map"; absent splits left out): success rate,

@@ -15,6 +15,14 @@ const std::vector<Method>& methods() {
         {"daac_transformer", "transformer", "transformer", "sac", nlohmann::json::object()},
         {"daac_no_itor_reward", "da", "da", "sac", ending_reward},
         {"daac_no_clip", "da", "da", "sac", {{"reward", {{"clip", false}}}}},
+        // Plain SAC (no demo read): the env's own reward, unscaled; Gymnasium's episodes.
+        {"sac",
+         "mlp",
+         "mlp",
+         "sac",
+         {{"reward", {{"itor", false}, {"alpha", 1.0}}},
+          {"replay", {{"demo_fraction", 0.0}}},
+          {"train", {{"starts", "env"}}}}},
     };
   }();
   return list;

@@ -178,6 +178,8 @@ Trainer::Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoS
                       "the config says " + std::to_string(configured) +
                           ", but this process is one of " + std::to_string(s.ranks) + " ranks");
   if (s.train.envs < 1) throw core::Error("", "train.envs", "must be >= 1");
+  if (s.train.starts != "demo_states" && s.train.starts != "env")
+    throw core::Error("", "train.starts", "'" + s.train.starts + "': expected demo_states or env");
   if (s.train.envs < s.ranks)
     throw core::Error("", "train.envs",
                       "is " + std::to_string(s.train.envs) + ": each of the " +
@@ -236,9 +238,9 @@ Trainer::Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoS
     if (s.rank > 0) torch::manual_seed(seed * 1000003 + static_cast<uint64_t>(s.rank));
   }
   s.policy = std::make_unique<DemoPolicy>(*s.actor, bounds);
-  s.collector =
-      std::make_unique<Collector>(*s.suite, s.train_demos, s.local_envs, s.threads,
-                                  s.train.start_noise, s.reward, *s.replay, *s.policy, s.rng);
+  s.collector = std::make_unique<Collector>(*s.suite, s.train_demos, s.local_envs, s.threads,
+                                            s.train.start_noise, s.reward, *s.replay, *s.policy,
+                                            s.rng, s.train.starts == "env");
   if (s.lead() && !s.collector->starts_on_demo_states())
     std::fprintf(stderr,
                  "itorl: note: %s envs cannot restore demo states; every episode starts at its "

@@ -32,11 +32,15 @@ struct TrainOptions {
   double start_noise = 0.1;          ///< σ of the noise on the random start (paper App. C.2)
   double max_minutes = 0;  ///< stop (checkpoint, evaluation) after this much training time in
                            ///< all, resumed sittings included; 0: off
+  /// Where training episodes start: "demo_states", a random state of a random training demo
+  /// (paper App. C.2); "env", an episode the env draws from its seed with no demo (Gymnasium's
+  /// reset: plain RL, method sac; only envs that draw their own tasks accept it).
+  std::string starts = "demo_states";
 };
 /// JSON with every field; missing keys keep their defaults.
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(TrainOptions, env_steps, envs, updates_per_collect,
                                                 warmup_steps, eval_every, checkpoint_every,
-                                                start_noise, max_minutes)
+                                                start_noise, max_minutes, starts)
 
 /// Called between an update's compute_gradients() and apply_gradients().
 using GradientHook = std::function<void(Algorithm& algorithm)>;

@@ -1,5 +1,6 @@
 # itorl_envs: the Env and TaskSuite interfaces, the suite registry, VecEnv; one folder per domain
-# (maze/: the demo-navigation maze on Box2D; manip/: table-top manipulation on ODE). No torch here (ARCHITECTURE.md).
+# (maze/: the demo-navigation maze on Box2D; manip/: table-top manipulation on ODE;
+# control/: Reacher and Pusher on MuJoCo). No torch here (ARCHITECTURE.md).
 add_library(itorl_envs
   conformance.cpp
   env.cpp
@@ -19,6 +20,13 @@ add_library(itorl_envs
   manip/manip_expert.cpp
   manip/manip_options.cpp
   manip/manip_suite.cpp
-  manip/manip_world.cpp)
+  manip/manip_world.cpp
+  control/control_domain.cpp
+  control/control_env.cpp
+  control/control_expert.cpp
+  control/control_models.cpp
+  control/control_options.cpp
+  control/control_suite.cpp
+  control/mujoco_model.cpp)
 itorl_target_settings(itorl_envs)
-target_link_libraries(itorl_envs PUBLIC itorl_core PRIVATE box2d::box2d PkgConfig::ODE)
+target_link_libraries(itorl_envs PUBLIC itorl_core PRIVATE box2d::box2d PkgConfig::ODE mujoco::mujoco)

@@ -3,7 +3,8 @@
 #include <cctype>
 
 #include "core/error.h"
-#include "envs/manip/manip_domain.h"  // the one place that names the built-in domains
+#include "envs/control/control_domain.h"  // the one place that names the built-in domains
+#include "envs/manip/manip_domain.h"
 #include "envs/maze/maze_domain.h"
 
 namespace itorl::envs {
@@ -22,6 +23,7 @@ SuiteRegistry& SuiteRegistry::global() {
     SuiteRegistry r;
     r.add(maze_domain());
     r.add(manip_domain());
+    r.add(control_domain());
     return r;
   }();
   return registry;

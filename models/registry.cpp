@@ -25,6 +25,7 @@ Registry& Registry::global() {
     Registry r;
     register_da_networks(r);
     register_baseline_networks(r);
+    register_mlp_networks(r);
     return r;
   }();
   return registry;

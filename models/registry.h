@@ -68,6 +68,8 @@ class Registry {
 void register_da_networks(Registry& registry);
 /// Registers the baselines' "transformer" and "gru" networks (called by Registry::global()).
 void register_baseline_networks(Registry& registry);
+/// Registers plain SAC's "mlp" networks, which ignore the demo (called by Registry::global()).
+void register_mlp_networks(Registry& registry);
 
 }  // namespace itorl::models
 

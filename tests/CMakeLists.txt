@@ -27,6 +27,7 @@ itorl_test(maze/test_maze_obstacles itorl_envs)
 itorl_test(maze/test_task_suite itorl_envs)
 itorl_test(manip/test_manip_physics itorl_envs)
 itorl_test(manip/test_manip_suite itorl_envs)
+itorl_test(control/test_control_env itorl_envs)
 itorl_test(test_vec_env itorl_envs)
 itorl_test(test_env_conformance itorl_envs)
 itorl_test(test_registry itorl_envs)
@@ -43,8 +44,8 @@ target_compile_definitions(test_suite PRIVATE ITORL_SOURCE_DIR="${PROJECT_SOURCE
 # (executables compile with -fPIE, libraries with -fPIC: they cannot share one).
 itorl_test(test_da_networks itorl_algos itorl_cli)
 target_precompile_headers(test_da_networks PRIVATE <torch/torch.h>)
-foreach(t test_action_bounds test_attention_kernel test_baseline_networks test_bc test_critic_ensemble test_flat_parameters test_imitator_reward test_replay test_sac
-          test_trainer)
+foreach(t test_action_bounds test_attention_kernel test_baseline_networks test_bc test_critic_ensemble
+          test_evaluator test_flat_parameters test_imitator_reward test_replay test_sac test_trainer)
   itorl_test(${t} itorl_algos itorl_cli)
   target_precompile_headers(${t} REUSE_FROM test_da_networks)
 endforeach()

@@ -29,6 +29,7 @@ std::string sizes(const std::string& arch, const char* section) {
   if (arch == "transformer")
     return s + "embed=16" + s + "heads=2" + s + "encoder_layers=1" + s + "decoder_layers=1" + s +
            "feed_forward=32";
+  if (arch == "mlp") return s + "hidden=16" + s + "layers=1";
   return s + "embed=16" + s + "hidden=16" + s + "layers=1" + s + "mlp=32";  // gru
 }
 
@@ -50,6 +51,9 @@ TEST_P(Method, TrainsAFewUpdatesThroughItorlTrain) {
   const std::string run = dir.file("run");
   std::string args =
       "train --run " + run + kCommon + " --set method=" + c.method + sizes(c.actor, "actor");
+  // Plain SAC draws its episodes from the env (Gymnasium's reset): a suite whose env can.
+  if (std::string(c.method) == "sac")
+    args += " --set suite.name=control/reacher --set control.reveal_goal=true";
   if (*c.critic) args += sizes(c.critic, "critic");
   const auto r = run_itorl(args);
   ASSERT_EQ(r.code, 0) << r.out;
@@ -74,6 +78,10 @@ TEST_P(Method, TrainsAFewUpdatesThroughItorlTrain) {
   if (method == "daac_no_clip") {
     EXPECT_NE(config.find("\"clip\": false"), std::string::npos) << config;
   }
+  if (method == "sac") {  // its settings beat the domain's preset (α = 200 for robot tasks)
+    EXPECT_NE(config.find("\"starts\": \"env\""), std::string::npos) << config;
+    EXPECT_NE(config.find("\"alpha\": 1.0"), std::string::npos) << config;
+  }
   // A trained run of any method evaluates and plots.
   EXPECT_EQ(run_itorl("eval --run " + run + " --episodes 2").code, 0);
   EXPECT_EQ(run_itorl("plot --run " + run).code, 0);
@@ -84,8 +92,17 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Values(Case{"daac", "da", "da"}, Case{"dcrl", "transformer", "transformer"},
                       Case{"trans_bc", "transformer", ""}, Case{"cbmrl", "gru", "gru"},
                       Case{"daac_transformer", "transformer", "transformer"},
-                      Case{"daac_no_itor_reward", "da", "da"}, Case{"daac_no_clip", "da", "da"}),
+                      Case{"daac_no_itor_reward", "da", "da"}, Case{"daac_no_clip", "da", "da"},
+                      Case{"sac", "mlp", "mlp"}),
     [](const ::testing::TestParamInfo<Case>& param) { return std::string(param.param.method); });
+
+TEST(Methods, PlainSacOnASuiteWhoseEnvCannotDrawItsOwnEpisodesIsRefusedNamingTheKey) {
+  TempDir dir;
+  const auto r = run_itorl("train --run " + dir.file("run") + kCommon + " --set method=sac" +
+                           sizes("mlp", "actor") + sizes("mlp", "critic"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("train.starts"), std::string::npos) << r.out;
+}
 
 TEST(Methods, AnotherArchitecturesKeyIsRefusedWithTheNearestOne) {
   TempDir dir;

@@ -142,7 +142,6 @@ core::Config load_config(const std::string& config_file, const std::vector<std::
   for (const auto& s : sets) config.set(s);
   // Absolute paths in the resolved config, so the run finds its plugins from any folder.
   if (!choices.plugins.empty()) config.merge({{"plugins", choices.plugins}}, "plugins");
-  config.apply_preset(m.preset, "method " + m.name);
   const auto name = config.get<std::string>("suite.name");
   if (config.get<std::string>("suite.preset").empty())  // the domain's first (default) preset
     config.apply_preset(
@@ -150,6 +149,9 @@ core::Config load_config(const std::string& config_file, const std::vector<std::
         "the default preset");
   const auto preset = config.get<std::string>("suite.preset");
   config.apply_preset(envs::suite_preset(name, preset), "preset " + preset + " of " + name);
+  // The method's settings last, over the domain's: plain SAC's unscaled reward beats a domain's
+  // R_Itor scale. Neither overrides what the user set.
+  config.apply_preset(m.preset, "method " + m.name);
   if (config.get<int>("threads") < 1) throw core::Error("", "threads", "must be at least 1");
   if (config.get<int>("ranks") < 1) throw core::Error("", "ranks", "must be at least 1");
   return config;

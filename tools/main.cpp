@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <exception>
 
+#include "algos/run_expert.h"
 #include "core/allocator.h"
 #include "core/error.h"
 #include "tools/commands.h"
@@ -10,6 +11,7 @@
 int main(int argc, char** argv) {
   itorl::core::keep_freed_memory();  // before the first allocation of a training
   try {
+    itorl::algos::install_control_expert_loader();  // control/pusher's trained expert
     return itorl::tools::run_cli(argc, argv);
   } catch (const itorl::core::Error& e) {
     std::fprintf(stderr, "itorl: error: %s\n", e.what());

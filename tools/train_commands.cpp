@@ -213,7 +213,11 @@ int command_eval(const std::vector<std::string>& args) {
   options.add_options()("run", "run folder", cxxopts::value<std::string>())(
       "split", "only this split: seen, new_demo or new_map", cxxopts::value<std::string>())(
       "episodes", "at most this many episodes per split", cxxopts::value<int>())(
-      "threads", "threads", cxxopts::value<int>())("h,help", "show this help");
+      "threads", "threads", cxxopts::value<int>())(
+      "demo-shift",
+      "diagnostic: hand each episode's policy the demo K places further along its split (a "
+      "policy that reads its demo fails; one that knows the task from the scene does not)",
+      cxxopts::value<int>())("h,help", "show this help");
   const auto r = parse_args(options, "eval", args);
   if (r.count("help")) {
     std::cout << options.help() << "\n";
@@ -237,12 +241,18 @@ int command_eval(const std::vector<std::string>& args) {
   const auto suite = envs::make_suite(demos.spec, run + "/demos.h5");
   auto actor = algos::make_run_actor(config.values(), demos);
   algos::load_actor(run + "/checkpoints/latest.pt", *actor);
+  auto eval_options = config.at("eval").get<algos::EvalOptions>();
+  if (r.count("demo-shift")) eval_options.demo_shift = r["demo-shift"].as<int>();
   const auto results =
-      algos::evaluate(*actor, *suite, demos, config.at("eval").get<algos::EvalOptions>(),
-                      config.get<int>("threads"), split);
+      algos::evaluate(*actor, *suite, demos, eval_options, config.get<int>("threads"), split);
   if (results.empty())
     throw core::Error(run + "/demos.h5", "split", "no demos in split '" + split + "'");
-  std::printf("%s\n", run.c_str());
+  std::printf("%s%s\n", run.c_str(),
+              eval_options.demo_shift != 0
+                  ? (" (each policy handed the demo " + std::to_string(eval_options.demo_shift) +
+                     " places further along its split)")
+                        .c_str()
+                  : "");
   print_eval(algos::to_json(results, 0));
   return 0;
 }

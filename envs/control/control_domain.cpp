@@ -1,0 +1,45 @@
+#include "envs/control/control_domain.h"
+
+#include "envs/control/control_suite.h"
+
+namespace itorl::envs {
+
+Domain control_domain() {
+  Domain d;
+  d.name = "control";
+  d.description =
+      "Gymnasium v5's Reacher and Pusher on MuJoCo, the goal hidden from the actor (paper Sec. "
+      "5.6, App. D.3)";
+  const std::pair<const char*, const char*> suites[] = {
+      {"reacher", "bring a two-link arm's fingertip to a target only the demo shows"},
+      {"pusher", "push the object to a goal only the demo shows, with a 7-joint arm"}};
+  for (const auto& [name, description] : suites) {
+    SuiteEntry s;
+    s.label = name;
+    s.name = std::string("control/") + name;
+    s.description = description;
+    d.suites.push_back(s);
+  }
+  d.defaults = ControlOptions{};
+  d.preset = [](const std::string&, const std::string& preset) {
+    // The paper's robot tasks' sizes (Table 2): 60 demos to train on, 240 held out. "small" fits
+    // this machine's hour, "tiny" the tests.
+    int train = 60, held_out = 240;
+    if (preset == "small") train = 30, held_out = 40;
+    if (preset == "tiny") train = 3, held_out = 2;
+    return nlohmann::json{{"suite",
+                           {{"maps", 1},
+                            {"train_demos_per_map", train},
+                            {"new_demos_per_map", held_out},
+                            {"new_maps", 0},
+                            {"new_map_demos", 0}}},
+                          // Paper Table 4: α = 200 for the robot tasks.
+                          {"reward", {{"alpha", 200.0}}}};
+  };
+  d.make = [](const SuiteOptions& suite, const nlohmann::json& section) {
+    return std::make_unique<ControlSuite>(suite, section.get<ControlOptions>());
+  };
+  return d;
+}
+
+}  // namespace itorl::envs
