@@ -7,6 +7,7 @@ add_library(itorl_core
   config.cpp
   curve.cpp
   demo.cpp
+  demo_recorder.cpp
   demo_file.cpp
   error.cpp
   line_plot.cpp

@@ -19,6 +19,7 @@ target_include_directories(test_demo_file SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS} 
 itorl_test(test_canvas itorl_core PkgConfig::CAIRO)
 itorl_test(test_metrics itorl_core)
 itorl_test(test_curve itorl_core)
+itorl_test(test_demo_recorder itorl_core)
 itorl_test(test_line_plot itorl_core)
 itorl_test(test_thread_pool itorl_core)
 itorl_test(maze/test_maze_layout itorl_envs)

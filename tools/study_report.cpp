@@ -150,7 +150,17 @@ void write_results(const Study& s, const std::vector<StudyRun>& runs) {
         curves.push_back(std::move(c));
       }
       const core::Curve mean = core::mean_curve(curves);
-      if (!mean.x.empty()) plot.add(method, mean.x, mean.y, core::series_color(k)), ++drawn;
+      if (!mean.x.empty()) {
+        plot.add(method, mean.x, mean.y, core::series_color(k)), ++drawn;
+      } else {
+        // The seeds' evaluation times share no range (runs of very different speed, as on a
+        // loaded machine): each seed is drawn on its own rather than none at all.
+        for (size_t i = 0; i < curves.size(); ++i)
+          if (!curves[i].x.empty())
+            plot.add(method + " (run " + std::to_string(i + 1) + ")", curves[i].x, curves[i].y,
+                     core::series_color(k)),
+                ++drawn;
+      }
       ++k;
     }
     if (drawn == 0) continue;

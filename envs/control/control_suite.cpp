@@ -5,6 +5,7 @@
 #include <mutex>
 
 #include "core/canvas.h"
+#include "core/demo_recorder.h"
 #include "core/error.h"
 #include "core/progress.h"
 #include "core/rng.h"
@@ -76,43 +77,19 @@ bool ControlSuite::record_expert(ControlEnv& env, ControlExpert& expert, const c
   t.info = task;
   const Eigen::VectorXf first = env.reset(t, 0);
   expert.begin(env);
-  const int S = spec_.observation_dim, E = env.sim().state_size();
-  std::vector<Eigen::VectorXf> obs{first}, features{env.features()}, actions;
-  std::vector<Eigen::VectorXd> states{env.sim().state()};
-  std::vector<double> rewards;
-  std::vector<uint8_t> terminations, truncations;
-  bool success = false;
+  core::DemoRecorder recorder;
+  recorder.begin(first, env.features(), env.sim().state());
   for (;;) {
     const Eigen::VectorXf a = expert.act(env);
     const StepResult r = env.step(a);
-    actions.push_back(a);
-    obs.push_back(r.observation);
-    features.push_back(env.features());
-    states.push_back(env.sim().state());
-    rewards.push_back(r.reward);
-    terminations.push_back(r.terminated ? 1 : 0);
-    truncations.push_back(r.truncated ? 1 : 0);
+    recorder.step(a, r.reward, r.terminated, r.truncated, r.observation, env.features(),
+                  env.sim().state());
     if (r.terminated || r.truncated) {
-      success = r.info.success;
+      if (!r.info.success && !expert.keeps_failures()) return false;
       break;
     }
   }
-  if (!success && !expert.keeps_failures()) return false;
-  const int T = static_cast<int>(actions.size());
-  demo->task = task;
-  demo->observations.resize(T + 1, S);
-  demo->features.resize(T + 1, spec_.feature_dim);
-  demo->actions.resize(T, spec_.action_dim);
-  demo->env_states.resize(T + 1, E);
-  for (int i = 0; i <= T; ++i) {
-    demo->observations.row(i) = obs[static_cast<size_t>(i)].transpose();
-    demo->features.row(i) = features[static_cast<size_t>(i)].transpose();
-    demo->env_states.row(i) = states[static_cast<size_t>(i)].transpose();
-    if (i < T) demo->actions.row(i) = actions[static_cast<size_t>(i)].transpose();
-  }
-  demo->rewards = rewards;
-  demo->terminations = terminations;
-  demo->truncations = truncations;
+  *demo = recorder.finish(task);
   return true;
 }
 

@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include "core/canvas.h"
+#include "core/demo_recorder.h"
 #include "core/error.h"
 #include "core/progress.h"
 #include "core/rng.h"
@@ -150,47 +151,28 @@ core::TaskInfo ManipSuite::draw_task(ManipKind kind, core::Rng& rng) const {
 bool ManipSuite::record_expert(ManipEnv& env, const core::TaskInfo& task, core::Demo* demo) const {
   Task t;
   t.info = task;
+  const auto state = [&env] {
+    const std::vector<double> s = env.world().state();
+    return Eigen::Map<const Eigen::VectorXd>(s.data(), static_cast<Eigen::Index>(s.size())).eval();
+  };
   const Eigen::VectorXf first = env.reset(t, 0);
   ManipExpert expert(manip_expert_plan(env));
-  std::vector<Eigen::VectorXf> obs{first}, features{env.features()}, actions;
-  std::vector<std::vector<double>> states{env.world().state()};
-  std::vector<double> rewards;
-  std::vector<uint8_t> terminations, truncations;
+  core::DemoRecorder recorder;
+  recorder.begin(first, env.features(), state());
   bool success = false;
   int after_plan = 0;
   for (;;) {
     if (expert.done() && ++after_plan > kAfterPlan) break;
     const Eigen::VectorXf a = expert.act(env);
     const StepResult r = env.step(a);
-    actions.push_back(a);
-    obs.push_back(r.observation);
-    features.push_back(env.features());
-    states.push_back(env.world().state());
-    rewards.push_back(r.reward);
-    terminations.push_back(r.terminated ? 1 : 0);
-    truncations.push_back(r.truncated ? 1 : 0);
+    recorder.step(a, r.reward, r.terminated, r.truncated, r.observation, env.features(), state());
     if (r.terminated || r.truncated) {
       success = r.info.success;
       break;
     }
   }
   if (!success) return false;
-  const int T = static_cast<int>(actions.size());
-  demo->task = task;
-  demo->observations.resize(T + 1, spec_.observation_dim);
-  demo->features.resize(T + 1, spec_.feature_dim);
-  demo->actions.resize(T, spec_.action_dim);
-  demo->env_states.resize(T + 1, env.world().state_size());
-  for (int i = 0; i <= T; ++i) {
-    demo->observations.row(i) = obs[static_cast<size_t>(i)].transpose();
-    demo->features.row(i) = features[static_cast<size_t>(i)].transpose();
-    for (int k = 0; k < env.world().state_size(); ++k)
-      demo->env_states(i, k) = states[static_cast<size_t>(i)][static_cast<size_t>(k)];
-    if (i < T) demo->actions.row(i) = actions[static_cast<size_t>(i)].transpose();
-  }
-  demo->rewards = rewards;
-  demo->terminations = terminations;
-  demo->truncations = truncations;
+  *demo = recorder.finish(task);
   return true;
 }
 
