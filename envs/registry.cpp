@@ -18,6 +18,16 @@ std::string joined(const std::vector<std::string>& names) {
 
 }  // namespace
 
+nlohmann::json robot_task_preset(int train, int held_out, double alpha) {
+  return nlohmann::json{{"suite",
+                         {{"maps", 1},
+                          {"train_demos_per_map", train},
+                          {"new_demos_per_map", held_out},
+                          {"new_maps", 0},
+                          {"new_map_demos", 0}}},
+                        {"reward", {{"alpha", alpha}}}};
+}
+
 SuiteRegistry& SuiteRegistry::global() {
   static SuiteRegistry registry = [] {
     SuiteRegistry r;

@@ -57,6 +57,11 @@ struct Domain {
   std::vector<std::pair<std::string, std::string>> renamed_keys;
 };
 
+/// The preset overlay of a one-world robot suite (the manipulation and control domains): `train`
+/// demos to train on and `held_out` new demos, one map, no new maps, R_Itor's ending reward
+/// scaled by `alpha` (paper Table 4: 200 for the robot tasks).
+nlohmann::json robot_task_preset(int train, int held_out, double alpha);
+
 /// Suite name → domain. The global registry holds the built-in domains; not thread-safe while
 /// being modified (registration happens at start-up and when a plugin loads).
 class SuiteRegistry {

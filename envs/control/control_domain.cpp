@@ -27,14 +27,7 @@ Domain control_domain() {
     int train = 60, held_out = 240;
     if (preset == "small") train = 30, held_out = 40;
     if (preset == "tiny") train = 3, held_out = 2;
-    return nlohmann::json{{"suite",
-                           {{"maps", 1},
-                            {"train_demos_per_map", train},
-                            {"new_demos_per_map", held_out},
-                            {"new_maps", 0},
-                            {"new_map_demos", 0}}},
-                          // Paper Table 4: α = 200 for the robot tasks.
-                          {"reward", {{"alpha", 200.0}}}};
+    return robot_task_preset(train, held_out, 200.0);  // Paper Table 4: α = 200 for robot tasks
   };
   d.make = [](const SuiteOptions& suite, const nlohmann::json& section) {
     return std::make_unique<ControlSuite>(suite, section.get<ControlOptions>());

@@ -30,14 +30,7 @@ Domain manip_domain() {
     int train = 60, held_out = 240;
     if (preset == "small") train = 30, held_out = multi ? 60 : 40;
     if (preset == "tiny") train = 3, held_out = multi ? 3 : 2;
-    return nlohmann::json{{"suite",
-                           {{"maps", 1},
-                            {"train_demos_per_map", train},
-                            {"new_demos_per_map", held_out},
-                            {"new_maps", 0},
-                            {"new_map_demos", 0}}},
-                          // Paper Table 4: R_Itor's rescale α = 200 for robot manipulation.
-                          {"reward", {{"alpha", 200.0}}}};
+    return robot_task_preset(train, held_out, 200.0);  // Paper Table 4: α = 200 for manipulation
   };
   d.make = [](const SuiteOptions& suite, const nlohmann::json& section) {
     return std::make_unique<ManipSuite>(suite, section.get<ManipOptions>());
