@@ -95,7 +95,6 @@ class ControlEnv : public Env {
   std::vector<float> task_param_;
   int steps_ = 0, time_limit_ = 0;
   bool done_ = true;
-  Eigen::VectorXd last_action_;
 };
 
 }  // namespace itorl::envs

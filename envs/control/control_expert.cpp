@@ -34,8 +34,6 @@ Eigen::VectorXf ReacherExpert::act(const ControlEnv& env) {
   return u;
 }
 
-void RandomActions::begin(const ControlEnv& env) { (void)env; }
-
 Eigen::VectorXf RandomActions::act(const ControlEnv& env) {
   core::Rng rng(state_++);
   const EnvSpec& spec = env.spec();

@@ -32,7 +32,6 @@ class ControlExpert {
 class RandomActions : public ControlExpert {
  public:
   explicit RandomActions(uint64_t seed) : state_(seed) {}
-  void begin(const ControlEnv& env) override;
   Eigen::VectorXf act(const ControlEnv& env) override;
   bool keeps_failures() const override { return true; }
 
