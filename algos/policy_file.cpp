@@ -79,7 +79,8 @@ void export_policy(const std::string& run, const std::string& out) {
 LoadedPolicy load_policy(const std::string& folder) {
   LoadedPolicy p;
   if (!is_policy_folder(folder)) {  // a run folder
-    p.config = read_json(folder + "/config.json", "a run's config.json or a policy's policy.json");
+    p.config_file = folder + "/config.json";
+    p.config = read_json(p.config_file, "a run's config.json or a policy's policy.json");
     const core::DemoSet demos = core::read_demo_file(folder + "/demos.h5");
     p.actor = make_run_actor(p.config, demos);
     load_actor(folder + "/checkpoints/latest.pt", *p.actor);
@@ -87,7 +88,8 @@ LoadedPolicy load_policy(const std::string& folder) {
     p.action_dim = demos.spec.action_dim;
     return p;
   }
-  const std::string file = folder + "/policy.json";
+  p.config_file = folder + "/policy.json";
+  const std::string& file = p.config_file;
   p.config = read_json(file, "the policy's description");
   if (!p.config.contains("policy") || !p.config["policy"].is_object())
     throw core::Error(file, "policy", "missing (written by itorl export)");

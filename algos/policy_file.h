@@ -25,7 +25,8 @@ void export_policy(const std::string& run, const std::string& out);
 
 /// An actor with the config that describes it.
 struct LoadedPolicy {
-  nlohmann::json config;  ///< the resolved run config
+  nlohmann::json config;    ///< the resolved run config
+  std::string config_file;  ///< where `config` was read: <folder>/policy.json or config.json
   std::shared_ptr<models::Actor> actor;
   int64_t observation_dim = 0;
   int64_t action_dim = 0;

@@ -47,8 +47,7 @@ std::string shipped_expert(envs::ControlKind kind) {
 std::unique_ptr<envs::ControlExpert> load_run_expert(envs::ControlKind kind,
                                                      const std::string& folder) {
   LoadedPolicy p = load_policy(folder);
-  const std::string config_file =
-      folder + (is_policy_folder(folder) ? "/policy.json" : "/config.json");
+  const std::string config_file = p.config_file;
   const nlohmann::json& config = p.config;
   const std::string want = std::string("control/") + envs::control_kind_name(kind);
   const std::string method = config.value("method", "");
