@@ -33,6 +33,16 @@ double Obstacle::distance(const Eigen::Vector2d& p) const {
   return d;
 }
 
+Eigen::Index nearest_demo_step(const core::MatrixRF& path, const Eigen::Vector2d& start) {
+  Eigen::Index best = 0;
+  double best_d = INFINITY;
+  for (Eigen::Index k = 0; k < path.rows(); ++k) {
+    const double d = (Eigen::Vector2d(path(k, 0), path(k, 1)) - start).squaredNorm();
+    if (d < best_d) best_d = d, best = k;
+  }
+  return best;
+}
+
 std::vector<Obstacle> place_obstacles(const core::MatrixRF& path, const core::MatrixRF& actions,
                                       const Eigen::Vector2d& start, const Eigen::Vector2d& goal,
                                       double goal_radius, const ObstacleOptions& o,
@@ -40,12 +50,13 @@ std::vector<Obstacle> place_obstacles(const core::MatrixRF& path, const core::Ma
   std::vector<Obstacle> out;
   const Eigen::Index T = actions.rows();
   if (T < 3 || path.rows() != T + 1) return out;
-  const Eigen::Vector2d demo_start(path(0, 0), path(0, 1));
   auto position = [&](Eigen::Index k) { return Eigen::Vector2d(path(k, 0), path(k, 1)); };
   auto action = [&](Eigen::Index k) { return Eigen::Vector2d(actions(k, 0), actions(k, 1)); };
+  const bool forward = o.extent == "forward";
 
-  for (Eigen::Index k = 1; k + 1 < T && static_cast<int>(out.size()) < o.max_count; ++k) {
-    if ((position(k) - demo_start).norm() < o.start_clearance) continue;
+  const Eigen::Index first = nearest_demo_step(path, start) + 1;
+  for (Eigen::Index k = first; k + 1 < T && static_cast<int>(out.size()) < o.max_count; ++k) {
+    if ((position(k) - start).cwiseAbs().maxCoeff() < o.start_clearance) continue;
     if (!(action(k - 1) == action(k) && action(k) == action(k + 1))) continue;
     const Eigen::Vector2d step = position(k + 1) - position(k);
     if (step.norm() < 1e-9 || !rng.bernoulli(o.probability)) continue;
@@ -56,10 +67,12 @@ std::vector<Obstacle> place_obstacles(const core::MatrixRF& path, const core::Ma
     const double side = rng.bernoulli(0.5) ? 1.0 : -1.0;
     const double near_offset = side * o.near_side;
     const double far_offset = (rng.bernoulli(o.block_probability) ? -side : side) * o.far_side;
-    const double half = rng.uniform(o.length_min, o.length_max) / 2;
+    const double length = rng.uniform(o.length_min, o.length_max);
+    const double back = forward ? 0.0 : -length / 2, front = forward ? length : length / 2;
     const double lo = std::min(near_offset, far_offset), hi = std::max(near_offset, far_offset);
-    Obstacle obstacle{{p - half * d + lo * n, p + half * d + lo * n, p + half * d + hi * n,
-                       p - half * d + hi * n}};
+    Obstacle obstacle{{p + back * d + lo * n, p + front * d + lo * n, p + front * d + hi * n,
+                       p + back * d + hi * n},
+                      static_cast<int>(k)};
     if (obstacle.distance(start) < 0.1 || obstacle.distance(goal) < goal_radius) continue;
     out.push_back(obstacle);
     k += o.skip_after;

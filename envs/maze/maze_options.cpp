@@ -43,6 +43,9 @@ void validate(const MazeOptions& o) {
   require(in(b.length_min, 0.01, 100), "obstacle.length_min", "in [0.01, 100]", b.length_min);
   require(in(b.length_max, b.length_min, 100), "obstacle.length_max",
           "in [obstacle.length_min, 100]", b.length_max);
+  if (b.extent != "forward" && b.extent != "centred")
+    throw core::Error("", "maze.obstacle.extent",
+                      "expected \"forward\" or \"centred\", got \"" + b.extent + "\"");
   require(in(b.near_side, 0, 100), "obstacle.near_side", "in [0, 100]", b.near_side);
   // Both rectangles (across the path, width near + far; beside it, width far - near) need a width.
   require(in(b.far_side, b.near_side + 0.01, 100), "obstacle.far_side",

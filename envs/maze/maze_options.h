@@ -2,27 +2,36 @@
 // envs::MazeOptions: every setting of the demo-navigation maze, with the paper's defaults
 // (App. D.1) and the public reference's where the paper is silent (../shared/FACTS.md).
 
+#include <string>
+
 #include <nlohmann/json.hpp>
 
 namespace itorl::envs {
 
 /// Where obstacles go (reference `add_extra_static_obstacles`): along straight stretches of the
-/// task's demonstration, drawn anew for every episode, never in the demo when it was recorded.
+/// task's demonstration ahead of the episode's start, drawn anew for every episode, never in the
+/// demo when it was recorded.
 struct ObstacleOptions {
   double probability = 0.1;  ///< chance per candidate demo step (paper p = 0.1)
   int max_count = 4;         ///< at most this many per episode (paper)
   double length_min = 1.1;   ///< extent along the path, drawn in [length_min, length_max]
   double length_max = 1.3;
+  /// How the rectangle lies along the path from its point P (drawn between two demo positions):
+  /// "forward" from P by its length (the reference; it covers the one demo position after P),
+  /// or "centred" on P (itorl before issue 16; it usually covers the positions on both sides).
+  std::string extent = "forward";
   double near_side = 0.35;         ///< one long side this far to one side of the path
   double far_side = 1.001;         ///< the other this far across it (width 1.351, paper "1.35")
   double block_probability = 0.8;  ///< chance the far side crosses the path (blocks it)
-  double start_clearance = 2.0;    ///< no obstacle on demo steps this close to the demo's start
-  int skip_after = 4;              ///< demo steps skipped after one is placed
+  /// No obstacle on demo steps closer than this to the episode's start, in the larger of the two
+  /// axis distances (the reference's max |Δx|, |Δy|); demo steps before the start get none.
+  double start_clearance = 2.0;
+  int skip_after = 4;  ///< demo steps skipped after one is placed
 };
 /// JSON with every field; missing keys keep their defaults.
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(ObstacleOptions, probability, max_count, length_min,
-                                                length_max, near_side, far_side, block_probability,
-                                                start_clearance, skip_after)
+                                                length_max, extent, near_side, far_side,
+                                                block_probability, start_clearance, skip_after)
 
 /// The maze env's options. `coordinates` and `obstacles` come from the suite name.
 struct MazeOptions {
