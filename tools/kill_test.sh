@@ -90,7 +90,14 @@ for i in $(seq 1 "$N"); do
 done
 
 if [ ! -f "$run/final.json" ]; then
-  "$ITORL" train --run "$run" --resume >"$work/last.log" 2>&1 ||
+  # As every sitting: resume if a checkpoint exists (on a loaded machine every kill may come
+  # before the first one), else start afresh.
+  if [ -f "$run/checkpoints/latest.pt" ]; then
+    last=(train --run "$run" --resume)
+  else
+    last=(train --run "$run" "${common[@]}")
+  fi
+  "$ITORL" "${last[@]}" >"$work/last.log" 2>&1 ||
     fail "the last sitting: $(tail -3 "$work/last.log")"
   n=$(sed -n 's/.*removed \([0-9]*\) temporary file.*/\1/p' "$work/last.log" | head -1)
   removed=$((removed + ${n:-0}))
