@@ -96,8 +96,9 @@ int Collector::collect(bool warmup) {
     Episode& e = episodes_[static_cast<size_t>(i)];
     const auto& r = results[static_cast<size_t>(i)];
     const core::Demo& d = *train_demos_[static_cast<size_t>(e.demo)];
-    float rew = static_cast<float>(
-        reward_(d, features[static_cast<size_t>(i)].data(), actions.row(i).data(), r.reward));
+    float rew =
+        static_cast<float>(reward_(d, features[static_cast<size_t>(i)].data(),
+                                   actions.row(i).data(), r.reward, r.terminated || r.truncated));
     if (core::failpoint("collector.nan_reward")) rew = std::numeric_limits<float>::quiet_NaN();
     // Nothing non-finite enters the replay (a checkpoint would carry it on).
     if (!std::isfinite(rew) || !r.observation.allFinite())

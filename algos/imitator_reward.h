@@ -6,6 +6,20 @@
 // with (s̄, ā) the expert pair whose state is nearest to s, distances taken in the env's
 // feature space (the maze: true position, also when the observation hides it). Ablations:
 // itor = false keeps only α R_ω (the ending reward), clip = false sets η = ∞.
+//
+// variant "reference" is the public reference's maze reward instead (its `bound` reward
+// function, configs/maze_mt.yml; ../shared/FACTS.md), for comparing the two:
+//
+//   R = ( 1 - min{ d(s̄, s) + d(ā, a) / exp(d(s̄, s)), η } + [ended] · 20 · progress + G ) / 10
+//
+// with unsquared distances, progress = (k + 1) / T for the nearest pair k of a demo of T steps
+// (0 when the penalty exceeds η), paid once when the episode ends (success, death or time limit),
+// and G = +100 on success, `reference_death` (-20, what the reference runs; its config says -2)
+// on death, 0 otherwise. So death costs little against success, where Eq. 1 with c = 1 makes it
+// cost as much as success earns. Success and death are read from the sign of the env's ending
+// reward (±c).
+
+#include <string>
 
 #include <nlohmann/json.hpp>
 
@@ -18,22 +32,31 @@ struct RewardOptions {
   bool clip = true;    ///< false: η = ∞ (ablation "DAAC w/o clip")
   double eta = 2.0;    ///< η, the clip of the distance penalty (paper Table 4)
   double alpha = 100;  ///< α = 1 / (c (1 - γ)) = 100 for c = 1, γ = 0.99 (paper Table 4)
+  std::string variant = "paper";  ///< "paper" (Eq. 1) or "reference" (the reference's maze reward)
+  double reference_death = -20;   ///< variant "reference": G on death (before the division by 10)
 };
 /// JSON with every field; missing keys keep their defaults.
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(RewardOptions, itor, clip, eta, alpha)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(RewardOptions, itor, clip, eta, alpha, variant,
+                                                reference_death)
+
+/// Checks the options; an Error names the key ("reward.variant").
+void validate(const RewardOptions& options);
 
 /// Stateless and thread-safe.
 class ImitatorReward {
  public:
-  explicit ImitatorReward(RewardOptions options) : options_(options) {}
+  /// An Error (validate) for options that mean nothing.
+  explicit ImitatorReward(RewardOptions options);
   /// R for taking `action` (A) at the point `feature` (F) of `demo`'s task, the env returning
-  /// `env_reward` (R_ω).
+  /// `env_reward` (R_ω); `ended`: the step ended the episode (terminated or truncated; only
+  /// variant "reference" reads it).
   double operator()(const core::Demo& demo, const float* feature, const float* action,
-                    double env_reward) const;
+                    double env_reward, bool ended = false) const;
   const RewardOptions& options() const { return options_; }
 
  private:
   RewardOptions options_;
+  bool reference_ = false;
 };
 
 }  // namespace itorl::algos

@@ -32,7 +32,7 @@ ReplayBuffer::ReplayBuffer(const std::vector<const core::Demo*>& demos,
     for (int64_t t = 0; t < T; ++t) {
       r[static_cast<size_t>(t)] =
           static_cast<float>(reward(*d, d->features.row(t).data(), d->actions.row(t).data(),
-                                    d->rewards[static_cast<size_t>(t)]));
+                                    d->rewards[static_cast<size_t>(t)], t + 1 == T));
       term[static_cast<size_t>(t)] = d->terminations[static_cast<size_t>(t)] ? 1.0f : 0.0f;
     }
     e.rewards = torch::tensor(r);

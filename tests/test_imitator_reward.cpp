@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "algos/imitator_reward.h"
+#include "core/error.h"
 
 using namespace itorl;
 
@@ -53,4 +54,40 @@ TEST(ImitatorReward, AblationFlags) {
   no_clip.clip = false;
   // Nearest pair (2,0)? no: pairs are (0,0) and (1,0); nearest (1,0), d_s² = 16 + 25 = 41.
   EXPECT_NEAR(algos::ImitatorReward(no_clip)(d, far, a, 0.0), 1 - (41 + 2 / std::exp(41.0)), 1e-9);
+}
+
+TEST(ImitatorReward, TheReferenceVariantMatchesHandComputedValues) {
+  algos::RewardOptions o;
+  o.variant = "reference";
+  const algos::ImitatorReward r(o);
+  const core::Demo d = line();  // T = 2 pairs
+  const float on[2] = {0, 0}, a_same[2] = {1, 0};
+  EXPECT_DOUBLE_EQ(r(d, on, a_same, 0.0), 0.1);  // (1 - 0) / 10 on the demo
+  // Unsquared distances: nearest pair (1, 0), d_s = 0.5, d_a = √2; success at the end pays
+  // 20 · progress (pair 1 of 2: 1.0) and 100.
+  const float near[2] = {1, 0.5f}, a[2] = {1, 0};
+  const double penalty = 0.5 + std::sqrt(2.0) / std::exp(0.5);
+  EXPECT_NEAR(r(d, near, a, 1.0, true), (1 - penalty + 20 + 100) / 10, 1e-6);
+  EXPECT_NEAR(r(d, near, a, 0.0, false), (1 - penalty) / 10, 1e-6);  // no bonus before the end
+  // A time limit at the first pair: progress 1/2, no ending reward.
+  EXPECT_DOUBLE_EQ(r(d, on, a_same, 0.0, true), (1 + 10.0) / 10);
+  // Death far from the demo: the penalty clipped at η = 2, progress cut to 0, G = -20.
+  const float far[2] = {5, 5};
+  EXPECT_DOUBLE_EQ(r(d, far, a, -1.0, true), (1 - 2.0 - 20) / 10);
+  o.reference_death = -2;  // the reference config's value
+  EXPECT_DOUBLE_EQ(algos::ImitatorReward(o)(d, far, a, -1.0, true), (1 - 2.0 - 2) / 10);
+  o.itor = false;  // the ending reward alone, scaled as the reference scales it
+  EXPECT_DOUBLE_EQ(algos::ImitatorReward(o)(d, far, a, 1.0, true), 10.0);
+}
+
+TEST(ImitatorReward, AnUnknownVariantIsRefusedNamingTheKey) {
+  algos::RewardOptions o;
+  o.variant = "bound";
+  try {
+    algos::ImitatorReward r(o);
+    FAIL() << "accepted variant \"bound\"";
+  } catch (const core::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("reward.variant"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("reference"), std::string::npos) << e.what();
+  }
 }

@@ -148,7 +148,7 @@ nlohmann::json config_ranges() {
         {"target_clip", "[0, 1e12]"},
         {"batch_size", "[1, 1e7]"}}},
       {"bc", {{"lr", rate}, {"weight_decay", "[0, 1]"}}},
-      {"reward", {{"eta", "(0, 1e6]"}, {"alpha", "[0, 1e9]"}}},
+      {"reward", {{"eta", "(0, 1e6]"}, {"alpha", "[0, 1e9]"}, {"reference_death", "[-1e6, 0]"}}},
       {"replay",
        {{"size", "[1, 1e11]"},
         {"min_per_demo", "[1, 1e10]"},
@@ -171,6 +171,7 @@ void check_config(const core::Config& config) {
   const nlohmann::json& v = config.values();
   // The suite and its domain section: the suite validates both when it is made.
   const auto suite = envs::make_suite(v);
+  algos::validate(v.at("reward").get<algos::RewardOptions>());
   if (!v.at("demos").get<std::string>().empty()) return;  // dimensions from the file, at start
   const envs::EnvSpec& spec = suite->spec();
   algos::check_networks(v, spec.observation_dim, spec.action_dim, spec.task_param_dim);
