@@ -1,5 +1,8 @@
 #include "algos/evaluator.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include "algos/policy.h"
 #include "core/error.h"
 #include "envs/vec_env.h"
@@ -104,11 +107,19 @@ std::map<std::string, SplitResult> evaluate_sums(models::Actor& actor, const env
   return results;
 }
 
+double SplitResult::success_se() const {
+  if (episodes <= 0) return 0.0;
+  return std::sqrt(std::max(0.0, success * (1 - success)) / episodes);
+}
+
 nlohmann::json to_json(const std::map<std::string, SplitResult>& results, int64_t step) {
   nlohmann::json j{{"env_steps", step}};
   for (const auto& [split, r] : results)
-    j[split] = {
-        {"success", r.success}, {"return", r.ret}, {"length", r.length}, {"episodes", r.episodes}};
+    j[split] = {{"success", r.success},
+                {"success_se", r.success_se()},
+                {"return", r.ret},
+                {"length", r.length},
+                {"episodes", r.episodes}};
   return j;
 }
 

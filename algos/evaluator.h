@@ -31,6 +31,8 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(EvalOptions, episodes, seed, env
 struct SplitResult {
   double success = 0, ret = 0, length = 0;
   int episodes = 0;
+  /// The binomial standard error of `success`, √(p (1 - p) / n) (0 without episodes).
+  double success_se() const;
 };
 std::map<std::string, SplitResult> evaluate(models::Actor& actor, const envs::TaskSuite& suite,
                                             const core::DemoSet& demos, const EvalOptions& options,
@@ -50,7 +52,7 @@ std::map<std::string, SplitResult> evaluate_sums(models::Actor& actor, const env
 /// Sums (of all parts) → means.
 std::map<std::string, SplitResult> means_of(std::map<std::string, SplitResult> sums);
 
-/// The JSON of eval/<step>.json.
+/// The JSON of eval/<step>.json: per split success, success_se, return, length, episodes.
 nlohmann::json to_json(const std::map<std::string, SplitResult>& results, int64_t step);
 
 /// "train" is reported as "seen".

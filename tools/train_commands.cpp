@@ -71,9 +71,9 @@ std::vector<std::string> without_ranks(const std::vector<std::string>& args) {
 void print_eval(const nlohmann::json& eval) {
   for (const char* split : {"seen", "new_demo", "new_map"})
     if (eval.contains(split))
-      std::printf("  %-9s success %.3f  (%d episodes, mean length %.1f)\n", split,
-                  eval[split]["success"].get<double>(), eval[split]["episodes"].get<int>(),
-                  eval[split]["length"].get<double>());
+      std::printf("  %-9s success %.3f ± %.3f  (%d episodes, mean length %.1f)\n", split,
+                  eval[split]["success"].get<double>(), eval[split].value("success_se", 0.0),
+                  eval[split]["episodes"].get<int>(), eval[split]["length"].get<double>());
 }
 
 }  // namespace

@@ -24,6 +24,7 @@ Domain maze_domain() {
   defaults.erase("coordinates");  // from the suite name
   defaults.erase("obstacles");
   d.defaults = defaults;
+  d.presets = {"paper", "medium", "small", "tiny"};
   d.preset = [](const std::string& name, const std::string& preset) {
     bool multi = false, obstacles = false, coordinates = false;
     parse_maze_name(name, &multi, &obstacles, &coordinates);
@@ -32,6 +33,10 @@ Domain maze_domain() {
       // Paper App. D.1: one map with 290 demos (90 % train); 240 maps with 10 training demos
       // each plus held-out demos, and 10 new maps.
       sizes = multi ? nlohmann::json{240, 10, 2, 10, 10} : nlohmann::json{1, 261, 29, 0, 0};
+    } else if (preset == "medium") {
+      // Between the two for the multi-map tasks (issue 15's data factor: 12 → 48 → 240 maps),
+      // with held-out sets of 96 new demos and 100 episodes on 10 new maps.
+      sizes = multi ? nlohmann::json{48, 5, 2, 10, 10} : nlohmann::json{1, 130, 29, 0, 0};
     } else if (preset == "small") {
       sizes = multi ? nlohmann::json{12, 5, 1, 2, 5} : nlohmann::json{1, 45, 20, 0, 0};
     } else {  // tiny

@@ -23,10 +23,14 @@ void validate(const MazeOptions& o) {
   require(in(o.view_length, 0.01, 1000), "view_length", "in [0.01, 1000]", o.view_length);
   require(in(o.goal_radius, 0.001, 100), "goal_radius", "in [0.001, 100]", o.goal_radius);
   require(in(o.reward, 0, 1e6), "reward", "in [0, 1e6]", o.reward);
-  require(finite(o.time_limit_factor) && o.time_limit_factor > 0 && o.time_limit_factor <= 100,
-          "time_limit_factor", "in (0, 100]", o.time_limit_factor);
-  require(o.time_limit_margin >= 0 && o.time_limit_margin <= 100000, "time_limit_margin",
-          "in [0, 100000]", o.time_limit_margin);
+  require(in(o.time_limit_factor, 0, 100), "time_limit_factor", "in [0, 100]", o.time_limit_factor);
+  // Factor 0: a fixed limit of time_limit_margin steps for every episode (the paper's 50).
+  require(
+      o.time_limit_margin >= (o.time_limit_factor == 0 ? 1 : 0) && o.time_limit_margin <= 100000,
+      "time_limit_margin",
+      o.time_limit_factor == 0 ? "in [1, 100000] with time_limit_factor 0 (a fixed limit)"
+                               : "in [0, 100000]",
+      o.time_limit_margin);
   require(o.record_time_limit >= 1 && o.record_time_limit <= 1000000, "record_time_limit",
           "in [1, 1e6]", o.record_time_limit);
   const ObstacleOptions& b = o.obstacle;

@@ -42,7 +42,9 @@ struct MazeOptions {
   double view_length = 5.0;  ///< l: ray length (diagonals l·√2); paper: 1.5 for coord/noobs
   double goal_radius = 0.5;  ///< success when the new position is this close to the goal
   double reward = 1.0;       ///< c: +c on success, -c on death, 0 otherwise
-  double time_limit_factor = 1.5;  ///< truncation after factor · T_demo + margin steps
+  /// Truncation after ⌈factor · T_demo⌉ + margin steps; factor 0: a fixed limit of margin
+  /// steps, whatever the demo's length (the paper's 50, the reference's 100).
+  double time_limit_factor = 1.5;
   int time_limit_margin = 10;
   int record_time_limit = 1000;  ///< time limit when there is no demo (recording the expert)
   ObstacleOptions obstacle;

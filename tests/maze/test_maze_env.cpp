@@ -240,6 +240,21 @@ TEST(MazeEnv, ResetCostDoesNotGrowWithEpisodes) {
   EXPECT_LT(later, 4 * first + 0.005) << "first " << first << " s, later " << later << " s";
 }
 
+TEST(MazeEnv, TimeLimitFactorZeroGivesEveryEpisodeTheFixedMargin) {
+  MazeOptions o = options(5);
+  o.time_limit_factor = 0;  // the paper's fixed 50 steps
+  o.time_limit_margin = 50;
+  MazeEnv env(o);
+  for (const int length : {4, 20, 120}) {
+    core::Demo demo;
+    demo.actions = core::MatrixRF::Zero(length, 2);
+    auto t = task_at(8, {0, 0}, {11, 11}, 0);
+    t.demo = &demo;
+    env.reset(t, 0);
+    EXPECT_EQ(env.time_limit(), 50) << "a demo of " << length << " steps";
+  }
+}
+
 TEST(MazeEnv, InvalidOptionsAreRefusedWithTheirKey) {
   auto message = [](MazeOptions o) {
     try {
@@ -261,6 +276,10 @@ TEST(MazeEnv, InvalidOptionsAreRefusedWithTheirKey) {
   o = {};
   o.time_limit_factor = NAN;
   EXPECT_NE(message(o).find("maze.time_limit_factor"), std::string::npos);
+  o = {};
+  o.time_limit_factor = 0;  // a fixed limit of 0 steps would end every episode at once
+  o.time_limit_margin = 0;
+  EXPECT_NE(message(o).find("maze.time_limit_margin"), std::string::npos) << message(o);
   o = {};
   o.record_time_limit = 0;
   EXPECT_NE(message(o).find("maze.record_time_limit"), std::string::npos);

@@ -50,7 +50,7 @@ TEST(TaskSuite, EightMazeSuites) {
 
 TEST(TaskSuite, ExpertReachesTheGoalInEveryTaskOfEveryPreset) {
   for (const auto& name : maze_suites())
-    for (const std::string preset : {"tiny", "small", "paper"}) {
+    for (const std::string preset : {"tiny", "small", "medium", "paper"}) {
       const auto s = preset_options(name, preset);
       const auto suite = envs::make_suite(s, maze_options(name, preset));
       const core::DemoSet set = suite->generate(11, nullptr);
@@ -74,6 +74,33 @@ TEST(TaskSuite, ExpertReachesTheGoalInEveryTaskOfEveryPreset) {
         ASSERT_LE(T, 2 * (envs::MazeOptions{}.max_goal_distance + 2) + 2);
       }
     }
+}
+
+TEST(TaskSuite, EnlargingTheHeldOutSplitsLeavesTheTrainingDemosAsTheyWere) {
+  // Each map and each goal draws from its own stream: a bigger evaluation (more new demos per
+  // map, more new maps) trains on exactly the same demos.
+  const std::string name = "maze/multi/obs/coord";
+  const auto s = preset_options(name, "small");
+  auto bigger = s;
+  bigger.new_demos_per_map = 9;
+  bigger.new_maps = 10;
+  bigger.new_map_demos = 10;
+  const auto a = envs::make_suite(s, maze_options(name, "small"))->generate(3, nullptr);
+  const auto b = envs::make_suite(bigger, maze_options(name, "small"))->generate(3, nullptr);
+  const auto ta = a.indices(core::kSplitTrain), tb = b.indices(core::kSplitTrain);
+  ASSERT_EQ(ta.size(), tb.size());
+  for (size_t i = 0; i < ta.size(); ++i) {
+    const auto &da = a.demos[static_cast<size_t>(ta[i])], &db = b.demos[static_cast<size_t>(tb[i])];
+    EXPECT_EQ(da.observations, db.observations) << "train demo " << i;
+    EXPECT_EQ(da.actions, db.actions) << "train demo " << i;
+    EXPECT_EQ(da.task.map_seed, db.task.map_seed);
+  }
+  EXPECT_EQ(b.indices(core::kSplitNewDemo).size(), 12u * 9);
+  EXPECT_EQ(b.indices(core::kSplitNewMap).size(), 100u);
+  // The first new maps are the same maps and demos as before.
+  const auto na = a.indices(core::kSplitNewMap), nb = b.indices(core::kSplitNewMap);
+  EXPECT_EQ(a.demos[static_cast<size_t>(na[0])].task.map_seed,
+            b.demos[static_cast<size_t>(nb[0])].task.map_seed);
 }
 
 TEST(TaskSuite, SameSeedSameDemosAndNewMapsAreNew) {
