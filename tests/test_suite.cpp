@@ -181,6 +181,59 @@ TEST(Suite, BadSuiteFileIsRefusedBeforeAnyRunStarts) {
     }
 }
 
+// A variant is a method with one factor changed: its runs get the study's config, its method's
+// method_config and then its own overrides, in a folder and a table row of its own.
+TEST(Suite, AVariantRunsItsMethodWithItsOverridesInARowOfItsOwn) {
+  TempDir dir;
+  std::string json = suite_json(dir.file("out"));
+  json.replace(json.find("\"methods\": [\"daac\", \"trans_bc\"]"), 31,
+               "\"methods\": [\"daac\", \"daac_dropout\", \"trans_bc\"]");
+  json.replace(json.find("\"seeds\": [1, 2]"), 15, "\"seeds\": [1]");
+  json.replace(json.find("\"method_config\""), 15,
+               "\"variants\": {\"daac_dropout\": {\"method\": \"daac\", \"actor\": {\"dropout\": "
+               "0.3}}},\n  \"method_config\"");
+  const std::string file = dir.file("v.json");
+  itorl::core::write_file_atomic(file, json);
+  const auto r = run_itorl("suite " + file);
+  ASSERT_EQ(r.code, 0) << r.out;
+  auto config = [&](const std::string& row) {
+    std::ifstream in(dir.file("out/maze_single_noobs_coord/" + row + "/seed1/config.json"));
+    return nlohmann::json::parse(in);
+  };
+  const nlohmann::json base = config("daac"), variant = config("daac_dropout");
+  EXPECT_EQ(variant["method"], "daac");
+  EXPECT_DOUBLE_EQ(variant["actor"]["dropout"].get<double>(), 0.3);
+  EXPECT_DOUBLE_EQ(base["actor"]["dropout"].get<double>(), 0.1);  // the DA actor's default
+  EXPECT_EQ(variant["actor"]["embed"], 16);  // daac's method_config applies to its variant
+  EXPECT_EQ(variant["critic"], base["critic"]);
+  std::ifstream table(dir.file("out/table.md"));
+  const std::string md((std::istreambuf_iterator<char>(table)), std::istreambuf_iterator<char>());
+  EXPECT_NE(md.find("| daac_dropout |"), std::string::npos) << md;
+
+  // A variant must name a method and must not take a method's name; an unknown entry of
+  // `methods` is neither.
+  const std::pair<std::string, std::string> bad[] = {
+      {"{\"daac_dropout\": {\"actor\": {}}}", "variants.daac_dropout: expected an object naming"},
+      {"{\"daac\": {\"method\": \"daac\"}}", "variants.daac: is a method's name"},
+      {"{\"daac_dropout\": {\"method\": \"daacc\"}}", "variants.daac_dropout.method"},
+  };
+  for (const auto& [variants, says] : bad) {
+    std::string j = json;
+    const size_t at =
+        j.find("{\"daac_dropout\": {\"method\": \"daac\", \"actor\": {\"dropout\": 0.3}}}");
+    ASSERT_NE(at, std::string::npos);
+    j.replace(
+        at,
+        std::string("{\"daac_dropout\": {\"method\": \"daac\", \"actor\": {\"dropout\": 0.3}}}")
+            .size(),
+        variants);
+    itorl::core::write_file_atomic(file, j);
+    const auto e = run_itorl("suite " + file + " --list --out " + dir.file("out2"));
+    EXPECT_EQ(e.code, 1) << variants << "\n" << e.out;
+    EXPECT_NE(e.out.find(says), std::string::npos) << variants << "\n" << e.out;
+  }
+}
+
 // Two suites in one output folder would restart or resume runs the other is training.
 TEST(Suite, ASecondSuiteOnTheSameFolderIsRefusedWhileTheFirstHoldsIt) {
   TempDir dir;

@@ -48,14 +48,14 @@ Study read_study(const std::string& file) {
     throw core::Error(file, "", std::string("not valid JSON: ") + e.what());
   }
   if (!j.is_object()) throw core::Error(file, "", "expected a JSON object");
-  static const std::set<std::string> known = {"name",          "out",      "methods",
-                                              "tasks",         "seeds",    "config",
-                                              "method_config", "parallel", "description"};
+  static const std::set<std::string> known = {"name",     "out",        "methods",       "tasks",
+                                              "seeds",    "config",     "method_config", "variants",
+                                              "parallel", "description"};
   for (const auto& [key, value] : j.items())
     if (!known.count(key))
       throw core::Error(file, key,
                         "unknown key (known: name, description, out, methods, tasks, seeds, "
-                        "config, method_config, parallel)");
+                        "config, method_config, variants, parallel)");
   Study s;
   s.name = field<std::string>(j, file, "name", fs::path(file).stem().string());
   s.out = field<std::string>(j, file, "out", "runs/suites/" + s.name);
@@ -76,6 +76,7 @@ Study read_study(const std::string& file) {
   s.seeds = field<std::vector<uint64_t>>(j, file, "seeds", {});
   s.config = field<nlohmann::json>(j, file, "config", nlohmann::json::object());
   s.method_config = field<nlohmann::json>(j, file, "method_config", nlohmann::json::object());
+  s.variants = field<nlohmann::json>(j, file, "variants", nlohmann::json::object());
   s.parallel = field<int>(j, file, "parallel", 1);
   if (s.methods.empty()) throw core::Error(file, "methods", "needs at least one method");
   if (s.tasks.empty()) throw core::Error(file, "tasks", "needs at least one task");
@@ -83,11 +84,38 @@ Study read_study(const std::string& file) {
   if (!s.config.is_object()) throw core::Error(file, "config", "expected an object");
   if (!s.method_config.is_object())
     throw core::Error(file, "method_config", "expected an object: method → config overrides");
-  for (const auto& m : s.methods) try {
-      algos::method(m);
+  if (!s.variants.is_object())
+    throw core::Error(file, "variants",
+                      "expected an object: name → {\"method\": a method, config overrides}");
+  for (auto& [name, v] : s.variants.items()) {
+    const std::string where = "variants." + name;
+    if (!v.is_object() || !v.contains("method") || !v["method"].is_string())
+      throw core::Error(file, where,
+                        "expected an object naming its \"method\", with config overrides");
+    try {
+      algos::method(v["method"].get<std::string>());
     } catch (const core::Error& e) {
-      throw core::Error(file, "methods", e.message());
+      throw core::Error(file, where + ".method", e.message());
     }
+    bool registered = true;
+    try {
+      algos::method(name);
+    } catch (const core::Error&) {
+      registered = false;
+    }
+    if (registered)
+      throw core::Error(file, where,
+                        "is a method's name: give the variant its own (its runs' folder and row)");
+  }
+  for (const auto& m : s.methods) try {
+      if (!s.variants.contains(m)) algos::method(m);
+    } catch (const core::Error& e) {
+      throw core::Error(file, "methods", e.message() + " (nor one of the file's variants)");
+    }
+  // The registered methods the runs use: the listed ones and the variants' own.
+  std::set<std::string> bases;
+  for (const auto& m : s.methods)
+    bases.insert(s.variants.contains(m) ? s.variants[m]["method"].get<std::string>() : m);
   auto unique = [&](const auto& list, const char* key) {
     for (size_t a = 0; a < list.size(); ++a)
       for (size_t b = a + 1; b < list.size(); ++b)
@@ -99,8 +127,7 @@ Study read_study(const std::string& file) {
   unique(s.tasks, "tasks");
   unique(s.seeds, "seeds");
   for (const auto& [m, overrides] : s.method_config.items())
-    if (std::find(s.methods.begin(), s.methods.end(), m) == s.methods.end() ||
-        !overrides.is_object())
+    if (!bases.count(m) || !overrides.is_object())
       throw core::Error(file, "method_config." + m,
                         "expected an object of config overrides for one of the suite's methods");
   // What the suite sets per run cannot also be set by its config; plugin paths are the suite
@@ -127,6 +154,13 @@ Study read_study(const std::string& file) {
   check_run_config(s.config, "config");
   for (auto it = s.method_config.begin(); it != s.method_config.end(); ++it)
     check_run_config(it.value(), "method_config." + it.key());
+  for (auto it = s.variants.begin(); it != s.variants.end(); ++it) {
+    nlohmann::json overrides = it.value();
+    overrides.erase("method");  // a variant names its method; the rest is per-run config
+    check_run_config(overrides, "variants." + it.key());
+    overrides["method"] = it.value()["method"];
+    it.value() = overrides;  // plugin paths made absolute
+  }
   // A task may be a plugin's domain: the study's plugins load before the tasks are checked.
   auto load_plugins = [&](const nlohmann::json& c, const std::string& where) {
     if (!c.contains("plugins") || !c["plugins"].is_array()) return;
@@ -139,6 +173,8 @@ Study read_study(const std::string& file) {
   load_plugins(s.config, "config");
   for (auto it = s.method_config.begin(); it != s.method_config.end(); ++it)
     load_plugins(it.value(), "method_config." + it.key());
+  for (auto it = s.variants.begin(); it != s.variants.end(); ++it)
+    load_plugins(it.value(), "variants." + it.key());
   for (const auto& t : s.tasks) try {
       envs::SuiteRegistry::global().domain_of(t);
     } catch (const core::Error& e) {
@@ -157,9 +193,12 @@ std::vector<StudyRun> expand(const Study& s, const std::string& file) {
         r.task = task;
         r.seed = seed;
         r.dir = s.out + "/" + task_dir(task) + "/" + method + "/seed" + std::to_string(seed);
+        const bool variant = s.variants.contains(method);
+        const std::string base = variant ? s.variants[method]["method"].get<std::string>() : method;
         r.config = s.config;
-        if (s.method_config.contains(method)) r.config.merge_patch(s.method_config[method]);
-        r.config["method"] = method;
+        if (s.method_config.contains(base)) r.config.merge_patch(s.method_config[base]);
+        if (variant) r.config.merge_patch(s.variants[method]);
+        r.config["method"] = base;
         r.config["seed"] = seed;
         r.config["suite"]["name"] = task;
         runs.push_back(std::move(r));

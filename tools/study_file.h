@@ -18,12 +18,16 @@ struct Study {
   std::vector<uint64_t> seeds;
   nlohmann::json config = nlohmann::json::object();         ///< every run
   nlohmann::json method_config = nlohmann::json::object();  ///< method → overrides
+  /// Named variants of a method, listed in `methods` like methods: name → {"method": a
+  /// registered method, ...config overrides}. A variant's runs get the study's config, its
+  /// method's method_config, then its own overrides (one factor changed from a baseline).
+  nlohmann::json variants = nlohmann::json::object();
   int parallel = 1;
 };
 
-/// One run of a study: a method on a task with a seed, in its own folder.
+/// One run of a study: a method (or a variant's name) on a task with a seed, in its own folder.
 struct StudyRun {
-  std::string method, task, dir;
+  std::string method, task, dir;  ///< method: the row of the study's tables and the folder
   uint64_t seed = 0;
   nlohmann::json config;  ///< what the study gives it (written as suite_config.json)
 };
