@@ -17,7 +17,7 @@
 // and G = +100 on success, `reference_death` (-20, what the reference runs; its config says -2)
 // on death, 0 otherwise. So death costs little against success, where Eq. 1 with c = 1 makes it
 // cost as much as success earns. Success and death are read from the sign of the env's ending
-// reward (±c).
+// reward (±c); reward.alpha is not used.
 
 #include <string>
 

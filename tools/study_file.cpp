@@ -97,12 +97,9 @@ Study read_study(const std::string& file) {
     } catch (const core::Error& e) {
       throw core::Error(file, where + ".method", e.message());
     }
-    bool registered = true;
-    try {
-      algos::method(name);
-    } catch (const core::Error&) {
-      registered = false;
-    }
+    const auto& known = algos::methods();
+    const bool registered = std::any_of(known.begin(), known.end(),
+                                        [&](const algos::Method& m) { return m.name == name; });
     if (registered)
       throw core::Error(file, where,
                         "is a method's name: give the variant its own (its runs' folder and row)");
