@@ -216,6 +216,8 @@ TEST(Suite, AVariantRunsItsMethodWithItsOverridesInARowOfItsOwn) {
       {"{\"daac_dropout\": {\"actor\": {}}}", "variants.daac_dropout: expected an object naming"},
       {"{\"daac\": {\"method\": \"daac\"}}", "variants.daac: is a method's name"},
       {"{\"daac_dropout\": {\"method\": \"daacc\"}}", "variants.daac_dropout.method"},
+      {"{\"daac_dropout\": {\"method\": \"daac\"}, \"unused\": {\"method\": \"daac\"}}",
+       "variants.unused: is not listed in `methods`"},
   };
   for (const auto& [variants, says] : bad) {
     std::string j = json;

@@ -97,12 +97,15 @@ Study read_study(const std::string& file) {
     } catch (const core::Error& e) {
       throw core::Error(file, where + ".method", e.message());
     }
-    const auto& known = algos::methods();
-    const bool registered = std::any_of(known.begin(), known.end(),
-                                        [&](const algos::Method& m) { return m.name == name; });
+    const auto& all = algos::methods();
+    const bool registered =
+        std::any_of(all.begin(), all.end(), [&](const algos::Method& m) { return m.name == name; });
     if (registered)
       throw core::Error(file, where,
                         "is a method's name: give the variant its own (its runs' folder and row)");
+    // As method_config for an unlisted method: a variant nobody runs is a mistake, not a no-op.
+    if (std::find(s.methods.begin(), s.methods.end(), name) == s.methods.end())
+      throw core::Error(file, where, "is not listed in `methods`: list it to run it, or remove it");
   }
   for (const auto& m : s.methods) try {
       if (!s.variants.contains(m)) algos::method(m);
