@@ -11,7 +11,7 @@ BC::BC(std::shared_ptr<models::Actor> actor, BcOptions options, models::ActionBo
     : actor_(std::move(actor)), bounds_(std::move(bounds)) {
   if (!(options.lr > 0)) throw core::Error("", "bc.lr", "must be positive");
   flat_ = FlatParameters(actor_->parameters());
-  optimizer_ = FlatRMSprop(flat_.values(), flat_.grads(), options.lr, options.weight_decay);
+  optimizer_ = FlatOptimizer(flat_.values(), flat_.grads(), options.lr, options.weight_decay);
 }
 
 torch::Tensor BC::compute_loss(const Batch& b) {

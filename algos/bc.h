@@ -33,7 +33,7 @@ class BC : public Algorithm {
     return {{"actor", flat_.values(), flat_.grads()}};
   }
   std::vector<torch::Tensor> state_buffers() const override {
-    return {flat_.values(), optimizer_.square_avg()};
+    return {flat_.values(), optimizer_.square_avg()};  // RMSprop: v only
   }
   std::vector<std::string> stat_names() const override { return {"bc_loss"}; }
   bool interacts() const override { return false; }
@@ -48,7 +48,7 @@ class BC : public Algorithm {
   std::shared_ptr<models::Actor> actor_;
   models::ActionBounds bounds_;
   FlatParameters flat_;  // the actor's parameters and gradients, one buffer each
-  FlatRMSprop optimizer_;
+  FlatOptimizer optimizer_;
   int64_t updates_ = 0;
 };
 

@@ -9,7 +9,8 @@
 //   actor, critics, targets, actor_rmsprop, critic_rmsprop, alpha_rmsprop, log_alpha, updates
 //                                  the algorithm (SAC; BC: actor, bc_rmsprop, updates). critics
 //                                  and targets are ensembles (CriticEnsemble); *_rmsprop hold
-//                                  square_avg (one flat buffer) and steps (FlatRMSprop). itorl
+//                                  square_avg (one flat buffer) and steps (FlatOptimizer); with
+//                                  sac.optimizer "adam" they are *_adam, with exp_avg too. itorl
 //                                  < 0.3 wrote critic1, critic2, target1, target2 and torch
 //                                  optimisers (actor_opt, ...): those still load, mapped.
 //   replay/...                     the replay buffers (ReplayBuffer::save)

@@ -1,5 +1,6 @@
 #include "algos/flat_parameters.h"
 
+#include <cmath>
 #include <numeric>
 
 #include "core/error.h"
@@ -88,19 +89,31 @@ void FlatParameters::rebind() {
   }
 }
 
-FlatRMSprop::FlatRMSprop(torch::Tensor values, torch::Tensor grads, double lr, double weight_decay,
-                         double alpha, double eps)
-    : values_(std::move(values)),
+namespace {
+constexpr double kRmspropAlpha = 0.99, kAdamBeta1 = 0.9, kAdamBeta2 = 0.999, kEps = 1e-8;
+}
+
+FlatOptimizer::Kind FlatOptimizer::kind_from(const std::string& name, const std::string& field) {
+  if (name == "rmsprop") return Kind::kRMSprop;
+  if (name == "adam") return Kind::kAdam;
+  throw core::Error("", field,
+                    "expected \"rmsprop\" (the paper's) or \"adam\", got \"" + name + "\"");
+}
+
+FlatOptimizer::FlatOptimizer(torch::Tensor values, torch::Tensor grads, double lr,
+                             double weight_decay, Kind kind)
+    : kind_(kind),
+      values_(std::move(values)),
       grads_(std::move(grads)),
       square_avg_(torch::zeros_like(values_)),
       decayed_(torch::empty_like(values_)),
       denominator_(torch::empty_like(values_)),
       lr_(lr),
-      weight_decay_(weight_decay),
-      alpha_(alpha),
-      eps_(eps) {}
+      weight_decay_(weight_decay) {
+  if (kind_ == Kind::kAdam) exp_avg_ = torch::zeros_like(values_);
+}
 
-void FlatRMSprop::step() {
+void FlatOptimizer::step() {
   torch::NoGradGuard no_grad;
   // In place and into buffers made once: a temporary of the whole range per step would be a
   // fresh mmap of megabytes (page faults: measured 24 % of a training's time in the kernel).
@@ -109,33 +122,61 @@ void FlatRMSprop::step() {
     torch::add_out(decayed_, grads_, values_, weight_decay_);
     g = &decayed_;
   }
-  square_avg_.mul_(alpha_).addcmul_(*g, *g, 1 - alpha_);
-  torch::sqrt_out(denominator_, square_avg_).add_(eps_);
-  values_.addcdiv_(*g, denominator_, -lr_);
   ++steps_;
+  if (kind_ == Kind::kRMSprop) {
+    square_avg_.mul_(kRmspropAlpha).addcmul_(*g, *g, 1 - kRmspropAlpha);
+    torch::sqrt_out(denominator_, square_avg_).add_(kEps);
+    values_.addcdiv_(*g, denominator_, -lr_);
+    return;
+  }
+  const double t = static_cast<double>(steps_);
+  const double correction1 = 1 - std::pow(kAdamBeta1, t);
+  const double correction2 = 1 - std::pow(kAdamBeta2, t);
+  exp_avg_.mul_(kAdamBeta1).add_(*g, 1 - kAdamBeta1);
+  square_avg_.mul_(kAdamBeta2).addcmul_(*g, *g, 1 - kAdamBeta2);
+  torch::sqrt_out(denominator_, square_avg_).div_(std::sqrt(correction2)).add_(kEps);
+  values_.addcdiv_(exp_avg_, denominator_, -lr_ / correction1);
 }
 
-void FlatRMSprop::save(torch::serialize::OutputArchive& archive) const {
+std::vector<torch::Tensor> FlatOptimizer::state() const {
+  if (kind_ == Kind::kAdam) return {square_avg_, exp_avg_};
+  return {square_avg_};
+}
+
+void FlatOptimizer::save(torch::serialize::OutputArchive& archive) const {
   archive.write("square_avg", square_avg_);
+  if (kind_ == Kind::kAdam) archive.write("exp_avg", exp_avg_);
   archive.write("steps", torch::tensor({steps_}, torch::kLong));
 }
 
-void FlatRMSprop::load(torch::serialize::InputArchive& archive) {
-  torch::Tensor v, s;
+void FlatOptimizer::load(torch::serialize::InputArchive& archive) {
+  torch::Tensor v, m, s;
   archive.read("square_avg", v);
   archive.read("steps", s);
-  if (v.sizes() != square_avg_.sizes())
-    throw core::Error("", "square_avg",
-                      "has " + std::to_string(v.numel()) +
-                          " values in the checkpoint, the networks " +
-                          std::to_string(square_avg_.numel()) + " (another architecture or size)");
+  const bool saved_adam = archive.try_read("exp_avg", m);
+  if (saved_adam != (kind_ == Kind::kAdam))
+    throw core::Error("", "exp_avg",
+                      std::string("the checkpoint's optimiser is ") +
+                          (saved_adam ? "adam" : "rmsprop") + ", this run's " + name(kind_) +
+                          " (sac.optimizer: resume with the optimiser the run began with)");
+  auto check = [&](const char* field, const torch::Tensor& saved, const torch::Tensor& ours) {
+    if (saved.sizes() != ours.sizes())
+      throw core::Error("", field,
+                        "has " + std::to_string(saved.numel()) +
+                            " values in the checkpoint, the networks " +
+                            std::to_string(ours.numel()) + " (another architecture or size)");
+  };
+  check("square_avg", v, square_avg_);
+  if (saved_adam) check("exp_avg", m, exp_avg_);
   torch::NoGradGuard no_grad;
   square_avg_.copy_(v);
+  if (saved_adam) exp_avg_.copy_(m);
   steps_ = s.item<int64_t>();
 }
 
-void FlatRMSprop::reset() {
+void FlatOptimizer::reset() {
   square_avg_.zero_();
+  if (exp_avg_.defined()) exp_avg_.zero_();
   steps_ = 0;
 }
 

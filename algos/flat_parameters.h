@@ -1,8 +1,8 @@
 #pragma once
-// algos::FlatParameters and algos::FlatRMSprop: an algorithm's parameters and their gradients
-// each in one contiguous buffer, so that an optimiser step, a target's soft update and the
-// all-reduce of data-parallel training are a few operations over the whole buffer rather than
-// a few per tensor (about 100 tensors per network).
+// algos::FlatParameters and algos::FlatOptimizer (RMSprop or Adam): an algorithm's parameters and
+// their gradients each in one contiguous buffer, so that an optimiser step, a target's soft update
+// and the all-reduce of data-parallel training are a few operations over the whole buffer rather
+// than a few per tensor (about 100 tensors per network).
 
 #include <torch/torch.h>
 
@@ -46,28 +46,46 @@ class FlatParameters {
   torch::Tensor values_, grads_;
 };
 
-/// RMSprop as torch::optim::RMSprop computes it (not centred, no momentum): with g the gradient
-/// plus weight_decay · θ, v ← α v + (1 - α) g², θ ← θ - lr g / (√v + ε); over one flat range
-/// in five operations.
-class FlatRMSprop {
+/// One optimiser over a flat range, stepping in place into buffers made once (a handful of
+/// operations per step however many tensors the range holds). With g the gradient plus
+/// weight_decay · θ (L2, as torch's optimisers add it):
+/// - RMSprop as torch::optim::RMSprop computes it (not centred, no momentum; α 0.99, ε 1e-8):
+///   v ← α v + (1 - α) g², θ ← θ - lr g / (√v + ε). The paper's optimiser.
+/// - Adam as torch::optim::Adam computes it (β 0.9, 0.999, ε 1e-8, no amsgrad): m ← β₁ m + (1 - β₁)
+/// g,
+///   v ← β₂ v + (1 - β₂) g², θ ← θ - lr/(1 - β₁ᵗ) · m / (√v / √(1 - β₂ᵗ) + ε). Plain SAC's usual
+///   one.
+class FlatOptimizer {
  public:
-  FlatRMSprop() = default;
-  FlatRMSprop(torch::Tensor values, torch::Tensor grads, double lr, double weight_decay,
-              double alpha = 0.99, double eps = 1e-8);
+  enum class Kind { kRMSprop, kAdam };
+  /// "rmsprop" or "adam"; otherwise an Error naming `field` and the choices.
+  static Kind kind_from(const std::string& name, const std::string& field);
+  static const char* name(Kind kind) { return kind == Kind::kAdam ? "adam" : "rmsprop"; }
+
+  FlatOptimizer() = default;
+  FlatOptimizer(torch::Tensor values, torch::Tensor grads, double lr, double weight_decay,
+                Kind kind = Kind::kRMSprop);
   void step();
-  /// The running average v ("square_avg") and the step count ("steps").
+  /// The averages ("square_avg", and "exp_avg" for Adam) and the step count ("steps").
   void save(torch::serialize::OutputArchive& archive) const;
-  /// An Error naming the field if the saved average has another size.
+  /// An Error naming the field if a saved average has another size, or if the archive is of
+  /// the other kind (an Adam state loaded into RMSprop or the reverse).
   void load(torch::serialize::InputArchive& archive);
-  /// Restarts the running average (v = 0) and the step count.
+  /// Restarts the averages (m = v = 0) and the step count.
   void reset();
+  Kind kind() const { return kind_; }
   int64_t steps() const { return steps_; }
   const torch::Tensor& square_avg() const { return square_avg_; }
+  /// Adam's first moment; undefined for RMSprop.
+  const torch::Tensor& exp_avg() const { return exp_avg_; }
+  /// Every buffer a step depends on besides the values: v, and m for Adam.
+  std::vector<torch::Tensor> state() const;
 
  private:
-  torch::Tensor values_, grads_, square_avg_;
-  torch::Tensor decayed_, denominator_;  // the step's g and √v + ε, allocated once
-  double lr_ = 0, weight_decay_ = 0, alpha_ = 0.99, eps_ = 1e-8;
+  Kind kind_ = Kind::kRMSprop;
+  torch::Tensor values_, grads_, square_avg_, exp_avg_;
+  torch::Tensor decayed_, denominator_;  // the step's g and its denominator, allocated once
+  double lr_ = 0, weight_decay_ = 0;
   int64_t steps_ = 0;
 };
 

@@ -8,6 +8,10 @@
 
 namespace itorl::algos {
 
+void validate(const SacOptions& options) {
+  FlatOptimizer::kind_from(options.optimizer, "sac.optimizer");
+}
+
 SAC::SAC(std::shared_ptr<models::Actor> actor, std::shared_ptr<models::CriticEnsemble> critics,
          std::shared_ptr<models::CriticEnsemble> targets, int64_t action_dim, SacOptions options,
          models::ActionBounds bounds)
@@ -43,16 +47,20 @@ SAC::SAC(std::shared_ptr<models::Actor> actor, std::shared_ptr<models::CriticEns
     if (target_params[i].sizes() != critic_params[i].sizes())
       throw core::Error("", "critic", "the targets are not of the critics' architecture");
   target_flat_ = FlatParameters(target_params, {}, /*with_grads=*/false);
-  actor_opt_ = FlatRMSprop(flat_.section_values(0), flat_.section_grads(0), options.actor_lr,
-                           options.weight_decay);
-  critic_opt_ = FlatRMSprop(flat_.section_values(1), flat_.section_grads(1), options.critic_lr,
-                            options.weight_decay);
-  alpha_opt_ = FlatRMSprop(flat_.section_values(2), flat_.section_grads(2), options.alpha_lr, 0.0);
+  const auto kind = FlatOptimizer::kind_from(options.optimizer, "sac.optimizer");
+  actor_opt_ = FlatOptimizer(flat_.section_values(0), flat_.section_grads(0), options.actor_lr,
+                             options.weight_decay, kind);
+  critic_opt_ = FlatOptimizer(flat_.section_values(1), flat_.section_grads(1), options.critic_lr,
+                              options.weight_decay, kind);
+  alpha_opt_ =
+      FlatOptimizer(flat_.section_values(2), flat_.section_grads(2), options.alpha_lr, 0.0, kind);
 }
 
 std::vector<torch::Tensor> SAC::state_buffers() const {
-  return {flat_.values(), target_flat_.values(), actor_opt_.square_avg(), critic_opt_.square_avg(),
-          alpha_opt_.square_avg()};
+  std::vector<torch::Tensor> out = {flat_.values(), target_flat_.values()};
+  for (const FlatOptimizer* o : {&actor_opt_, &critic_opt_, &alpha_opt_})
+    for (const auto& t : o->state()) out.push_back(t);
+  return out;
 }
 
 std::vector<torch::Tensor> SAC::parameters() const {
@@ -157,14 +165,16 @@ void SAC::save(torch::serialize::OutputArchive& archive) const {
   sub("actor", *actor_);
   sub("critics", *critics_);
   sub("targets", *targets_);
-  auto opt = [&](const char* name, const FlatRMSprop& o) {
+  auto opt = [&](const char* name, const FlatOptimizer& o) {
     torch::serialize::OutputArchive a;
     o.save(a);
     archive.write(name, a);
   };
-  opt("actor_rmsprop", actor_opt_);
-  opt("critic_rmsprop", critic_opt_);
-  opt("alpha_rmsprop", alpha_opt_);
+  // "actor_rmsprop" (every itorl) or "actor_adam": the name says which optimiser's state it is.
+  const std::string kind = FlatOptimizer::name(actor_opt_.kind());
+  opt(("actor_" + kind).c_str(), actor_opt_);
+  opt(("critic_" + kind).c_str(), critic_opt_);
+  opt(("alpha_" + kind).c_str(), alpha_opt_);
   archive.write("log_alpha", log_alpha_.detach());
   archive.write("updates", torch::tensor({updates_}, torch::kLong));
 }
@@ -197,8 +207,16 @@ void SAC::load(torch::serialize::InputArchive& archive) {
   // torch's Module::load gives every parameter new storage: back into the buffers.
   flat_.rebind();
   target_flat_.rebind();
-  if (archive.try_read("actor_rmsprop", probe)) {
-    auto opt = [&](const char* name, FlatRMSprop& o) {
+  const std::string kind = FlatOptimizer::name(actor_opt_.kind());
+  const std::string other = FlatOptimizer::name(actor_opt_.kind() == FlatOptimizer::Kind::kAdam
+                                                    ? FlatOptimizer::Kind::kRMSprop
+                                                    : FlatOptimizer::Kind::kAdam);
+  if (archive.try_read("actor_" + other, probe))
+    throw core::Error("", "sac.optimizer",
+                      "the checkpoint's optimiser is " + other + ", this run's " + kind +
+                          ": resume with the optimiser the run began with");
+  if (archive.try_read("actor_" + kind, probe)) {
+    auto opt = [&](const char* name, FlatOptimizer& o) {
       torch::serialize::InputArchive a;
       archive.read(name, a);
       try {
@@ -207,11 +225,11 @@ void SAC::load(torch::serialize::InputArchive& archive) {
         throw core::Error("", std::string(name) + "/" + e.field(), e.message());
       }
     };
-    opt("actor_rmsprop", actor_opt_);
-    opt("critic_rmsprop", critic_opt_);
-    opt("alpha_rmsprop", alpha_opt_);
+    opt(("actor_" + kind).c_str(), actor_opt_);
+    opt(("critic_" + kind).c_str(), critic_opt_);
+    opt(("alpha_" + kind).c_str(), alpha_opt_);
   } else {
-    for (FlatRMSprop* o : {&actor_opt_, &critic_opt_, &alpha_opt_}) o->reset();
+    for (FlatOptimizer* o : {&actor_opt_, &critic_opt_, &alpha_opt_}) o->reset();
     std::fprintf(stderr,
                  "itorl: note: this checkpoint was written by itorl < 0.3%s; the RMSprop "
                  "averages restart\n",

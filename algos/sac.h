@@ -21,7 +21,7 @@ namespace itorl::algos {
 struct SacOptions {
   double gamma = 0.99;     ///< discount γ
   double tau = 0.005;      ///< target update rate
-  double actor_lr = 5e-5;  ///< RMSprop learning rates (paper: 5e-5 for all)
+  double actor_lr = 5e-5;  ///< learning rates (paper: 5e-5 for all, RMSprop)
   double critic_lr = 5e-5;
   double alpha_lr = 5e-5;
   double weight_decay = 1e-6;   ///< reference
@@ -29,11 +29,16 @@ struct SacOptions {
   double target_entropy = 0.0;  ///< 0: -|A| (the usual heuristic)
   double target_clip = 200.0;   ///< target Q clipped to [-clip, clip] (reference); 0: off
   int batch_size = 256;         ///< paper
+  /// "rmsprop" (the paper's and the reference's) or "adam" (plain SAC's usual choice: SB3,
+  /// CleanRL, Haarnoja et al.); FlatOptimizer gives both exactly as torch's optimisers.
+  std::string optimizer = "rmsprop";
 };
+/// An Error naming the key if an option is out of its domain (sac.optimizer's choices).
+void validate(const SacOptions& options);
 /// JSON with every field; missing keys keep their defaults.
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(SacOptions, gamma, tau, actor_lr, critic_lr,
                                                 alpha_lr, weight_decay, initial_alpha,
-                                                target_entropy, target_clip, batch_size)
+                                                target_entropy, target_clip, batch_size, optimizer)
 
 /// Owns the networks and their optimisers. Not thread-safe.
 class SAC : public Algorithm {
@@ -84,7 +89,7 @@ class SAC : public Algorithm {
   // Actor, critics and log α in one buffer (sections 0, 1, 2), the targets in another of the
   // critics' layout: each optimiser step and the soft update are a few operations in all.
   FlatParameters flat_, target_flat_;
-  FlatRMSprop actor_opt_, critic_opt_, alpha_opt_;
+  FlatOptimizer actor_opt_, critic_opt_, alpha_opt_;
   SacOptions options_;
   models::ActionBounds bounds_;
   double target_entropy_;

@@ -271,6 +271,21 @@ TEST(ItorlConfig, EveryNumericKeyRefusesMeaninglessValuesNamingIt) {
   EXPECT_GT(checked, 300);
 }
 
+TEST(ItorlConfig, SacOptimizerIsRmspropOrAdamAndAnythingElseIsRefusedBeforeTraining) {
+  const std::vector<std::string> base = {"method=sac", "suite.name=control/reacher",
+                                         "suite.preset=tiny"};
+  EXPECT_EQ(itorl::tools::load_config("", base).get<std::string>("sac.optimizer"), "rmsprop");
+  auto adam = base;
+  adam.push_back("sac.optimizer=adam");
+  EXPECT_NO_THROW(itorl::tools::check_config(itorl::tools::load_config("", adam)));
+  auto sgd = base;
+  sgd.push_back("sac.optimizer=sgd");
+  const std::string e =
+      message_of([&] { itorl::tools::check_config(itorl::tools::load_config("", sgd)); });
+  EXPECT_NE(e.find("sac.optimizer"), std::string::npos) << e;
+  EXPECT_NE(e.find("\"adam\""), std::string::npos) << e;
+}
+
 TEST(EditDistance, CountsEdits) {
   EXPECT_EQ(itorl::core::edit_distance("kitten", "sitting"), 3u);
   EXPECT_EQ(itorl::core::edit_distance("", "abc"), 3u);

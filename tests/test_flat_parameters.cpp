@@ -5,8 +5,9 @@
 #include "algos/flat_parameters.h"
 #include "core/error.h"
 
-// FlatParameters keeps a module's values and collects its gradients in one buffer; FlatRMSprop
-// steps as torch::optim::RMSprop does; a Module::load (new storage per parameter) is re-bound.
+// FlatParameters keeps a module's values and collects its gradients in one buffer; FlatOptimizer
+// steps as torch::optim::RMSprop and torch::optim::Adam do; a Module::load (new storage per
+// parameter) is re-bound.
 
 using namespace itorl;
 
@@ -57,13 +58,13 @@ TEST(FlatParameters, KeepsValuesAndCollectsGradientsInOneBuffer) {
   EXPECT_THROW(algos::FlatParameters({params[0], params[0]}), core::Error);
 }
 
-TEST(FlatRMSprop, StepsAsTorchRmspropDoes) {
+TEST(FlatOptimizer, StepsAsTorchRmspropDoes) {
   torch::manual_seed(1);
   Net ours, theirs;
   for (size_t i = 0; i < ours.parameters().size(); ++i)
     theirs.parameters()[i].detach().copy_(ours.parameters()[i]);
   algos::FlatParameters flat(ours.parameters());
-  algos::FlatRMSprop opt(flat.values(), flat.grads(), 1e-2, 1e-3);
+  algos::FlatOptimizer opt(flat.values(), flat.grads(), 1e-2, 1e-3);
   torch::optim::RMSprop reference(theirs.parameters(),
                                   torch::optim::RMSpropOptions(1e-2).weight_decay(1e-3));
   for (int k = 0; k < 5; ++k) {
@@ -85,19 +86,67 @@ TEST(FlatRMSprop, StepsAsTorchRmspropDoes) {
   opt.save(out);
   std::ostringstream bytes;
   out.save_to(bytes);
-  algos::FlatRMSprop other(flat.values(), flat.grads(), 1e-2, 1e-3);
+  algos::FlatOptimizer other(flat.values(), flat.grads(), 1e-2, 1e-3);
   torch::serialize::InputArchive in;
   std::istringstream stream(bytes.str());
   in.load_from(stream);
   other.load(in);
   EXPECT_EQ(other.steps(), 5);
   EXPECT_TRUE(torch::equal(other.square_avg(), opt.square_avg()));
-  algos::FlatRMSprop smaller(flat.values().narrow(0, 0, 10), flat.grads().narrow(0, 0, 10), 1e-2,
-                             0);
+  algos::FlatOptimizer smaller(flat.values().narrow(0, 0, 10), flat.grads().narrow(0, 0, 10), 1e-2,
+                               0);
   std::istringstream again(bytes.str());
   torch::serialize::InputArchive in2;
   in2.load_from(again);
   EXPECT_THROW(smaller.load(in2), core::Error);
+}
+
+TEST(FlatOptimizer, AdamStepsAsTorchAdamDoesAndKeepsItsMomentsAcrossASave) {
+  torch::manual_seed(3);
+  Net ours, theirs;
+  for (size_t i = 0; i < ours.parameters().size(); ++i)
+    theirs.parameters()[i].detach().copy_(ours.parameters()[i]);
+  algos::FlatParameters flat(ours.parameters());
+  const auto adam = algos::FlatOptimizer::kind_from("adam", "sac.optimizer");
+  algos::FlatOptimizer opt(flat.values(), flat.grads(), 1e-2, 1e-3, adam);
+  torch::optim::Adam reference(theirs.parameters(),
+                               torch::optim::AdamOptions(1e-2).weight_decay(1e-3));
+  const torch::Tensor start = flat.values().clone();
+  for (int k = 0; k < 7; ++k) {  // several steps: the bias corrections change with each
+    const torch::Tensor x = torch::randn({6, 4});
+    flat.zero_grad();
+    loss_of(ours, x).backward();
+    opt.step();
+    reference.zero_grad();
+    loss_of(theirs, x).backward();
+    reference.step();
+  }
+  EXPECT_EQ(opt.steps(), 7);
+  for (size_t i = 0; i < ours.parameters().size(); ++i)
+    EXPECT_LT((ours.parameters()[i] - theirs.parameters()[i]).abs().max().item<float>(), 1e-6);
+  // Adam's first step moves every parameter by about lr: far from RMSprop's √(1/(1-α)) lr.
+  EXPECT_GT((flat.values() - start).abs().max().item<float>(), 5e-3);
+  ASSERT_EQ(opt.state().size(), 2u);
+
+  torch::serialize::OutputArchive out;
+  opt.save(out);
+  std::ostringstream bytes;
+  out.save_to(bytes);
+  auto load = [&](algos::FlatOptimizer& into) {
+    torch::serialize::InputArchive in;
+    std::istringstream stream(bytes.str());
+    in.load_from(stream);
+    into.load(in);
+  };
+  algos::FlatOptimizer other(flat.values(), flat.grads(), 1e-2, 1e-3, adam);
+  load(other);
+  EXPECT_EQ(other.steps(), 7);
+  EXPECT_TRUE(torch::equal(other.exp_avg(), opt.exp_avg()));
+  EXPECT_TRUE(torch::equal(other.square_avg(), opt.square_avg()));
+  // An Adam state is not silently taken for RMSprop's (its v alone would load).
+  algos::FlatOptimizer rmsprop(flat.values(), flat.grads(), 1e-2, 1e-3);
+  EXPECT_THROW(load(rmsprop), core::Error);
+  EXPECT_THROW(algos::FlatOptimizer::kind_from("sgd", "sac.optimizer"), core::Error);
 }
 
 TEST(FlatParameters, RebindsParametersAModuleLoadReplaced) {

@@ -172,6 +172,7 @@ void check_config(const core::Config& config) {
   // The suite and its domain section: the suite validates both when it is made.
   const auto suite = envs::make_suite(v);
   algos::validate(v.at("reward").get<algos::RewardOptions>());
+  algos::validate(v.at("sac").get<algos::SacOptions>());
   if (!v.at("demos").get<std::string>().empty()) return;  // dimensions from the file, at start
   const envs::EnvSpec& spec = suite->spec();
   algos::check_networks(v, spec.observation_dim, spec.action_dim, spec.task_param_dim);
