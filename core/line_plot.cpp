@@ -59,6 +59,27 @@ std::vector<double> nice_ticks(double lo, double hi, int max_ticks) {
     }
 }
 
+std::vector<double> log_ticks(double lo, double hi, const std::vector<double>& data) {
+  if (!(lo > 0) || !(hi >= lo) || !std::isfinite(hi))
+    throw Error("", "ticks", "a logarithmic axis needs 0 < lo <= hi, both finite");
+  std::vector<double> all, decades;
+  for (int e = static_cast<int>(std::floor(std::log10(lo))) - 1;
+       e <= static_cast<int>(std::ceil(std::log10(hi))) + 1; ++e)
+    for (const double m : {1.0, 2.0, 5.0}) {
+      const double v = m * std::pow(10.0, e);
+      if (v < lo * (1 - 1e-9) || v > hi * (1 + 1e-9)) continue;
+      all.push_back(v);
+      if (m == 1.0) decades.push_back(v);
+    }
+  if (all.size() > 7) all = decades;
+  if (all.size() >= 2) return all;
+  std::vector<double> own = data;
+  std::sort(own.begin(), own.end());
+  own.erase(std::unique(own.begin(), own.end()), own.end());
+  if (own.size() > 7) own.resize(7);
+  return own;
+}
+
 namespace {
 
 std::string tick(double v, int precision) {
@@ -97,10 +118,17 @@ void widen_flat(double& lo, double& hi) {
 }  // namespace
 
 void LinePlot::save(const std::string& path, int width, int height) const {
+  // On a log axis every x is drawn at log10(x), and points at x <= 0 are left out.
+  auto usable = [&](double x, double y) {
+    return std::isfinite(x) && std::isfinite(y) && (!log_x_ || x > 0);
+  };
+  auto ux = [&](double x) { return log_x_ ? std::log10(x) : x; };
   double x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY;
+  std::vector<double> xs;
   for (const auto& s : series_)
     for (size_t i = 0; i < s.x.size(); ++i)
-      if (std::isfinite(s.x[i]) && std::isfinite(s.y[i])) {
+      if (usable(s.x[i], s.y[i])) {
+        xs.push_back(s.x[i]);
         x0 = std::min(x0, s.x[i]);
         x1 = std::max(x1, s.x[i]);
         y0 = std::min(y0, s.y[i]);
@@ -111,21 +139,29 @@ void LinePlot::save(const std::string& path, int width, int height) const {
     y0 = y_lo_;
     y1 = y_hi_;
   }
-  widen_flat(x0, x1);
+  std::vector<double> x_ticks;
+  if (log_x_) {
+    if (x1 / x0 < 1.0 + 1e-6) x0 /= 2, x1 *= 2;  // one x value: a decade around it
+    x_ticks = log_ticks(x0, x1, xs);
+  } else {
+    widen_flat(x0, x1);
+    x_ticks = nice_ticks(x0, x1);
+  }
   widen_flat(y0, y1);
+  const double u0 = ux(x0), u1 = ux(x1);
   // Pixel layout: the canvas world is the pixel grid itself (y up), margins for labels.
   Canvas c(width, height, {0, 0, static_cast<double>(width), static_cast<double>(height)});
   c.clear();
   const double left = 70, right = width - 150.0, bottom = 50, top = height - 40.0;
   auto px = [&](double x, double y) {
-    return Point{left + (x - x0) / (x1 - x0) * (right - left),
+    return Point{left + (ux(x) - u0) / (u1 - u0) * (right - left),
                  bottom + (y - y0) / (y1 - y0) * (top - bottom)};
   };
   c.rect({left, bottom, right, top}, {0, 0, 0, 0}, colors::kBlack);
   // Grid lines and labels at round values inside the data range (not the range split evenly:
   // 0.806, 3.63, 6.46, ... is hard to read off).
   const Color grid{0.9, 0.9, 0.9, 1};
-  const auto x_ticks = nice_ticks(x0, x1), y_ticks = nice_ticks(y0, y1);
+  const auto y_ticks = nice_ticks(y0, y1);
   const auto x_labels = tick_labels(x_ticks), y_labels = tick_labels(y_ticks);
   for (size_t i = 0; i < x_ticks.size(); ++i) {
     const Point p = px(x_ticks[i], y0);
@@ -145,8 +181,7 @@ void LinePlot::save(const std::string& path, int width, int height) const {
     const auto& s = series_[k];
     std::vector<Point> points;
     for (size_t i = 0; i < s.x.size(); ++i)
-      if (std::isfinite(s.x[i]) && std::isfinite(s.y[i]))
-        points.push_back(px(s.x[i], std::clamp(s.y[i], y0, y1)));
+      if (usable(s.x[i], s.y[i])) points.push_back(px(s.x[i], std::clamp(s.y[i], y0, y1)));
     c.polyline(points, s.color, 2.0);
     for (const auto& p : points) c.circle(p, 2.5, s.color);
     const double ly = top - 18.0 * static_cast<double>(k) - 10;

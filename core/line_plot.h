@@ -18,6 +18,9 @@ class LinePlot {
            Color color);
   /// Fixes the y range (default: the data's); an Error unless finite with lo < hi.
   void set_y_range(double lo, double hi);
+  /// A logarithmic x-axis (ticks at 1, 2, 5 × 10^k, or at the data's x values when fewer than
+  /// two of those fall in range): points with x <= 0 are skipped.
+  void set_log_x(bool on) { log_x_ = on; }
   /// Draws and writes the plot (width × height pixels); an Error if there is nothing to draw.
   void save(const std::string& path, int width = 720, int height = 440) const;
 
@@ -29,7 +32,7 @@ class LinePlot {
   };
   std::string title_, x_label_, y_label_;
   std::vector<Series> series_;
-  bool fixed_y_ = false;
+  bool fixed_y_ = false, log_x_ = false;
   double y_lo_ = 0, y_hi_ = 1;
 };
 
@@ -40,6 +43,12 @@ class LinePlot {
 /// at least 1e-9 of its magnitude wide (narrower ticks could not be told apart), and
 /// max_ticks in [3, 1000].
 std::vector<double> nice_ticks(double lo, double hi, int max_ticks = 7);
+
+/// Ticks of a logarithmic axis over [lo, hi]: the values 1, 2, 5 × 10^k inside it; only the
+/// powers of ten if that gives more than 7; the distinct values of `data` (at most 7) if fewer
+/// than two fall inside (12..40 gives 20; with data {12, 24} it gives 12, 24). An Error unless
+/// 0 < lo <= hi, finite.
+std::vector<double> log_ticks(double lo, double hi, const std::vector<double>& data = {});
 
 /// A colour per series index, distinct for the first 8.
 Color series_color(size_t i);

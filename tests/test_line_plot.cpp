@@ -92,3 +92,25 @@ TEST(LinePlot, ASinglePointOrAFlatCurveIsDrawnOnAWidenedRange) {
   far.save(dir.file("far.svg"));
   EXPECT_EQ(itorl::testing::count_files(dir.path()), 2);
 }
+
+TEST(LogTicks, AreOneTwoFiveTimesPowersOfTenOrTheDataWhenFewerFit) {
+  expect_ticks(log_ticks(12, 2160), {20, 50, 100, 200, 500, 1000, 2000});
+  expect_ticks(log_ticks(3, 300000), {10, 100, 1000, 10000, 100000});  // 1-2-5 would be 15
+  expect_ticks(log_ticks(12, 40, {24, 12, 24}), {12, 24});
+  expect_ticks(log_ticks(0.05, 0.2), {0.05, 0.1, 0.2});
+  EXPECT_THROW(log_ticks(0, 10), Error);
+  EXPECT_THROW(log_ticks(10, 1), Error);
+}
+
+TEST(LinePlot, ALogXAxisLeavesOutPointsAtOrBelowZero) {
+  itorl::testing::TempDir dir;
+  LinePlot plot("t", "demos", "success");
+  plot.add("a", {0, 60, 240, 960, 2160}, {0.9, 0.2, 0.3, 0.4, 0.5}, series_color(0));
+  plot.set_log_x(true);
+  plot.save(dir.file("log.png"));
+  LinePlot none("t", "demos", "success");
+  none.add("a", {-1, 0}, {0.2, 0.3}, series_color(0));
+  none.set_log_x(true);
+  EXPECT_THROW(none.save(dir.file("none.png")), Error);
+  EXPECT_EQ(itorl::testing::count_files(dir.path()), 1);
+}

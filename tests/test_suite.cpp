@@ -18,6 +18,7 @@
 #include "core/atomic_file.h"
 #include "core/file_lock.h"
 #include "tests/test_support.h"
+#include "tools/study_file.h"
 
 using itorl::testing::run_itorl;
 using itorl::testing::TempDir;
@@ -236,6 +237,83 @@ TEST(Suite, AVariantRunsItsMethodWithItsOverridesInARowOfItsOwn) {
   }
 }
 
+TEST(Suite, ASweepRunsEveryMethodAtEveryValueAsARowOfItsOwn) {
+  TempDir dir;
+  nlohmann::json study = nlohmann::json::parse(suite_json(dir.file("out")));
+  study["methods"] = {"daac", "small"};
+  study["method_config"].erase("trans_bc");
+  study["variants"] = {{"small", {{"method", "daac"}, {"actor", {{"embed", 8}}}}}};
+  study["sweep"] = {{"suite.maps", {1, 2}}, {"actor.dropout+critic.dropout", {0, 0.2}}};
+  const std::string json = study.dump(2);
+  const std::string file = dir.file("s.json");
+  itorl::core::write_file_atomic(file, json);
+  const itorl::tools::Study s = itorl::tools::read_study(file);
+  // Methods × the product of the values, the last key (in the file's key order) fastest.
+  const std::vector<std::string> rows = {"daac@actor.dropout+critic.dropout=0,suite.maps=1",
+                                         "daac@actor.dropout+critic.dropout=0,suite.maps=2",
+                                         "daac@actor.dropout+critic.dropout=0.2,suite.maps=1",
+                                         "daac@actor.dropout+critic.dropout=0.2,suite.maps=2",
+                                         "small@actor.dropout+critic.dropout=0,suite.maps=1",
+                                         "small@actor.dropout+critic.dropout=0,suite.maps=2",
+                                         "small@actor.dropout+critic.dropout=0.2,suite.maps=1",
+                                         "small@actor.dropout+critic.dropout=0.2,suite.maps=2"};
+  EXPECT_EQ(s.methods, rows);
+  const auto runs = itorl::tools::expand(s, file);
+  ASSERT_EQ(runs.size(), rows.size() * 2);  // two seeds
+  for (const auto& r : runs) {
+    const auto& point = s.swept.at(r.method);
+    EXPECT_EQ(r.config["method"], "daac") << r.method;
+    EXPECT_EQ(r.config["suite"]["maps"], point.values[1]) << r.method;
+    EXPECT_EQ(r.config["suite"]["preset"], "tiny") << r.method;  // the study's config stays
+    EXPECT_EQ(r.config["actor"]["dropout"], point.values[0]) << r.method;
+    EXPECT_EQ(r.config["critic"]["dropout"], point.values[0]) << r.method;
+    // The variant's own overrides and its method's method_config reach its swept rows.
+    EXPECT_EQ(r.config["actor"]["embed"], point.from == "small" ? 8 : 16) << r.method;
+    EXPECT_EQ(r.config["critic"]["embed"], 16) << r.method;
+    EXPECT_NE(r.dir.find("/" + r.method + "/seed"), std::string::npos) << r.dir;
+  }
+
+  const std::pair<std::string, std::string> bad[] = {
+      {"{\"seed\": [1, 2]}", "sweep.seed: 'seed' is set by the study"},
+      {"{\"suite.name\": [\"maze/multi/obs/coord\"]}", "sweep.suite.name: 'suite.name' is set"},
+      {"{\"suite.maps\": []}", "sweep.suite.maps: expected a non-empty list"},
+      {"{\"suite.maps\": [1, 1]}", "sweep.suite.maps: lists 1 twice"},
+      {"{\"suite..maps\": [1]}", "is not a config key"},
+      {"{\"actor.embed\": [{\"a\": 1}]}", "expected numbers, strings or booleans"},
+      {"[1]", "sweep: expected an object"},
+  };
+  for (const auto& [sweep, says] : bad) {
+    nlohmann::json j = study;
+    j["sweep"] = nlohmann::json::parse(sweep);
+    itorl::core::write_file_atomic(file, j.dump(2));
+    const auto e = run_itorl("suite " + file + " --list --out " + dir.file("out2"));
+    EXPECT_EQ(e.code, 1) << sweep << "\n" << e.out;
+    EXPECT_NE(e.out.find(says), std::string::npos) << sweep << "\n" << e.out;
+  }
+}
+
+TEST(Suite, ASweepOfOneNumericKeyTabulatesItsRowsAndPlotsSuccessAgainstTheValue) {
+  TempDir dir;
+  nlohmann::json study = nlohmann::json::parse(suite_json(dir.file("out")));
+  study["methods"] = {"trans_bc"};
+  study["seeds"] = {1};
+  study["method_config"].erase("daac");
+  study["sweep"] = {{"bc.lr", {0.0001, 0.001}}};
+  const std::string json = study.dump(2);
+  const std::string file = dir.file("s.json");
+  itorl::core::write_file_atomic(file, json);
+  const auto r = run_itorl("suite " + file);
+  ASSERT_EQ(r.code, 0) << r.out;
+  std::ifstream table(dir.file("out/table.md"));
+  const std::string md((std::istreambuf_iterator<char>(table)), std::istreambuf_iterator<char>());
+  EXPECT_NE(md.find("| trans_bc@bc.lr=0.0001 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| trans_bc@bc.lr=0.001 |"), std::string::npos) << md;
+  std::ifstream config(
+      dir.file("out/maze_single_noobs_coord/trans_bc@bc.lr=0.001/seed1/config.json"));
+  EXPECT_DOUBLE_EQ(nlohmann::json::parse(config)["bc"]["lr"].get<double>(), 0.001);
+  EXPECT_GT(fs::file_size(dir.file("out/plots/maze_single_noobs_coord_sweep.png")), 1000u);
+}
+
 // Two suites in one output folder would restart or resume runs the other is training.
 TEST(Suite, ASecondSuiteOnTheSameFolderIsRefusedWhileTheFirstHoldsIt) {
   TempDir dir;
@@ -347,13 +425,15 @@ TEST(Suite, EveryShippedSuiteFileLoadsEveryRunsConfig) {
     const std::string name = entry.path().stem().string();
     std::ifstream in(entry.path());
     const nlohmann::json s = nlohmann::json::parse(in);
-    const size_t runs = s["methods"].size() * s["tasks"].size() * s["seeds"].size();
+    size_t runs = s["methods"].size() * s["tasks"].size() * s["seeds"].size();
+    if (s.contains("sweep"))
+      for (const auto& [key, values] : s["sweep"].items()) runs *= values.size();
     const auto r = run_itorl("suite " + entry.path().string() + " --list --out " + dir.file(name));
     ASSERT_EQ(r.code, 0) << name << ":\n" << r.out;
     EXPECT_EQ(count(r.out, "new       "), static_cast<int>(runs)) << name << ":\n" << r.out;
     EXPECT_NE(r.out.find(std::to_string(runs) + " runs ("), std::string::npos) << r.out;
   }
-  EXPECT_GE(files, 4);  // dn_small, dn_small_60, dn_paper, manip_small
+  EXPECT_GE(files, 7);  // dn_small, dn_small_60, dn_paper, manip_small, control_small, scaling_*
 }
 
 // A run of `ranks` 2 takes two of the --parallel slots: with parallel 2 the second run starts

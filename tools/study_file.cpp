@@ -38,6 +38,112 @@ std::string task_dir(const std::string& task) {
   return s;
 }
 
+namespace {
+
+// "a.b.c" → {"a", "b", "c"}; an Error naming the sweep key unless every part is non-empty.
+std::vector<std::string> dotted(const std::string& key, const std::string& file,
+                                const std::string& where) {
+  std::vector<std::string> parts;
+  size_t begin = 0;
+  for (;;) {
+    const size_t end = key.find('.', begin);
+    parts.push_back(key.substr(begin, end == std::string::npos ? std::string::npos : end - begin));
+    if (parts.back().empty())
+      throw core::Error(file, where, "'" + key + "' is not a config key (a.b.c)");
+    if (end == std::string::npos) return parts;
+    begin = end + 1;
+  }
+}
+
+std::vector<std::string> split_plus(const std::string& key) {
+  std::vector<std::string> keys;
+  size_t begin = 0;
+  for (;;) {
+    const size_t end = key.find('+', begin);
+    keys.push_back(key.substr(begin, end == std::string::npos ? std::string::npos : end - begin));
+    if (end == std::string::npos) return keys;
+    begin = end + 1;
+  }
+}
+
+// A value as it reads in a row's name: numbers and booleans as JSON writes them, strings bare.
+std::string label_of(const nlohmann::json& v) {
+  return v.is_string() ? v.get<std::string>() : v.dump();
+}
+
+// The sweep's rows become variants: each listed method (or variant) at each combination of the
+// swept values, in the order methods × combinations (the product over keys, the last fastest).
+void expand_sweep(Study& s, const std::string& file) {
+  if (!s.sweep.is_object())
+    throw core::Error(file, "sweep", "expected an object: config key → a list of values");
+  if (s.sweep.empty()) return;
+  struct Key {
+    std::string name;
+    std::vector<std::vector<std::string>> paths;  // the config keys it sets
+    std::vector<nlohmann::json> values;
+  };
+  std::vector<Key> keys;
+  for (const auto& [name, values] : s.sweep.items()) {
+    const std::string where = "sweep." + name;
+    Key k{name, {}, {}};
+    for (const std::string& one : split_plus(name)) {
+      if (one == "method" || one == "seed" || one == "suite.name")
+        throw core::Error(file, where,
+                          "'" + one + "' is set by the study for each run (methods, seeds, tasks)");
+      k.paths.push_back(dotted(one, file, where));
+    }
+    if (!values.is_array() || values.empty())
+      throw core::Error(file, where, "expected a non-empty list of values");
+    for (const auto& v : values) {
+      if (!v.is_primitive() || v.is_null())
+        throw core::Error(file, where, "expected numbers, strings or booleans, got " + v.dump());
+      if (std::find(k.values.begin(), k.values.end(), v) != k.values.end())
+        throw core::Error(file, where,
+                          "lists " + v.dump() + " twice (two runs would share a folder)");
+      k.values.push_back(v);
+    }
+    keys.push_back(std::move(k));
+  }
+  std::vector<std::string> rows;
+  for (const std::string& m : s.methods) {
+    const bool variant = s.variants.contains(m);
+    std::vector<size_t> at(keys.size(), 0);  // one combination, an index per key
+    for (;;) {
+      nlohmann::json v = variant ? s.variants[m] : nlohmann::json{{"method", m}};
+      std::string name = m + "@";
+      Study::SweepPoint point{m, {}};
+      for (size_t i = 0; i < keys.size(); ++i) {
+        const nlohmann::json& value = keys[i].values[at[i]];
+        for (const auto& path : keys[i].paths) {
+          nlohmann::json* node = &v;
+          for (size_t p = 0; p + 1 < path.size(); ++p) {
+            if (!node->contains(path[p])) (*node)[path[p]] = nlohmann::json::object();
+            node = &(*node)[path[p]];
+            if (!node->is_object())
+              throw core::Error(
+                  file, "sweep." + keys[i].name,
+                  "'" + path[p] + "' is a value, not a section, in " + m + "'s config");
+          }
+          (*node)[path.back()] = value;
+        }
+        name += (i ? "," : "") + keys[i].name + "=" + label_of(value);
+        point.values.push_back(value);
+      }
+      if (name.find('/') != std::string::npos)
+        throw core::Error(file, "sweep", "the row " + name + " would name a folder with '/'");
+      s.variants[name] = v;
+      s.swept[name] = point;
+      rows.push_back(name);
+      size_t i = keys.size();  // the next combination: the last key fastest
+      while (i > 0 && ++at[i - 1] == keys[i - 1].values.size()) at[--i] = 0;
+      if (i == 0) break;
+    }
+  }
+  s.methods = rows;
+}
+
+}  // namespace
+
 Study read_study(const std::string& file) {
   std::ifstream in(file);
   if (!in) throw core::Error(file, "", "cannot open the suite file");
@@ -48,14 +154,14 @@ Study read_study(const std::string& file) {
     throw core::Error(file, "", std::string("not valid JSON: ") + e.what());
   }
   if (!j.is_object()) throw core::Error(file, "", "expected a JSON object");
-  static const std::set<std::string> known = {"name",     "out",        "methods",       "tasks",
-                                              "seeds",    "config",     "method_config", "variants",
-                                              "parallel", "description"};
+  static const std::set<std::string> known = {"name",  "out",      "methods",       "tasks",
+                                              "seeds", "config",   "method_config", "variants",
+                                              "sweep", "parallel", "description"};
   for (const auto& [key, value] : j.items())
     if (!known.count(key))
       throw core::Error(file, key,
                         "unknown key (known: name, description, out, methods, tasks, seeds, "
-                        "config, method_config, variants, parallel)");
+                        "config, method_config, variants, sweep, parallel)");
   Study s;
   s.name = field<std::string>(j, file, "name", fs::path(file).stem().string());
   s.out = field<std::string>(j, file, "out", "runs/suites/" + s.name);
@@ -98,8 +204,9 @@ Study read_study(const std::string& file) {
       throw core::Error(file, where + ".method", e.message());
     }
     const auto& all = algos::methods();
-    const bool registered =
-        std::any_of(all.begin(), all.end(), [&](const algos::Method& m) { return m.name == name; });
+    const std::string variant = name;  // a structured binding cannot be captured (C++17)
+    const bool registered = std::any_of(all.begin(), all.end(),
+                                        [&](const algos::Method& m) { return m.name == variant; });
     if (registered)
       throw core::Error(file, where,
                         "is a method's name: give the variant its own (its runs' folder and row)");
@@ -180,6 +287,8 @@ Study read_study(const std::string& file) {
     } catch (const core::Error& e) {
       throw core::Error(file, "tasks", e.message());
     }
+  s.sweep = field<nlohmann::json>(j, file, "sweep", nlohmann::json::object());
+  expand_sweep(s, file);
   return s;
 }
 

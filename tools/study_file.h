@@ -4,6 +4,7 @@
 // disk. ("Study" here, since a "suite" is also one benchmark task: envs::TaskSuite.)
 
 #include <cstdint>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -22,6 +23,18 @@ struct Study {
   /// registered method, ...config overrides}. A variant's runs get the study's config, its
   /// method's method_config, then its own overrides (one factor changed from a baseline).
   nlohmann::json variants = nlohmann::json::object();
+  /// Config keys varied across runs: key → values; a key may name several config keys joined
+  /// by "+" (each set to the value: "actor.embed+critic.embed"). Every listed method runs at
+  /// every combination (the product over keys) as a row of its own, named
+  /// "<method>@<key>=<value>[,<key>=<value>...]" (read_study adds these rows to `methods` and
+  /// `variants`, so the runs and the tables need nothing more).
+  nlohmann::json sweep = nlohmann::json::object();
+  /// The sweep's rows: row name → {the method or variant it was made from, its values}.
+  struct SweepPoint {
+    std::string from;
+    std::vector<nlohmann::json> values;  ///< in the order of sweep's keys
+  };
+  std::map<std::string, SweepPoint> swept;
   int parallel = 1;
 };
 

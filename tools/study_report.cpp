@@ -1,5 +1,6 @@
 #include "tools/study_report.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -45,7 +46,8 @@ std::string mean_std(const std::vector<double>& v, int seeds) {
 
 }  // namespace
 
-// table.md, table.csv, runs.csv and plots/<task>.png from the finished runs.
+// table.md, table.csv, runs.csv, plots/<task>.png and, for a sweep of one numeric key,
+// plots/<task>_sweep.png from the finished runs.
 void write_results(const Study& s, const std::vector<StudyRun>& runs) {
   std::map<std::string, std::map<std::string, std::map<std::string, Cell>>> cells;  // t, m, split
   std::map<std::string, std::vector<std::string>> task_splits;
@@ -166,6 +168,44 @@ void write_results(const Study& s, const std::vector<StudyRun>& runs) {
     if (drawn == 0) continue;
     plot.set_y_range(0, 1);
     plot.save(s.out + "/plots/" + task_dir(task) + ".png");
+  }
+
+  // A sweep of one numeric key: final success against the swept value (log x when every value
+  // is positive, as the paper's scaling plots), per task, a series per method and split, each
+  // point the mean over the finished seeds.
+  if (s.sweep.size() != 1) return;
+  const std::string key = s.sweep.begin().key();
+  bool numeric = true, positive = true;
+  for (const auto& v : s.sweep.begin().value()) {
+    numeric &= v.is_number();
+    positive &= v.is_number() && v.get<double>() > 0;
+  }
+  if (!numeric) return;
+  for (const auto& task : s.tasks) {
+    core::LinePlot plot(task + ": final success against " + key + ", mean over seeds", key,
+                        "success");
+    std::vector<std::string> origins;  // the methods the rows were made from, in order
+    for (const auto& row : s.methods)
+      if (std::find(origins.begin(), origins.end(), s.swept.at(row).from) == origins.end())
+        origins.push_back(s.swept.at(row).from);
+    size_t k = 0, drawn = 0;
+    for (const auto& origin : origins)
+      for (const auto& split : task_splits[task]) {
+        std::vector<double> x, y;
+        for (const auto& row : s.methods) {
+          const auto& point = s.swept.at(row);
+          const auto& v = cells[task][row][split].values;
+          if (point.from != origin || v.empty()) continue;
+          x.push_back(point.values.front().get<double>());
+          y.push_back(mean_and_std(v).first);
+        }
+        if (!x.empty()) plot.add(origin + " " + split, x, y, core::series_color(k)), ++drawn;
+        ++k;
+      }
+    if (drawn == 0) continue;
+    plot.set_y_range(0, 1);
+    plot.set_log_x(positive);
+    plot.save(s.out + "/plots/" + task_dir(task) + "_sweep.png");
   }
 }
 
