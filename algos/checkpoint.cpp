@@ -138,6 +138,15 @@ std::string read_checkpoint_payload(const std::string& path) {
   return bytes;
 }
 
+namespace {
+// The first non-empty line of a message (torch's carry source excerpts and backtraces).
+std::string first_line(const std::string& s) {
+  size_t begin = s.find_first_not_of("\n ");
+  if (begin == std::string::npos) return "(no message)";
+  return s.substr(begin, s.find('\n', begin) - begin);
+}
+}  // namespace
+
 void read_archive(const std::string& path, torch::serialize::InputArchive& archive,
                   std::string& payload) {
   payload = read_checkpoint_payload(path);
@@ -159,6 +168,10 @@ void load_archive(const std::string& path,
         path, "",
         std::string("cannot resume (truncated, or made by another configuration?): ") +
             e.what_without_backtrace());
+  } catch (const std::exception& e) {
+    // torch's archive reader throws more than c10::Error on a damaged payload (the TorchScript
+    // importer's torch::jit::ErrorReport, found by fuzz_checkpoint).
+    throw core::Error(path, "", "not a readable torch archive (damaged?): " + first_line(e.what()));
   }
 }
 
@@ -175,6 +188,9 @@ void load_actor(const std::string& checkpoint, models::Actor& actor) {
     throw core::Error(checkpoint, "actor",
                       std::string("cannot load (truncated, or another architecture?): ") +
                           e.what_without_backtrace());
+  } catch (const std::exception& e) {
+    throw core::Error(checkpoint, "",
+                      "not a readable torch archive (damaged?): " + first_line(e.what()));
   }
 }
 

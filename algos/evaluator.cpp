@@ -13,10 +13,63 @@ std::string report_name(const std::string& split) {
   return split == core::kSplitTrain ? "seen" : split;
 }
 
+namespace {
+
+// A learned actor as an EvalPolicy: DemoPolicy's cached demo encoding, deterministic actions.
+class ActorPolicy : public EvalPolicy {
+ public:
+  ActorPolicy(models::Actor& actor, models::ActionBounds bounds)
+      : policy_(actor, std::move(bounds)) {}
+  void set_demos(const std::vector<const core::Demo*>& demos) override { policy_.set_demos(demos); }
+  core::MatrixRF act(const core::MatrixRF& observations,
+                     const std::vector<const envs::Env*>&) override {
+    return policy_.act(observations, true);
+  }
+
+ private:
+  DemoPolicy policy_;
+};
+
+}  // namespace
+
+core::MatrixRF TrackPolicy::act(const core::MatrixRF& observations,
+                                const std::vector<const envs::Env*>& envs) {
+  if (envs.size() != demos_.size() || observations.rows() != static_cast<Eigen::Index>(envs.size()))
+    throw core::Error("", "track", "one demo and one env per observation");
+  core::MatrixRF actions;
+  for (size_t i = 0; i < envs.size(); ++i) {
+    const core::Demo& demo = *demos_[i];
+    if (demo.length() == 0) throw core::Error("", "track", "a demo of 0 steps has no action");
+    const Eigen::VectorXf f = envs[i]->features();
+    if (f.size() != demo.features.cols())
+      throw core::Error("", "track",
+                        "the env has " + std::to_string(f.size()) + " features, the demo " +
+                            std::to_string(demo.features.cols()));
+    if (i == 0) actions.resize(observations.rows(), demo.actions.cols());
+    actions.row(static_cast<Eigen::Index>(i)) =
+        demo.actions.row(core::nearest_step(demo, f.data()));
+  }
+  return actions;
+}
+
 std::map<std::string, SplitResult> evaluate(models::Actor& actor, const envs::TaskSuite& suite,
                                             const core::DemoSet& demos, const EvalOptions& options,
                                             int threads, const std::string& only_split) {
   return means_of(evaluate_sums(actor, suite, demos, options, threads, only_split, {}));
+}
+
+std::map<std::string, SplitResult> evaluate(EvalPolicy& policy, const envs::TaskSuite& suite,
+                                            const core::DemoSet& demos, const EvalOptions& options,
+                                            int threads, const std::string& only_split) {
+  return means_of(evaluate_sums(policy, suite, demos, options, threads, only_split, {}));
+}
+
+std::map<std::string, SplitResult> evaluate_sums(models::Actor& actor, const envs::TaskSuite& suite,
+                                                 const core::DemoSet& demos,
+                                                 const EvalOptions& options, int threads,
+                                                 const std::string& only_split, EvalShard shard) {
+  ActorPolicy policy(actor, action_bounds(suite.spec()));
+  return evaluate_sums(policy, suite, demos, options, threads, only_split, shard);
 }
 
 std::map<std::string, SplitResult> means_of(std::map<std::string, SplitResult> sums) {
@@ -29,7 +82,7 @@ std::map<std::string, SplitResult> means_of(std::map<std::string, SplitResult> s
   return sums;
 }
 
-std::map<std::string, SplitResult> evaluate_sums(models::Actor& actor, const envs::TaskSuite& suite,
+std::map<std::string, SplitResult> evaluate_sums(EvalPolicy& policy, const envs::TaskSuite& suite,
                                                  const core::DemoSet& demos,
                                                  const EvalOptions& options, int threads,
                                                  const std::string& only_split, EvalShard shard) {
@@ -40,7 +93,6 @@ std::map<std::string, SplitResult> evaluate_sums(models::Actor& actor, const env
   std::vector<std::unique_ptr<envs::Env>> list;
   for (int i = 0; i < options.envs; ++i) list.push_back(suite.make_env());
   envs::VecEnv vec(std::move(list), 0, threads);
-  DemoPolicy policy(actor, action_bounds(suite.spec()));
   for (const auto& split : core::split_names()) {
     if (!only_split.empty() && report_name(split) != only_split && split != only_split) continue;
     std::vector<int> indices = demos.indices(split);
@@ -77,10 +129,12 @@ std::map<std::string, SplitResult> evaluate_sums(models::Actor& actor, const env
         obs.row(i) = vec.env(i).reset(t, options.seed + episode[k]).transpose();
       }
       policy.set_demos(episode_demos);
+      std::vector<const envs::Env*> batch_envs;
+      for (int i = 0; i < m; ++i) batch_envs.push_back(&vec.env(i));
       std::vector<bool> done(static_cast<size_t>(m), false);
       int remaining = m;
       while (remaining > 0) {
-        const core::MatrixRF actions = policy.act(obs, true);
+        const core::MatrixRF actions = policy.act(obs, batch_envs);
         // Finished envs are not stepped: only the live ones, each on its own.
         std::vector<int> live;
         for (int i = 0; i < m; ++i)

@@ -4,6 +4,7 @@
 
 #include <map>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -34,7 +35,39 @@ struct SplitResult {
   /// The binomial standard error of `success`, √(p (1 - p) / n) (0 without episodes).
   double success_se() const;
 };
+/// What acts in an evaluation: handed the demos of a batch of episodes (one per env), then asked
+/// for deterministic actions (N, A) for the envs' observations (N, S). `envs` are those
+/// episodes' envs, for a policy that reads more than the observation (TrackPolicy reads
+/// features()); a learned policy reads only `observations`.
+class EvalPolicy {
+ public:
+  virtual ~EvalPolicy() = default;
+  virtual void set_demos(const std::vector<const core::Demo*>& demos) = 0;
+  virtual core::MatrixRF act(const core::MatrixRF& observations,
+                             const std::vector<const envs::Env*>& envs) = 0;
+};
+
+/// The demo-tracing floor (method `track`, no learning; paper Prop. 1): in each state it plays
+/// the action of its demo's step nearest in the env's feature space (R_Itor's nearest
+/// neighbour, core::nearest_step), closed loop, blind to ω. Started on its demo in an
+/// unchanged deterministic world it replays the demo exactly; off the demo it plays the action
+/// of the nearest demo state rather than steering back to it (it shows what following the demo
+/// blindly gives, nothing cleverer).
+class TrackPolicy : public EvalPolicy {
+ public:
+  void set_demos(const std::vector<const core::Demo*>& demos) override { demos_ = demos; }
+  core::MatrixRF act(const core::MatrixRF& observations,
+                     const std::vector<const envs::Env*>& envs) override;
+
+ private:
+  std::vector<const core::Demo*> demos_;
+};
+
 std::map<std::string, SplitResult> evaluate(models::Actor& actor, const envs::TaskSuite& suite,
+                                            const core::DemoSet& demos, const EvalOptions& options,
+                                            int threads = 1, const std::string& only_split = "");
+/// The same with any policy (`track`'s).
+std::map<std::string, SplitResult> evaluate(EvalPolicy& policy, const envs::TaskSuite& suite,
                                             const core::DemoSet& demos, const EvalOptions& options,
                                             int threads = 1, const std::string& only_split = "");
 
@@ -46,6 +79,10 @@ struct EvalShard {
 /// The sums of part `shard` of evaluate(): success, ret and length summed over its episodes;
 /// every split with demos is present, with episodes 0 if the part has none of it.
 std::map<std::string, SplitResult> evaluate_sums(models::Actor& actor, const envs::TaskSuite& suite,
+                                                 const core::DemoSet& demos,
+                                                 const EvalOptions& options, int threads,
+                                                 const std::string& only_split, EvalShard shard);
+std::map<std::string, SplitResult> evaluate_sums(EvalPolicy& policy, const envs::TaskSuite& suite,
                                                  const core::DemoSet& demos,
                                                  const EvalOptions& options, int threads,
                                                  const std::string& only_split, EvalShard shard);

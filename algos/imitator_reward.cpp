@@ -30,20 +30,9 @@ double ImitatorReward::operator()(const core::Demo& demo, const float* feature, 
                                                        : 0.0)
                                    : options_.alpha * env_reward;
   if (!options_.itor) return reference_ ? ending / 10 : ending;
-  const Eigen::Index T = demo.actions.rows(), F = demo.features.cols(), A = demo.actions.cols();
-  double best = std::numeric_limits<double>::infinity();
-  Eigen::Index nearest = 0;
-  for (Eigen::Index t = 0; t < T; ++t) {  // pairs (s_t, a_t): the final state has no action
-    double d = 0;
-    for (Eigen::Index f = 0; f < F; ++f) {
-      const double diff = demo.features(t, f) - feature[f];
-      d += diff * diff;
-    }
-    if (d < best) {
-      best = d;
-      nearest = t;
-    }
-  }
+  const Eigen::Index T = demo.actions.rows(), A = demo.actions.cols();
+  double best = 0;
+  const Eigen::Index nearest = core::nearest_step(demo, feature, &best);
   double da = 0;
   for (Eigen::Index i = 0; i < A; ++i) {
     const double diff = demo.actions(nearest, i) - action[i];

@@ -23,6 +23,9 @@ const std::vector<Method>& methods() {
          {{"reward", {{"itor", false}, {"alpha", 1.0}}},
           {"replay", {{"demo_fraction", 0.0}}},
           {"train", {{"starts", "env"}}}}},
+        // The demo-tracing floor: no networks, no training (algorithm "none"); `itorl train`
+        // only evaluates it (algos::TrackPolicy).
+        {"track", "", "", "none", nlohmann::json::object()},
     };
   }();
   return list;

@@ -13,9 +13,9 @@ namespace itorl::algos {
 
 struct Method {
   std::string name;
-  std::string actor;      ///< default actor architecture (models::Registry name)
+  std::string actor;      ///< default actor architecture (models::Registry name); "" for none
   std::string critic;     ///< default critic architecture; "" when the algorithm has none
-  std::string algorithm;  ///< "sac" or "bc"
+  std::string algorithm;  ///< "sac", "bc" or "none" (track: evaluated, never trained)
   /// Config values the method implies, e.g. {"reward": {"itor": false}}: applied over the
   /// suite's preset, under what the user set.
   nlohmann::json preset;
@@ -24,7 +24,7 @@ struct Method {
 /// Every method, in the paper's table order: daac, dcrl, trans_bc, cbmrl, then the ablations
 /// daac_transformer, daac_no_itor_reward, daac_no_clip, then plain SAC (sac: mlp networks that
 /// never read the demo, the env's reward, episodes the env draws; for Gymnasium's own tasks and
-/// for training experts).
+/// for training experts), then track (the demo-tracing floor: no networks, nothing learned).
 const std::vector<Method>& methods();
 /// The method `name`; an Error naming the `method` key and listing the known names otherwise.
 const Method& method(const std::string& name);

@@ -57,7 +57,7 @@ void export_policy(const std::string& run, const std::string& out) {
     read_archive(checkpoint, archive, payload);
     torch::Tensor counters;
     if (archive.try_read("trainer/counters", counters)) env_steps = counters[0].item<int64_t>();
-  } catch (const c10::Error&) {
+  } catch (const std::exception&) {
     // load_actor read the same file: only the counters are missing (recorded as -1)
   }
 

@@ -58,6 +58,7 @@ void check_networks(const nlohmann::json& config, int observation_dim, int actio
   spec.observation_std.assign(static_cast<size_t>(observation_dim), 1.0f);
   auto& registry = models::Registry::global();
   const Method& m = method(config.at("method").get<std::string>());
+  if (m.algorithm == "none") return;  // track: no networks to build
   // Each section's errors name it: "actor.heads", not "heads".
   auto build = [&](const char* section, const auto& make) {
     const std::string name = arch(config, section);

@@ -226,6 +226,9 @@ Trainer::Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoS
   const models::ActionBounds bounds = action_bounds(s.suite->spec());
   auto& registry = models::Registry::global();
   const Method& m = method(config.at("method").get<std::string>());
+  if (m.algorithm == "none")
+    throw core::Error("", "method",
+                      "'" + m.name + "' learns nothing: `itorl train` only evaluates it");
   s.actor = registry.make_actor(arch(config, "actor"), spec, arch_options(config, "actor"));
   if (m.algorithm == "bc") {
     s.algo = std::make_unique<BC>(s.actor, config.at("bc").get<BcOptions>(), bounds);

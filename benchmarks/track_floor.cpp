@@ -27,20 +27,6 @@
 namespace {
 using namespace itorl;
 
-// The index of the demo step (0 .. T-1: steps with an action) nearest to `f` in feature space.
-int nearest_step(const core::Demo& demo, const Eigen::VectorXf& f) {
-  double best = std::numeric_limits<double>::infinity();
-  int nearest = 0;
-  for (int t = 0; t < demo.length(); ++t) {
-    const double d = (demo.features.row(t).transpose() - f).squaredNorm();
-    if (d < best) {
-      best = d;
-      nearest = t;
-    }
-  }
-  return nearest;
-}
-
 int run(int argc, char** argv) {
   cxxopts::Options cli("itorl_track_floor", "Success of following each demo without learning");
   cli.add_options()("suite", "suite to generate demos of", cxxopts::value<std::string>())(
@@ -91,7 +77,7 @@ int run(int argc, char** argv) {
         env->reset(task, eval_seed + j);
         for (int step = 0;; ++step) {
           const int t = f == "replay" ? std::min(step, demo.length() - 1)
-                                      : nearest_step(demo, env->features());
+                                      : core::nearest_step(demo, env->features().data());
           const envs::StepResult r = env->step(demo.actions.row(t).transpose());
           if (r.terminated || r.truncated) {
             successes += r.info.success ? 1 : 0;

@@ -277,6 +277,9 @@ void Config::merge_file(const std::string& path) {
     throw Error(path, "",
                 "invalid JSON at line " + std::to_string(line) + ", column " +
                     std::to_string(column) + ": " + e.what());
+  } catch (const json::exception& e) {
+    // Not a syntax error: a number beyond double's range (found by fuzz_study_file).
+    throw Error(path, "", std::string("invalid JSON: ") + e.what());
   }
   merge(parsed, path);
 }
@@ -287,11 +290,20 @@ void Config::set(const std::string& assignment) {
     throw Error("--set", assignment, "expected key=value, for example maze.view_length=5");
   const std::string key = assignment.substr(0, eq);
   const std::string text = assignment.substr(eq + 1);
+  // Keys and values become JSON strings, written to config.json and quoted in messages: they
+  // must be UTF-8 (found by fuzz_config: an invalid byte made a later dump() throw).
+  try {
+    (void)json(assignment).dump();
+  } catch (const json::type_error&) {
+    throw Error("--set", "",
+                "not valid UTF-8 text: " +
+                    json(assignment).dump(-1, ' ', true, json::error_handler_t::replace));
+  }
   json value;
   try {
     value = json::parse(text);
-  } catch (const json::parse_error&) {
-    value = text;  // a bare word: a string
+  } catch (const json::exception&) {
+    value = text;  // a bare word (or a number beyond double's range): a string
   }
   json nested = value;
   const auto parts = split_dots(key);

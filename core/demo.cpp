@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "core/error.h"
 
@@ -10,6 +11,25 @@ namespace itorl::core {
 const std::vector<std::string>& split_names() {
   static const std::vector<std::string> names{kSplitTrain, kSplitNewDemo, kSplitNewMap};
   return names;
+}
+
+int nearest_step(const Demo& demo, const float* feature, double* squared_distance) {
+  const Eigen::Index T = demo.actions.rows(), F = demo.features.cols();
+  double best = std::numeric_limits<double>::infinity();
+  Eigen::Index nearest = 0;
+  for (Eigen::Index t = 0; t < T; ++t) {  // pairs (s_t, a_t): the final state has no action
+    double d = 0;
+    for (Eigen::Index f = 0; f < F; ++f) {
+      const double diff = demo.features(t, f) - feature[f];
+      d += diff * diff;
+    }
+    if (d < best) {
+      best = d;
+      nearest = t;
+    }
+  }
+  if (squared_distance) *squared_distance = best;
+  return static_cast<int>(nearest);
 }
 
 std::vector<int> DemoSet::indices(const std::string& split) const {

@@ -53,6 +53,12 @@ struct Demo {
   int length() const { return static_cast<int>(actions.rows()); }
 };
 
+/// The demo step t in 0 .. T-1 (a state with an action) whose features are nearest to
+/// `feature` (F values) in squared Euclidean distance, the first of equals; that squared
+/// distance in *squared_distance if given. R_Itor's nearest neighbour and the track policy's.
+/// A demo of 0 steps gives 0 with an infinite distance.
+int nearest_step(const Demo& demo, const float* feature, double* squared_distance = nullptr);
+
 /// What every demo of a set shares: dimensions, names and how the env was configured.
 struct DemoSetSpec {
   std::string suite;  ///< task suite name, e.g. "maze/single/obs/coord"

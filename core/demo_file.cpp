@@ -109,9 +109,20 @@ std::string join(const std::vector<std::string>& parts) {
 
 struct Reader {
   std::string path;
+  double file_bytes = 0;  // the file's size: what it can hold
 
   [[noreturn]] void fail(const std::string& field, const std::string& message) const {
     throw Error(path, field, message);
+  }
+
+  // Data a file declares beyond what it can hold is damage, refused before anything is
+  // allocated for it (found by fuzz_demo_file: a damaged shape made the reader allocate 3 GB
+  // and spend 13 s failing). Compressed (chunked) data may expand, up to 1024 times.
+  void check_declared(const std::string& field, double bytes, bool compressed) const {
+    const double limit = compressed ? 1024 * file_bytes : file_bytes;
+    if (bytes > limit)
+      fail(field, "declares " + format_number(bytes) + " bytes of data, more than the file (" +
+                      format_number(file_bytes) + " bytes) can hold: a damaged file");
   }
 
   Handle open_attr(hid_t obj, const char* name, const std::string& where) const {
@@ -140,6 +151,7 @@ struct Reader {
       return out;
     }
     const size_t size = H5Tget_size(type.get());
+    check_declared(where + name, static_cast<double>(size), false);
     std::string buffer(size + 1, '\0');
     Handle mem(H5Tcopy(H5T_C_S1), H5Tclose);
     H5Tset_size(mem.get(), size + 1);
@@ -159,6 +171,8 @@ struct Reader {
     Handle space(H5Aget_space(attr.get()), H5Sclose);
     const hssize_t n = H5Sget_simple_extent_npoints(space.get());
     if (H5Sget_simple_extent_type(space.get()) == H5S_NULL || n <= 0) return {};
+    check_declared(where + name,
+                   static_cast<double>(n) * static_cast<double>(H5Tget_size(type.get())), false);
     std::vector<T> out(static_cast<size_t>(n));
     if (H5Aread(attr.get(), mem_type, out.data()) < 0) fail(where + name, "cannot read attribute");
     return out;
@@ -200,6 +214,10 @@ struct Reader {
     for (hsize_t d : dims) {
       if (d > limit || (elements *= d) > limit) fail(field, "implausibly large shape");
     }
+    Handle plist(H5Dget_create_plist(set), H5Pclose);
+    check_declared(field,
+                   static_cast<double>(elements) * static_cast<double>(H5Tget_size(type.get())),
+                   H5Pget_layout(plist.get()) == H5D_CHUNKED);
     return dims;
   }
 
@@ -310,7 +328,7 @@ DemoSet read_demo_file(const std::string& path) {
   if (H5Fis_hdf5(path.c_str()) <= 0) throw Error(path, "", "not an HDF5 file (or a truncated one)");
   Handle file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
   if (!file.ok()) throw Error(path, "", "cannot open as HDF5 (truncated or damaged file?)");
-  Reader r{path};
+  Reader r{path, static_cast<double>(std::filesystem::file_size(path, ec))};
   const hid_t root = file.get();
 
   const int format = r.attr_scalar<int>(root, "itorl_format", H5T_NATIVE_INT, "");

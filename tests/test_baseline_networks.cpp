@@ -135,6 +135,7 @@ TEST(Budget, EveryMethodIsWithinTenPercentOfDaac) {
         static_cast<double>(models::parameter_count(*r.make_critic("da", sp, {})));
     for (const auto& m : algos::methods()) {
       if (m.name == "sac") continue;  // plain SAC reads no demo: it is no comparison method
+      if (m.actor.empty()) continue;  // track: no networks
       const double a = static_cast<double>(models::parameter_count(*r.make_actor(m.actor, sp, {})));
       EXPECT_NEAR(a / actor_budget, 1.0, 0.10)
           << m.name << " actor " << a << " vs " << actor_budget << " (S " << S << ")";

@@ -90,10 +90,14 @@ nlohmann::json config_defaults(const std::string& method_name,
   const std::string critic = critic_arch.value_or(m.critic);
   const auto& registry = models::Registry::global();
   nlohmann::json actor_defaults, critic_defaults = nlohmann::json::object();
-  try {
-    actor_defaults = registry.actor_defaults(actor);
-  } catch (const core::Error& e) {
-    throw core::Error("", "actor.arch", e.message());
+  if (actor.empty()) {
+    actor_defaults = nlohmann::json::object();  // track: no networks
+  } else {
+    try {
+      actor_defaults = registry.actor_defaults(actor);
+    } catch (const core::Error& e) {
+      throw core::Error("", "actor.arch", e.message());
+    }
   }
   if (!critic.empty()) try {
       critic_defaults = registry.critic_defaults(critic);

@@ -150,7 +150,7 @@ Study read_study(const std::string& file) {
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // parse_error, and out_of_range (1e999)
     throw core::Error(file, "", std::string("not valid JSON: ") + e.what());
   }
   if (!j.is_object()) throw core::Error(file, "", "expected a JSON object");

@@ -14,6 +14,7 @@
 #include "tools/cli_args.h"
 
 #include "algos/evaluator.h"
+#include "algos/methods.h"
 #include "algos/policy.h"
 #include "algos/policy_file.h"
 #include "algos/process_group.h"
@@ -77,6 +78,40 @@ void print_eval(const nlohmann::json& eval) {
 }
 
 }  // namespace
+
+// Method `track` (algorithm "none"): nothing to train. The run folder gets what a trained run's
+// has that applies to it (config.json, demos.h5, eval/0.json and final.json), so that `itorl
+// suite`, `itorl eval` and the tables treat it as any finished run.
+int evaluate_untrained(const core::Config& config, const std::string& run, bool resume) {
+  fs::create_directories(run);
+  const bool have_demos = resume && fs::exists(run + "/demos.h5");
+  const auto demos = have_demos
+                         ? std::make_shared<core::DemoSet>(core::read_demo_file(run + "/demos.h5"))
+                         : run_demos(config, true);
+  if (!have_demos) {
+    core::write_file_atomic(run + "/config.json", config.values().dump(2) + "\n");
+    core::write_demo_file(run + "/demos.h5", *demos);
+  }
+  std::printf(
+      "method %s on %s: no networks, nothing learned (each step plays the action of the "
+      "demo state nearest in feature space)\n",
+      config.get<std::string>("method").c_str(), demos->spec.suite.c_str());
+  std::printf("demos: %zu train, %zu new_demo, %zu new_map; run folder %s\n",
+              demos->indices("train").size(), demos->indices("new_demo").size(),
+              demos->indices("new_map").size(), run.c_str());
+  const auto suite = envs::make_suite(demos->spec, run + "/demos.h5");
+  algos::TrackPolicy policy;
+  const auto results =
+      algos::evaluate(policy, *suite, *demos, config.at("eval").get<algos::EvalOptions>(),
+                      config.get<int>("threads"));
+  const nlohmann::json eval = algos::to_json(results, 0);
+  fs::create_directories(run + "/eval");
+  core::write_file_atomic(run + "/eval/0.json", eval.dump(2) + "\n");
+  core::write_file_atomic(run + "/final.json", eval.dump(2) + "\n");
+  std::printf("evaluated (nothing to train)\n");
+  print_eval(eval);
+  return 0;
+}
 
 int command_train(const std::vector<std::string>& args) {
   cxxopts::Options options("itorl train",
@@ -153,6 +188,10 @@ int command_train(const std::vector<std::string>& args) {
     if (removed > 0)
       std::fprintf(stderr, "itorl: removed %d temporary file(s) a killed sitting left in %s\n",
                    removed, run.c_str());
+  }
+  if (algos::method(config.get<std::string>("method")).algorithm == "none") {
+    if (group_spec && group_spec->rank > 0) return 0;  // one process evaluates
+    return evaluate_untrained(config, run, resume);
   }
   const int ranks = config.get<int>("ranks");
   if (!group_spec && ranks > 1) {
@@ -258,12 +297,19 @@ int command_eval(const std::vector<std::string>& args) {
   torch::set_num_threads(config.get<int>("threads"));
   const core::DemoSet demos = core::read_demo_file(run + "/demos.h5");
   const auto suite = envs::make_suite(demos.spec, run + "/demos.h5");
-  auto actor = algos::make_run_actor(config.values(), demos);
-  algos::load_actor(run + "/checkpoints/latest.pt", *actor);
   auto eval_options = config.at("eval").get<algos::EvalOptions>();
   if (r.count("demo-shift")) eval_options.demo_shift = r["demo-shift"].as<int>();
-  const auto results =
-      algos::evaluate(*actor, *suite, demos, eval_options, config.get<int>("threads"), split);
+  std::map<std::string, algos::SplitResult> results;
+  if (algos::method(config.get<std::string>("method")).algorithm == "none") {
+    algos::TrackPolicy policy;  // nothing learned: no checkpoint
+    results =
+        algos::evaluate(policy, *suite, demos, eval_options, config.get<int>("threads"), split);
+  } else {
+    auto actor = algos::make_run_actor(config.values(), demos);
+    algos::load_actor(run + "/checkpoints/latest.pt", *actor);
+    results =
+        algos::evaluate(*actor, *suite, demos, eval_options, config.get<int>("threads"), split);
+  }
   if (results.empty())
     throw core::Error(run + "/demos.h5", "split", "no demos in split '" + split + "'");
   std::printf("%s%s\n", run.c_str(),
@@ -318,6 +364,11 @@ int render_run(const std::string& run, const std::string& split, int index, cons
         demo_file, "--demo",
         "expected 0.." + std::to_string(demos.demos.size() - 1) + ", got " + std::to_string(index));
   const auto suite = envs::make_suite(demos.spec, demo_file);
+  if (algos::method(config.get<std::string>("method")).algorithm == "none")
+    throw core::Error(run, "method",
+                      "'" + config.get<std::string>("method") +
+                          "' has no networks to draw: `itorl render --demos " + run +
+                          "/demos.h5` draws its demos, `itorl eval --run` its success");
   auto actor = algos::make_run_actor(config.values(), demos);
   algos::load_actor(run + "/checkpoints/latest.pt", *actor);
   auto env = suite->make_env();

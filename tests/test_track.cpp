@@ -1,0 +1,103 @@
+// Method `track` (algos::TrackPolicy): the demo-tracing floor. It plays the action of the demo
+// state nearest in feature space, learns nothing, and `itorl train` only evaluates it.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
+#include "algos/evaluator.h"
+#include "core/error.h"
+#include "core/rng.h"
+#include "envs/registry.h"
+#include "tests/test_support.h"
+
+namespace {
+using namespace itorl;
+namespace fs = std::filesystem;
+
+core::DemoSet tiny_demos(const std::string& suite_name, std::unique_ptr<envs::TaskSuite>& suite) {
+  suite = envs::make_preset_suite(suite_name, "tiny");
+  return suite->generate(3, nullptr);
+}
+
+}  // namespace
+
+TEST(Track, StartedOnItsDemoWithoutObstaclesItRetracesTheDemoStepForStep) {
+  std::unique_ptr<envs::TaskSuite> suite;
+  const core::DemoSet set = tiny_demos("maze/single/noobs/coord", suite);
+  auto env = suite->make_env();
+  algos::TrackPolicy policy;
+  int checked = 0;
+  for (const int i : set.indices(core::kSplitTrain)) {
+    const core::Demo& demo = set.demos[static_cast<size_t>(i)];
+    envs::Task task;
+    task.info = demo.task;
+    task.demo = &demo;
+    core::MatrixRF obs(1, suite->spec().observation_dim);
+    obs.row(0) = env->reset(task, 7).transpose();
+    policy.set_demos({&demo});
+    for (int t = 0;; ++t) {
+      ASSERT_LT(t, demo.length()) << "demo " << i << " ran past its demo";
+      const core::MatrixRF a = policy.act(obs, {env.get()});
+      EXPECT_EQ(a, demo.actions.row(t)) << "demo " << i << " step " << t;
+      const envs::StepResult r = env->step(a.row(0).transpose());
+      EXPECT_LT((env->features().transpose() - demo.features.row(t + 1)).norm(), 1e-5)
+          << "demo " << i << " step " << t;
+      obs.row(0) = r.observation.transpose();
+      if (r.terminated || r.truncated) {
+        EXPECT_TRUE(r.info.success) << "demo " << i;
+        EXPECT_EQ(t + 1, demo.length()) << "demo " << i;
+        break;
+      }
+    }
+    ++checked;
+  }
+  EXPECT_GT(checked, 0);
+  const auto results = algos::evaluate(policy, *suite, set, algos::EvalOptions{});
+  EXPECT_DOUBLE_EQ(results.at("seen").success, 1.0);
+}
+
+TEST(Track, OffItsDemoItPlaysTheNearestDemoStatesAction) {
+  std::unique_ptr<envs::TaskSuite> suite;
+  const core::DemoSet set = tiny_demos("maze/single/noobs/coord", suite);
+  const core::Demo& demo = set.demos.front();
+  ASSERT_GE(demo.length(), 3);
+  auto env = suite->make_env();
+  envs::Task task;
+  task.info = demo.task;
+  // A start near the demo's third state (restored, as training starts are): the policy plays
+  // that step's action, not the first.
+  core::Rng rng(1);
+  task.start = env->start_state(demo, 2, 0.05, rng);
+  core::MatrixRF obs(1, suite->spec().observation_dim);
+  obs.row(0) = env->reset(task, 1).transpose();
+  algos::TrackPolicy policy;
+  policy.set_demos({&demo});
+  EXPECT_EQ(policy.act(obs, {env.get()}), demo.actions.row(2));
+  EXPECT_THROW(policy.act(obs, {}), core::Error);  // one env per demo
+}
+
+TEST(Track, ItorlTrainOnlyEvaluatesItAndEvalReadsTheRun) {
+  itorl::testing::TempDir dir;
+  const std::string run = dir.file("run");
+  const auto r = itorl::testing::run_itorl(
+      "train --run " + run +
+      " --set method=track --set suite.name=maze/single/noobs/coord --set suite.preset=tiny"
+      " --set eval.episodes=20");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("nothing learned"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(run + "/checkpoints")) << "track trains nothing";
+  std::ifstream in(run + "/final.json");
+  const nlohmann::json final = nlohmann::json::parse(in);
+  EXPECT_DOUBLE_EQ(final["seen"]["success"].get<double>(), 1.0) << final.dump();
+  EXPECT_TRUE(fs::exists(run + "/eval/0.json"));
+  const auto e = itorl::testing::run_itorl("eval --run " + run + " --split seen");
+  ASSERT_EQ(e.code, 0) << e.out;
+  EXPECT_NE(e.out.find("success 1.000"), std::string::npos) << e.out;
+  // `itorl render --run` draws a learned agent: a track run says what to use instead.
+  const auto p = itorl::testing::run_itorl("render --run " + run + " --out " + dir.file("p.png"));
+  EXPECT_EQ(p.code, 1);
+  EXPECT_NE(p.out.find("has no networks"), std::string::npos) << p.out;
+}
