@@ -7,6 +7,12 @@
 # as they are); a finding (crash, leak, timeout, uncaught exception) is written to
 # build-fuzz/findings/<target>/ and makes the script exit 1. Replay one with
 #   build-fuzz/tests/fuzz/<target> build-fuzz/findings/<target>/crash-...
+# A single malloc up to 16 GB is let through (-malloc_limit_mb): libhdf5 1.10 allocates an
+# object header's declared size before checking it against the file (8 GB for a damaged one;
+# reserved, never touched, so resident memory stays small), which would otherwise stop every
+# demo-file run at its first such input; resident memory is still capped at 4 GB. Reserving it
+# under ASan takes about 17 s (1.6 s in the normal build), hence a 30 s timeout per input; the
+# replay test (tests/test_fuzz_regressions.cpp) holds the normal build to 5 s.
 # Targets: fuzz_demo_file (the demo-file reader), fuzz_config (the config loader with --set),
 # fuzz_study_file (the suite file reader), fuzz_checkpoint (the checkpoint loader).
 set -euo pipefail
@@ -48,8 +54,8 @@ run() {
   mkdir -p "$build/corpus/$t" "$build/findings/$t"
   [ -d "tests/fuzz/corpus/$t" ] && cp -n "tests/fuzz/corpus/$t"/* "$build/corpus/$t/" 2>/dev/null || true
   local log="$build/findings/$t.log"
-  if "$build/tests/fuzz/$t" "$build/corpus/$t" -max_total_time="$seconds" -timeout=10 \
-    -rss_limit_mb=4096 -max_len=200000 -print_final_stats=1 \
+  if "$build/tests/fuzz/$t" "$build/corpus/$t" -max_total_time="$seconds" -timeout=30 \
+    -rss_limit_mb=4096 -malloc_limit_mb=16384 -max_len=200000 -print_final_stats=1 \
     -artifact_prefix="$build/findings/$t/" >"$log" 2>&1; then
     echo "$t: no finding in ${seconds} s ($(grep -m1 -o 'stat::number_of_executed_units: [0-9]*' "$log" | grep -o '[0-9]*$') inputs, corpus $(ls "$build/corpus/$t" | wc -l))"
   else
