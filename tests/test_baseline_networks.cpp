@@ -168,6 +168,7 @@ TEST(Budget, DnSmallSuiteKeepsEveryMethodWithinTenPercentOfDaac) {
   const double actor = count("daac", "actor"), critic = count("daac", "critic");
   for (const auto& m : suite["methods"]) {
     const std::string name = m.get<std::string>();
+    if (algos::method(name).actor.empty()) continue;  // track: no networks
     EXPECT_NEAR(count(name, "actor") / actor, 1.0, 0.10) << name;
     if (!algos::method(name).critic.empty()) {
       EXPECT_NEAR(count(name, "critic") / critic, 1.0, 0.10) << name;
