@@ -48,13 +48,19 @@ cmake --build "$build" -j"$jobs" --target "${targets[@]}"
 export ASAN_OPTIONS=detect_leaks=1:allocator_may_return_null=1
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 export LSAN_OPTIONS=suppressions=$root/tests/sanitizer/lsan.supp
+# ITORL_FUZZ_KEEP_GOING=1: fuzz on past findings (libFuzzer's fork mode, one worker), each
+# still written to findings/: for crashes inside a third-party library that itorl cannot catch
+# or cheaply avoid (libhdf5's and libtorch's own, reported in benchmarks/RESULTS.md).
+keep_going=()
+[ "${ITORL_FUZZ_KEEP_GOING:-0}" = 1 ] &&
+  keep_going=(-fork=1 -ignore_crashes=1 -ignore_ooms=1 -ignore_timeouts=1)
 status=0
 run() {
   local t=$1
   mkdir -p "$build/corpus/$t" "$build/findings/$t"
   [ -d "tests/fuzz/corpus/$t" ] && cp -n "tests/fuzz/corpus/$t"/* "$build/corpus/$t/" 2>/dev/null || true
   local log="$build/findings/$t.log"
-  if "$build/tests/fuzz/$t" "$build/corpus/$t" -max_total_time="$seconds" -timeout=30 \
+  if "$build/tests/fuzz/$t" "$build/corpus/$t" "${keep_going[@]}" -max_total_time="$seconds" -timeout=30 \
     -rss_limit_mb=4096 -malloc_limit_mb=16384 -max_len=200000 -print_final_stats=1 \
     -artifact_prefix="$build/findings/$t/" >"$log" 2>&1; then
     echo "$t: no finding in ${seconds} s ($(grep -m1 -o 'stat::number_of_executed_units: [0-9]*' "$log" | grep -o '[0-9]*$') inputs, corpus $(ls "$build/corpus/$t" | wc -l))"

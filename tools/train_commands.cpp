@@ -77,8 +77,6 @@ void print_eval(const nlohmann::json& eval) {
                   eval[split]["episodes"].get<int>(), eval[split]["length"].get<double>());
 }
 
-}  // namespace
-
 // Method `track` (algorithm "none"): nothing to train. The run folder gets what a trained run's
 // has that applies to it (config.json, demos.h5, eval/0.json and final.json), so that `itorl
 // suite`, `itorl eval` and the tables treat it as any finished run.
@@ -112,6 +110,8 @@ int evaluate_untrained(const core::Config& config, const std::string& run, bool 
   print_eval(eval);
   return 0;
 }
+
+}  // namespace
 
 int command_train(const std::vector<std::string>& args) {
   cxxopts::Options options("itorl train",
