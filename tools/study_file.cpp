@@ -40,30 +40,24 @@ std::string task_dir(const std::string& task) {
 
 namespace {
 
-// "a.b.c" → {"a", "b", "c"}; an Error naming the sweep key unless every part is non-empty.
-std::vector<std::string> dotted(const std::string& key, const std::string& file,
-                                const std::string& where) {
+// "a+b" → {"a", "b"} (split at every `sep`, empty parts kept).
+std::vector<std::string> split_on(const std::string& text, char sep) {
   std::vector<std::string> parts;
-  size_t begin = 0;
-  for (;;) {
-    const size_t end = key.find('.', begin);
-    parts.push_back(key.substr(begin, end == std::string::npos ? std::string::npos : end - begin));
-    if (parts.back().empty())
-      throw core::Error(file, where, "'" + key + "' is not a config key (a.b.c)");
+  for (size_t begin = 0;;) {
+    const size_t end = text.find(sep, begin);
+    parts.push_back(text.substr(begin, end == std::string::npos ? end : end - begin));
     if (end == std::string::npos) return parts;
     begin = end + 1;
   }
 }
 
-std::vector<std::string> split_plus(const std::string& key) {
-  std::vector<std::string> keys;
-  size_t begin = 0;
-  for (;;) {
-    const size_t end = key.find('+', begin);
-    keys.push_back(key.substr(begin, end == std::string::npos ? std::string::npos : end - begin));
-    if (end == std::string::npos) return keys;
-    begin = end + 1;
-  }
+// "a.b.c" → {"a", "b", "c"}; an Error naming the sweep key unless every part is non-empty.
+std::vector<std::string> dotted(const std::string& key, const std::string& file,
+                                const std::string& where) {
+  std::vector<std::string> parts = split_on(key, '.');
+  for (const auto& p : parts)
+    if (p.empty()) throw core::Error(file, where, "'" + key + "' is not a config key (a.b.c)");
+  return parts;
 }
 
 // A value as it reads in a row's name: numbers and booleans as JSON writes them, strings bare.
@@ -86,7 +80,7 @@ void expand_sweep(Study& s, const std::string& file) {
   for (const auto& [name, values] : s.sweep.items()) {
     const std::string where = "sweep." + name;
     Key k{name, {}, {}};
-    for (const std::string& one : split_plus(name)) {
+    for (const std::string& one : split_on(name, '+')) {
       if (one == "method" || one == "seed" || one == "suite.name")
         throw core::Error(file, where,
                           "'" + one + "' is set by the study for each run (methods, seeds, tasks)");
