@@ -175,13 +175,17 @@ void load_archive(const std::string& path,
   }
 }
 
-void load_actor(const std::string& checkpoint, models::Actor& actor) {
+int64_t load_actor(const std::string& checkpoint, models::Actor& actor) {
   try {
     torch::serialize::InputArchive archive, sub;
     std::string payload;
     read_archive(checkpoint, archive, payload);
     archive.read("actor", sub);
     load_checked(sub, actor, "actor");
+    torch::Tensor counters;
+    if (archive.try_read("trainer/counters", counters) && counters.numel() > 0)
+      return counters[0].item<int64_t>();
+    return -1;
   } catch (const core::Error& e) {
     throw core::Error(checkpoint, e.field(), e.message());
   } catch (const c10::Error& e) {

@@ -59,7 +59,8 @@ std::string read_checkpoint_payload(const std::string& path);
 void read_archive(const std::string& path, torch::serialize::InputArchive& archive,
                   std::string& payload);
 
-/// Loads the actor of a checkpoint file into `actor`.
-void load_actor(const std::string& checkpoint, models::Actor& actor);
+/// Loads the actor of a checkpoint file into `actor`; returns the env steps the checkpoint was
+/// written at (trainer/counters), or -1 for a file without them (an exported policy.pt).
+int64_t load_actor(const std::string& checkpoint, models::Actor& actor);
 
 }  // namespace itorl::algos

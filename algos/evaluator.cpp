@@ -5,6 +5,7 @@
 
 #include "algos/policy.h"
 #include "core/error.h"
+#include "core/rng.h"
 #include "envs/vec_env.h"
 
 namespace itorl::algos {
@@ -29,6 +30,23 @@ class ActorPolicy : public EvalPolicy {
  private:
   DemoPolicy policy_;
 };
+
+// Episode `episode`'s start `options.start_offset` away from its demo's, from a stream of its
+// own (its obstacles keep seed + episode), drawn again while the env refuses it (on a wall).
+std::vector<double> offset_start(const envs::Env& env, const core::Demo& demo,
+                                 const EvalOptions& options, uint64_t episode, int& skipped) {
+  constexpr uint64_t kOffsetStream = 0x0ff5e7;
+  constexpr int kMaxDraws = 1000;
+  core::Rng rng = core::Rng(options.seed + episode).split(kOffsetStream);
+  for (int draw = 0; draw < kMaxDraws; ++draw) {
+    if (auto start = env.offset_start(demo, options.start_offset, rng)) return *start;
+    ++skipped;
+  }
+  throw core::Error("", "eval.start_offset",
+                    "no start within " + std::to_string(options.start_offset) +
+                        " of the demo's start is clear of walls in " + std::to_string(kMaxDraws) +
+                        " draws (the demo starts on a wall?)");
+}
 
 }  // namespace
 
@@ -89,6 +107,8 @@ std::map<std::string, SplitResult> evaluate_sums(EvalPolicy& policy, const envs:
   if (shard.count < 1 || shard.index < 0 || shard.index >= shard.count)
     throw core::Error("", "eval", "bad evaluation part");
   if (options.envs < 1) throw core::Error("", "eval.envs", "must be >= 1");
+  if (!(options.start_offset >= 0 && std::isfinite(options.start_offset)))
+    throw core::Error("", "eval.start_offset", "must be a finite range >= 0");
   std::map<std::string, SplitResult> results;
   std::vector<std::unique_ptr<envs::Env>> list;
   for (int i = 0; i < options.envs; ++i) list.push_back(suite.make_env());
@@ -114,6 +134,7 @@ std::map<std::string, SplitResult> evaluate_sums(EvalPolicy& policy, const envs:
         episode.push_back(static_cast<uint64_t>(j));
       }
     SplitResult r;
+    r.start_offset = options.start_offset;
     for (size_t first = 0; first < chosen.size(); first += static_cast<size_t>(options.envs)) {
       const int m = static_cast<int>(
           std::min<size_t>(static_cast<size_t>(options.envs), chosen.size() - first));
@@ -126,6 +147,8 @@ std::map<std::string, SplitResult> evaluate_sums(EvalPolicy& policy, const envs:
         envs::Task t;
         t.info = d->task;
         t.demo = d;
+        if (options.start_offset > 0)
+          t.start = offset_start(vec.env(i), *d, options, episode[k], r.skipped_starts);
         obs.row(i) = vec.env(i).reset(t, options.seed + episode[k]).transpose();
       }
       policy.set_demos(episode_demos);
@@ -168,12 +191,17 @@ double SplitResult::success_se() const {
 
 nlohmann::json to_json(const std::map<std::string, SplitResult>& results, int64_t step) {
   nlohmann::json j{{"env_steps", step}};
-  for (const auto& [split, r] : results)
+  for (const auto& [split, r] : results) {
     j[split] = {{"success", r.success},
                 {"success_se", r.success_se()},
                 {"return", r.ret},
                 {"length", r.length},
                 {"episodes", r.episodes}};
+    if (r.start_offset > 0) {
+      j[split]["start_offset"] = r.start_offset;
+      j[split]["skipped_starts"] = r.skipped_starts;
+    }
+  }
   return j;
 }
 

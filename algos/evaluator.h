@@ -23,15 +23,23 @@ struct EvalOptions {
   /// (cyclically). A policy that reads its demo fails; one that recognises the task from the
   /// scene alone keeps its success. 0: the episode's own demo.
   int demo_shift = 0;
+  /// Episodes start away from their demo's start (paper App. "The Robustness on the Faraway
+  /// States"; `itorl eval --start-offset R`): by an offset drawn uniformly from [-R, R] on each
+  /// coordinate of the agent's position (Env::offset_start), drawn again while it lands on a
+  /// wall. 0: at the demo's start. The reference evaluates with 0.1.
+  double start_offset = 0;
 };
 /// JSON with the config's fields (demo_shift is not one); missing keys keep their defaults.
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(EvalOptions, episodes, seed, envs)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(EvalOptions, episodes, seed, envs, start_offset)
 
 /// Per split name ("seen", "new_demo", "new_map"; absent splits left out): success rate,
 /// mean return (env reward), mean length, episodes.
 struct SplitResult {
   double success = 0, ret = 0, length = 0;
   int episodes = 0;
+  /// With a start offset: its range, and the draws skipped because they landed on a wall.
+  double start_offset = 0;
+  int skipped_starts = 0;
   /// The binomial standard error of `success`, √(p (1 - p) / n) (0 without episodes).
   double success_se() const;
 };
@@ -89,7 +97,8 @@ std::map<std::string, SplitResult> evaluate_sums(EvalPolicy& policy, const envs:
 /// Sums (of all parts) → means.
 std::map<std::string, SplitResult> means_of(std::map<std::string, SplitResult> sums);
 
-/// The JSON of eval/<step>.json: per split success, success_se, return, length, episodes.
+/// The JSON of eval/<step>.json: per split success, success_se, return, length, episodes
+/// (with a start offset also start_offset and skipped_starts).
 nlohmann::json to_json(const std::map<std::string, SplitResult>& results, int64_t step);
 
 /// "train" is reported as "seen".

@@ -441,7 +441,8 @@ nlohmann::json Trainer::State::evaluate_now() {
     auto sums = algos::evaluate_sums(*actor, *suite, *demos, eval, threads, "", {rank, ranks});
     std::vector<double> packed;
     for (const auto& [split, r] : sums)
-      packed.insert(packed.end(), {r.success, r.ret, r.length, static_cast<double>(r.episodes)});
+      packed.insert(packed.end(), {r.success, r.ret, r.length, static_cast<double>(r.episodes),
+                                   static_cast<double>(r.skipped_starts)});
     const torch::Tensor t = torch::tensor(packed, torch::kFloat64);
     group->all_reduce_sum(t);
     int64_t k = 0;
@@ -450,6 +451,7 @@ nlohmann::json Trainer::State::evaluate_now() {
       r.ret = t[k++].item<double>();
       r.length = t[k++].item<double>();
       r.episodes = static_cast<int>(t[k++].item<double>());
+      r.skipped_starts = static_cast<int>(t[k++].item<double>());
     }
     results = means_of(sums);
   }

@@ -35,6 +35,15 @@ bool same_spec(const EnvSpec& a, const EnvSpec& b) {
          a.action_high == b.action_high;
 }
 
+std::optional<std::vector<double>> Env::offset_start(const core::Demo& demo, double range,
+                                                     core::Rng& rng) const {
+  (void)demo, (void)range, (void)rng;
+  throw core::Error("", "eval.start_offset",
+                    "suite " + spec().name +
+                        ": its envs have no agent position to offset (the maze's have); leave "
+                        "the start offset at 0");
+}
+
 int episode_time_limit(const Task& task, double factor, int margin, int record_limit) {
   if (task.time_limit > 0) return task.time_limit;
   if (task.demo) return static_cast<int>(std::ceil(factor * task.demo->length())) + margin;

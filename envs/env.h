@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -104,6 +105,13 @@ class Env {
     (void)demo, (void)step, (void)noise, (void)rng;
     return {};
   }
+  /// A start far from the demo (paper App. "The Robustness on the Faraway States"): the demo's
+  /// first state with an offset drawn uniformly from [-range, range] on each coordinate of the
+  /// agent's position, from `rng`; a value for Task::start. nullopt when the draw is no state an
+  /// agent can start in (the maze: outside the world or on a wall): the caller draws again and
+  /// counts the skipped draw. The default: an Error, this env has no position to offset.
+  virtual std::optional<std::vector<double>> offset_start(const core::Demo& demo, double range,
+                                                          core::Rng& rng) const;
   /// A few words on the current episode's world for a command's output ("2 obstacles"), or "".
   virtual std::string summary() const { return ""; }
 };

@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -172,10 +173,25 @@ TEST(Cli, TrainEvalRenderPlotAndResume) {
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("resumed at 80 env steps"), std::string::npos) << r.out;
   EXPECT_TRUE(std::filesystem::exists(run + "/eval/160.json"));
-  r = run_itorl("eval --run " + run + " --split new_demo");
+  r = run_itorl("eval --run " + run + " --split new_demo --out " + dir.file("e.json"));
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("new_demo  success"), std::string::npos) << r.out;
   EXPECT_EQ(r.out.find("seen"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("checkpoint at 160 env steps"), std::string::npos) << r.out;
+  {
+    std::ifstream in(dir.file("e.json"));
+    const nlohmann::json e = nlohmann::json::parse(in);
+    EXPECT_EQ(e["env_steps"].get<int64_t>(), 160) << e.dump();
+    EXPECT_TRUE(e.contains("new_demo")) << e.dump();
+    EXPECT_FALSE(e.contains("seen")) << e.dump();
+  }
+  // A run that has not written its first checkpoint says so.
+  std::filesystem::create_directories(dir.file("young"));
+  for (const char* f : {"config.json", "demos.h5"})
+    std::filesystem::copy_file(run + "/" + f, dir.file("young") + "/" + f);
+  r = run_itorl("eval --run " + dir.file("young"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("no checkpoint yet"), std::string::npos) << r.out;
   r = run_itorl("render --run " + run + " --split new_demo --demo 0 --out " + dir.file("t.png") +
                 " --attention " + dir.file("a.png"));
   ASSERT_EQ(r.code, 0) << r.out;

@@ -1,10 +1,12 @@
 // algos::evaluate: which demo each episode's policy is handed (its own, or with --demo-shift
-// another task's), seen through a stub actor that records what it gets.
+// another task's), seen through a stub actor that records what it gets; starts offset from the
+// demo's (--start-offset), seen through the demo-tracing policy.
 #include <gtest/gtest.h>
 
 #include <torch/torch.h>
 
 #include "algos/evaluator.h"
+#include "core/error.h"
 #include "envs/registry.h"
 
 namespace {
@@ -74,6 +76,54 @@ TEST(Evaluator, DemoShiftHandsEveryEpisodeAnotherTasksDemo) {
   const int n = static_cast<int>(suite->generate(3, nullptr).indices("train").size());
   const Handed cyclic = evaluate_with_shift(n);
   EXPECT_EQ(cyclic.in_handed_demo, cyclic.starts);
+}
+
+TEST(Evaluator, StartOffsetsAreReproducibleCountTheirSkippedDrawsAndMoveTheStart) {
+  const auto suite = envs::make_preset_suite("maze/single/noobs/coord", "tiny");
+  const core::DemoSet demos = suite->generate(3, nullptr);
+  algos::TrackPolicy track;
+  algos::EvalOptions options;
+  options.episodes = 40;
+  options.envs = 4;
+  const auto at_start = algos::evaluate(track, *suite, demos, options, 1, "seen");
+  EXPECT_DOUBLE_EQ(at_start.at("seen").success, 1.0);  // on its demo, track retraces it
+  EXPECT_FALSE(algos::to_json(at_start, 0)["seen"].contains("skipped_starts"));
+  options.start_offset = 3.0;
+  const auto far = algos::evaluate(track, *suite, demos, options, 1, "seen");
+  const auto again = algos::evaluate(track, *suite, demos, options, 1, "seen");
+  const algos::SplitResult& r = far.at("seen");
+  EXPECT_EQ(r.episodes, at_start.at("seen").episodes);
+  EXPECT_LT(r.success, 1.0) << "3 away from its demo, blind tracking should fail sometimes";
+  EXPECT_GT(r.skipped_starts, 0) << "a range of 3 lands on walls";
+  EXPECT_DOUBLE_EQ(again.at("seen").success, r.success);
+  EXPECT_DOUBLE_EQ(again.at("seen").length, r.length);
+  EXPECT_EQ(again.at("seen").skipped_starts, r.skipped_starts);
+  const nlohmann::json j = algos::to_json(far, 0);
+  EXPECT_DOUBLE_EQ(j["seen"]["start_offset"].get<double>(), 3.0);
+  EXPECT_EQ(j["seen"]["skipped_starts"].get<int>(), r.skipped_starts);
+  // Evaluated in two parts (as two ranks do), the skipped draws add up to the whole's.
+  auto a = algos::evaluate_sums(track, *suite, demos, options, 1, "seen", {0, 2});
+  auto b = algos::evaluate_sums(track, *suite, demos, options, 1, "seen", {1, 2});
+  EXPECT_EQ(a.at("seen").skipped_starts + b.at("seen").skipped_starts, r.skipped_starts);
+  EXPECT_DOUBLE_EQ((a.at("seen").success + b.at("seen").success) / r.episodes, r.success);
+  options.start_offset = -1;
+  EXPECT_THROW(algos::evaluate(track, *suite, demos, options), core::Error);
+}
+
+TEST(Evaluator, AnEnvWithoutAPositionToOffsetRefusesAStartOffsetNamingTheKey) {
+  const auto suite = envs::make_preset_suite("control/reacher", "tiny");
+  const core::DemoSet demos = suite->generate(3, nullptr);
+  algos::TrackPolicy track;
+  algos::EvalOptions options;
+  options.episodes = 2;
+  options.start_offset = 0.1;
+  try {
+    algos::evaluate(track, *suite, demos, options);
+    FAIL() << "control/reacher has no start offsets";
+  } catch (const core::Error& e) {
+    EXPECT_EQ(e.field(), "eval.start_offset") << e.what();
+    EXPECT_NE(std::string(e.what()).find("control/reacher"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

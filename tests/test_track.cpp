@@ -96,6 +96,31 @@ TEST(Track, ItorlTrainOnlyEvaluatesItAndEvalReadsTheRun) {
   const auto e = itorl::testing::run_itorl("eval --run " + run + " --split seen");
   ASSERT_EQ(e.code, 0) << e.out;
   EXPECT_NE(e.out.find("success 1.000"), std::string::npos) << e.out;
+  // The offset sweep: one evaluation per range, the same episodes in each, a JSON and a plot.
+  const auto w = itorl::testing::run_itorl("eval --run " + run +
+                                           " --split seen --offset-sweep 0:2:1 --episodes 10");
+  ASSERT_EQ(w.code, 0) << w.out;
+  std::ifstream sweep_in(run + "/offset_sweep.json");
+  const nlohmann::json sweep = nlohmann::json::parse(sweep_in);
+  ASSERT_EQ(sweep["offsets"].size(), 3u) << sweep.dump();
+  EXPECT_DOUBLE_EQ(sweep["offsets"][0]["seen"]["success"].get<double>(), 1.0);
+  EXPECT_DOUBLE_EQ(sweep["offsets"][2]["start_offset"].get<double>(), 2.0);
+  EXPECT_TRUE(sweep["offsets"][2]["seen"].contains("skipped_starts"));
+  EXPECT_TRUE(fs::exists(run + "/plots/offset_sweep.png"));
+  // One offset, its result written where asked.
+  const auto o = itorl::testing::run_itorl("eval --run " + run + " --start-offset 1.5 --out " +
+                                           dir.file("offset.json"));
+  ASSERT_EQ(o.code, 0) << o.out;
+  EXPECT_NE(o.out.find("draws on a wall skipped"), std::string::npos) << o.out;
+  std::ifstream offset_in(dir.file("offset.json"));
+  const nlohmann::json offset = nlohmann::json::parse(offset_in);
+  EXPECT_DOUBLE_EQ(offset["new_map"]["start_offset"].get<double>(), 1.5) << offset.dump();
+  for (const char* bad : {"2:1:1", "0:4", "0:4:0", "a:b:c", "0:1e9:1e-3"}) {
+    const auto e2 = itorl::testing::run_itorl("eval --run " + run + " --offset-sweep " + bad);
+    EXPECT_EQ(e2.code, 1) << bad;
+    EXPECT_NE(e2.out.find("--offset-sweep"), std::string::npos) << bad << ": " << e2.out;
+  }
+  EXPECT_EQ(itorl::testing::run_itorl("eval --run " + run + " --start-offset -1").code, 1);
   // `itorl render --run` draws a learned agent: a track run says what to use instead.
   const auto p = itorl::testing::run_itorl("render --run " + run + " --out " + dir.file("p.png"));
   EXPECT_EQ(p.code, 1);

@@ -168,7 +168,10 @@ nlohmann::json config_ranges() {
         {"start_noise", "[0, 100]"},
         {"max_minutes", "[0, 1e8]"}}},
       {"eval",
-       {{"episodes", "[1, 1e8]"}, {"seed", "[0, 1.8446744073709552e19]"}, {"envs", "[1, 4096]"}}}};
+       {{"episodes", "[1, 1e8]"},
+        {"seed", "[0, 1.8446744073709552e19]"},
+        {"envs", "[1, 4096]"},
+        {"start_offset", "[0, 1000]"}}}};
 }
 
 void check_config(const core::Config& config) {

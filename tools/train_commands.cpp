@@ -2,11 +2,13 @@
 
 #include <signal.h>
 
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
+#include <map>
 #include <optional>
 
 #include <cxxopts.hpp>
@@ -265,6 +267,47 @@ int command_train(const std::vector<std::string>& args) {
   return 0;
 }
 
+namespace {
+
+// The offsets of --offset-sweep FROM:TO:STEP, TO included (within rounding).
+std::vector<double> sweep_ranges(const std::string& text) {
+  const auto fail = [&](const std::string& why) -> std::vector<double> {
+    throw core::Error("", "--offset-sweep",
+                      "expected FROM:TO:STEP (0:4:0.4), got '" + text + "': " + why);
+  };
+  double v[3];
+  size_t at = 0;
+  for (int i = 0; i < 3; ++i) {
+    const size_t colon = i < 2 ? text.find(':', at) : text.size();
+    if (colon == std::string::npos) return fail("three numbers with two colons");
+    const std::string part = text.substr(at, colon - at);
+    char* end = nullptr;
+    v[i] = std::strtod(part.c_str(), &end);
+    if (part.empty() || *end != '\0' || !std::isfinite(v[i])) return fail("'" + part + "'");
+    at = colon + 1;
+  }
+  if (v[0] < 0 || v[1] < v[0]) return fail("need 0 <= FROM <= TO");
+  if (!(v[2] > 0)) return fail("STEP must be > 0");
+  const double n = std::floor((v[1] - v[0]) / v[2] + 1e-9);
+  if (n > 1000) return fail("more than 1000 offsets");
+  std::vector<double> out;
+  for (int k = 0; k <= static_cast<int>(n); ++k) out.push_back(v[0] + k * v[2]);
+  return out;
+}
+
+// The actor of a trained run, from its latest checkpoint; the env steps it was written at.
+int64_t load_run_actor(const std::string& run, const core::Config& config, models::Actor& actor) {
+  const std::string checkpoint = run + "/checkpoints/latest.pt";
+  if (!fs::exists(checkpoint))
+    throw core::Error(checkpoint, "",
+                      "no checkpoint yet (the run has not reached train.checkpoint_every = " +
+                          std::to_string(config.get<int64_t>("train.checkpoint_every")) +
+                          " env steps, or was stopped before its first)");
+  return algos::load_actor(checkpoint, actor);
+}
+
+}  // namespace
+
 int command_eval(const std::vector<std::string>& args) {
   cxxopts::Options options("itorl eval",
                            "Evaluate a trained run on its seen, new_demo and new_map demos.");
@@ -272,6 +315,16 @@ int command_eval(const std::vector<std::string>& args) {
       "split", "only this split: seen, new_demo or new_map", cxxopts::value<std::string>())(
       "episodes", "at most this many episodes per split", cxxopts::value<int>())(
       "threads", "threads", cxxopts::value<int>())(
+      "start-offset",
+      "start each episode at its demo's start plus an offset drawn uniformly from [-R, R] on "
+      "each axis, drawn again when it lands on a wall (the config's eval.start_offset)",
+      cxxopts::value<double>())(
+      "offset-sweep",
+      "evaluate at each start offset FROM, FROM+STEP, .., TO (e.g. 0:4:0.4); writes "
+      "<run>/offset_sweep.json and <run>/plots/offset_sweep.png",
+      cxxopts::value<std::string>())(
+      "out", "also write the result as JSON to this file (the sweep's instead of the run's)",
+      cxxopts::value<std::string>())(
       "demo-shift",
       "diagnostic: hand each episode's policy the demo K places further along its split (a "
       "policy that reads its demo fails; one that knows the task from the scene does not)",
@@ -283,6 +336,8 @@ int command_eval(const std::vector<std::string>& args) {
   }
   if (!r.count("run")) throw core::Error("", "eval", "missing --run (see itorl eval --help)");
   const std::string run = r["run"].as<std::string>();
+  if (r.count("start-offset") && r.count("offset-sweep"))
+    throw core::Error("", "--offset-sweep", "give --start-offset or --offset-sweep, not both");
   std::vector<std::string> sets;
   if (r.count("episodes"))
     sets.push_back("eval.episodes=" + std::to_string(r["episodes"].as<int>()));
@@ -294,31 +349,96 @@ int command_eval(const std::vector<std::string>& args) {
     if (split != "seen" && split != "new_demo" && split != "new_map")
       throw core::Error("", "--split", "expected seen, new_demo or new_map, got '" + split + "'");
   }
+  auto eval_options = config.at("eval").get<algos::EvalOptions>();
+  if (r.count("demo-shift")) eval_options.demo_shift = r["demo-shift"].as<int>();
+  if (r.count("start-offset")) {
+    eval_options.start_offset = r["start-offset"].as<double>();
+    if (!(eval_options.start_offset >= 0 && std::isfinite(eval_options.start_offset)))
+      throw core::Error("", "--start-offset", "must be a finite range >= 0");
+  }
+  const std::vector<double> sweep = r.count("offset-sweep")
+                                        ? sweep_ranges(r["offset-sweep"].as<std::string>())
+                                        : std::vector<double>{eval_options.start_offset};
   torch::set_num_threads(config.get<int>("threads"));
   const core::DemoSet demos = core::read_demo_file(run + "/demos.h5");
   const auto suite = envs::make_suite(demos.spec, run + "/demos.h5");
-  auto eval_options = config.at("eval").get<algos::EvalOptions>();
-  if (r.count("demo-shift")) eval_options.demo_shift = r["demo-shift"].as<int>();
-  std::map<std::string, algos::SplitResult> results;
+  std::unique_ptr<algos::EvalPolicy> track;
+  std::shared_ptr<models::Actor> actor;
+  int64_t step = 0;  // what was evaluated: the checkpoint's env steps (track: nothing learned)
   if (algos::method(config.get<std::string>("method")).algorithm == "none") {
-    algos::TrackPolicy policy;  // nothing learned: no checkpoint
-    results =
-        algos::evaluate(policy, *suite, demos, eval_options, config.get<int>("threads"), split);
+    track = std::make_unique<algos::TrackPolicy>();  // nothing learned: no checkpoint
   } else {
-    auto actor = algos::make_run_actor(config.values(), demos);
-    algos::load_actor(run + "/checkpoints/latest.pt", *actor);
-    results =
-        algos::evaluate(*actor, *suite, demos, eval_options, config.get<int>("threads"), split);
+    actor = algos::make_run_actor(config.values(), demos);
+    step = load_run_actor(run, config, *actor);
   }
-  if (results.empty())
-    throw core::Error(run + "/demos.h5", "split", "no demos in split '" + split + "'");
-  std::printf("%s%s\n", run.c_str(),
-              eval_options.demo_shift != 0
-                  ? (" (each policy handed the demo " + std::to_string(eval_options.demo_shift) +
-                     " places further along its split)")
-                        .c_str()
-                  : "");
-  print_eval(algos::to_json(results, 0));
+  const auto evaluate = [&](double offset) {
+    eval_options.start_offset = offset;
+    auto results = track ? algos::evaluate(*track, *suite, demos, eval_options,
+                                           config.get<int>("threads"), split)
+                         : algos::evaluate(*actor, *suite, demos, eval_options,
+                                           config.get<int>("threads"), split);
+    if (results.empty())
+      throw core::Error(run + "/demos.h5", "split", "no demos in split '" + split + "'");
+    return results;
+  };
+  const std::string what =
+      track ? std::string("nothing learned (method ") + config.get<std::string>("method") + ")"
+            : "checkpoint at " + std::to_string(step) + " env steps";
+  if (!r.count("offset-sweep")) {
+    const auto results = evaluate(eval_options.start_offset);
+    std::printf("%s: %s%s\n", run.c_str(), what.c_str(),
+                eval_options.demo_shift != 0
+                    ? (", each policy handed the demo " + std::to_string(eval_options.demo_shift) +
+                       " places further along its split")
+                          .c_str()
+                    : "");
+    nlohmann::json eval = algos::to_json(results, step);
+    if (eval_options.start_offset > 0)
+      for (const auto& [name, res] : results)
+        std::printf("  %-9s starts offset by U(±%g) per axis: %d draws on a wall skipped\n",
+                    name.c_str(), eval_options.start_offset, res.skipped_starts);
+    print_eval(eval);
+    if (r.count("out")) {
+      eval["run"] = run;
+      if (eval_options.demo_shift != 0) eval["demo_shift"] = eval_options.demo_shift;
+      core::write_file_atomic(r["out"].as<std::string>(), eval.dump(2) + "\n");
+      std::printf("wrote %s\n", r["out"].as<std::string>().c_str());
+    }
+    return 0;
+  }
+  // The sweep: one evaluation per offset, the same episodes (demos, obstacle seeds) in each.
+  std::printf("%s: %s; success against start offset, %d episodes per split\n", run.c_str(),
+              what.c_str(), eval_options.episodes);
+  nlohmann::json rows = nlohmann::json::array();
+  std::map<std::string, std::vector<double>> success;
+  for (const double offset : sweep) {
+    const auto results = evaluate(offset);
+    nlohmann::json row = algos::to_json(results, step);
+    row["start_offset"] = offset;
+    rows.push_back(row);
+    std::printf("  offset %5.2f:", offset);
+    for (const auto& [name, res] : results) {
+      success[name].push_back(res.success);
+      std::printf("  %s %.3f ± %.3f (%d skipped)", name.c_str(), res.success, res.success_se(),
+                  res.skipped_starts);
+    }
+    std::printf("\n");
+    std::fflush(stdout);
+  }
+  const nlohmann::json out = {
+      {"run", run}, {"env_steps", step}, {"episodes", eval_options.episodes}, {"offsets", rows}};
+  const std::string json_path =
+      r.count("out") ? r["out"].as<std::string>() : run + "/offset_sweep.json";
+  core::write_file_atomic(json_path, out.dump(2) + "\n");
+  core::LinePlot plot(run + ": success against start offset (" + what + ")",
+                      "start offset range R (uniform in [-R, R] per axis)", "success");
+  size_t k = 0;
+  for (const char* name : {"seen", "new_demo", "new_map"})
+    if (success.count(name)) plot.add(name, sweep, success[name], core::series_color(k++));
+  plot.set_y_range(0, 1);
+  fs::create_directories(run + "/plots");
+  plot.save(run + "/plots/offset_sweep.png");
+  std::printf("wrote %s and %s/plots/offset_sweep.png\n", json_path.c_str(), run.c_str());
   return 0;
 }
 
@@ -370,7 +490,7 @@ int render_run(const std::string& run, const std::string& split, int index, cons
                           "' has no networks to draw: `itorl render --demos " + run +
                           "/demos.h5` draws its demos, `itorl eval --run` its success");
   auto actor = algos::make_run_actor(config.values(), demos);
-  algos::load_actor(run + "/checkpoints/latest.pt", *actor);
+  load_run_actor(run, config, *actor);
   auto env = suite->make_env();
   const core::Demo& demo = demos.demos[static_cast<size_t>(index)];
   envs::Task task;

@@ -227,6 +227,25 @@ std::vector<double> MazeEnv::start_state(const core::Demo& demo, int step, doubl
   return start;
 }
 
+std::optional<std::vector<double>> MazeEnv::offset_start(const core::Demo& demo, double range,
+                                                         core::Rng& rng) const {
+  if (demo.features.rows() < 1 || demo.features.cols() < 2)
+    throw core::Error("", "start_offset", "a maze demo needs (x, y) features");
+  if (!(range >= 0 && std::isfinite(range)))
+    throw core::Error("", "start_offset",
+                      "must be a finite range >= 0, got " + std::to_string(range));
+  const double dx = rng.uniform(-range, range);
+  const double dy = rng.uniform(-range, range);
+  const Eigen::Vector2d p(demo.features(0, 0) + dx, demo.features(0, 1) + dy);
+  // The demo's own map: the layout of the last reset if it is that one, else generated.
+  std::shared_ptr<const MazeLayout> layout = layout_;
+  if (!layout || layout->seed() != demo.task.map_seed || layout->cells() != options_.cells)
+    layout = std::make_shared<const MazeLayout>(
+        MazeLayout::generate(demo.task.map_seed, options_.cells, options_.cell_size));
+  if (!layout->clear_of_walls(p, kStartWallMargin)) return std::nullopt;
+  return std::vector<double>{p.x(), p.y()};
+}
+
 std::string MazeEnv::summary() const { return std::to_string(obstacles_.size()) + " obstacles"; }
 
 void MazeEnv::render(core::Canvas& canvas) const {

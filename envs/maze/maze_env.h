@@ -26,6 +26,10 @@ namespace itorl::envs {
 /// The 8 ray directions, in observation order (unit offsets; multiply by view_length).
 const std::array<Eigen::Vector2d, 8>& maze_ray_offsets();
 
+/// How near a wall (a segment without thickness) an offset start counts as on it, and is
+/// drawn again: the reference's start noise, a tenth of the longest move.
+inline constexpr double kStartWallMargin = 0.1;
+
 /// One maze simulation. Owns its Box2D world; shares layouts. Not thread-safe.
 class MazeEnv : public Env {
  public:
@@ -46,6 +50,10 @@ class MazeEnv : public Env {
   /// The demo's position at `step`, plus N(0, noise²) on x and y.
   std::vector<double> start_state(const core::Demo& demo, int step, double noise,
                                   core::Rng& rng) const override;
+  /// The demo's first position plus U(-range, range) on x and y (x drawn first); nullopt when
+  /// that lies outside the world or within kStartWallMargin of a wall of the demo's map.
+  std::optional<std::vector<double>> offset_start(const core::Demo& demo, double range,
+                                                  core::Rng& rng) const override;
   /// "N obstacles".
   std::string summary() const override;
 

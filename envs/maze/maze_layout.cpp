@@ -22,6 +22,17 @@ int MazeLayout::cell_at(const Eigen::Vector2d& p) const {
   return cell(index(p.x()), index(p.y()));
 }
 
+bool MazeLayout::clear_of_walls(const Eigen::Vector2d& p, double margin) const {
+  const double h = half_extent() - margin;
+  if (!(std::abs(p.x()) < h && std::abs(p.y()) < h)) return false;  // outside, or NaN
+  for (const Segment& w : walls_) {
+    const Eigen::Vector2d d = w.b - w.a;
+    const double t = std::clamp((p - w.a).dot(d) / d.squaredNorm(), 0.0, 1.0);
+    if ((w.a + t * d - p).norm() < margin) return false;
+  }
+  return true;
+}
+
 Eigen::Vector2d MazeLayout::cell_center(int c) const {
   return {-half_extent() + (c % cells_ + 0.5) * cell_size_,
           -half_extent() + (c / cells_ + 0.5) * cell_size_};

@@ -52,6 +52,9 @@ class MazeLayout {
 
   /// The walls, collinear neighbours merged into one segment (the border included).
   const std::vector<Segment>& walls() const { return walls_; }
+  /// True if `p` lies inside the world and at least `margin` from every wall (the border
+  /// included). Walls have no thickness: the margin says how near one a point counts as on it.
+  bool clear_of_walls(const Eigen::Vector2d& p, double margin) const;
   /// 2 values per cell, east passage then north passage (1 open, 0 closed): (2·cells²).
   std::vector<float> passage_bits() const;
 

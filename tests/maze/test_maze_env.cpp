@@ -303,3 +303,92 @@ TEST(MazeEnv, MovesTooShortForFloatAreHarmless) {
   EXPECT_FALSE(r.terminated);
   EXPECT_NEAR(env.position().x(), 0.3, 1e-6);
 }
+
+namespace {
+
+// True if `p` is within `margin` of a wall, read from the layout's passages cell by cell (not
+// from its wall segments): a closed edge of p's cell, or a grid corner near p where a closed
+// edge ends (in a maze whose passages form a tree, only the centre square has corners without
+// one).
+bool near_a_wall_by_cells(const envs::MazeLayout& m, const Eigen::Vector2d& p, double margin) {
+  const double s = m.cell_size(), h = m.half_extent();
+  if (std::abs(p.x()) >= h - margin || std::abs(p.y()) >= h - margin) return true;
+  const int cx = static_cast<int>(std::floor((p.x() + h) / s));
+  const int cy = static_cast<int>(std::floor((p.y() + h) / s));
+  const double u = p.x() + h - cx * s, v = p.y() + h - cy * s;  // within the cell, [0, s)
+  const int n = m.cells();
+  // Is the edge west of cell (i, j) closed? south of it?
+  const auto west_closed = [&](int i, int j) {
+    return i <= 0 || i >= n || j < 0 || j >= n || !m.open_east(m.cell(i - 1, j));
+  };
+  const auto south_closed = [&](int i, int j) {
+    return j <= 0 || j >= n || i < 0 || i >= n || !m.open_north(m.cell(i, j - 1));
+  };
+  if (u < margin && west_closed(cx, cy)) return true;
+  if (s - u < margin && west_closed(cx + 1, cy)) return true;
+  if (v < margin && south_closed(cx, cy)) return true;
+  if (s - v < margin && south_closed(cx, cy + 1)) return true;
+  for (int i : {cx, cx + 1})
+    for (int j : {cy, cy + 1}) {  // corner (i, j): the edges that meet there
+      const Eigen::Vector2d corner(-h + i * s, -h + j * s);
+      if ((p - corner).norm() >= margin) continue;
+      if (west_closed(i, j) || west_closed(i, j - 1) || south_closed(i, j) ||
+          south_closed(i - 1, j))
+        return true;
+    }
+  return false;
+}
+
+}  // namespace
+
+TEST(MazeEnv, OffsetStartsNeverLieOnAWallOrOutsideAndStayWithinTheirRange) {
+  MazeEnv env(options(2.0));
+  core::Rng rng(5);
+  int accepted = 0, refused = 0;
+  for (uint64_t map = 1; map <= 4; ++map) {
+    const auto layout = envs::MazeLayout::generate(map, 12, 2.0);
+    core::Demo demo;
+    demo.task.map_seed = map;
+    demo.features = core::MatrixRF::Zero(1, 2);
+    demo.features << static_cast<float>(-3.0 + map), 1.0f;
+    for (const double range : {0.5, 3.0, 14.0}) {
+      for (int i = 0; i < 500; ++i) {
+        core::Rng before = rng;
+        const auto start = env.offset_start(demo, range, rng);
+        // The same draw, repeated, to see where a refused start would have been.
+        const double dx = before.uniform(-range, range), dy = before.uniform(-range, range);
+        const Eigen::Vector2d p(demo.features(0, 0) + dx, demo.features(0, 1) + dy);
+        if (!start) {
+          EXPECT_TRUE(near_a_wall_by_cells(layout, p, envs::kStartWallMargin))
+              << "refused a start clear of walls at " << p.transpose();
+          ++refused;
+          continue;
+        }
+        ASSERT_EQ(start->size(), 2u);
+        const Eigen::Vector2d q((*start)[0], (*start)[1]);
+        EXPECT_LT((q - p).norm(), 1e-12);
+        EXPECT_LE((q - demo.features.row(0).transpose().cast<double>()).lpNorm<Eigen::Infinity>(),
+                  range);
+        EXPECT_FALSE(near_a_wall_by_cells(layout, q, envs::kStartWallMargin))
+            << "map " << map << ": a start on a wall at " << q.transpose();
+        ++accepted;
+      }
+    }
+  }
+  EXPECT_GT(accepted, 1000);
+  EXPECT_GT(refused, 100);  // the range 14 reaches outside the world
+  // A start is where the episode begins.
+  core::Demo demo;
+  demo.task.map_seed = 1;
+  demo.task.goal = {6.0, 6.0};
+  demo.features = core::MatrixRF::Zero(1, 2);
+  std::optional<std::vector<double>> start;
+  while (!(start = env.offset_start(demo, 1.0, rng))) {
+  }
+  Task t = task_at(1, {0, 0}, {6, 6});
+  t.start = *start;
+  env.reset(t, 1);
+  EXPECT_DOUBLE_EQ(env.position().x(), (*start)[0]);
+  EXPECT_DOUBLE_EQ(env.position().y(), (*start)[1]);
+  EXPECT_THROW(env.offset_start(demo, -1.0, rng), core::Error);
+}
