@@ -9,6 +9,7 @@
 #include "core/atomic_file.h"
 #include "core/demo_file.h"
 #include "core/error.h"
+#include "core/plugin.h"
 #include "models/registry.h"
 
 namespace fs = std::filesystem;
@@ -76,14 +77,35 @@ void export_policy(const std::string& run, const std::string& out) {
   core::write_file_atomic(out + "/policy.json", policy.dump(2) + "\n");
 }
 
+namespace {
+
+// The plug-in libraries a config records (absolute paths), loaded before its networks are built.
+void open_plugins(const nlohmann::json& config, const std::string& file) {
+  if (!config.contains("plugins") || !config["plugins"].is_array()) return;
+  for (const auto& p : config["plugins"]) {
+    if (!p.is_string()) throw core::Error(file, "plugins", "expected paths of shared libraries");
+    try {
+      core::open_library(p.get<std::string>());
+    } catch (const core::Error& e) {
+      throw core::Error(file, "plugins", e.what());
+    }
+  }
+}
+
+}  // namespace
+
 LoadedPolicy load_policy(const std::string& folder) {
   LoadedPolicy p;
   if (!is_policy_folder(folder)) {  // a run folder
     p.config_file = folder + "/config.json";
     p.config = read_json(p.config_file, "a run's config.json or a policy's policy.json");
+    open_plugins(p.config, p.config_file);
     const core::DemoSet demos = core::read_demo_file(folder + "/demos.h5");
     p.actor = make_run_actor(p.config, demos);
-    load_actor(folder + "/checkpoints/latest.pt", *p.actor);
+    const std::string checkpoint = folder + "/checkpoints/latest.pt";
+    if (!fs::exists(checkpoint))
+      throw core::Error(checkpoint, "", "no checkpoint yet (the run has not written its first)");
+    p.env_steps = load_actor(checkpoint, *p.actor);
     p.observation_dim = demos.spec.observation_dim;
     p.action_dim = demos.spec.action_dim;
     return p;
@@ -91,6 +113,7 @@ LoadedPolicy load_policy(const std::string& folder) {
   p.config_file = folder + "/policy.json";
   const std::string& file = p.config_file;
   p.config = read_json(file, "the policy's description");
+  open_plugins(p.config, file);
   if (!p.config.contains("policy") || !p.config["policy"].is_object())
     throw core::Error(file, "policy", "missing (written by itorl export)");
   if (!p.config.contains("actor") || !p.config["actor"].is_object())
@@ -110,6 +133,8 @@ LoadedPolicy load_policy(const std::string& folder) {
     throw core::Error(file, "actor" + (e.field().empty() ? "" : "." + e.field()), e.message());
   }
   load_actor(folder + "/policy.pt", *p.actor);
+  if (section.contains("env_steps") && section["env_steps"].is_number_integer())
+    p.env_steps = section["env_steps"].get<int64_t>();
   p.observation_dim = spec.observation_dim;
   p.action_dim = spec.action_dim;
   return p;

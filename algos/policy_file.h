@@ -30,10 +30,12 @@ struct LoadedPolicy {
   std::shared_ptr<models::Actor> actor;
   int64_t observation_dim = 0;
   int64_t action_dim = 0;
+  int64_t env_steps = -1;  ///< of the checkpoint the actor comes from; -1 if not recorded
 };
 
 /// Loads a policy folder (policy.json and policy.pt) or a run folder (config.json, demos.h5 and
-/// checkpoints/latest.pt). An Error names the file and field that is missing or does not fit.
+/// checkpoints/latest.pt), after the plug-in libraries its config records (their architectures).
+/// An Error names the file and field that is missing or does not fit.
 LoadedPolicy load_policy(const std::string& folder);
 
 /// True if `folder` holds a policy.json (an exported policy rather than a run).

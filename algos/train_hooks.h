@@ -18,6 +18,9 @@ struct TrainStatus {
   double sitting_seconds = 0;     ///< seconds of this sitting
   double train_success = 0;       ///< finished training episodes that reached the goal
   bool stopped = false;           ///< at_end: the loop ended on a stop request
+  /// at_end: the run is over (its env steps, its time budget or a hook's done()), not only this
+  /// sitting (a stop request, `itorl train --minutes`)
+  bool run_over = false;
 };
 
 /// True when the env-step counter crossed a multiple of `every` (> 0) in this iteration.

@@ -34,7 +34,9 @@ std::atomic<bool>& stop_requested() {
 namespace {
 
 // Calls `action` when the env steps cross a multiple of `every`, and once at the end: always
-// (kAlways), or unless the loop was stopped or the action just ran at that step (kIfNew).
+// (kAlways), or when the run is over and the action did not just run at that step (kIfNew: a
+// sitting that ends between evaluations, stopped or out of minutes, evaluates nothing, so its
+// resumed run logs exactly the rows of an uninterrupted one).
 class PeriodicHook : public TrainHook {
  public:
   enum class AtEnd { kAlways, kIfNew };
@@ -44,7 +46,7 @@ class PeriodicHook : public TrainHook {
     if (crossed(s, every_)) run(s);
   }
   void at_end(const TrainStatus& s) override {
-    if (at_end_ == AtEnd::kIfNew && (s.stopped || last_ == s.env_steps)) return;
+    if (at_end_ == AtEnd::kIfNew && (!s.run_over || last_ == s.env_steps)) return;
     run(s);
   }
 
@@ -474,7 +476,8 @@ void Trainer::State::log_row(const nlohmann::json& eval_json, const TrainStatus&
       {"env_steps", static_cast<double>(env_steps)},
       {"updates", static_cast<double>(algo->updates())},
       {"episodes", static_cast<double>(collector->finished())},
-      {"train_success", train_success()},
+      // No finished training episode (BC has none): no rate, not 0.
+      {"train_success", collector->finished() ? train_success() : NAN},
       {"env_steps_per_s", seconds > 0 ? t.sitting_env_steps / seconds : 0.0},
       {"updates_per_s", seconds > 0 ? t.sitting_updates / seconds : 0.0},
       {"elapsed_s", elapsed()}};
@@ -635,7 +638,7 @@ nlohmann::json Trainer::run() {
 
   // The hooks, in the order they run after each iteration: evaluation (and its metrics row),
   // checkpoint, progress line, then the user's. At the end, in the same order: a final
-  // evaluation unless the loop was stopped, the checkpoint, the progress line's last update.
+  // evaluation when the run is over, the checkpoint, the progress line's last update.
   std::vector<std::shared_ptr<TrainHook>> hooks{
       std::make_shared<PeriodicHook>(s.train.eval_every, PeriodicHook::AtEnd::kIfNew,
                                      [&](const TrainStatus& t) {
@@ -698,6 +701,7 @@ nlohmann::json Trainer::run() {
   if (s.env_steps >= s.train.env_steps) s.run_over = true;
   TrainStatus end = status(s.env_steps);
   end.stopped = stopped;
+  end.run_over = s.run_over;
   for (const auto& hook : hooks) hook->at_end(end);
   if (s.group && s.lead() && s.reduces > 0)
     std::printf(

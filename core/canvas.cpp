@@ -107,6 +107,28 @@ void Canvas::text(Point at, const std::string& text, double size_px, Color color
   cairo_new_path(cr_);
 }
 
+double Canvas::text_width(const std::string& text, double size_px) const {
+  cairo_select_font_face(cr_, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+  cairo_set_font_size(cr_, size_px);
+  cairo_text_extents_t extents;
+  cairo_text_extents(cr_, text.c_str(), &extents);
+  return extents.x_advance;
+}
+
+double Canvas::fitted_size(const std::string& text, double size_px, double max_width_px) const {
+  const double width = text_width(text, size_px);
+  if (!(width > max_width_px) || max_width_px <= 0) return size_px;
+  // Glyph widths scale with the size up to hinting: a little under proportional, to be sure.
+  double size = size_px * max_width_px / width * 0.98;
+  while (size > 1 && text_width(text, size) > max_width_px) size *= 0.95;
+  return size;
+}
+
+void Canvas::text_fitted(Point at, const std::string& text, double size_px, double max_width_px,
+                         Color color) {
+  this->text(at, text, fitted_size(text, size_px, max_width_px), color);
+}
+
 Color viridis(double t) {
   // Five anchor colours of matplotlib's viridis, interpolated linearly.
   static const Color anchors[5] = {{0.267, 0.005, 0.329, 1},

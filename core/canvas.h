@@ -63,6 +63,15 @@ class Canvas {
   void rect(Box box, Color fill, Color outline = {0, 0, 0, 0});
   /// Text whose lower-left corner is at `at`, `size_px` pixels high.
   void text(Point at, const std::string& text, double size_px = 12, Color color = colors::kBlack);
+  /// The width in pixels of `text` drawn `size_px` high.
+  double text_width(const std::string& text, double size_px) const;
+  /// `size_px`, or the smaller size at which `text` is at most `max_width_px` wide.
+  double fitted_size(const std::string& text, double size_px, double max_width_px) const;
+  /// text() at fitted_size(): a title never cut off by a narrow picture.
+  void text_fitted(Point at, const std::string& text, double size_px, double max_width_px,
+                   Color color = colors::kBlack);
+  /// Pixels per world unit.
+  double pixels_per_unit() const { return scale_; }
   /// Draws `values` (rows × cols) over `box`, row 0 at the top, colours from the viridis map
   /// scaled between the matrix's min and max.
   void heatmap(const MatrixRF& values, Box box);

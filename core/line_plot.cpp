@@ -118,6 +118,27 @@ void widen_flat(double& lo, double& hi) {
 }  // namespace
 
 void LinePlot::save(const std::string& path, int width, int height) const {
+  Canvas c(width, height, {0, 0, static_cast<double>(width), static_cast<double>(height)});
+  c.clear();
+  draw(c, {0, 0, static_cast<double>(width), static_cast<double>(height)}, path);
+  c.save(path);
+}
+
+void save_panels(const std::vector<const LinePlot*>& panels, const std::string& path, int width,
+                 int panel_height) {
+  if (panels.empty()) throw Error(path, "", "no panels to draw");
+  const double w = width, h = panel_height, total = h * static_cast<double>(panels.size());
+  Canvas c(width, static_cast<int>(total), {0, 0, w, total});
+  c.clear();
+  // Top to bottom, in the order given (the canvas's y points up).
+  for (size_t k = 0; k < panels.size(); ++k)
+    panels[k]->draw(
+        c, {0, total - h * static_cast<double>(k + 1), w, total - h * static_cast<double>(k)},
+        path);
+  c.save(path);
+}
+
+void LinePlot::draw(Canvas& c, Box area, const std::string& path) const {
   // On a log axis every x is drawn at log10(x), and points at x <= 0 are left out.
   auto usable = [&](double x, double y) {
     return std::isfinite(x) && std::isfinite(y) && (!log_x_ || x > 0);
@@ -134,7 +155,8 @@ void LinePlot::save(const std::string& path, int width, int height) const {
         y0 = std::min(y0, s.y[i]);
         y1 = std::max(y1, s.y[i]);
       }
-  if (!std::isfinite(x0)) throw Error(path, "", "nothing to plot: no finite points");
+  if (!std::isfinite(x0))
+    throw Error(path, "", "nothing to plot in '" + title_ + "': no finite points");
   if (fixed_y_) {
     y0 = y_lo_;
     y1 = y_hi_;
@@ -150,9 +172,8 @@ void LinePlot::save(const std::string& path, int width, int height) const {
   widen_flat(y0, y1);
   const double u0 = ux(x0), u1 = ux(x1);
   // Pixel layout: the canvas world is the pixel grid itself (y up), margins for labels.
-  Canvas c(width, height, {0, 0, static_cast<double>(width), static_cast<double>(height)});
-  c.clear();
-  const double left = 70, right = width - 150.0, bottom = 50, top = height - 40.0;
+  const double left = area.x0 + 70, right = area.x1 - 150.0, bottom = area.y0 + 50,
+               top = area.y1 - 40.0;
   auto px = [&](double x, double y) {
     return Point{left + (ux(x) - u0) / (u1 - u0) * (right - left),
                  bottom + (y - y0) / (y1 - y0) * (top - bottom)};
@@ -175,20 +196,21 @@ void LinePlot::save(const std::string& path, int width, int height) const {
   }
   c.rect({left, bottom, right, top}, {0, 0, 0, 0}, colors::kBlack);
   c.text({left, top + 15}, title_, 14);
-  c.text({(left + right) / 2 - 30, 12}, x_label_, 12);
-  c.text({6, top + 15}, y_label_, 12);
+  c.text({(left + right) / 2 - 30, area.y0 + 12}, x_label_, 12);
+  c.text({area.x0 + 6, top + 15}, y_label_, 12);
   for (size_t k = 0; k < series_.size(); ++k) {
     const auto& s = series_[k];
     std::vector<Point> points;
     for (size_t i = 0; i < s.x.size(); ++i)
       if (usable(s.x[i], s.y[i])) points.push_back(px(s.x[i], std::clamp(s.y[i], y0, y1)));
-    c.polyline(points, s.color, 2.0);
-    for (const auto& p : points) c.circle(p, 2.5, s.color);
+    // Every other series dashed, so that curves lying on each other both stay visible.
+    const bool dashed = k % 2 == 1;
+    c.polyline(points, s.color, 2.0, dashed);
+    for (const auto& p : points) c.circle(p, dashed ? 3.5 : 2.5, s.color);
     const double ly = top - 18.0 * static_cast<double>(k) - 10;
-    c.line({right + 12, ly}, {right + 36, ly}, s.color, 3.0);
+    c.line({right + 12, ly}, {right + 36, ly}, s.color, 3.0, dashed);
     c.text({right + 42, ly - 4}, s.label, 12);
   }
-  c.save(path);
 }
 
 }  // namespace itorl::core

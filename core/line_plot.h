@@ -22,7 +22,11 @@ class LinePlot {
   /// two of those fall in range): points with x <= 0 are skipped.
   void set_log_x(bool on) { log_x_ = on; }
   /// Draws and writes the plot (width × height pixels); an Error if there is nothing to draw.
+  /// Every other series is dashed (its markers larger), so curves on top of each other show.
   void save(const std::string& path, int width = 720, int height = 440) const;
+  /// Draws the plot into `area` (pixels, y up) of `canvas`, whose world is its pixel grid; an
+  /// Error naming `path` if there is nothing to draw.
+  void draw(Canvas& canvas, Box area, const std::string& path) const;
 
  private:
   struct Series {
@@ -35,6 +39,11 @@ class LinePlot {
   bool fixed_y_ = false, log_x_ = false;
   double y_lo_ = 0, y_hi_ = 1;
 };
+
+/// Writes `panels` stacked top to bottom, each width × panel_height pixels, as one picture: plots
+/// whose values differ in scale (a critic loss of 1000, an actor loss of 10) on axes of their own.
+void save_panels(const std::vector<const LinePlot*>& panels, const std::string& path,
+                 int width = 720, int panel_height = 300);
 
 /// Round tick values for an axis over [lo, hi]: the multiples of the smallest step of the form
 /// 1, 2 or 5 × 10^k that puts at most `max_ticks` of them inside the range (0.806..15 gives

@@ -62,7 +62,7 @@ target_precompile_headers(test_da_networks PRIVATE <torch/torch.h>)
 foreach(t test_action_bounds test_attention_kernel test_baseline_networks test_bc test_critic_ensemble
           test_checkpoint test_evaluator test_flat_parameters test_imitator_reward test_policy_file
           test_replay test_sac test_track
-          test_trainer)
+          test_trainer test_imitator)
   itorl_test(${t} itorl_algos itorl_cli)
   target_precompile_headers(${t} REUSE_FROM test_da_networks)
 endforeach()
@@ -83,6 +83,13 @@ add_test(NAME Plugin.DomainBuildsAgainstTheInstalledPackageChecksTrainsAndRender
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_domain_plugin.sh ${PROJECT_SOURCE_DIR}
                  ${PROJECT_BINARY_DIR})
 set_tests_properties(Plugin.DomainBuildsAgainstTheInstalledPackageChecksTrainsAndRenders
+                     PROPERTIES TIMEOUT 900)
+
+# The embedding API end to end: examples/deploy built against the installed package.
+add_test(NAME Deploy.BuildsAgainstTheInstalledPackageAndReproducesItorlEval
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_deploy.sh ${PROJECT_SOURCE_DIR}
+                 ${PROJECT_BINARY_DIR})
+set_tests_properties(Deploy.BuildsAgainstTheInstalledPackageAndReproducesItorlEval
                      PROPERTIES TIMEOUT 900)
 
 # Data-parallel ranks: each test runs as two processes on loopback (c10d Gloo).

@@ -155,6 +155,74 @@ const std::string kTinyTrain =
     " --set critic.cross_layers=1 --set critic.encoder_layers=1 --set sac.batch_size=40";
 }  // namespace
 
+TEST(Cli, TrainWithNeitherConfigNorPresetRefusesToStartAPaperSizeRun) {
+  TempDir dir;
+  auto r = run_itorl("train --run " + dir.file("run"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("neither --config nor --set suite.preset"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("preset paper"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("run"))) << "nothing is written";
+  // Naming a preset is enough: the run starts (and is stopped at once by its step budget).
+  r = run_itorl("train --run " + dir.file("run") + kTinyTrain + " --set train.env_steps=40");
+  EXPECT_EQ(r.code, 0) << r.out;
+}
+
+TEST(Cli, ARunsConfigDescribesTheDemoFileItTrainsOn) {
+  TempDir dir;
+  std::filesystem::create_directories(dir.file("cfg"));
+  ASSERT_EQ(
+      run_itorl("demos --suite maze/multi/obs/coord --preset tiny --out " + dir.file("cfg/d.h5"))
+          .code,
+      0);
+  // A config naming another suite than the file's is refused, both named, nothing written.
+  itorl::core::write_file_atomic(
+      dir.file("cfg/wrong.json"),
+      R"({"demos": "d.h5", "suite": {"name": "maze/multi/noobs/coord", "preset": "tiny"}})");
+  auto r = run_itorl("train --config " + dir.file("cfg/wrong.json") + " --run " + dir.file("run"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(
+      r.out.find("holds maze/multi/obs/coord demos, but suite.name is maze/multi/noobs/coord"),
+      std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find(dir.file("cfg/d.h5")), std::string::npos) << r.out;  // found beside it
+  EXPECT_FALSE(std::filesystem::exists(dir.file("run")));
+  // The right suite at preset small (12 maps of 5): config.json records the file's tiny sizes
+  // and its absolute path.
+  itorl::core::write_file_atomic(
+      dir.file("cfg/right.json"),
+      R"({"demos": "d.h5", "suite": {"name": "maze/multi/obs/coord", "preset": "small"}})");
+  std::string tiny = kTinyTrain;  // its networks and budget, not its preset
+  tiny.erase(tiny.find(" --set suite.preset=tiny"), std::string(" --set suite.preset=tiny").size());
+  r = run_itorl("train --config " + dir.file("cfg/right.json") + " --run " + dir.file("run") +
+                tiny + " --set train.env_steps=40");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("suite.maps 12 -> 3"), std::string::npos) << r.out;
+  std::ifstream in(dir.file("run/config.json"));
+  const nlohmann::json c = nlohmann::json::parse(in);
+  EXPECT_EQ(c["demos"].get<std::string>(), dir.file("cfg/d.h5"));
+  EXPECT_EQ(c["suite"]["maps"].get<int>(), 3) << c["suite"].dump();
+  EXPECT_EQ(c["suite"]["train_demos_per_map"].get<int>(), 3) << c["suite"].dump();
+  EXPECT_EQ(c["suite"]["new_maps"].get<int>(), 1) << c["suite"].dump();
+  EXPECT_EQ(c["suite"]["new_map_demos"].get<int>(), 2) << c["suite"].dump();
+}
+
+TEST(Cli, AKeyOfANetworkTheMethodDoesNotHaveSaysSo) {
+  TempDir dir;
+  auto r = run_itorl("train --run " + dir.file("run") +
+                     " --set method=trans_bc --set suite.preset=tiny --set critic.embed=32");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("critic.embed: method trans_bc has no critic"), std::string::npos) << r.out;
+  r = run_itorl("train --run " + dir.file("run") +
+                " --set method=track --set suite.preset=tiny --set actor.heads=2");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("actor.heads: method track has no networks"), std::string::npos) << r.out;
+  // A real network's key, misspelt, is still a typo with its nearest key.
+  r = run_itorl("train --run " + dir.file("run") + " --set suite.preset=tiny --set actor.head=2");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("did you mean 'actor.heads'"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("run")));
+}
+
 TEST(Cli, TrainEvalRenderPlotAndResume) {
   TempDir dir;
   const std::string run = dir.file("run");
@@ -185,6 +253,37 @@ TEST(Cli, TrainEvalRenderPlotAndResume) {
     EXPECT_TRUE(e.contains("new_demo")) << e.dump();
     EXPECT_FALSE(e.contains("seen")) << e.dump();
   }
+  // Through --demos, its own demo file gives exactly the numbers of plain eval.
+  r = run_itorl("eval --run " + run + " --split new_demo --demos " + run + "/demos.h5 --out " +
+                dir.file("e2.json"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  {
+    std::ifstream a(dir.file("e.json")), b(dir.file("e2.json"));
+    const nlohmann::json ja = nlohmann::json::parse(a), jb = nlohmann::json::parse(b);
+    EXPECT_EQ(ja["new_demo"], jb["new_demo"]) << ja.dump() << "\n" << jb.dump();
+    EXPECT_EQ(jb["demos"].get<std::string>(), run + "/demos.h5");
+  }
+  // Demos it never saw: the same suite from another seed (new maps of the task), evaluated and
+  // drawn; a file of another domain is refused with both files named.
+  ASSERT_EQ(run_itorl("demos --suite maze/single/noobs/coord --preset tiny --set seed=77 --out " +
+                      dir.file("unseen.h5"))
+                .code,
+            0);
+  r = run_itorl("eval --run " + run + " --demos " + dir.file("unseen.h5"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("on the demos of " + dir.file("unseen.h5")), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("seen      success"), std::string::npos) << r.out;
+  r = run_itorl("render --run " + run + " --demos " + dir.file("unseen.h5") + " --index 1 --out " +
+                dir.file("unseen.png"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(std::filesystem::exists(dir.file("unseen.png")));
+  ASSERT_EQ(
+      run_itorl("demos --suite control/reacher --preset tiny --out " + dir.file("arm.h5")).code, 0);
+  r = run_itorl("eval --run " + run + " --demos " + dir.file("arm.h5"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find(dir.file("arm.h5")), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(run + "/demos.h5"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("another domain"), std::string::npos) << r.out;
   // A run that has not written its first checkpoint says so.
   std::filesystem::create_directories(dir.file("young"));
   for (const char* f : {"config.json", "demos.h5"})
@@ -199,6 +298,17 @@ TEST(Cli, TrainEvalRenderPlotAndResume) {
   r = run_itorl("plot --run " + run);
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_TRUE(std::filesystem::exists(run + "/plots/success.png"));
+  // Two runs on the same pictures, one per split and loss.
+  std::filesystem::create_directories(dir.file("other"));
+  std::filesystem::copy_file(run + "/metrics.csv", dir.file("other/metrics.csv"));
+  r = run_itorl("plot --run " + run + " --run " + dir.file("other") + " --out " + dir.file("cmp"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("(2 runs)"), std::string::npos) << r.out;
+  for (const char* f : {"success_seen.png", "success_new_demo.png", "critic_loss.png"})
+    EXPECT_TRUE(std::filesystem::exists(dir.file("cmp") + "/" + f)) << f;
+  r = run_itorl("plot --run " + run + " --run " + dir.file("young"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("metrics.csv"), std::string::npos) << r.out;
   r = run_itorl("eval --run " + dir.file("nothing"));
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("config.json"), std::string::npos) << r.out;

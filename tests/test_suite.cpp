@@ -308,6 +308,9 @@ TEST(Suite, ASweepOfOneNumericKeyTabulatesItsRowsAndPlotsSuccessAgainstTheValue)
   const std::string md((std::istreambuf_iterator<char>(table)), std::istreambuf_iterator<char>());
   EXPECT_NE(md.find("| trans_bc@bc.lr=0.0001 |"), std::string::npos) << md;
   EXPECT_NE(md.find("| trans_bc@bc.lr=0.001 |"), std::string::npos) << md;
+  // One seed each: the cells say so rather than show a spread of 0.
+  EXPECT_NE(md.find("(n = 1)"), std::string::npos) << md;
+  EXPECT_EQ(md.find("± 0.00"), std::string::npos) << md;
   std::ifstream config(
       dir.file("out/maze_single_noobs_coord/trans_bc@bc.lr=0.001/seed1/config.json"));
   EXPECT_DOUBLE_EQ(nlohmann::json::parse(config)["bc"]["lr"].get<double>(), 0.001);
@@ -410,6 +413,20 @@ TEST(Suite, ASigkilledSuitesRunsStopWithACheckpointInsteadOfTrainingOnAsOrphans)
   const auto r = run_itorl("suite " + file);
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("resume daac maze/single/noobs/coord seed 1"), std::string::npos) << r.out;
+}
+
+TEST(Suite, ABareNameIsLookedUpInBenchmarksSuitesAndAMissingOneListsWhatIsThere) {
+  TempDir dir;
+  fs::create_directories(dir.file("benchmarks/suites"));
+  itorl::core::write_file_atomic(dir.file("benchmarks/suites/mine.json"),
+                                 suite_json(dir.file("out")));
+  auto r = itorl::testing::run_itorl_in(dir.path(), "suite mine --list");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("new       "), std::string::npos) << r.out;
+  r = itorl::testing::run_itorl_in(dir.path(), "suite mien --list");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("benchmarks/suites/mien.json"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("has: mine"), std::string::npos) << r.out;
 }
 
 // The suite files shipped in benchmarks/suites/ are what users run for hours: every run's

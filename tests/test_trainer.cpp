@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 
 #include "algos/trainer.h"
@@ -58,6 +59,75 @@ TEST(Trainer, ResumedRunReproducesTheUninterruptedRunExactly) {
     }
   EXPECT_EQ(core::read_file(dir.file("whole/eval/240.json")),
             core::read_file(dir.file("split/eval/240.json")));
+}
+
+namespace {
+// Asks the trainer to stop (as SIGTERM does) once it has passed `at` env steps.
+class StopAt : public algos::TrainHook {
+ public:
+  explicit StopAt(int64_t at) : at_(at) {}
+  void after_iteration(const algos::TrainStatus& s) override {
+    if (s.env_steps >= at_) algos::stop_requested().store(true);
+  }
+
+ private:
+  int64_t at_;
+};
+
+void expect_same_metrics(const std::string& a_path, const std::string& b_path) {
+  const auto a = comparable(a_path), b = comparable(b_path);
+  ASSERT_EQ(a.size(), b.size()) << a_path << " against " << b_path;
+  for (size_t r = 0; r < a.size(); ++r)
+    for (size_t c = 0; c < a[r].size(); ++c) {
+      if (std::isnan(a[r][c])) {
+        EXPECT_TRUE(std::isnan(b[r][c])) << b_path << " row " << r << " column " << c;
+      } else {
+        EXPECT_EQ(a[r][c], b[r][c]) << b_path << " row " << r << " column " << c;
+      }
+    }
+}
+}  // namespace
+
+TEST(Trainer, SittingsEndedByTheirMinutesOrAStopRequestResumeToTheUninterruptedMetrics) {
+  itorl::testing::TempDir dir;
+  const auto set = demos(config(240));
+  {
+    algos::Trainer whole(config(240), set, dir.file("whole"));
+    whole.run();
+  }
+  // Sittings of 30 ms each (`itorl train --minutes`): most end between two evaluations.
+  int sittings = 0;
+  for (bool first = true;; first = false) {
+    algos::Trainer t(config(240), set, dir.file("timed"));
+    if (!first) t.resume();
+    t.limit_sitting(0.0005);
+    t.run();
+    ++sittings;
+    if (t.finished()) break;
+    ASSERT_LT(sittings, 2000);
+  }
+  EXPECT_GT(sittings, 2);
+  // A stop request at 100 env steps, between the evaluations at 80 and 160.
+  {
+    algos::Trainer t(config(240), set, dir.file("stopped"));
+    t.add_hook(std::make_shared<StopAt>(100));
+    t.run();
+    EXPECT_FALSE(t.finished());
+  }
+  algos::stop_requested().store(false);
+  {
+    algos::Trainer t(config(240), set, dir.file("stopped"));
+    t.resume();
+    t.run();
+    EXPECT_TRUE(t.finished());
+  }
+  ASSERT_EQ(comparable(dir.file("whole/metrics.csv")).size(), 3u);  // at 80, 160, 240
+  for (const char* run : {"timed", "stopped"}) {
+    expect_same_metrics(dir.file("whole/metrics.csv"), dir.file(std::string(run) + "/metrics.csv"));
+    EXPECT_EQ(core::read_file(dir.file("whole/eval/240.json")),
+              core::read_file(dir.file(std::string(run) + "/eval/240.json")))
+        << run;
+  }
 }
 
 TEST(Trainer, RowsLoggedAfterTheCheckpointAreDroppedOnResume) {

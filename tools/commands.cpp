@@ -185,7 +185,8 @@ int command_render(const std::vector<std::string>& args) {
       "gray, start blue, goal green, agent path red).");
   options.add_options()("demos", "demo file", cxxopts::value<std::string>())(
       "run", "a trained run: draw its agent on --demo N", cxxopts::value<std::string>())(
-      "demo", "with --run: demo index in the run's demos.h5 (within --split if given)",
+      "demo",
+      "with --run: demo index in the run's demos.h5, or in --demos (within --split if given)",
       cxxopts::value<int>()->default_value("0"))("split", "with --run: seen, new_demo or new_map",
                                                  cxxopts::value<std::string>())(
       "attention", "with --run: also draw the attention map (agent steps x demo steps) here",
@@ -208,10 +209,17 @@ int command_render(const std::vector<std::string>& args) {
   if (r.count("run")) {
     const auto out = required<std::string>(r, "out", "render");
     const uint64_t seed = r.count("obstacles") ? r["obstacles"].as<uint64_t>() : 0;
+    // With --demos, the demo is --demo N (within --split) or --index N of that file.
+    if (r.count("index") && r.count("demo"))
+      throw core::Error("", "--index", "give --demo N (within --split) or --index N, not both");
+    if (r.count("index") && r.count("split"))
+      throw core::Error("", "--index", "counts over the whole file: use --demo N with --split");
+    const int demo = r.count("index") ? r["index"].as<int>() : r["demo"].as<int>();
     return render_run(r["run"].as<std::string>(),
-                      r.count("split") ? r["split"].as<std::string>() : "", r["demo"].as<int>(),
-                      out, r.count("attention") ? r["attention"].as<std::string>() : "",
-                      r.count("obstacles") ? &seed : nullptr, r["size"].as<int>());
+                      r.count("split") ? r["split"].as<std::string>() : "", demo, out,
+                      r.count("attention") ? r["attention"].as<std::string>() : "",
+                      r.count("obstacles") ? &seed : nullptr, r["size"].as<int>(),
+                      r.count("demos") ? r["demos"].as<std::string>() : "");
   }
   const auto file = required<std::string>(r, "demos", "render");
   const auto out = required<std::string>(r, "out", "render");

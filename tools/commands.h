@@ -24,9 +24,10 @@ int command_export(const std::vector<std::string>& args);
 /// itorl plot --run DIR: learning curves to DIR/plots/.
 int command_plot(const std::vector<std::string>& args);
 /// render --run: the trained agent on demo `index` (and its attention map when attention_out is
-/// set).
+/// set), of the run's demos.h5 or of `other_demos` if not empty (a demo file that fits the run).
 int render_run(const std::string& run, const std::string& split, int index, const std::string& out,
-               const std::string& attention_out, const uint64_t* obstacle_seed, int size);
+               const std::string& attention_out, const uint64_t* obstacle_seed, int size,
+               const std::string& other_demos = "");
 /// itorl suite FILE.json [--parallel N] [--out DIR] [--list] [--table]
 int command_suite(const std::vector<std::string>& args);
 /// itorl check [--suite NAME]... [--preset P] [--plugin LIB]: the env conformance check.

@@ -202,10 +202,40 @@ core::Config load_config(const std::string& config_file, const std::vector<std::
   config.set_ranges(config_ranges());
   for (const auto& [from, to] : envs::SuiteRegistry::global().domain_of(choices.suite).renamed_keys)
     config.rename_key(from, to);
-  if (!config_file.empty()) config.merge_file(config_file);
-  for (const auto& s : sets) config.set(s);
+  // A key of a network the method does not have is named as such, not as a typo.
+  const std::string critic = choices.critic.value_or(m.critic);
+  const std::string actor = choices.actor.value_or(m.actor);
+  try {
+    if (!config_file.empty()) config.merge_file(config_file);
+    for (const auto& s : sets) config.set(s);
+  } catch (const core::Error& e) {
+    const auto in = [&](const char* section) {
+      return e.field().rfind(std::string(section) + ".", 0) == 0 &&
+             e.field() != std::string(section) + ".arch";
+    };
+    if ((critic.empty() && in("critic")) || (actor.empty() && in("actor")))
+      throw core::Error(e.file(), e.field(),
+                        "method " + m.name + " has no " + (in("critic") ? "critic" : "networks") +
+                            " (" +
+                            (m.algorithm == "none" ? "it learns nothing"
+                             : m.algorithm == "bc" ? "it learns by behaviour cloning"
+                                                   : m.algorithm) +
+                            "): leave out " + (in("critic") ? "critic" : "actor") + ".*");
+    throw;
+  }
   // Absolute paths in the resolved config, so the run finds its plugins from any folder.
   if (!choices.plugins.empty()) config.merge({{"plugins", choices.plugins}}, "plugins");
+  // A relative `demos` is relative to the folder of the config file that names it, as plugins
+  // are, or to the working folder when --set names it; config.json records it absolute.
+  if (const auto demos = config.get<std::string>("demos");
+      !demos.empty() && std::filesystem::path(demos).is_relative()) {
+    const bool from_set = std::any_of(
+        sets.begin(), sets.end(), [](const std::string& s) { return s.rfind("demos=", 0) == 0; });
+    const std::filesystem::path base = from_set || config_file.empty()
+                                           ? std::filesystem::current_path()
+                                           : std::filesystem::absolute(config_file).parent_path();
+    config.merge({{"demos", (base / demos).lexically_normal().string()}}, "demos");
+  }
   const auto name = config.get<std::string>("suite.name");
   if (config.get<std::string>("suite.preset").empty())  // the domain's first (default) preset
     config.apply_preset(

@@ -231,8 +231,8 @@ Study read_study(const std::string& file) {
     if (!bases.count(m) || !overrides.is_object())
       throw core::Error(file, "method_config." + m,
                         "expected an object of config overrides for one of the suite's methods");
-  // What the suite sets per run cannot also be set by its config; plugin paths are the suite
-  // file's (each run's config is written into the run's own folder).
+  // What the suite sets per run cannot also be set by its config; plugin and demo file paths
+  // are the suite file's (each run's config is written into the run's own folder).
   const fs::path base = fs::absolute(file).parent_path();
   auto check_run_config = [&](nlohmann::json& c, const std::string& where) {
     static const std::pair<const char*, const char*> per_run[] = {{"method", "methods"},
@@ -251,6 +251,9 @@ Study read_study(const std::string& file) {
       for (auto& p : c["plugins"])
         if (p.is_string() && fs::path(p.get<std::string>()).is_relative())
           p = (base / p.get<std::string>()).lexically_normal().string();
+    if (c.contains("demos") && c["demos"].is_string() && !c["demos"].get<std::string>().empty() &&
+        fs::path(c["demos"].get<std::string>()).is_relative())
+      c["demos"] = (base / c["demos"].get<std::string>()).lexically_normal().string();
   };
   check_run_config(s.config, "config");
   for (auto it = s.method_config.begin(); it != s.method_config.end(); ++it)

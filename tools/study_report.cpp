@@ -37,7 +37,11 @@ std::string mean_std(const std::vector<double>& v, int seeds) {
   if (v.empty()) return "–";
   const auto [mean, sd] = mean_and_std(v);
   char buf[64];
-  std::snprintf(buf, sizeof buf, "%.2f ± %.2f", mean, sd);
+  // One seed has no spread to show: "± 0.00" would claim one.
+  if (v.size() == 1)
+    std::snprintf(buf, sizeof buf, "%.2f (n = 1)", mean);
+  else
+    std::snprintf(buf, sizeof buf, "%.2f ± %.2f", mean, sd);
   std::string out = buf;
   if (static_cast<int>(v.size()) < seeds)
     out += " (" + std::to_string(v.size()) + "/" + std::to_string(seeds) + ")";
@@ -100,8 +104,9 @@ void write_results(const Study& s, const std::vector<StudyRun>& runs) {
   const int seeds = static_cast<int>(s.seeds.size());
   std::ostringstream md, csv;
   md << "# " << s.name << "\n\nSuccess rate, mean ± sample std over " << seeds
-     << " seeds (final evaluation of each run; (k/n): only k of n seeds finished). " << finished
-     << " of " << runs.size() << " runs finished.\n\n| method |";
+     << " seeds (final evaluation of each run; (k/n): only k of n seeds finished; n = 1: one "
+        "seed, no spread). "
+     << finished << " of " << runs.size() << " runs finished.\n\n| method |";
   std::string rule = "|---|";
   for (const auto& task : s.tasks)
     for (const auto& split : task_splits[task]) {

@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cstdio>
@@ -93,6 +94,39 @@ pid_t launch(const StudyRun& r, RunState state) {
 
 }  // namespace
 
+namespace {
+
+// The study file `name` names: the path itself, or for a bare name (dn_small) the file
+// benchmarks/suites/<name>.json under the working folder. An Error lists what was tried and
+// the study files found there.
+std::string find_study_file(const std::string& name) {
+  if (fs::exists(name)) return name;
+  std::vector<std::string> tried = {name};
+  if (name.find('/') == std::string::npos) {
+    const std::string json =
+        name.size() > 5 && name.substr(name.size() - 5) == ".json" ? name : name + ".json";
+    for (const std::string& candidate : {json, "benchmarks/suites/" + json}) {
+      if (fs::exists(candidate)) return candidate;
+      if (candidate != name) tried.push_back(candidate);
+    }
+  }
+  std::vector<std::string> known;
+  std::error_code ignored;
+  for (const auto& e : fs::directory_iterator("benchmarks/suites", ignored))
+    if (e.path().extension() == ".json") known.push_back(e.path().stem().string());
+  std::sort(known.begin(), known.end());
+  std::string message = "no such suite file (tried ";
+  for (size_t i = 0; i < tried.size(); ++i) message += (i ? ", " : "") + tried[i];
+  message += ")";
+  if (!known.empty()) {
+    message += "; benchmarks/suites/ has:";
+    for (const auto& k : known) message += " " + k;
+  }
+  throw core::Error(name, "", message);
+}
+
+}  // namespace
+
 int command_suite(const std::vector<std::string>& args) {
   cxxopts::Options options(
       "itorl suite",
@@ -105,7 +139,7 @@ int command_suite(const std::vector<std::string>& args) {
       "table", "only (re)write the table and plots from the finished runs")("h,help",
                                                                             "show this help");
   options.parse_positional({"suite"});
-  options.positional_help("SUITE.json");
+  options.positional_help("SUITE.json | NAME (benchmarks/suites/NAME.json)");
   const auto r = parse_args(options, "suite", args);
   if (r.count("help")) {
     std::cout << options.help() << "\n";
@@ -113,7 +147,7 @@ int command_suite(const std::vector<std::string>& args) {
   }
   if (!r.count("suite"))
     throw core::Error("", "suite", "missing SUITE.json (see itorl suite --help)");
-  const std::string file = r["suite"].as<std::string>();
+  const std::string file = find_study_file(r["suite"].as<std::string>());
   Study s = read_study(file);
   if (r.count("out")) s.out = r["out"].as<std::string>();
   if (r.count("parallel")) s.parallel = r["parallel"].as<int>();

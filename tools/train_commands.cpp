@@ -2,14 +2,17 @@
 
 #include <signal.h>
 
+#include <algorithm>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <map>
 #include <optional>
+#include <set>
 
 #include <cxxopts.hpp>
 
@@ -20,6 +23,7 @@
 #include "algos/policy.h"
 #include "algos/policy_file.h"
 #include "algos/process_group.h"
+#include "algos/run_networks.h"
 #include "algos/trainer.h"
 #include "core/atomic_file.h"
 #include "core/canvas.h"
@@ -42,11 +46,67 @@ namespace {
 
 void on_signal(int) { algos::stop_requested().store(true); }
 
-// The run's demos: the file named by `demos`, or the suite generated from the config's seed.
-// Every rank makes them (the same from the same seed); only the first shows progress.
-std::shared_ptr<core::DemoSet> run_demos(const core::Config& config, bool show_progress) {
-  const auto file = config.get<std::string>("demos");
-  if (!file.empty()) return std::make_shared<core::DemoSet>(core::read_demo_file(file));
+// A run trains on the demo file its config names: the file's suite must be the config's (else
+// refused, both named), and the config takes the file's sizes and env options, so that the
+// run's config.json describes what it trained on. Prints what that changed when `show`.
+void take_from_demo_file(core::Config& config, const core::DemoSet& demos, const std::string& file,
+                         bool show) {
+  const auto suite = config.get<std::string>("suite.name");
+  if (demos.spec.suite != suite)
+    throw core::Error(file, "suite.name",
+                      "the file holds " + demos.spec.suite + " demos, but suite.name is " + suite +
+                          (config.user_set("suite.name") ? "" : " (the default)") +
+                          ": set suite.name=" + demos.spec.suite +
+                          ", or leave out demos to generate " + suite + "'s own");
+  // The sizes, counted: maps and demos per map of each split (per-map counts rounded down).
+  std::set<int> train_maps, new_maps;
+  int train = 0, new_demo = 0, new_map = 0;
+  for (const core::Demo& d : demos.demos) {
+    if (d.task.split == core::kSplitTrain) ++train, train_maps.insert(d.task.map_id);
+    if (d.task.split == core::kSplitNewDemo) ++new_demo;
+    if (d.task.split == core::kSplitNewMap) ++new_map, new_maps.insert(d.task.map_id);
+  }
+  const int maps = std::max<int>(1, static_cast<int>(train_maps.size()));
+  const int n_new_maps = static_cast<int>(new_maps.size());
+  const nlohmann::json sizes = {{"maps", maps},
+                                {"train_demos_per_map", train / maps},
+                                {"new_demos_per_map", new_demo / maps},
+                                {"new_maps", n_new_maps},
+                                {"new_map_demos", n_new_maps > 0 ? new_map / n_new_maps : 0}};
+  std::string changed;
+  nlohmann::json patch = {{"suite", sizes}};
+  for (const auto& [key, value] : sizes.items())
+    if (config.values()["suite"][key] != value)
+      changed += " suite." + key + " " + config.values()["suite"][key].dump() + " -> " +
+                 value.dump() + ";";
+  // The domain's section: the options the file's env was built with (the env is rebuilt from
+  // them), for the keys this version knows.
+  const std::string section = envs::SuiteRegistry::global().domain_of(suite).name;
+  if (config.values().contains(section) && demos.spec.env_options.is_object()) {
+    nlohmann::json options = nlohmann::json::object();
+    for (const auto& [key, value] : demos.spec.env_options.items())
+      if (config.values()[section].contains(key)) {
+        options[key] = value;
+        if (config.values()[section][key] != value)
+          changed += " " + section + "." + key + " " + config.values()[section][key].dump() +
+                     " -> " + value.dump() + ";";
+      }
+    patch[section] = options;
+  }
+  config.merge(patch, file);
+  if (show && !changed.empty()) {
+    changed.pop_back();
+    std::printf("demos from %s: the run's config takes the file's%s\n", file.c_str(),
+                changed.c_str());
+  }
+}
+
+// The run's demos: the file named by `demos` (read by the caller), or the suite generated from
+// the config's seed. Every rank makes them (the same from the same seed); only the first shows
+// progress.
+std::shared_ptr<core::DemoSet> run_demos(const core::Config& config, bool show_progress,
+                                         std::shared_ptr<core::DemoSet> from_file) {
+  if (from_file) return from_file;
   const auto suite = envs::make_suite(config.values());
   if (!show_progress)
     return std::make_shared<core::DemoSet>(suite->generate(config.get<uint64_t>("seed"), nullptr));
@@ -82,12 +142,13 @@ void print_eval(const nlohmann::json& eval) {
 // Method `track` (algorithm "none"): nothing to train. The run folder gets what a trained run's
 // has that applies to it (config.json, demos.h5, eval/0.json and final.json), so that `itorl
 // suite`, `itorl eval` and the tables treat it as any finished run.
-int evaluate_untrained(const core::Config& config, const std::string& run, bool resume) {
+int evaluate_untrained(const core::Config& config, const std::string& run, bool resume,
+                       std::shared_ptr<core::DemoSet> from_file) {
   fs::create_directories(run);
   const bool have_demos = resume && fs::exists(run + "/demos.h5");
   const auto demos = have_demos
                          ? std::make_shared<core::DemoSet>(core::read_demo_file(run + "/demos.h5"))
-                         : run_demos(config, true);
+                         : run_demos(config, true, from_file);
   if (!have_demos) {
     core::write_file_atomic(run + "/config.json", config.values().dump(2) + "\n");
     core::write_demo_file(run + "/demos.h5", *demos);
@@ -176,6 +237,33 @@ int command_train(const std::vector<std::string>& args) {
       load_config(resume ? run_config : (r.count("config") ? r["config"].as<std::string>() : ""),
                   sets, plugins);
   check_config(config);  // the suite, its domain section and the networks, before any output
+  // Neither a config nor a preset: the defaults are the paper's sizes (hours on 2 cores). Say so
+  // rather than start one unasked.
+  const bool preset_set = std::any_of(sets.begin(), sets.end(), [](const std::string& s) {
+    return s.rfind("suite.preset=", 0) == 0;
+  });
+  if (!resume && !r.count("config") && !preset_set)
+    throw core::Error(
+        "", "train",
+        "neither --config nor --set suite.preset: the defaults would train " +
+            config.get<std::string>("method") + " on " + config.get<std::string>("suite.name") +
+            " at preset " + config.get<std::string>("suite.preset") + " for " +
+            std::to_string(config.get<int64_t>("train.env_steps")) +
+            " env steps (the paper's networks: hours on one core). Give --config FILE.json "
+            "(benchmarks/configs/quickstart.json trains 15 minutes), or --set "
+            "suite.preset=small (or tiny), or --set suite.preset=paper to run it anyway");
+  // A demo file is read now, and the config made to describe it, before anything is written.
+  std::shared_ptr<core::DemoSet> from_file;
+  if (!resume && !config.get<std::string>("demos").empty()) {
+    const auto file = config.get<std::string>("demos");
+    from_file = std::make_shared<core::DemoSet>(core::read_demo_file(file));
+    // Said once: by rank 0, or by a run of one process (not by the launcher of ranks).
+    const bool show = group_spec ? group_spec->rank == 0 : config.get<int>("ranks") == 1;
+    take_from_demo_file(config, *from_file, file, show);
+    // The networks for the file's dimensions (check_config could not know them).
+    algos::check_networks(config.values(), from_file->spec.observation_dim,
+                          from_file->spec.action_dim, from_file->spec.task_param_dim);
+  }
   // One process per run folder: a second `itorl train` on it is refused. The launcher of ranks
   // started here holds it for its ranks; a rank 0 started otherwise (torchrun) holds it itself.
   std::optional<core::FileLock> lock;
@@ -193,7 +281,7 @@ int command_train(const std::vector<std::string>& args) {
   }
   if (algos::method(config.get<std::string>("method")).algorithm == "none") {
     if (group_spec && group_spec->rank > 0) return 0;  // one process evaluates
-    return evaluate_untrained(config, run, resume);
+    return evaluate_untrained(config, run, resume, from_file);
   }
   const int ranks = config.get<int>("ranks");
   if (!group_spec && ranks > 1) {
@@ -207,7 +295,7 @@ int command_train(const std::vector<std::string>& args) {
   // A resumed run trains on the demos it started with (its own demos.h5).
   const auto demos = resume
                          ? std::make_shared<core::DemoSet>(core::read_demo_file(run + "/demos.h5"))
-                         : run_demos(config, lead);
+                         : run_demos(config, lead, from_file);
   if (!resume && lead) {
     core::write_file_atomic(run_config, config.values().dump(2) + "\n");
     core::write_demo_file(run + "/demos.h5", *demos);
@@ -257,7 +345,12 @@ int command_train(const std::vector<std::string>& args) {
         "--resume\n",
         algos::stop_requested().load() ? "stopped" : "sitting over",
         static_cast<long long>(trainer.env_steps()), run.c_str());
-    if (!eval.empty()) print_eval(eval);
+    // Not an evaluation of this checkpoint: the sitting's last, labelled with its step.
+    if (!eval.empty()) {
+      std::printf("this sitting's last evaluation, at %lld env steps:\n",
+                  static_cast<long long>(eval.value("env_steps", int64_t{0})));
+      print_eval(eval);
+    }
     return 0;
   }
   // The mark of a finished run (itorl suite skips it): the final evaluation.
@@ -306,6 +399,45 @@ int64_t load_run_actor(const std::string& run, const core::Config& config, model
   return algos::load_actor(checkpoint, actor);
 }
 
+// The demos a command runs a trained run on: its own (`own`, its demos.h5), or those of `file`,
+// which must fit the run: the same domain and the same observation, action, feature and task
+// parameter dimensions (else refused, both files named). Env options that differ from the run's
+// (a longer view) are said, not refused: they are what a user may mean to test.
+core::DemoSet demos_for_run(const std::string& run, const core::DemoSet& own,
+                            const std::string& file) {
+  core::DemoSet set = core::read_demo_file(file);
+  const std::string run_file = run + "/demos.h5";
+  const auto& a = own.spec;
+  const auto& b = set.spec;
+  const auto& registry = envs::SuiteRegistry::global();
+  const auto refuse = [&](const std::string& what) {
+    throw core::Error(
+        file, "--demos",
+        "does not fit the run " + run + ": " + what + " (the run's demos: " + run_file + ")");
+  };
+  if (registry.domain_of(a.suite).name != registry.domain_of(b.suite).name)
+    refuse("its suite " + b.suite + " is of another domain than the run's " + a.suite);
+  const std::pair<const char*, std::pair<int, int>> dims[] = {
+      {"observation_dim", {a.observation_dim, b.observation_dim}},
+      {"action_dim", {a.action_dim, b.action_dim}},
+      {"feature_dim", {a.feature_dim, b.feature_dim}},
+      {"task_param_dim", {a.task_param_dim, b.task_param_dim}}};
+  for (const auto& [name, d] : dims)
+    if (d.first != d.second)
+      refuse(std::string(name) + " " + std::to_string(d.second) + ", the run's " +
+             std::to_string(d.first));
+  std::string differ;
+  if (a.env_options.is_object() && b.env_options.is_object())
+    for (const auto& [key, value] : b.env_options.items())
+      if (a.env_options.contains(key) && a.env_options[key] != value)
+        differ += " " + key + " " + value.dump() + " (run: " + a.env_options[key].dump() + ")";
+  if (a.suite != b.suite || !differ.empty())
+    std::printf("note: %s holds %s demos%s%s\n", file.c_str(), b.suite.c_str(),
+                a.suite != b.suite ? (", the run trained on " + a.suite).c_str() : "",
+                differ.empty() ? "" : ("; env options differ:" + differ).c_str());
+  return set;
+}
+
 }  // namespace
 
 int command_eval(const std::vector<std::string>& args) {
@@ -324,6 +456,10 @@ int command_eval(const std::vector<std::string>& args) {
       "<run>/offset_sweep.json and <run>/plots/offset_sweep.png",
       cxxopts::value<std::string>())(
       "out", "also write the result as JSON to this file (the sweep's instead of the run's)",
+      cxxopts::value<std::string>())(
+      "demos",
+      "evaluate on this demo file's splits instead of the run's demos.h5 (demos it never saw: "
+      "same domain and dimensions)",
       cxxopts::value<std::string>())(
       "demo-shift",
       "diagnostic: hand each episode's policy the demo K places further along its split (a "
@@ -360,15 +496,18 @@ int command_eval(const std::vector<std::string>& args) {
                                         ? sweep_ranges(r["offset-sweep"].as<std::string>())
                                         : std::vector<double>{eval_options.start_offset};
   torch::set_num_threads(config.get<int>("threads"));
-  const core::DemoSet demos = core::read_demo_file(run + "/demos.h5");
-  const auto suite = envs::make_suite(demos.spec, run + "/demos.h5");
+  // The actor is the run's (built for its own demos); the episodes are those of --demos if given.
+  const core::DemoSet own = core::read_demo_file(run + "/demos.h5");
+  const std::string demo_file = r.count("demos") ? r["demos"].as<std::string>() : run + "/demos.h5";
+  const core::DemoSet demos = r.count("demos") ? demos_for_run(run, own, demo_file) : own;
+  const auto suite = envs::make_suite(demos.spec, demo_file);
   std::unique_ptr<algos::EvalPolicy> track;
   std::shared_ptr<models::Actor> actor;
   int64_t step = 0;  // what was evaluated: the checkpoint's env steps (track: nothing learned)
   if (algos::method(config.get<std::string>("method")).algorithm == "none") {
     track = std::make_unique<algos::TrackPolicy>();  // nothing learned: no checkpoint
   } else {
-    actor = algos::make_run_actor(config.values(), demos);
+    actor = algos::make_run_actor(config.values(), own);
     step = load_run_actor(run, config, *actor);
   }
   const auto evaluate = [&](double offset) {
@@ -377,13 +516,13 @@ int command_eval(const std::vector<std::string>& args) {
                                            config.get<int>("threads"), split)
                          : algos::evaluate(*actor, *suite, demos, eval_options,
                                            config.get<int>("threads"), split);
-    if (results.empty())
-      throw core::Error(run + "/demos.h5", "split", "no demos in split '" + split + "'");
+    if (results.empty()) throw core::Error(demo_file, "split", "no demos in split '" + split + "'");
     return results;
   };
   const std::string what =
-      track ? std::string("nothing learned (method ") + config.get<std::string>("method") + ")"
-            : "checkpoint at " + std::to_string(step) + " env steps";
+      (track ? std::string("nothing learned (method ") + config.get<std::string>("method") + ")"
+             : "checkpoint at " + std::to_string(step) + " env steps") +
+      (r.count("demos") ? ", on the demos of " + demo_file : std::string());
   if (!r.count("offset-sweep")) {
     const auto results = evaluate(eval_options.start_offset);
     std::printf("%s: %s%s\n", run.c_str(), what.c_str(),
@@ -400,6 +539,7 @@ int command_eval(const std::vector<std::string>& args) {
     print_eval(eval);
     if (r.count("out")) {
       eval["run"] = run;
+      eval["demos"] = demo_file;
       if (eval_options.demo_shift != 0) eval["demo_shift"] = eval_options.demo_shift;
       core::write_file_atomic(r["out"].as<std::string>(), eval.dump(2) + "\n");
       std::printf("wrote %s\n", r["out"].as<std::string>().c_str());
@@ -425,8 +565,11 @@ int command_eval(const std::vector<std::string>& args) {
     std::printf("\n");
     std::fflush(stdout);
   }
-  const nlohmann::json out = {
-      {"run", run}, {"env_steps", step}, {"episodes", eval_options.episodes}, {"offsets", rows}};
+  const nlohmann::json out = {{"run", run},
+                              {"demos", demo_file},
+                              {"env_steps", step},
+                              {"episodes", eval_options.episodes},
+                              {"offsets", rows}};
   const std::string json_path =
       r.count("out") ? r["out"].as<std::string>() : run + "/offset_sweep.json";
   core::write_file_atomic(json_path, out.dump(2) + "\n");
@@ -464,12 +607,72 @@ int command_export(const std::vector<std::string>& args) {
   return 0;
 }
 
+namespace {
+
+// Paper Fig. 6(b): rows are agent steps (0 at the top), columns demo steps, coloured by weight,
+// with tick numbers on both axes and the colour scale beside.
+void draw_attention(const core::MatrixRF& values, const std::string& title,
+                    const std::string& out) {
+  const double W = 680, H = 620;
+  core::Canvas c(static_cast<int>(W), static_cast<int>(H), {0, 0, W, H});
+  c.clear();
+  const core::Box box{70, 60, W - 120, H - 60};
+  c.heatmap(values, box);
+  c.rect(box, {0, 0, 0, 0}, core::colors::kBlack);
+  const auto rows = values.rows(), cols = values.cols();
+  const double cw = (box.x1 - box.x0) / static_cast<double>(cols);
+  const double ch = (box.y1 - box.y0) / static_cast<double>(rows);
+  const auto ticks = [](Eigen::Index n) {
+    std::vector<double> t =
+        n > 1 ? core::nice_ticks(0, static_cast<double>(n - 1), 8) : std::vector<double>{0};
+    std::vector<int> kept;
+    for (double v : t)
+      if (v >= 0 && v <= static_cast<double>(n - 1) && v == std::floor(v))
+        kept.push_back(static_cast<int>(v));
+    return kept;
+  };
+  for (int j : ticks(cols)) {
+    const double x = box.x0 + (j + 0.5) * cw;
+    c.line({x, box.y0}, {x, box.y0 - 5}, core::colors::kBlack);
+    c.text({x - 6, box.y0 - 18}, std::to_string(j), 11);
+  }
+  for (int i : ticks(rows)) {
+    const double y = box.y1 - (i + 0.5) * ch;
+    c.line({box.x0, y}, {box.x0 - 5, y}, core::colors::kBlack);
+    c.text({box.x0 - 30, y - 4}, std::to_string(i), 11);
+  }
+  c.text({(box.x0 + box.x1) / 2 - 30, 15}, "demo step", 12);
+  c.text({5, box.y1 + 12}, "agent step", 12);
+  c.text_fitted({box.x0, H - 25}, title, 13, W - box.x0 - 10);
+  // The colour scale: the weights' range, lowest at the bottom.
+  const double lo = values.minCoeff(), hi = values.maxCoeff();
+  const double bx0 = W - 95, bx1 = W - 75;
+  const int bands = 64;
+  for (int k = 0; k < bands; ++k) {
+    const double y0 = box.y0 + (box.y1 - box.y0) * k / bands;
+    c.rect({bx0, y0, bx1, y0 + (box.y1 - box.y0) / bands + 0.5}, core::viridis((k + 0.5) / bands));
+  }
+  c.rect({bx0, box.y0, bx1, box.y1}, {0, 0, 0, 0}, core::colors::kBlack);
+  char label[32];
+  for (const double t : {0.0, 0.5, 1.0}) {
+    std::snprintf(label, sizeof label, "%.3g", lo + t * (hi - lo));
+    c.text({bx1 + 4, box.y0 + t * (box.y1 - box.y0) - 4}, label, 11);
+  }
+  c.text({bx0 - 10, box.y1 + 12}, "weight", 11);
+  c.save(out);
+}
+
+}  // namespace
+
 int render_run(const std::string& run, const std::string& split, int index, const std::string& out,
-               const std::string& attention_out, const uint64_t* obstacle_seed, int size) {
+               const std::string& attention_out, const uint64_t* obstacle_seed, int size,
+               const std::string& other_demos) {
   const core::Config config = load_config(run + "/config.json", {});
   torch::set_num_threads(config.get<int>("threads"));
-  const std::string demo_file = run + "/demos.h5";
-  const core::DemoSet demos = core::read_demo_file(demo_file);
+  // The actor is the run's; the demo drawn is of --demos if given.
+  const core::DemoSet own = core::read_demo_file(run + "/demos.h5");
+  const std::string demo_file = other_demos.empty() ? run + "/demos.h5" : other_demos;
+  const core::DemoSet demos = other_demos.empty() ? own : demos_for_run(run, own, other_demos);
   if (!split.empty()) {  // --demo counts within the split
     const std::string name = split == "seen" ? core::kSplitTrain : split;
     const auto in_split = demos.indices(name);
@@ -489,15 +692,38 @@ int render_run(const std::string& run, const std::string& split, int index, cons
                       "'" + config.get<std::string>("method") +
                           "' has no networks to draw: `itorl render --demos " + run +
                           "/demos.h5` draws its demos, `itorl eval --run` its success");
-  auto actor = algos::make_run_actor(config.values(), demos);
+  auto actor = algos::make_run_actor(config.values(), own);
   load_run_actor(run, config, *actor);
   auto env = suite->make_env();
   const core::Demo& demo = demos.demos[static_cast<size_t>(index)];
+  const auto in_split = demos.indices(demo.task.split);
+  const auto place =
+      static_cast<size_t>(std::find(in_split.begin(), in_split.end(), index) - in_split.begin());
+  const std::string demo_name = algos::report_name(demo.task.split) + " demo " +
+                                std::to_string(place) + " (file index " + std::to_string(index) +
+                                ")";
   envs::Task task;
   task.info = demo.task;
   task.demo = &demo;
+  // By default the world of this demo's episode in `itorl eval` (obstacles from eval.seed + j
+  // for its episode j within the split), or eval.seed + its place in the split if the
+  // evaluation's even spread skips it.
   const auto eval = config.at("eval").get<algos::EvalOptions>();
-  core::MatrixRF obs = env->reset(task, obstacle_seed ? *obstacle_seed : eval.seed).transpose();
+  uint64_t seed = 0;
+  std::string seed_note;
+  if (obstacle_seed) {
+    seed = *obstacle_seed;
+  } else {
+    const size_t n = std::min<size_t>(static_cast<size_t>(eval.episodes), in_split.size());
+    size_t episode = place;
+    bool evaluated = false;
+    for (size_t j = 0; j < n && !evaluated; ++j)
+      if (j * in_split.size() / n == place) episode = j, evaluated = true;
+    seed = eval.seed + episode;
+    seed_note = evaluated ? "the world of its episode " + std::to_string(episode) + " in itorl eval"
+                          : "not among itorl eval's episodes";
+  }
+  core::MatrixRF obs = env->reset(task, seed).transpose();
   algos::DemoPolicy policy(*actor, algos::action_bounds(suite->spec()));
   policy.set_demos({&demo});
   core::MatrixRF path;
@@ -523,55 +749,134 @@ int render_run(const std::string& run, const std::string& split, int index, cons
   const std::string outcome =
       last.info.success ? "reached the goal" : (last.info.dead ? "crashed" : "timed out");
   save_picture(*suite, *env, demo, path,
-               demos.spec.suite + "  demo " + std::to_string(index) + " (" +
-                   algos::report_name(demo.task.split) + ")  agent " + outcome + " in " +
-                   std::to_string(env->steps()) + " steps",
+               fs::path(run).lexically_normal().filename().string() + ": " +
+                   config.get<std::string>("method") + " on " + demos.spec.suite + ", " +
+                   demo_name + ": agent " + outcome + " in " + std::to_string(env->steps()) +
+                   " steps",
                size, out);
   const std::string summary = env->summary();
-  std::printf("wrote %s: agent %s in %d steps%s\n", out.c_str(), outcome.c_str(), env->steps(),
-              summary.empty() ? "" : (" (" + summary + ")").c_str());
+  std::printf("wrote %s: agent %s in %d steps%s (episode seed %llu%s)\n", out.c_str(),
+              outcome.c_str(), env->steps(), summary.empty() ? "" : (", " + summary).c_str(),
+              static_cast<unsigned long long>(seed),
+              seed_note.empty() ? "" : (": " + seed_note).c_str());
   if (!attention_out.empty()) {
     // Paper Fig. 6(b): rows are agent steps, columns demo steps; the last layer, mean over heads.
     const torch::Tensor m = torch::stack(rows).contiguous();
     core::MatrixRF values(m.size(0), m.size(1));
     std::copy(m.data_ptr<float>(), m.data_ptr<float>() + m.numel(), values.data());
-    const double W = 600, H = 600;
-    core::Canvas c(static_cast<int>(W), static_cast<int>(H), {0, 0, W, H});
-    c.clear();
-    c.heatmap(values, {60, 40, W - 20, H - 40});
-    c.text({60, H - 25}, "attention: agent steps (rows) x demo steps (columns)", 13);
-    c.text({60, 15}, "demo step 0 .. " + std::to_string(values.cols() - 1), 12);
-    c.text({5, H - 50}, "agent", 12);
-    c.save(attention_out);
+    draw_attention(values,
+                   demos.spec.suite + ", " + demo_name + ": attention, last layer, mean over heads",
+                   attention_out);
     std::printf("wrote %s (%lld x %lld)\n", attention_out.c_str(),
                 static_cast<long long>(values.rows()), static_cast<long long>(values.cols()));
   }
   return 0;
 }
 
+namespace {
+
+// "<run folder's name>: <method> on <suite>" as the run's config.json says (the folder's name
+// alone without one), for the pictures' titles.
+std::string run_title(const std::string& run) {
+  fs::path name = fs::path(run).lexically_normal();
+  if (name.filename().empty()) name = name.parent_path();  // "runs/x/"
+  std::string title = name.filename().string();
+  std::ifstream in(run + "/config.json");
+  if (!in) return title;
+  try {
+    const nlohmann::json c = nlohmann::json::parse(in);
+    title += ": " + c.at("method").get<std::string>() + " on " +
+             c.at("suite").at("name").get<std::string>();
+  } catch (const nlohmann::json::exception&) {
+    // a damaged config: the title goes without it (plotting needs only metrics.csv)
+  }
+  return title;
+}
+
+core::MetricsTable read_run_metrics(const std::string& run) {
+  const core::MetricsTable m = core::read_metrics_csv(run + "/metrics.csv");
+  if (m.rows.empty())
+    throw core::Error(run + "/metrics.csv", "", "no rows yet (the first evaluation writes one)");
+  return m;
+}
+
+// Several runs on one picture per split (and per loss): one curve each, named by its folder
+// below the runs' common parent.
+int plot_runs(const std::vector<std::string>& runs, std::string out) {
+  std::vector<core::MetricsTable> tables;
+  for (const auto& run : runs) tables.push_back(read_run_metrics(run));
+  std::vector<fs::path> paths;
+  for (const auto& run : runs) paths.push_back(fs::absolute(run).lexically_normal());
+  fs::path common = paths.front().parent_path();
+  for (const auto& p : paths)
+    while (!common.empty() && p.string().rfind(common.string() + "/", 0) != 0 &&
+           common != common.root_path())
+      common = common.parent_path();
+  std::vector<std::string> labels;
+  for (const auto& p : paths) labels.push_back(p.lexically_relative(common).string());
+  if (out.empty()) out = (common / "plots").string();
+  fs::create_directories(out);
+  std::string wrote;
+  const std::pair<const char*, const char*> panels[] = {
+      {"success_seen", "success on seen demos"},
+      {"success_new_demo", "success on new demos"},
+      {"success_new_map", "success on new maps"},
+      {"train_success", "training success (stochastic, random starts)"},
+      {"critic_loss", "critic loss"},
+      {"actor_loss", "actor loss"},
+      {"bc_loss", "behaviour cloning loss"}};
+  for (const auto& [column, title] : panels) {
+    core::LinePlot plot(std::string(title) + ": " + std::to_string(runs.size()) + " runs",
+                        "env steps", column);
+    size_t drawn = 0;
+    for (size_t i = 0; i < tables.size(); ++i) {
+      const auto& m = tables[i];
+      if (std::find(m.columns.begin(), m.columns.end(), column) == m.columns.end()) continue;
+      const auto y = m.column(column);
+      if (std::none_of(y.begin(), y.end(), [](double v) { return std::isfinite(v); })) continue;
+      plot.add(labels[i], m.column("env_steps"), y, core::series_color(i));
+      ++drawn;
+    }
+    if (drawn == 0) continue;
+    if (std::string(column).find("success") != std::string::npos) plot.set_y_range(0, 1);
+    plot.save(out + "/" + column + ".png");
+    wrote += (wrote.empty() ? "" : ", ") + std::string(column) + ".png";
+  }
+  std::printf("wrote %s/: %s (%zu runs)\n", out.c_str(), wrote.c_str(), runs.size());
+  return 0;
+}
+
+}  // namespace
+
 int command_plot(const std::vector<std::string>& args) {
-  cxxopts::Options options("itorl plot", "Draw a run's learning curves into <run>/plots/.");
-  options.add_options()("run", "run folder", cxxopts::value<std::string>())("h,help",
-                                                                            "show this help");
+  cxxopts::Options options("itorl plot",
+                           "Draw a run's learning curves into <run>/plots/, or several runs' "
+                           "side by side (one picture per split and loss).");
+  options.add_options()("run", "run folder (repeatable: several runs on the same pictures)",
+                        cxxopts::value<std::vector<std::string>>())(
+      "out", "folder for the pictures (default: <run>/plots, or the runs' common parent's plots/)",
+      cxxopts::value<std::string>())("h,help", "show this help");
   const auto r = parse_args(options, "plot", args);
   if (r.count("help")) {
     std::cout << options.help() << "\n";
     return 0;
   }
   if (!r.count("run")) throw core::Error("", "plot", "missing --run (see itorl plot --help)");
-  const std::string run = r["run"].as<std::string>();
-  const core::MetricsTable m = core::read_metrics_csv(run + "/metrics.csv");
-  if (m.rows.empty())
-    throw core::Error(run + "/metrics.csv", "", "no rows yet (the first evaluation writes one)");
-  fs::create_directories(run + "/plots");
+  const auto runs = r["run"].as<std::vector<std::string>>();
+  const std::string out_dir = r.count("out") ? r["out"].as<std::string>() : "";
+  if (runs.size() > 1) return plot_runs(runs, out_dir);
+  const std::string run = runs.front();
+  const std::string plots = out_dir.empty() ? run + "/plots" : out_dir;
+  const core::MetricsTable m = read_run_metrics(run);
+  fs::create_directories(plots);
   const auto steps = m.column("env_steps");
-  core::LinePlot success("success rate (deterministic policy; train: stochastic, random starts)",
-                         "env steps", "success");
+  const std::string title = run_title(run);
+  core::LinePlot success(title + ": success per split", "env steps", "success");
   size_t k = 0;
   const std::pair<const char*, const char*> curves[] = {{"success_seen", "seen"},
                                                         {"success_new_demo", "new_demo"},
                                                         {"success_new_map", "new_map"},
-                                                        {"train_success", "train"}};
+                                                        {"train_success", "train (stoch.)"}};
   for (const auto& [column, label] : curves) {
     const auto y = m.column(column);
     if (std::any_of(y.begin(), y.end(), [](double v) { return std::isfinite(v); }))
@@ -579,29 +884,41 @@ int command_plot(const std::vector<std::string>& args) {
     ++k;
   }
   success.set_y_range(0, 1);
-  success.save(run + "/plots/success.png");
+  success.save(plots + "/success.png");
   auto has = [&](const char* column) {
     return std::find(m.columns.begin(), m.columns.end(), column) != m.columns.end();
   };
   // The statistics of the run's algorithm: SAC's losses and temperature, or BC's loss.
   std::string wrote = "success.png";
-  core::LinePlot losses("losses", "env steps", "loss");
+  // One panel per loss: a critic's (about 1000) and an actor's (about 10) on one axis would
+  // flatten the smaller.
+  std::vector<core::LinePlot> losses;
   k = 0;
-  for (const auto& [column, label] : std::vector<std::pair<const char*, const char*>>{
-           {"critic_loss", "critic"}, {"actor_loss", "actor"}, {"bc_loss", "behaviour cloning"}})
-    if (has(column)) losses.add(label, steps, m.column(column), core::series_color(k++));
-  if (k > 0) {
-    losses.save(run + "/plots/losses.png");
+  for (const auto& [column, label] :
+       std::vector<std::pair<const char*, const char*>>{{"critic_loss", "critic loss"},
+                                                        {"actor_loss", "actor loss"},
+                                                        {"bc_loss", "behaviour cloning loss"}}) {
+    if (!has(column)) continue;
+    const auto y = m.column(column);
+    if (std::none_of(y.begin(), y.end(), [](double v) { return std::isfinite(v); })) continue;
+    losses.emplace_back(title + ": " + label, "env steps", "");
+    losses.back().add(label, steps, y, core::series_color(k++));
+  }
+  if (!losses.empty()) {
+    std::vector<const core::LinePlot*> panels;
+    for (const auto& p : losses) panels.push_back(&p);
+    core::save_panels(panels, plots + "/losses.png");
     wrote += ", losses.png";
   }
-  if (has("alpha") && has("entropy")) {
-    core::LinePlot temperature("temperature and entropy", "env steps", "");
-    temperature.add("alpha", steps, m.column("alpha"), core::series_color(2));
-    temperature.add("entropy", steps, m.column("entropy"), core::series_color(3));
-    temperature.save(run + "/plots/temperature.png");
+  if (has("alpha") && has("entropy")) {  // apart too: α falls to 0.01 while entropy is -2..2
+    core::LinePlot alpha(title + ": temperature alpha", "env steps", "");
+    alpha.add("alpha", steps, m.column("alpha"), core::series_color(2));
+    core::LinePlot entropy(title + ": policy entropy", "env steps", "");
+    entropy.add("entropy", steps, m.column("entropy"), core::series_color(3));
+    core::save_panels({&alpha, &entropy}, plots + "/temperature.png");
     wrote += ", temperature.png";
   }
-  std::printf("wrote %s/plots/: %s\n", run.c_str(), wrote.c_str());
+  std::printf("wrote %s/: %s\n", plots.c_str(), wrote.c_str());
   return 0;
 }
 

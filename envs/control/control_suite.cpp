@@ -204,7 +204,8 @@ void ControlSuite::draw(core::Canvas& canvas, const Env& env, const core::Demo& 
     draw_path(path, 0, false);
     if (kind_ == ControlKind::kPusher && path.cols() >= 6) draw_path(path, 3, false);
   }
-  canvas.text({v.top.x0, v.top.y1 + 0.02}, title, std::max(10.0, canvas.width() / 60.0));
+  canvas.text_fitted({v.top.x0, v.top.y1 + 0.02}, title, std::max(10.0, canvas.width() / 60.0),
+                     canvas.width() * 0.96);
 }
 
 }  // namespace itorl::envs

@@ -282,7 +282,8 @@ void ManipSuite::draw(core::Canvas& canvas, const Env& env, const core::Demo& de
     }
   }
   if (path.rows() > 1 && path.cols() >= 3) draw_path(path, false);
-  canvas.text({-hx, hy + 0.015}, title, std::max(10.0, canvas.width() / 60.0));
+  canvas.text_fitted({-hx, hy + 0.015}, title, std::max(10.0, canvas.width() / 60.0),
+                     canvas.width() * 0.96);
 }
 
 }  // namespace itorl::envs

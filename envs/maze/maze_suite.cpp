@@ -152,7 +152,7 @@ core::DemoSet MazeSuite::generate(uint64_t seed, core::Progress* progress) const
 
 core::Box MazeSuite::picture_world() const {
   const double h = options_.cells * options_.cell_size / 2 + 0.5;
-  return {-h, -h, h, h + 1.0};  // room for the title
+  return {-h, -h, h, h + 1.8};  // room for the title and the legend
 }
 
 void MazeSuite::draw(core::Canvas& canvas, const Env& env, const core::Demo& demo,
