@@ -88,18 +88,19 @@ TEST(Evaluator, StartOffsetsAreReproducibleCountTheirSkippedDrawsAndMoveTheStart
   const auto at_start = algos::evaluate(track, *suite, demos, options, 1, "seen");
   EXPECT_DOUBLE_EQ(at_start.at("seen").success, 1.0);  // on its demo, track retraces it
   EXPECT_FALSE(algos::to_json(at_start, 0)["seen"].contains("skipped_starts"));
-  options.start_offset = 3.0;
+  // A range of 20 around the centre: most draws land outside the [-12, 12]² world.
+  options.start_offset = 20.0;
   const auto far = algos::evaluate(track, *suite, demos, options, 1, "seen");
   const auto again = algos::evaluate(track, *suite, demos, options, 1, "seen");
   const algos::SplitResult& r = far.at("seen");
   EXPECT_EQ(r.episodes, at_start.at("seen").episodes);
-  EXPECT_LT(r.success, 1.0) << "3 away from its demo, blind tracking should fail sometimes";
-  EXPECT_GT(r.skipped_starts, 0) << "a range of 3 lands on walls";
+  EXPECT_LT(r.success, 1.0) << "far from its demo, blind tracking fails";
+  EXPECT_GE(r.skipped_starts, r.episodes) << "a range of 20 lands outside about twice a start";
   EXPECT_DOUBLE_EQ(again.at("seen").success, r.success);
   EXPECT_DOUBLE_EQ(again.at("seen").length, r.length);
   EXPECT_EQ(again.at("seen").skipped_starts, r.skipped_starts);
   const nlohmann::json j = algos::to_json(far, 0);
-  EXPECT_DOUBLE_EQ(j["seen"]["start_offset"].get<double>(), 3.0);
+  EXPECT_DOUBLE_EQ(j["seen"]["start_offset"].get<double>(), 20.0);
   EXPECT_EQ(j["seen"]["skipped_starts"].get<int>(), r.skipped_starts);
   // Evaluated in two parts (as two ranks do), the skipped draws add up to the whole's.
   auto a = algos::evaluate_sums(track, *suite, demos, options, 1, "seen", {0, 2});

@@ -114,7 +114,7 @@ TEST(Track, ItorlTrainOnlyEvaluatesItAndEvalReadsTheRun) {
   EXPECT_NE(o.out.find("draws on a wall skipped"), std::string::npos) << o.out;
   std::ifstream offset_in(dir.file("offset.json"));
   const nlohmann::json offset = nlohmann::json::parse(offset_in);
-  EXPECT_DOUBLE_EQ(offset["new_map"]["start_offset"].get<double>(), 1.5) << offset.dump();
+  EXPECT_DOUBLE_EQ(offset["seen"]["start_offset"].get<double>(), 1.5) << offset.dump();
   for (const char* bad : {"2:1:1", "0:4", "0:4:0", "a:b:c", "0:1e9:1e-3"}) {
     const auto e2 = itorl::testing::run_itorl("eval --run " + run + " --offset-sweep " + bad);
     EXPECT_EQ(e2.code, 1) << bad;
