@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 
@@ -415,15 +416,31 @@ TEST(Suite, ASigkilledSuitesRunsStopWithACheckpointInsteadOfTrainingOnAsOrphans)
   EXPECT_NE(r.out.find("resume daac maze/single/noobs/coord seed 1"), std::string::npos) << r.out;
 }
 
+namespace {
+// itorl run from the working folder `dir` (a bare suite name is looked up under it).
+itorl::testing::Run run_itorl_in(const std::string& dir, const std::string& args) {
+  itorl::testing::Run run;
+  const std::string command = "cd '" + dir + "' && " + ITORL_EXE + " " + args + " 2>&1";
+  FILE* pipe = popen(command.c_str(), "r");
+  if (!pipe) return {-1, "popen failed"};
+  char buffer[4096];
+  size_t n;
+  while ((n = fread(buffer, 1, sizeof buffer, pipe)) > 0) run.out.append(buffer, n);
+  const int status = pclose(pipe);
+  run.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return run;
+}
+}  // namespace
+
 TEST(Suite, ABareNameIsLookedUpInBenchmarksSuitesAndAMissingOneListsWhatIsThere) {
   TempDir dir;
   fs::create_directories(dir.file("benchmarks/suites"));
   itorl::core::write_file_atomic(dir.file("benchmarks/suites/mine.json"),
                                  suite_json(dir.file("out")));
-  auto r = itorl::testing::run_itorl_in(dir.path(), "suite mine --list");
+  auto r = run_itorl_in(dir.path(), "suite mine --list");
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("new       "), std::string::npos) << r.out;
-  r = itorl::testing::run_itorl_in(dir.path(), "suite mien --list");
+  r = run_itorl_in(dir.path(), "suite mien --list");
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("benchmarks/suites/mien.json"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("has: mine"), std::string::npos) << r.out;

@@ -35,16 +35,13 @@ FileSizeLimit::~FileSizeLimit() {
   std::signal(SIGXFSZ, previous_);
 }
 
-Run run_itorl(const std::string& args) { return run_itorl_in("", args); }
-
-Run run_itorl_in(const std::string& dir, const std::string& args) {
+Run run_itorl(const std::string& args) {
   Run run;
 #ifdef ITORL_EXE
-  const std::string command =
-      (dir.empty() ? "" : "cd '" + dir + "' && ") + std::string(ITORL_EXE) + " " + args + " 2>&1";
+  const std::string command = std::string(ITORL_EXE) + " " + args + " 2>&1";
 #else  // a torch-free build has no command line
   const std::string command = "echo 'itorl: not built (ITORL_WITH_TORCH OFF)'; false";
-  (void)args, (void)dir;
+  (void)args;
 #endif
   FILE* pipe = popen(command.c_str(), "r");
   if (!pipe) return {-1, "popen failed"};

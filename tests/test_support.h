@@ -43,8 +43,6 @@ struct Run {
 };
 /// Runs the built itorl executable with `args` (a shell-quoted string).
 Run run_itorl(const std::string& args);
-/// The same, run from the working folder `dir`.
-Run run_itorl_in(const std::string& dir, const std::string& args);
 /// Number of entries in a folder.
 int count_files(const std::string& dir);
 /// A demo of T steps on a plane: it starts at (x0, y0) and each action (ax, ay) moves it by
