@@ -13,11 +13,14 @@ itorl="$build/tools/itorl"
 run=${ITORL_QUICKSTART_RUN:-runs/quickstart}
 minutes=${ITORL_QUICKSTART_MINUTES:-15}
 
-# An earlier quickstart run is continued; remove the folder (or set ITORL_QUICKSTART_RUN) to start over.
+# An earlier quickstart run is continued for as long again (its time budget lifted, this sitting
+# bounded); remove the folder (or set ITORL_QUICKSTART_RUN) to start over. A new run's budget is
+# the minutes given: it ends with a final evaluation.
 if [ -f "$run/checkpoints/latest.pt" ]; then
-  "$itorl" train --run "$run" --resume --minutes "$minutes"
+  "$itorl" train --run "$run" --resume --minutes "$minutes" --set train.max_minutes=0
 else
-  "$itorl" train --config benchmarks/configs/quickstart.json --run "$run" --minutes "$minutes"
+  "$itorl" train --config benchmarks/configs/quickstart.json --run "$run" \
+    --set train.max_minutes="$minutes"
 fi
 "$itorl" eval --run "$run"
 "$itorl" plot --run "$run"   # creates $run/plots/
