@@ -69,6 +69,9 @@ void Imitator::set_demo(const core::Demo& demo) {
   if (!demo.observations.allFinite() || !demo.actions.allFinite())
     throw core::Error("", "demo", "non-finite values in its observations or actions");
   m.demo = demo;
+  // The copy lives at the same address as the last demo's: DemoPolicy, which keys its cached
+  // encoding on the demos' addresses, must be told it changed.
+  m.acting->invalidate();
   m.acting->set_demos({&m.demo});
   m.has_demo = true;
 }
