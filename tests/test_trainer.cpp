@@ -26,6 +26,20 @@ std::vector<std::vector<double>> comparable(const std::string& path) {
   return itorl::testing::comparable_metrics(path);
 }
 
+// Every row and column but the timings equal (nan where nan).
+void expect_same_metrics(const std::string& a_path, const std::string& b_path) {
+  const auto a = comparable(a_path), b = comparable(b_path);
+  ASSERT_EQ(a.size(), b.size()) << a_path << " against " << b_path;
+  for (size_t r = 0; r < a.size(); ++r)
+    for (size_t c = 0; c < a[r].size(); ++c) {
+      if (std::isnan(a[r][c])) {
+        EXPECT_TRUE(std::isnan(b[r][c])) << b_path << " row " << r << " column " << c;
+      } else {
+        EXPECT_EQ(a[r][c], b[r][c]) << b_path << " row " << r << " column " << c;
+      }
+    }
+}
+
 }  // namespace
 
 TEST(Trainer, ResumedRunReproducesTheUninterruptedRunExactly) {
@@ -45,18 +59,8 @@ TEST(Trainer, ResumedRunReproducesTheUninterruptedRunExactly) {
     EXPECT_EQ(second.env_steps(), 160);
     second.run();
   }
-  const auto a = comparable(dir.file("whole/metrics.csv")),
-             b = comparable(dir.file("split/metrics.csv"));
-  ASSERT_EQ(a.size(), 3u);  // evaluations at 80, 160, 240
-  ASSERT_EQ(a.size(), b.size());
-  for (size_t r = 0; r < a.size(); ++r)
-    for (size_t c = 0; c < a[r].size(); ++c) {
-      if (std::isnan(a[r][c])) {
-        EXPECT_TRUE(std::isnan(b[r][c]));
-      } else {
-        EXPECT_EQ(a[r][c], b[r][c]) << "row " << r << " column " << c;
-      }
-    }
+  ASSERT_EQ(comparable(dir.file("whole/metrics.csv")).size(), 3u);  // evaluations at 80, 160, 240
+  expect_same_metrics(dir.file("whole/metrics.csv"), dir.file("split/metrics.csv"));
   EXPECT_EQ(core::read_file(dir.file("whole/eval/240.json")),
             core::read_file(dir.file("split/eval/240.json")));
 }
@@ -74,18 +78,6 @@ class StopAt : public algos::TrainHook {
   int64_t at_;
 };
 
-void expect_same_metrics(const std::string& a_path, const std::string& b_path) {
-  const auto a = comparable(a_path), b = comparable(b_path);
-  ASSERT_EQ(a.size(), b.size()) << a_path << " against " << b_path;
-  for (size_t r = 0; r < a.size(); ++r)
-    for (size_t c = 0; c < a[r].size(); ++c) {
-      if (std::isnan(a[r][c])) {
-        EXPECT_TRUE(std::isnan(b[r][c])) << b_path << " row " << r << " column " << c;
-      } else {
-        EXPECT_EQ(a[r][c], b[r][c]) << b_path << " row " << r << " column " << c;
-      }
-    }
-}
 }  // namespace
 
 TEST(Trainer, SittingsEndedByTheirMinutesOrAStopRequestResumeToTheUninterruptedMetrics) {
