@@ -51,6 +51,7 @@ find_package(ZLIB REQUIRED)  # zlib1g-dev: checkpoints' CRC-32
 find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
+pkg_check_modules(ISAL REQUIRED IMPORTED_TARGET libisal)  # libisal-dev: TensorBoard's CRC-32C
 pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode)  # libode-dev 0.16, double precision
 # libmujoco-dev 2.2.2; its package names /usr/include/libqhull_r (libqhull-dev, in tools/setup.sh).
 find_package(mujoco 2.2 REQUIRED)

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -17,9 +18,11 @@
 #include "algos/process_group.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/failpoint.h"
 #include "core/metrics.h"
 #include "core/progress.h"
 #include "core/rng.h"
+#include "core/tfevents.h"
 #include "envs/registry.h"
 #include "models/registry.h"
 
@@ -124,6 +127,12 @@ struct Trainer::State {
   double sitting_minutes = 0;  // limit_sitting(); 0: none
   bool run_over = false;       // the last run() ended the run (Trainer::finished)
   std::optional<std::chrono::steady_clock::time_point> sitting;  // set while run() is running
+  std::string algorithm;      // "sac" or "bc": the prefix of its statistics' TensorBoard tags
+  std::string config_text;    // the resolved config, the event stream's first text
+  bool resumed = false;       // resume() ran: the streams continue rather than start over
+  bool streams_open = false;  // metrics.csv and the event stream are set up (the first run())
+  std::unique_ptr<core::EventWriter> events;  // rank 0 with train.tensorboard; else null
+  EvaluationHook evaluation_hook;
 
   /// Training seconds over all sittings, up to now.
   double elapsed() const {
@@ -158,6 +167,9 @@ struct Trainer::State {
   }
   nlohmann::json evaluate_now();
   void log_row(const nlohmann::json& eval, const TrainStatus& status);
+  /// Rank 0, once: a new run starts metrics.csv and the event stream afresh (what a run that
+  /// stopped before its first checkpoint left is of no use); a resumed one continues them.
+  void open_streams();
 };
 
 namespace {
@@ -231,6 +243,8 @@ Trainer::Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoS
   if (m.algorithm == "none")
     throw core::Error("", "method",
                       "'" + m.name + "' learns nothing: `itorl train` only evaluates it");
+  s.algorithm = m.algorithm;
+  s.config_text = config.dump(2);
   s.actor = registry.make_actor(arch(config, "actor"), spec, arch_options(config, "actor"));
   if (m.algorithm == "bc") {
     s.algo = std::make_unique<BC>(s.actor, config.at("bc").get<BcOptions>(), bounds);
@@ -283,6 +297,22 @@ void Trainer::add_hook(std::shared_ptr<TrainHook> hook) {
 }
 
 void Trainer::set_gradient_hook(GradientHook hook) { s_->gradient_hook = std::move(hook); }
+
+void Trainer::on_evaluation(EvaluationHook hook) { s_->evaluation_hook = std::move(hook); }
+
+std::string tensorboard_tag(const std::string& column, const std::string& algorithm) {
+  const auto ends_with = [&](const std::string& tail) {
+    return column.size() > tail.size() &&
+           column.compare(column.size() - tail.size(), tail.size(), tail) == 0;
+  };
+  if (column.rfind("success_", 0) == 0) return "eval/" + column.substr(8);
+  if (ends_with("_loss")) return "loss/" + column.substr(0, column.size() - 5);
+  if (column == "env_steps_per_s" || column == "updates_per_s") return "speed/" + column;
+  if (column == "train_success") return "train/success";
+  if (column == "updates" || column == "episodes" || column == "elapsed_s")
+    return "train/" + column;
+  return algorithm + "/" + column;
+}
 
 std::pair<int64_t, int64_t> Trainer::parameter_counts() const {
   return {models::parameter_count(*s_->actor),
@@ -487,8 +517,45 @@ void Trainer::State::log_row(const nlohmann::json& eval_json, const TrainStatus&
     row[std::string("success_") + split] =
         eval_json.contains(split) ? eval_json[split]["success"].get<double>() : NAN;
   core::MetricsWriter(run_dir + "/metrics.csv", core::MetricsWriter::Format::kCsv).write(row);
+  if (events) {  // the same row, one event, and the evaluation's mean returns
+    std::vector<std::pair<std::string, double>> values;
+    for (const auto& [key, value] : row)
+      if (key != "env_steps") values.emplace_back(tensorboard_tag(key, algorithm), value);
+    for (const char* split : {"seen", "new_demo", "new_map"})
+      if (eval_json.contains(split))
+        values.emplace_back(std::string("eval_return/") + split,
+                            eval_json[split]["return"].get<double>());
+    events->scalars(env_steps, values);
+  }
   stat_sum.clear();
   stat_count = 0;
+}
+
+void Trainer::State::open_streams() {
+  if (streams_open || !lead()) return;
+  streams_open = true;
+  const std::string metrics = run_dir + "/metrics.csv";
+  if (!resumed && fs::exists(metrics)) fs::remove(metrics);
+  if (!train.tensorboard) return;
+  events = std::make_unique<core::EventWriter>(run_dir + "/tb", resumed ? env_steps : -1);
+  if (!events->damage().empty())
+    std::fprintf(stderr, "itorl: note: %s: %s; the stream goes on from the record before it\n",
+                 events->path().c_str(), events->damage().c_str());
+  else if (events->dropped() > 0)
+    std::printf("tensorboard: %s: %d record(s) written after the checkpoint dropped\n",
+                events->path().c_str(), events->dropped());
+  if (!events->continued()) {
+    // Markdown: indented four spaces, the config shows as code.
+    std::string text;
+    size_t at = 0;
+    while (at < config_text.size()) {
+      const size_t nl = config_text.find('\n', at);
+      const size_t end = nl == std::string::npos ? config_text.size() : nl;
+      text += "    " + config_text.substr(at, end - at) + "\n";
+      at = end + 1;
+    }
+    events->text("config", env_steps, text);
+  }
 }
 
 namespace {
@@ -596,6 +663,7 @@ void Trainer::resume() {
   });
   if (s.group) s.group->broadcast(s.algo->state_buffers());  // one set of networks, rank 0's
   s.policy->invalidate();
+  s.resumed = true;
   // Rows logged after the checkpoint (a crash, not a clean stop) would repeat: drop them, and
   // any row cut short. The env_steps column decides (columns are in name order).
   const std::string metrics = s.run_dir + "/metrics.csv";
@@ -623,6 +691,7 @@ void Trainer::resume() {
 
 nlohmann::json Trainer::run() {
   State& s = *s_;
+  s.open_streams();
   const auto t0 = std::chrono::steady_clock::now();
   s.sitting = t0;
   s.last_eval = nlohmann::json();
@@ -640,13 +709,18 @@ nlohmann::json Trainer::run() {
   // checkpoint, progress line, then the user's. At the end, in the same order: a final
   // evaluation when the run is over, the checkpoint, the progress line's last update.
   std::vector<std::shared_ptr<TrainHook>> hooks{
-      std::make_shared<PeriodicHook>(s.train.eval_every, PeriodicHook::AtEnd::kIfNew,
-                                     [&](const TrainStatus& t) {
-                                       s.last_eval = s.evaluate_now();
-                                       TrainStatus now = t;  // rates over the sitting so far,
-                                       now.sitting_seconds = seconds();  // evaluations included
-                                       s.log_row(s.last_eval, now);
-                                     }),
+      std::make_shared<PeriodicHook>(
+          s.train.eval_every, PeriodicHook::AtEnd::kIfNew,
+          [&](const TrainStatus& t) {
+            s.last_eval = s.evaluate_now();
+            TrainStatus now = t;              // rates over the sitting so far,
+            now.sitting_seconds = seconds();  // evaluations included
+            s.log_row(s.last_eval, now);
+            if (s.lead() && s.evaluation_hook)
+              s.evaluation_hook({s.env_steps, s.last_eval, *s.actor, s.events.get()});
+            // A crash between an evaluation and the next checkpoint.
+            if (core::failpoint("trainer.kill_after_evaluation")) std::raise(SIGKILL);
+          }),
       std::make_shared<PeriodicHook>(s.train.checkpoint_every, PeriodicHook::AtEnd::kAlways,
                                      [&](const TrainStatus&) { checkpoint(); })};
   if (s.lead())  // one progress line for all ranks

@@ -20,6 +20,13 @@
 #include "algos/train_hooks.h"
 #include "core/demo.h"
 
+namespace itorl::core {
+class EventWriter;
+}
+namespace itorl::models {
+class Actor;
+}
+
 namespace itorl::algos {
 
 struct TrainOptions {
@@ -36,11 +43,14 @@ struct TrainOptions {
   /// (paper App. C.2); "env", an episode the env draws from its seed with no demo (Gymnasium's
   /// reset: plain RL, method sac; only envs that draw their own tasks accept it).
   std::string starts = "demo_states";
+  /// TensorBoard event files in run_dir/tb/ (core::EventWriter): every metrics.csv column,
+  /// the evaluation's returns, the resolved config as text, and what an EvaluationHook adds.
+  bool tensorboard = true;
 };
 /// JSON with every field; missing keys keep their defaults.
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(TrainOptions, env_steps, envs, updates_per_collect,
                                                 warmup_steps, eval_every, checkpoint_every,
-                                                start_noise, max_minutes, starts)
+                                                start_noise, max_minutes, starts, tensorboard)
 
 /// Called between an update's compute_gradients() and apply_gradients().
 using GradientHook = std::function<void(Algorithm& algorithm)>;
@@ -49,6 +59,21 @@ using GradientHook = std::function<void(Algorithm& algorithm)>;
 std::atomic<bool>& stop_requested();
 
 class ProcessGroup;
+
+/// What an EvaluationHook is shown, on rank 0, right after an evaluation and its metrics row.
+struct EvaluationView {
+  int64_t env_steps = 0;
+  const nlohmann::json& eval;  ///< the evaluation (eval/<env_steps>.json)
+  models::Actor& actor;        ///< the actor as it is now
+  core::EventWriter* events;   ///< the run's event stream; null with train.tensorboard off
+};
+using EvaluationHook = std::function<void(const EvaluationView&)>;
+
+/// The TensorBoard tag of a metrics.csv column: success_<split> → eval/<split>, <x>_loss →
+/// loss/<x>, env_steps_per_s and updates_per_s → speed/..., train_success → train/success,
+/// updates, episodes and elapsed_s → train/..., the algorithm's other statistics →
+/// <algorithm>/<name> (sac/alpha, sac/entropy, sac/q). env_steps is the step, not a tag.
+std::string tensorboard_tag(const std::string& column, const std::string& algorithm);
 
 /// Trains one run. `config` is the resolved configuration (written to run_dir/config.json);
 /// the demos are the run's demo set. Not thread-safe; uses `threads` from the config.
@@ -95,6 +120,9 @@ class Trainer {
   /// Sets the function each update calls between computing the gradients and applying them
   /// (data-parallel training all-reduces them there). Not set: nothing runs between.
   void set_gradient_hook(GradientHook hook);
+  /// Sets the function rank 0 calls after each evaluation (`itorl train` draws an episode's
+  /// pictures into the event stream there).
+  void on_evaluation(EvaluationHook hook);
 
  private:
   struct State;

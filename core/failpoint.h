@@ -4,7 +4,8 @@
 // variable unset, as in every real run, a failpoint is one predictable branch.
 //
 // Failpoints (grep for them): collector.nan_reward (a step's reward is NaN before it is stored),
-// replay.nan_reward (a sampled batch's first reward is NaN).
+// replay.nan_reward (a sampled batch's first reward is NaN), trainer.kill_after_evaluation (the
+// process kills itself with SIGKILL right after an evaluation's metrics row and events).
 
 namespace itorl::core {
 

@@ -25,6 +25,7 @@ itorl_test(test_line_plot itorl_core)
 itorl_test(test_thread_pool itorl_core)
 itorl_test(test_data_files itorl_core)
 itorl_test(test_atomic_file itorl_core)
+itorl_test(test_tfevents itorl_core PkgConfig::CAIRO)
 itorl_test(maze/test_maze_layout itorl_envs)
 itorl_test(maze/test_maze_env itorl_envs)
 itorl_test(maze/test_maze_obstacles itorl_envs)
@@ -101,3 +102,10 @@ target_precompile_headers(test_distributed REUSE_FROM test_da_networks)
 add_test(NAME KillTest.ThreeSigkillsOfATrainingLoseNothing
          COMMAND bash ${PROJECT_SOURCE_DIR}/tools/kill_test.sh 3 ${PROJECT_BINARY_DIR} 7)
 set_tests_properties(KillTest.ThreeSigkillsOfATrainingLoseNothing PROPERTIES TIMEOUT 600)
+
+# TensorBoard's event stream read back by an independent reader (Python protobuf and crc32c).
+add_test(NAME TensorBoard.AKilledAndResumedRunsStreamReadsBackWholeAndEqualsItsMetrics
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_tensorboard.sh $<TARGET_FILE:itorl>
+                 ${PROJECT_SOURCE_DIR})
+set_tests_properties(TensorBoard.AKilledAndResumedRunsStreamReadsBackWholeAndEqualsItsMetrics
+                     PROPERTIES SKIP_RETURN_CODE 77)

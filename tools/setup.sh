@@ -4,7 +4,9 @@
 # products about 9x faster (≈6 → ≈55 GFLOP/s on one core for a 1024² product).
 # libgloo-dev: the headers of c10d's Gloo process group (data-parallel ranks); its
 # library is already inside Debian's libtorch. libblas-dev: the link-time name of the BLAS
-# the attention kernel calls (the same libblas.so.3 torch runs on).
+# the attention kernel calls (the same libblas.so.3 torch runs on). libisal-dev: CRC-32C for
+# TensorBoard's event files; python3-protobuf, protobuf-compiler and python3-crc32c: the
+# independent reader that tests them (tests/tensorboard/).
 set -euo pipefail
 
 packages=(
@@ -14,6 +16,7 @@ packages=(
   libcxxopts-dev nlohmann-json3-dev libeigen3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libhdf5-dev libcairo2-dev zlib1g-dev
+  libisal-dev python3-protobuf protobuf-compiler python3-crc32c
 )
 
 missing=()

@@ -44,6 +44,25 @@ namespace fs = std::filesystem;
 
 namespace {
 
+// What draw_episode saw: the episode's end, and the attention map's size when one was drawn.
+struct EpisodeDrawing {
+  std::string outcome;  // "reached the goal", "crashed", "timed out"
+  int steps = 0;
+  std::string summary;  // Env::summary() at the end
+  bool attention = false;
+  Eigen::Index attention_rows = 0, attention_cols = 0;
+};
+
+// Runs `actor` (deterministic) on `demo`'s task from `seed` and saves the picture of its path
+// against the demo (`title` + its outcome) to `out`, and with `attention_out` the attention
+// map (rows agent steps, columns demo steps). An actor without attention: an Error naming
+// `attention_required` if that is not empty, else no map.
+EpisodeDrawing draw_episode(models::Actor& actor, const envs::TaskSuite& suite,
+                            const core::Demo& demo, uint64_t seed, const std::string& title,
+                            const std::string& attention_title, int size, const std::string& out,
+                            const std::string& attention_out = "",
+                            const std::string& attention_required = "");
+
 void on_signal(int) { algos::stop_requested().store(true); }
 
 // A run trains on the demo file its config names: the file's suite must be the config's (else
@@ -172,6 +191,57 @@ int evaluate_untrained(const core::Config& config, const std::string& run, bool 
   std::printf("evaluated (nothing to train)\n");
   print_eval(eval);
   return 0;
+}
+
+}  // namespace
+
+namespace {
+
+// At each evaluation, for TensorBoard: one fixed episode, the first demo of new_demo (else
+// new_map, else seen) from eval.seed (its first episode in `itorl eval`), drawn as
+// `itorl render --run` draws it: its path against the demo and its attention map.
+algos::EvaluationHook tensorboard_pictures(const core::Config& config,
+                                           std::shared_ptr<const core::DemoSet> demos,
+                                           const std::string& run) {
+  int index = -1;
+  std::string split;
+  for (const char* name : {"new_demo", "new_map", core::kSplitTrain}) {
+    const auto in = demos->indices(name);
+    if (!in.empty()) {
+      index = in.front();
+      split = algos::report_name(name);
+      break;
+    }
+  }
+  if (index < 0) return {};
+  std::shared_ptr<const envs::TaskSuite> suite = envs::make_suite(demos->spec, run + "/demos.h5");
+  const uint64_t seed = config.at("eval").get<algos::EvalOptions>().seed;
+  const std::string demo_name = split + " demo 0";
+  const std::string title = fs::path(run).lexically_normal().filename().string() + ": " +
+                            config.get<std::string>("method") + " on " + demos->spec.suite + ", " +
+                            demo_name;
+  auto noted = std::make_shared<bool>(false);
+  return [=](const algos::EvaluationView& view) {
+    if (!view.events) return;
+    const std::string picture = run + "/tb/.episode.png", attention = run + "/tb/.attention.png";
+    std::error_code ec;
+    try {
+      const EpisodeDrawing drawn =
+          draw_episode(view.actor, *suite, demos->demos[static_cast<size_t>(index)], seed,
+                       title + " at " + std::to_string(view.env_steps) + " env steps",
+                       demos->spec.suite + ", " + demo_name, 480, picture, attention);
+      view.events->image("episode/" + split + "_0", view.env_steps, core::read_file(picture));
+      if (drawn.attention)
+        view.events->image("attention/" + split + "_0", view.env_steps, core::read_file(attention));
+    } catch (const core::Error& e) {
+      // Pictures are an aid: training goes on without them (said once).
+      if (!*noted)
+        std::fprintf(stderr, "itorl: note: tensorboard pictures left out: %s\n", e.what());
+      *noted = true;
+    }
+    fs::remove(picture, ec);
+    fs::remove(attention, ec);
+  };
 }
 
 }  // namespace
@@ -312,6 +382,8 @@ int command_train(const std::vector<std::string>& args) {
     trainer.run();
     return 0;
   }
+  if (config.get<bool>("train.tensorboard"))
+    trainer.on_evaluation(tensorboard_pictures(config, demos, run));
   const auto [actor_params, critic_params] = trainer.parameter_counts();
   const std::string critic_text =
       critic_params > 0 ? config.get<std::string>("critic.arch") + " critic " +
@@ -662,6 +734,60 @@ void draw_attention(const core::MatrixRF& values, const std::string& title,
   c.save(out);
 }
 
+EpisodeDrawing draw_episode(models::Actor& actor, const envs::TaskSuite& suite,
+                            const core::Demo& demo, uint64_t seed, const std::string& title,
+                            const std::string& attention_title, int size, const std::string& out,
+                            const std::string& attention_out,
+                            const std::string& attention_required) {
+  auto env = suite.make_env();
+  envs::Task task;
+  task.info = demo.task;
+  task.demo = &demo;
+  core::MatrixRF obs = env->reset(task, seed).transpose();
+  algos::DemoPolicy policy(actor, algos::action_bounds(suite.spec()));
+  policy.set_demos({&demo});
+  core::MatrixRF path;
+  append_features(*env, path);
+  std::vector<torch::Tensor> rows;
+  envs::StepResult last;
+  bool attention = !attention_out.empty();
+  do {
+    torch::Tensor w;
+    const core::MatrixRF a = policy.act(obs, true, attention ? &w : nullptr);
+    if (attention && !w.defined()) {  // an architecture without attention
+      if (!attention_required.empty())
+        throw core::Error("", "actor.arch",
+                          attention_required + " has no attention to draw (leave out --attention)");
+      attention = false;
+    }
+    if (attention) rows.push_back(w.squeeze(0).narrow(0, 0, demo.length()));
+    last = env->step(a.row(0).transpose());
+    obs = last.observation.transpose();
+    append_features(*env, path);
+  } while (!last.terminated && !last.truncated);
+
+  EpisodeDrawing drawn;
+  drawn.outcome =
+      last.info.success ? "reached the goal" : (last.info.dead ? "crashed" : "timed out");
+  drawn.steps = env->steps();
+  drawn.summary = env->summary();
+  save_picture(suite, *env, demo, path,
+               title + ": agent " + drawn.outcome + " in " + std::to_string(drawn.steps) + " steps",
+               size, out);
+  if (attention) {
+    // Paper Fig. 6(b): rows are agent steps, columns demo steps; the last layer, mean over heads.
+    const torch::Tensor m = torch::stack(rows).contiguous();
+    core::MatrixRF values(m.size(0), m.size(1));
+    std::copy(m.data_ptr<float>(), m.data_ptr<float>() + m.numel(), values.data());
+    draw_attention(values, attention_title + ": attention, last layer, mean over heads",
+                   attention_out);
+    drawn.attention = true;
+    drawn.attention_rows = values.rows();
+    drawn.attention_cols = values.cols();
+  }
+  return drawn;
+}
+
 }  // namespace
 
 int render_run(const std::string& run, const std::string& split, int index, const std::string& out,
@@ -702,9 +828,6 @@ int render_run(const std::string& run, const std::string& split, int index, cons
   const std::string demo_name = algos::report_name(demo.task.split) + " demo " +
                                 std::to_string(place) + " (file index " + std::to_string(index) +
                                 ")";
-  envs::Task task;
-  task.info = demo.task;
-  task.demo = &demo;
   // By default the world of this demo's episode in `itorl eval` (obstacles from eval.seed + j
   // for its episode j within the split), or eval.seed + its place in the split if the
   // evaluation's even spread skips it.
@@ -723,53 +846,21 @@ int render_run(const std::string& run, const std::string& split, int index, cons
     seed_note = evaluated ? "the world of its episode " + std::to_string(episode) + " in itorl eval"
                           : "not among itorl eval's episodes";
   }
-  core::MatrixRF obs = env->reset(task, seed).transpose();
-  algos::DemoPolicy policy(*actor, algos::action_bounds(suite->spec()));
-  policy.set_demos({&demo});
-  core::MatrixRF path;
-  append_features(*env, path);
-  std::vector<torch::Tensor> rows;
-  envs::StepResult last;
-  const bool want_attention = !attention_out.empty();
-  do {
-    torch::Tensor w;
-    const core::MatrixRF a = policy.act(obs, true, want_attention ? &w : nullptr);
-    if (want_attention) {
-      if (!w.defined())
-        throw core::Error(run, "actor.arch",
-                          "architecture '" + config.get<std::string>("actor.arch") +
-                              "' has no attention to draw (leave out --attention)");
-      rows.push_back(w.squeeze(0).narrow(0, 0, demo.length()));
-    }
-    last = env->step(a.row(0).transpose());
-    obs = last.observation.transpose();
-    append_features(*env, path);
-  } while (!last.terminated && !last.truncated);
-
-  const std::string outcome =
-      last.info.success ? "reached the goal" : (last.info.dead ? "crashed" : "timed out");
-  save_picture(*suite, *env, demo, path,
-               fs::path(run).lexically_normal().filename().string() + ": " +
-                   config.get<std::string>("method") + " on " + demos.spec.suite + ", " +
-                   demo_name + ": agent " + outcome + " in " + std::to_string(env->steps()) +
-                   " steps",
-               size, out);
-  const std::string summary = env->summary();
+  const std::string prefix = fs::path(run).lexically_normal().filename().string() + ": " +
+                             config.get<std::string>("method") + " on " + demos.spec.suite + ", " +
+                             demo_name;
+  const EpisodeDrawing drawn = draw_episode(
+      *actor, *suite, demo, seed, prefix, demos.spec.suite + ", " + demo_name, size, out,
+      attention_out, "architecture '" + config.get<std::string>("actor.arch") + "' of " + run);
   std::printf("wrote %s: agent %s in %d steps%s (episode seed %llu%s)\n", out.c_str(),
-              outcome.c_str(), env->steps(), summary.empty() ? "" : (", " + summary).c_str(),
+              drawn.outcome.c_str(), drawn.steps,
+              drawn.summary.empty() ? "" : (", " + drawn.summary).c_str(),
               static_cast<unsigned long long>(seed),
               seed_note.empty() ? "" : (": " + seed_note).c_str());
-  if (!attention_out.empty()) {
-    // Paper Fig. 6(b): rows are agent steps, columns demo steps; the last layer, mean over heads.
-    const torch::Tensor m = torch::stack(rows).contiguous();
-    core::MatrixRF values(m.size(0), m.size(1));
-    std::copy(m.data_ptr<float>(), m.data_ptr<float>() + m.numel(), values.data());
-    draw_attention(values,
-                   demos.spec.suite + ", " + demo_name + ": attention, last layer, mean over heads",
-                   attention_out);
+  if (drawn.attention)
     std::printf("wrote %s (%lld x %lld)\n", attention_out.c_str(),
-                static_cast<long long>(values.rows()), static_cast<long long>(values.cols()));
-  }
+                static_cast<long long>(drawn.attention_rows),
+                static_cast<long long>(drawn.attention_cols));
   return 0;
 }
 
