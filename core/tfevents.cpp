@@ -136,10 +136,12 @@ struct Reader {
       ok = false;
   }
 };
+// A Reader points into `s`, which must outlive it (a temporary would not: refused).
 Reader reader(const std::string& s) {
   const auto* p = reinterpret_cast<const unsigned char*>(s.data());
   return {p, p + s.size()};
 }
+Reader reader(const std::string&& s) = delete;
 
 bool parse_value(const std::string& bytes, EventValue& v) {
   Reader r = reader(bytes);
@@ -154,7 +156,8 @@ bool parse_value(const std::string& bytes, EventValue& v) {
       v.scalar = r.fixed<float>();
     } else if (field == value::kImage && wire == kBytes) {
       v.kind = EventValue::Kind::kImage;
-      Reader im = reader(r.bytes());
+      const std::string im_bytes = r.bytes();
+      Reader im = reader(im_bytes);
       while (!im.done()) {
         const uint64_t ik = im.varint();
         const int f = static_cast<int>(ik >> 3), w = static_cast<int>(ik & 7);
@@ -169,7 +172,8 @@ bool parse_value(const std::string& bytes, EventValue& v) {
       }
       if (!im.ok) return false;
     } else if (field == value::kTensor && wire == kBytes) {
-      Reader t = reader(r.bytes());
+      const std::string t_bytes = r.bytes();
+      Reader t = reader(t_bytes);
       while (!t.done()) {
         const uint64_t tk = t.varint();
         const int f = static_cast<int>(tk >> 3), w = static_cast<int>(tk & 7);
@@ -180,11 +184,13 @@ bool parse_value(const std::string& bytes, EventValue& v) {
       }
       if (!t.ok) return false;
     } else if (field == value::kMetadata && wire == kBytes) {
-      Reader m = reader(r.bytes());
+      const std::string m_bytes = r.bytes();
+      Reader m = reader(m_bytes);
       while (!m.done()) {
         const uint64_t mk = m.varint();
         if ((mk >> 3) == kMetadataPluginData && (mk & 7) == kBytes) {
-          Reader pd = reader(m.bytes());
+          const std::string pd_bytes = m.bytes();
+          Reader pd = reader(pd_bytes);
           while (!pd.done()) {
             const uint64_t pk = pd.varint();
             if ((pk >> 3) == kPluginName && (pk & 7) == kBytes)
@@ -216,7 +222,8 @@ bool parse_event(const std::string& payload, EventRecord& e) {
     } else if (field == event::kFileVersion && wire == kBytes) {
       e.file_version = r.bytes();
     } else if (field == event::kSummary && wire == kBytes) {
-      Reader s = reader(r.bytes());
+      const std::string s_bytes = r.bytes();
+      Reader s = reader(s_bytes);
       while (!s.done()) {
         const uint64_t sk = s.varint();
         if ((sk >> 3) == kSummaryValue && (sk & 7) == kBytes) {

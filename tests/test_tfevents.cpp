@@ -204,28 +204,55 @@ TEST(TfEvents, ADamagedRecordIsNamedAndAResumedStreamGoesOnFromTheRecordBeforeIt
 TEST(TfEvents, ASigkillMidStreamLosesAtMostTheRecordBeingWritten) {
   const itorl::testing::TempDir dir;
   const std::string folder = dir.file("tb");
-  const std::string big(20000, 'x');  // large records: a kill is likely to land in one
+  // Large records (a kill often lands inside one's write(2): the kernel then stops the copy at
+  // a page, a write cut short), a millisecond apart: some 30-80 records per trial.
+  const std::string big(1 << 20, 'x');
   for (int trial = 0; trial < 5; ++trial) {
+    // The child tells through a pipe each record it has written (the call returned).
+    int written[2];
+    ASSERT_EQ(pipe(written), 0);
     const pid_t child = fork();
     ASSERT_GE(child, 0);
     if (child == 0) {
+      close(written[0]);
       core::EventWriter w(folder);
-      for (int64_t step = 1;; ++step) {
-        w.scalars(step, {{"a", static_cast<double>(step)}});
-        w.text("t", step, big);
+      for (int64_t record = 1;; ++record) {
+        const int64_t step = (record + 1) / 2;
+        if (record % 2)
+          w.scalars(step, {{"a", static_cast<double>(step)}});
+        else
+          w.text("t", step, big);
+        if (::write(written[1], &record, sizeof record) != sizeof record) _exit(1);
+        std::this_thread::sleep_for(std::chrono::microseconds(500));
       }
     }
-    std::this_thread::sleep_for(std::chrono::milliseconds(30 + 20 * trial));
+    close(written[1]);
+    // Killed once the stream holds a few records (however busy the machine is).
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    const uintmax_t enough = (3u + static_cast<unsigned>(trial)) << 20;
+    for (;;) {
+      std::error_code ec;
+      uintmax_t size = 0;
+      for (const auto& e : fs::directory_iterator(folder, ec)) size += fs::file_size(e.path(), ec);
+      if (size >= enough || std::chrono::steady_clock::now() > deadline) break;
+      std::this_thread::sleep_for(std::chrono::microseconds(200));
+    }
     kill(child, SIGKILL);
     int status = 0;
     waitpid(child, &status, 0);
     ASSERT_TRUE(WIFSIGNALED(status));
+    int64_t reported = 0, r = 0;
+    while (read(written[0], &r, sizeof r) == sizeof r) reported = r;
+    close(written[0]);
     std::string path;
     for (const auto& e : fs::directory_iterator(folder)) path = e.path().string();
     bool torn = false;
     std::vector<core::EventRecord> records;
     ASSERT_NO_THROW(records = core::read_event_file(path, &torn)) << "trial " << trial;
     ASSERT_GT(records.size(), 3u) << "trial " << trial << ": the child wrote nothing";
+    // Every record whose write returned is in the file (nothing buffered in the process).
+    EXPECT_GE(static_cast<int64_t>(records.size()) - 1, reported) << "trial " << trial;
+    EXPECT_LE(static_cast<int64_t>(records.size()) - 1, reported + 1) << "trial " << trial;
     // Every record up to the last whole one is intact and in order.
     for (size_t i = 1; i < records.size(); ++i) {
       EXPECT_EQ(records[i].step, static_cast<int64_t>((i + 1) / 2)) << "record " << i;

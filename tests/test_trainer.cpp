@@ -7,6 +7,7 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/metrics.h"
+#include "core/tfevents.h"
 #include "envs/registry.h"
 #include "tests/test_support.h"
 #include "tests/trainer_fixture.h"
@@ -138,6 +139,42 @@ TEST(Trainer, RowsLoggedAfterTheCheckpointAreDroppedOnResume) {
   algos::Trainer second(config(320), set, dir.file("run"));
   second.resume();
   EXPECT_EQ(core::read_metrics_csv(metrics).column("env_steps"), (std::vector<double>{80, 160}));
+}
+
+TEST(Trainer, ARunStartedOverBeforeItsFirstCheckpointLogsOnlyItsOwnRowsAndEvents) {
+  // A run killed before its first checkpoint is started again from nothing (itorl train
+  // without --resume): what the first attempt logged must not stay in front of its rows.
+  itorl::testing::TempDir dir;
+  const auto set = demos(config(160));
+  {
+    algos::Trainer first(config(80), set, dir.file("run"));
+    first.run();
+  }
+  std::filesystem::remove_all(dir.file("run/checkpoints"));
+  {
+    algos::Trainer again(config(160), set, dir.file("run"));
+    again.run();
+  }
+  EXPECT_EQ(core::read_metrics_csv(dir.file("run/metrics.csv")).column("env_steps"),
+            (std::vector<double>{80, 160}));
+  std::vector<std::string> streams;
+  for (const auto& e : std::filesystem::directory_iterator(dir.file("run/tb")))
+    streams.push_back(e.path().string());
+  ASSERT_EQ(streams.size(), 1u);
+  std::vector<int64_t> scalar_steps;
+  for (const auto& r : core::read_event_file(streams[0]))
+    if (!r.values.empty() && r.values[0].kind == core::EventValue::Kind::kScalar)
+      scalar_steps.push_back(r.step);
+  EXPECT_EQ(scalar_steps, (std::vector<int64_t>{80, 160}));
+}
+
+TEST(Trainer, TensorboardOffWritesNoEventStream) {
+  itorl::testing::TempDir dir;
+  const auto c = config(80, {"train.tensorboard=false"});
+  algos::Trainer t(c, demos(c), dir.file("run"));
+  t.run();
+  EXPECT_TRUE(std::filesystem::exists(dir.file("run/metrics.csv")));
+  EXPECT_FALSE(std::filesystem::exists(dir.file("run/tb")));
 }
 
 TEST(Trainer, TruncatedOrMismatchedCheckpointIsRefused) {

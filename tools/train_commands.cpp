@@ -33,6 +33,7 @@
 #include "core/line_plot.h"
 #include "core/metrics.h"
 #include "core/progress.h"
+#include "core/tfevents.h"
 #include "envs/registry.h"
 #include "tools/commands.h"
 #include "tools/config_schema.h"
@@ -226,10 +227,10 @@ algos::EvaluationHook tensorboard_pictures(const core::Config& config,
     const std::string picture = run + "/tb/.episode.png", attention = run + "/tb/.attention.png";
     std::error_code ec;
     try {
-      const EpisodeDrawing drawn =
-          draw_episode(view.actor, *suite, demos->demos[static_cast<size_t>(index)], seed,
-                       title + " at " + std::to_string(view.env_steps) + " env steps",
-                       demos->spec.suite + ", " + demo_name, 480, picture, attention);
+      const std::string at = " at " + std::to_string(view.env_steps) + " env steps";
+      const EpisodeDrawing drawn = draw_episode(
+          view.actor, *suite, demos->demos[static_cast<size_t>(index)], seed, title + at,
+          demos->spec.suite + ", " + demo_name + at, 480, picture, attention);
       view.events->image("episode/" + split + "_0", view.env_steps, core::read_file(picture));
       if (drawn.attention)
         view.events->image("attention/" + split + "_0", view.env_steps, core::read_file(attention));
