@@ -339,6 +339,7 @@ int run_cli(int argc, char** argv) {
       "  train   train a method (daac, dcrl, trans_bc, cbmrl, ablations) on a suite's demos\n"
       "  eval    evaluate a trained run on seen, new_demo and new_map demos\n"
       "  plot    draw a run's learning curves\n"
+      "  report  write a run's self-contained HTML page (tables, curves, episodes, config)\n"
       "  export  write a trained run's policy to a small folder (policy.json, policy.pt)\n"
       "  suite   run methods x tasks x seeds and tabulate them (resumable)\n"
       "  check   check that suites keep the env contract (a new domain's first test)\n\n"
@@ -355,6 +356,7 @@ int run_cli(int argc, char** argv) {
   if (command == "train") return command_train(args);
   if (command == "eval") return command_eval(args);
   if (command == "plot") return command_plot(args);
+  if (command == "report") return command_report(args);
   if (command == "export") return command_export(args);
   if (command == "suite") return command_suite(args);
   if (command == "check") return command_check(args);

@@ -23,6 +23,8 @@ int command_eval(const std::vector<std::string>& args);
 int command_export(const std::vector<std::string>& args);
 /// itorl plot --run DIR: learning curves to DIR/plots/.
 int command_plot(const std::vector<std::string>& args);
+/// itorl report --run DIR [--out FILE] [--episodes N]: the run's report.html (tools/report.cpp).
+int command_report(const std::vector<std::string>& args);
 /// render --run: the trained agent on demo `index` (and its attention map when attention_out is
 /// set), of the run's demos.h5 or of `other_demos` if not empty (a demo file that fits the run).
 int render_run(const std::string& run, const std::string& split, int index, const std::string& out,

@@ -37,6 +37,7 @@
 #include "envs/registry.h"
 #include "tools/commands.h"
 #include "tools/config_schema.h"
+#include "tools/episode_pictures.h"
 #include "tools/picture.h"
 #include "tools/rank_launcher.h"
 
@@ -44,25 +45,6 @@ namespace itorl::tools {
 namespace fs = std::filesystem;
 
 namespace {
-
-// What draw_episode saw: the episode's end, and the attention map's size when one was drawn.
-struct EpisodeDrawing {
-  std::string outcome;  // "reached the goal", "crashed", "timed out"
-  int steps = 0;
-  std::string summary;  // Env::summary() at the end
-  bool attention = false;
-  Eigen::Index attention_rows = 0, attention_cols = 0;
-};
-
-// Runs `actor` (deterministic) on `demo`'s task from `seed` and saves the picture of its path
-// against the demo (`title` + its outcome) to `out`, and with `attention_out` the attention
-// map (rows agent steps, columns demo steps). An actor without attention: an Error naming
-// `attention_required` if that is not empty, else no map.
-EpisodeDrawing draw_episode(models::Actor& actor, const envs::TaskSuite& suite,
-                            const core::Demo& demo, uint64_t seed, const std::string& title,
-                            const std::string& attention_title, int size, const std::string& out,
-                            const std::string& attention_out = "",
-                            const std::string& attention_required = "");
 
 void on_signal(int) { algos::stop_requested().store(true); }
 
@@ -679,117 +661,6 @@ int command_export(const std::vector<std::string>& args) {
               out.c_str(), run.c_str(), static_cast<double>(bytes) / 1e3);
   return 0;
 }
-
-namespace {
-
-// Paper Fig. 6(b): rows are agent steps (0 at the top), columns demo steps, coloured by weight,
-// with tick numbers on both axes and the colour scale beside.
-void draw_attention(const core::MatrixRF& values, const std::string& title,
-                    const std::string& out) {
-  const double W = 680, H = 620;
-  core::Canvas c(static_cast<int>(W), static_cast<int>(H), {0, 0, W, H});
-  c.clear();
-  const core::Box box{70, 60, W - 120, H - 60};
-  c.heatmap(values, box);
-  c.rect(box, {0, 0, 0, 0}, core::colors::kBlack);
-  const auto rows = values.rows(), cols = values.cols();
-  const double cw = (box.x1 - box.x0) / static_cast<double>(cols);
-  const double ch = (box.y1 - box.y0) / static_cast<double>(rows);
-  const auto ticks = [](Eigen::Index n) {
-    std::vector<double> t =
-        n > 1 ? core::nice_ticks(0, static_cast<double>(n - 1), 8) : std::vector<double>{0};
-    std::vector<int> kept;
-    for (double v : t)
-      if (v >= 0 && v <= static_cast<double>(n - 1) && v == std::floor(v))
-        kept.push_back(static_cast<int>(v));
-    return kept;
-  };
-  for (int j : ticks(cols)) {
-    const double x = box.x0 + (j + 0.5) * cw;
-    c.line({x, box.y0}, {x, box.y0 - 5}, core::colors::kBlack);
-    c.text({x - 6, box.y0 - 18}, std::to_string(j), 11);
-  }
-  for (int i : ticks(rows)) {
-    const double y = box.y1 - (i + 0.5) * ch;
-    c.line({box.x0, y}, {box.x0 - 5, y}, core::colors::kBlack);
-    c.text({box.x0 - 30, y - 4}, std::to_string(i), 11);
-  }
-  c.text({(box.x0 + box.x1) / 2 - 30, 15}, "demo step", 12);
-  c.text({5, box.y1 + 12}, "agent step", 12);
-  c.text_fitted({box.x0, H - 25}, title, 13, W - box.x0 - 10);
-  // The colour scale: the weights' range, lowest at the bottom.
-  const double lo = values.minCoeff(), hi = values.maxCoeff();
-  const double bx0 = W - 95, bx1 = W - 75;
-  const int bands = 64;
-  for (int k = 0; k < bands; ++k) {
-    const double y0 = box.y0 + (box.y1 - box.y0) * k / bands;
-    c.rect({bx0, y0, bx1, y0 + (box.y1 - box.y0) / bands + 0.5}, core::viridis((k + 0.5) / bands));
-  }
-  c.rect({bx0, box.y0, bx1, box.y1}, {0, 0, 0, 0}, core::colors::kBlack);
-  char label[32];
-  for (const double t : {0.0, 0.5, 1.0}) {
-    std::snprintf(label, sizeof label, "%.3g", lo + t * (hi - lo));
-    c.text({bx1 + 4, box.y0 + t * (box.y1 - box.y0) - 4}, label, 11);
-  }
-  c.text({bx0 - 10, box.y1 + 12}, "weight", 11);
-  c.save(out);
-}
-
-EpisodeDrawing draw_episode(models::Actor& actor, const envs::TaskSuite& suite,
-                            const core::Demo& demo, uint64_t seed, const std::string& title,
-                            const std::string& attention_title, int size, const std::string& out,
-                            const std::string& attention_out,
-                            const std::string& attention_required) {
-  auto env = suite.make_env();
-  envs::Task task;
-  task.info = demo.task;
-  task.demo = &demo;
-  core::MatrixRF obs = env->reset(task, seed).transpose();
-  algos::DemoPolicy policy(actor, algos::action_bounds(suite.spec()));
-  policy.set_demos({&demo});
-  core::MatrixRF path;
-  append_features(*env, path);
-  std::vector<torch::Tensor> rows;
-  envs::StepResult last;
-  bool attention = !attention_out.empty();
-  do {
-    torch::Tensor w;
-    const core::MatrixRF a = policy.act(obs, true, attention ? &w : nullptr);
-    if (attention && !w.defined()) {  // an architecture without attention
-      if (!attention_required.empty())
-        throw core::Error("", "actor.arch",
-                          attention_required + " has no attention to draw (leave out --attention)");
-      attention = false;
-    }
-    if (attention) rows.push_back(w.squeeze(0).narrow(0, 0, demo.length()));
-    last = env->step(a.row(0).transpose());
-    obs = last.observation.transpose();
-    append_features(*env, path);
-  } while (!last.terminated && !last.truncated);
-
-  EpisodeDrawing drawn;
-  drawn.outcome =
-      last.info.success ? "reached the goal" : (last.info.dead ? "crashed" : "timed out");
-  drawn.steps = env->steps();
-  drawn.summary = env->summary();
-  save_picture(suite, *env, demo, path,
-               title + ": agent " + drawn.outcome + " in " + std::to_string(drawn.steps) + " steps",
-               size, out);
-  if (attention) {
-    // Paper Fig. 6(b): rows are agent steps, columns demo steps; the last layer, mean over heads.
-    const torch::Tensor m = torch::stack(rows).contiguous();
-    core::MatrixRF values(m.size(0), m.size(1));
-    std::copy(m.data_ptr<float>(), m.data_ptr<float>() + m.numel(), values.data());
-    draw_attention(values, attention_title + ": attention, last layer, mean over heads",
-                   attention_out);
-    drawn.attention = true;
-    drawn.attention_rows = values.rows();
-    drawn.attention_cols = values.cols();
-  }
-  return drawn;
-}
-
-}  // namespace
 
 int render_run(const std::string& run, const std::string& split, int index, const std::string& out,
                const std::string& attention_out, const uint64_t* obstacle_seed, int size,

@@ -1,0 +1,40 @@
+#pragma once
+// The pictures of a trained agent's episode (`itorl render --run`, the TensorBoard images of
+// `itorl train`, `itorl report`): its path against the demo, and its attention map (paper
+// Fig. 6(b)), as PNG or SVG.
+
+#include <string>
+
+#include "core/demo.h"
+#include "envs/task_suite.h"
+
+namespace itorl::models {
+class Actor;
+}
+
+namespace itorl::tools {
+
+/// What draw_episode saw: the episode's end, and the attention map's size when one was drawn.
+struct EpisodeDrawing {
+  std::string outcome;  // "reached the goal", "crashed", "timed out"
+  int steps = 0;
+  std::string summary;  // Env::summary() at the end
+  bool attention = false;
+  Eigen::Index attention_rows = 0, attention_cols = 0;
+};
+
+/// Runs `actor` (deterministic) on `demo`'s task from `seed` and saves the picture of its path
+/// against the demo (`title` + its outcome) to `out`, and with `attention_out` the attention
+/// map (rows agent steps, columns demo steps). An actor without attention: an Error naming
+/// `attention_required` if that is not empty, else no map.
+EpisodeDrawing draw_episode(models::Actor& actor, const envs::TaskSuite& suite,
+                            const core::Demo& demo, uint64_t seed, const std::string& title,
+                            const std::string& attention_title, int size, const std::string& out,
+                            const std::string& attention_out = "",
+                            const std::string& attention_required = "");
+
+/// The attention map of `values` (rows agent steps, columns demo steps) with ticks and its
+/// colour scale, saved as PNG or SVG.
+void draw_attention(const core::MatrixRF& values, const std::string& title, const std::string& out);
+
+}  // namespace itorl::tools

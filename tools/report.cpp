@@ -1,0 +1,285 @@
+// itorl report --run DIR: one self-contained report.html for a run (inline SVG, no network, no
+// script): its config, learning curves, final table per split and the pictures of a few
+// held-out episodes.
+
+#include <unistd.h>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+
+#include <cxxopts.hpp>
+
+#include "algos/evaluator.h"
+#include "algos/methods.h"
+#include "algos/policy_file.h"
+#include "core/atomic_file.h"
+#include "core/demo_file.h"
+#include "core/error.h"
+#include "core/line_plot.h"
+#include "core/metrics.h"
+#include "envs/registry.h"
+#include "tools/cli_args.h"
+#include "tools/commands.h"
+#include "tools/episode_pictures.h"
+
+namespace itorl::tools {
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string escape(const std::string& text) {
+  std::string out;
+  for (const char c : text) {
+    if (c == '<')
+      out += "&lt;";
+    else if (c == '>')
+      out += "&gt;";
+    else if (c == '&')
+      out += "&amp;";
+    else if (c == '"')
+      out += "&quot;";
+    else
+      out += c;
+  }
+  return out;
+}
+
+// An SVG file written by cairo, ready to sit inline in a page beside others: its XML header
+// gone and its ids (glyphs, clips: the same names in every file) made unique with `prefix`.
+std::string inline_svg(const std::string& path, const std::string& prefix) {
+  std::string svg = core::read_file(path);
+  const size_t start = svg.find("<svg");
+  if (start == std::string::npos) throw core::Error(path, "", "not an SVG picture");
+  svg = svg.substr(start);
+  const auto replace_all = [&](const std::string& from, const std::string& to) {
+    for (size_t at = svg.find(from); at != std::string::npos; at = svg.find(from, at + to.size()))
+      svg.replace(at, from.size(), to);
+  };
+  replace_all("id=\"", "id=\"" + prefix);
+  replace_all("href=\"#", "href=\"#" + prefix);
+  replace_all("url(#", "url(#" + prefix);
+  return svg;
+}
+
+std::string number(double v, const char* format = "%.3f") {
+  if (!std::isfinite(v)) return "–";
+  char text[32];
+  std::snprintf(text, sizeof text, format, v);
+  return text;
+}
+
+struct Page {
+  std::string body;
+  int pictures = 0;
+  std::string scratch;  // a folder for the SVGs drawn on the way (removed at the end)
+  std::string next_svg() { return scratch + "/" + std::to_string(pictures++) + ".svg"; }
+  void add_svg(const std::string& path, const std::string& caption) {
+    body += "<figure>" + inline_svg(path, "p" + std::to_string(pictures) + "-") + "<figcaption>" +
+            escape(caption) + "</figcaption></figure>\n";
+  }
+};
+
+const char* kStyle =
+    "body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}"
+    "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:4px 10px;"
+    "text-align:right}th{background:#eee}td:first-child{text-align:left}"
+    "figure{display:inline-block;margin:0.5em;vertical-align:top}svg{max-width:100%;height:auto}"
+    "pre{background:#f6f6f6;padding:1em;overflow:auto;font-size:12px}";
+
+// The final table: the run's final.json, or its latest evaluation while unfinished.
+nlohmann::json final_eval(const std::string& run, std::string& where) {
+  if (fs::exists(run + "/final.json")) {
+    where = "final evaluation (final.json)";
+    return nlohmann::json::parse(core::read_file(run + "/final.json"));
+  }
+  int64_t latest = -1;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(run + "/eval", ec)) {
+    const std::string stem = e.path().stem().string();
+    char* end = nullptr;
+    const long long step = std::strtoll(stem.c_str(), &end, 10);
+    if (e.path().extension() == ".json" && end && *end == '\0' && step > latest) latest = step;
+  }
+  if (latest < 0) return nlohmann::json();
+  where = "latest evaluation (eval/" + std::to_string(latest) + ".json; the run is unfinished)";
+  return nlohmann::json::parse(core::read_file(run + "/eval/" + std::to_string(latest) + ".json"));
+}
+
+void add_curves(Page& page, const std::string& run, const std::string& name) {
+  const core::MetricsTable m = core::read_metrics_csv(run + "/metrics.csv");
+  if (m.rows.empty()) {
+    page.body += "<p>No evaluation yet: metrics.csv has no rows.</p>\n";
+    return;
+  }
+  const auto steps = m.column("env_steps");
+  const auto has = [&](const std::string& c) {
+    return std::find(m.columns.begin(), m.columns.end(), c) != m.columns.end();
+  };
+  const auto finite = [](const std::vector<double>& y) {
+    return std::any_of(y.begin(), y.end(), [](double v) { return std::isfinite(v); });
+  };
+  core::LinePlot success(name + ": success per split", "env steps", "success");
+  size_t k = 0;
+  for (const auto& [column, label] :
+       std::vector<std::pair<std::string, std::string>>{{"success_seen", "seen"},
+                                                        {"success_new_demo", "new_demo"},
+                                                        {"success_new_map", "new_map"},
+                                                        {"train_success", "train (stoch.)"}}) {
+    if (has(column) && finite(m.column(column)))
+      success.add(label, steps, m.column(column), core::series_color(k));
+    ++k;
+  }
+  success.set_y_range(0, 1);
+  std::string path = page.next_svg();
+  success.save(path);
+  page.add_svg(path, "Success per split at each evaluation (metrics.csv).");
+  std::vector<core::LinePlot> panels;
+  for (const auto& [column, label] :
+       std::vector<std::pair<std::string, std::string>>{{"critic_loss", "critic loss"},
+                                                        {"actor_loss", "actor loss"},
+                                                        {"bc_loss", "behaviour cloning loss"},
+                                                        {"alpha", "temperature alpha"},
+                                                        {"entropy", "policy entropy"}}) {
+    if (!has(column) || !finite(m.column(column))) continue;
+    panels.emplace_back(name + ": " + label, "env steps", "");
+    panels.back().add(label, steps, m.column(column), core::series_color(panels.size()));
+  }
+  if (panels.empty()) return;
+  std::vector<const core::LinePlot*> list;
+  for (const auto& p : panels) list.push_back(&p);
+  path = page.next_svg();
+  core::save_panels(list, path, 720, 220);
+  page.add_svg(path, "Losses and temperature, means since the previous evaluation.");
+}
+
+// The first `count` demos of new_demo, new_map, else seen, as `itorl render --run` draws them.
+void add_episodes(Page& page, const std::string& run, const nlohmann::json& config, int count) {
+  if (count <= 0) return;
+  if (algos::method(config.at("method").get<std::string>()).algorithm == "none") {
+    page.body += "<p>" + escape(config.at("method").get<std::string>()) +
+                 " has no networks: no episode pictures.</p>\n";
+    return;
+  }
+  if (!fs::exists(run + "/checkpoints/latest.pt")) {
+    page.body += "<p>No checkpoint yet: no episode pictures.</p>\n";
+    return;
+  }
+  const algos::LoadedPolicy policy = algos::load_policy(run);
+  const core::DemoSet demos = core::read_demo_file(run + "/demos.h5");
+  const auto suite = envs::make_suite(demos.spec, run + "/demos.h5");
+  const uint64_t seed = config.at("eval").value("seed", uint64_t{0});
+  for (const char* name : {"new_demo", "new_map", core::kSplitTrain}) {
+    const auto in = demos.indices(name);
+    if (in.empty()) continue;
+    const std::string split = algos::report_name(name);
+    page.body += "<h2>Episodes on " + split + " demos (checkpoint at " +
+                 std::to_string(policy.env_steps) + " env steps)</h2>\n";
+    for (int i = 0; i < count && i < static_cast<int>(in.size()); ++i) {
+      const std::string picture = page.next_svg(), attention = page.next_svg();
+      const std::string title = split + " demo " + std::to_string(i);
+      // Episode i of the split in `itorl eval` starts from eval.seed + i when every demo is
+      // evaluated; the pictures use that world.
+      const EpisodeDrawing drawn =
+          draw_episode(*policy.actor, *suite, demos.demos[static_cast<size_t>(in[i])],
+                       seed + static_cast<uint64_t>(i), title, demos.spec.suite + ", " + title, 480,
+                       picture, attention);
+      page.add_svg(picture, title + ": the agent " + drawn.outcome + " in " +
+                                std::to_string(drawn.steps) + " steps.");
+      if (drawn.attention)
+        page.add_svg(attention, title + ": attention of the actor's last layer, mean over heads.");
+    }
+    return;
+  }
+}
+
+void write_run_report(const std::string& run, const std::string& out, int episodes) {
+  if (!fs::exists(run + "/config.json"))
+    throw core::Error(run + "/config.json", "--run", "not a run folder (no config.json)");
+  const nlohmann::json config = nlohmann::json::parse(core::read_file(run + "/config.json"));
+  fs::path folder = fs::path(run).lexically_normal();
+  if (folder.filename().empty()) folder = folder.parent_path();
+  const std::string name = folder.filename().string();
+  const std::string method = config.at("method").get<std::string>();
+  const std::string suite = config.at("suite").at("name").get<std::string>();
+
+  Page page;
+  page.scratch = (fs::path(out).parent_path() / (".report." + std::to_string(getpid()))).string();
+  fs::create_directories(page.scratch);
+  struct Cleanup {
+    std::string dir;
+    ~Cleanup() {
+      std::error_code ec;
+      fs::remove_all(dir, ec);
+    }
+  } cleanup{page.scratch};
+
+  page.body += "<h1>" + escape(name) + ": " + escape(method) + " on " + escape(suite) + "</h1>\n";
+  std::string where;
+  const nlohmann::json eval = final_eval(run, where);
+  if (eval.is_null()) {
+    page.body += "<p>No evaluation yet.</p>\n";
+  } else {
+    page.body += "<p>At " + std::to_string(eval.value("env_steps", int64_t{0})) +
+                 " env steps, the " + escape(where) + ".</p>\n";
+    page.body +=
+        "<table id=\"final\"><tr><th>split</th><th>success</th><th>± s.e.</th><th>return</th>"
+        "<th>length</th><th>episodes</th></tr>\n";
+    for (const char* split : {"seen", "new_demo", "new_map"}) {
+      if (!eval.contains(split)) continue;
+      const nlohmann::json& r = eval[split];
+      page.body += std::string("<tr data-split=\"") + split + "\"><td>" + split + "</td><td>" +
+                   number(r.value("success", NAN)) + "</td><td>" +
+                   number(r.value("success_se", NAN)) + "</td><td>" +
+                   number(r.value("return", NAN), "%.2f") + "</td><td>" +
+                   number(r.value("length", NAN), "%.1f") + "</td><td>" +
+                   std::to_string(r.value("episodes", 0)) + "</td></tr>\n";
+    }
+    page.body += "</table>\n";
+  }
+  page.body += "<h2>Learning curves</h2>\n";
+  if (fs::exists(run + "/metrics.csv"))
+    add_curves(page, run, name);
+  else
+    page.body += "<p>No metrics.csv yet.</p>\n";
+  add_episodes(page, run, config, episodes);
+  page.body += "<h2>Config</h2>\n<pre>" + escape(config.dump(2)) + "</pre>\n";
+
+  const std::string html =
+      "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+      "<title>" +
+      escape(name) + " — itorl report</title><style>" + kStyle + "</style></head>\n<body>\n" +
+      page.body + "</body></html>\n";
+  core::write_file_atomic(out, html);
+  std::printf("wrote %s (%.0f kB, %d pictures)\n", out.c_str(), html.size() / 1e3, page.pictures);
+}
+
+}  // namespace
+
+int command_report(const std::vector<std::string>& args) {
+  cxxopts::Options options("itorl report",
+                           "Write one self-contained HTML page (inline SVG, no network, no "
+                           "script) of a run: its final table per split, learning curves, "
+                           "a few held-out episodes and its config.");
+  options.add_options()("run", "run folder", cxxopts::value<std::string>())(
+      "out", "the page (default: <run>/report.html)", cxxopts::value<std::string>())(
+      "episodes", "episode pictures (with attention maps) of the first held-out demos",
+      cxxopts::value<int>()->default_value("3"))("h,help", "show this help");
+  const auto r = parse_args(options, "report", args);
+  if (r.count("help")) {
+    std::cout << options.help() << "\n";
+    return 0;
+  }
+  if (!r.count("run")) throw core::Error("", "report", "missing --run (see itorl report --help)");
+  const std::string run = r["run"].as<std::string>();
+  const std::string out = r.count("out") ? r["out"].as<std::string>() : run + "/report.html";
+  const int episodes = r["episodes"].as<int>();
+  if (episodes < 0 || episodes > 100)
+    throw core::Error("", "--episodes", "expected 0..100, got " + std::to_string(episodes));
+  write_run_report(run, out, episodes);
+  return 0;
+}
+
+}  // namespace itorl::tools
