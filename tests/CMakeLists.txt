@@ -109,3 +109,12 @@ add_test(NAME TensorBoard.AKilledAndResumedRunsStreamReadsBackWholeAndEqualsItsM
                  ${PROJECT_SOURCE_DIR})
 set_tests_properties(TensorBoard.AKilledAndResumedRunsStreamReadsBackWholeAndEqualsItsMetrics
                      PROPERTIES SKIP_RETURN_CODE 77)
+
+# itorl report: the page's own checks, then a real browser (skipped without Chromium).
+add_test(NAME Report.ARunPageIsSelfContainedAndItsTableIsFinalJson
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_report.sh page $<TARGET_FILE:itorl>
+                 ${PROJECT_SOURCE_DIR})
+add_test(NAME Report.HeadlessChromiumRendersTheRunPage
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_report.sh browser $<TARGET_FILE:itorl>
+                 ${PROJECT_SOURCE_DIR})
+set_tests_properties(Report.HeadlessChromiumRendersTheRunPage PROPERTIES SKIP_RETURN_CODE 77)

@@ -73,11 +73,12 @@ std::string number(double v, const char* format = "%.3f") {
 
 struct Page {
   std::string body;
-  int pictures = 0;
+  int pictures = 0;     // SVGs drawn
+  int inlined = 0;      // SVGs in the page (each its own id prefix)
   std::string scratch;  // a folder for the SVGs drawn on the way (removed at the end)
   std::string next_svg() { return scratch + "/" + std::to_string(pictures++) + ".svg"; }
   void add_svg(const std::string& path, const std::string& caption) {
-    body += "<figure>" + inline_svg(path, "p" + std::to_string(pictures) + "-") + "<figcaption>" +
+    body += "<figure>" + inline_svg(path, "s" + std::to_string(inlined++) + "-") + "<figcaption>" +
             escape(caption) + "</figcaption></figure>\n";
   }
 };
@@ -85,7 +86,7 @@ struct Page {
 const char* kStyle =
     "body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}"
     "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:4px 10px;"
-    "text-align:right}th{background:#eee}td:first-child{text-align:left}"
+    "text-align:right}th{background:#eee}td:first-child,th:first-child{text-align:left}"
     "figure{display:inline-block;margin:0.5em;vertical-align:top}svg{max-width:100%;height:auto}"
     "pre{background:#f6f6f6;padding:1em;overflow:auto;font-size:12px}";
 
@@ -145,7 +146,7 @@ void add_curves(Page& page, const std::string& run, const std::string& name) {
                                                         {"entropy", "policy entropy"}}) {
     if (!has(column) || !finite(m.column(column))) continue;
     panels.emplace_back(name + ": " + label, "env steps", "");
-    panels.back().add(label, steps, m.column(column), core::series_color(panels.size()));
+    panels.back().add(column, steps, m.column(column), core::series_color(panels.size()));
   }
   if (panels.empty()) return;
   std::vector<const core::LinePlot*> list;
@@ -253,7 +254,7 @@ void write_run_report(const std::string& run, const std::string& out, int episod
       escape(name) + " — itorl report</title><style>" + kStyle + "</style></head>\n<body>\n" +
       page.body + "</body></html>\n";
   core::write_file_atomic(out, html);
-  std::printf("wrote %s (%.0f kB, %d pictures)\n", out.c_str(), html.size() / 1e3, page.pictures);
+  std::printf("wrote %s (%.0f kB, %d pictures)\n", out.c_str(), html.size() / 1e3, page.inlined);
 }
 
 }  // namespace

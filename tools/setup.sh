@@ -18,6 +18,9 @@ packages=(
   libhdf5-dev libcairo2-dev zlib1g-dev
   libisal-dev python3-protobuf protobuf-compiler python3-crc32c
 )
+# A real browser for the report page's test (Report.HeadlessChromiumRendersTheRunPage, skipped
+# without it): only when asked, it is large.
+if [ "${ITORL_WITH_BROWSER:-0}" = 1 ]; then packages+=(chromium); fi
 
 missing=()
 for p in "${packages[@]}"; do

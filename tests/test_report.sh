@@ -1,0 +1,63 @@
+#!/usr/bin/env bash
+# Report.*: `itorl report --run` on a tiny trained DAAC run.
+#   page:    the page is self-contained, its ids unique, its table final.json (check_report.py);
+#   browser: headless Chromium loads it from disk; its screenshot is of the window's size and
+#            not blank, and the DOM it built passes the same checks. Skipped (exit 77) without
+#            Chromium (tools/setup.sh installs it with ITORL_WITH_BROWSER=1).
+# usage: test_report.sh page|browser ITORL SOURCE_DIR
+set -euo pipefail
+mode=$1
+itorl=$2
+src=$3
+fail() { echo "test_report.sh: $*" >&2; exit 1; }
+browser=""
+if [ "$mode" = browser ]; then
+  browser=$(command -v chromium || command -v chromium-browser || true)
+  [ -n "$browser" ] || { echo "skipped: no chromium (ITORL_WITH_BROWSER=1 tools/setup.sh installs it)"; exit 77; }
+fi
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+"$itorl" train --run "$tmp/run" --set suite.preset=tiny --set threads=1 --set train.envs=4 \
+  --set train.warmup_steps=40 --set train.env_steps=240 --set train.eval_every=80 \
+  --set eval.episodes=4 --set sac.batch_size=40 --set actor.embed=16 --set actor.heads=2 \
+  --set actor.cross_layers=1 --set actor.encoder_layers=1 --set critic.embed=16 \
+  --set critic.heads=2 --set critic.cross_layers=1 --set critic.encoder_layers=1 \
+  >"$tmp/train.log" 2>&1 || { cat "$tmp/train.log"; fail "train"; }
+"$itorl" report --run "$tmp/run" --episodes 2 >"$tmp/report.log" 2>&1 || { cat "$tmp/report.log"; fail "report"; }
+cat "$tmp/report.log"
+page=$tmp/run/report.html
+[ -z "$(ls -A "$tmp/run" | grep '^\.report\.')" ] || fail "the report's scratch folder was left behind"
+# success and losses, then two episodes with their attention maps: 6 pictures
+if [ "$mode" = page ]; then
+  /usr/bin/python3 "$src/tests/report/check_report.py" "$page" "$tmp/run" --svgs 6
+  # Bad input: a folder that is not a run.
+  if err=$("$itorl" report --run "$tmp" 2>&1); then fail "a folder without config.json was reported"; fi
+  grep -q "error: .*config.json" <<<"$err" || { echo "$err"; fail "no named error"; }
+  echo "report page test passed"
+  exit 0
+fi
+cd "$tmp"
+"$browser" --headless --no-sandbox --disable-gpu --hide-scrollbars --window-size=1200,900 \
+  --screenshot="$tmp/shot.png" "file://$page" >/dev/null 2>"$tmp/chromium.log" ||
+  { cat "$tmp/chromium.log"; fail "chromium --screenshot"; }
+"$browser" --headless --no-sandbox --disable-gpu --dump-dom "file://$page" >"$tmp/dom.html" \
+  2>>"$tmp/chromium.log" || { cat "$tmp/chromium.log"; fail "chromium --dump-dom"; }
+/usr/bin/python3 - "$tmp/shot.png" <<'PY'
+import struct, sys, zlib
+data = open(sys.argv[1], "rb").read()
+assert data[:8] == b"\x89PNG\r\n\x1a\n", "the screenshot is not a PNG"
+w, h = struct.unpack(">II", data[16:24])
+assert (w, h) == (1200, 900), f"screenshot {w}x{h}, the window 1200x900"
+# Non-blank: the decoded pixels are not all one colour.
+at, raw = 8, b""
+while at < len(data):
+    n, kind = struct.unpack(">I4s", data[at:at + 8])
+    if kind == b"IDAT":
+        raw += data[at + 8:at + 8 + n]
+    at += 12 + n
+pixels = zlib.decompress(raw)
+assert len(set(pixels[1:len(pixels):97])) > 8, "the screenshot is blank"
+print(f"screenshot {w}x{h}, not blank")
+PY
+/usr/bin/python3 "$src/tests/report/check_report.py" "$tmp/dom.html" "$tmp/run" --svgs 6
+echo "report browser test passed"
