@@ -208,6 +208,7 @@ TEST(TfEvents, ASigkillMidStreamLosesAtMostTheRecordBeingWritten) {
   // a page, a write cut short), a millisecond apart: some 30-80 records per trial.
   const std::string big(1 << 20, 'x');
   for (int trial = 0; trial < 5; ++trial) {
+    fs::remove_all(folder);  // the last trial's stream: its size must not end the wait below
     // The child tells through a pipe each record it has written (the call returned).
     int written[2];
     ASSERT_EQ(pipe(written), 0);
