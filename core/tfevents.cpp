@@ -261,8 +261,11 @@ std::string host_name() {
 
 }  // namespace
 
-std::vector<EventRecord> read_event_file(const std::string& path, bool* torn, std::string* damage) {
-  const std::string data = read_file(path);
+namespace {
+
+// The records of an event file's bytes `data` (read from `path`), as read_event_file says.
+std::vector<EventRecord> parse_records(const std::string& data, const std::string& path, bool* torn,
+                                       std::string* damage) {
   std::vector<EventRecord> records;
   if (torn) *torn = false;
   size_t at = 0;
@@ -302,6 +305,12 @@ std::vector<EventRecord> read_event_file(const std::string& path, bool* torn, st
   return records;
 }
 
+}  // namespace
+
+std::vector<EventRecord> read_event_file(const std::string& path, bool* torn, std::string* damage) {
+  return parse_records(read_file(path), path, torn, damage);
+}
+
 EventWriter::EventWriter(const std::string& folder, int64_t keep_until) {
   std::error_code ec;
   fs::create_directories(folder, ec);
@@ -315,9 +324,9 @@ EventWriter::EventWriter(const std::string& folder, int64_t keep_until) {
   if (keep_until >= 0 && !existing.empty()) {
     path_ = existing.back().string();
     bool torn = false;
-    const std::vector<EventRecord> records = read_event_file(path_, &torn, &damage_);
+    const std::string data = read_file(path_);
+    const std::vector<EventRecord> records = parse_records(data, path_, &torn, &damage_);
     std::string kept;
-    const std::string data = read_file(path_);  // the records' bytes
     for (const auto& r : records)
       if (r.step <= keep_until || !r.file_version.empty())
         kept.append(data, r.begin, r.end - r.begin);
