@@ -114,7 +114,11 @@ set_tests_properties(TensorBoard.AKilledAndResumedRunsStreamReadsBackWholeAndEqu
 add_test(NAME Report.ARunPageIsSelfContainedAndItsTableIsFinalJson
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_report.sh page $<TARGET_FILE:itorl>
                  ${PROJECT_SOURCE_DIR})
-add_test(NAME Report.HeadlessChromiumRendersTheRunPage
+add_test(NAME Report.AStudyPageIsTableCsvWithThePapersValuesAndLinksEveryRunsPage
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_report.sh study $<TARGET_FILE:itorl>
+                 ${PROJECT_SOURCE_DIR})
+add_test(NAME Report.HeadlessChromiumRendersTheRunAndStudyPages
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_report.sh browser $<TARGET_FILE:itorl>
                  ${PROJECT_SOURCE_DIR})
-set_tests_properties(Report.HeadlessChromiumRendersTheRunPage PROPERTIES SKIP_RETURN_CODE 77)
+set_tests_properties(Report.HeadlessChromiumRendersTheRunAndStudyPages
+                     PROPERTIES SKIP_RETURN_CODE 77)

@@ -1,6 +1,7 @@
-// itorl report --run DIR: one self-contained report.html for a run (inline SVG, no network, no
-// script): its config, learning curves, final table per split and the pictures of a few
-// held-out episodes.
+// itorl report: one self-contained report.html (inline SVG, no network, no script).
+// --run DIR: a run's final table per split, learning curves, a few held-out episodes, config.
+// --study DIR: a study's table (Table 1/2 layout, the paper's values beside, standard errors),
+// its curves per task, and a page per run, linked.
 
 #include <unistd.h>
 #include <cmath>
@@ -9,6 +10,7 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <sstream>
 
 #include <cxxopts.hpp>
 
@@ -16,6 +18,7 @@
 #include "algos/methods.h"
 #include "algos/policy_file.h"
 #include "core/atomic_file.h"
+#include "core/data_files.h"
 #include "core/demo_file.h"
 #include "core/error.h"
 #include "core/line_plot.h"
@@ -24,6 +27,7 @@
 #include "tools/cli_args.h"
 #include "tools/commands.h"
 #include "tools/episode_pictures.h"
+#include "tools/study_report.h"
 
 namespace itorl::tools {
 namespace fs = std::filesystem;
@@ -88,7 +92,31 @@ const char* kStyle =
     "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:4px 10px;"
     "text-align:right}th{background:#eee}td:first-child,th:first-child{text-align:left}"
     "figure{display:inline-block;margin:0.5em;vertical-align:top}svg{max-width:100%;height:auto}"
-    "pre{background:#f6f6f6;padding:1em;overflow:auto;font-size:12px}";
+    "pre{background:#f6f6f6;padding:1em;overflow:auto;font-size:12px}"
+    ".paper{color:#777;font-size:90%}.wide{overflow-x:auto}";
+
+void write_page(const std::string& out, const std::string& title, const Page& page) {
+  const std::string html =
+      "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+      "<title>" +
+      escape(title) + " — itorl report</title><style>" + kStyle + "</style></head>\n<body>\n" +
+      page.body + "</body></html>\n";
+  core::write_file_atomic(out, html);
+  std::printf("wrote %s (%.0f kB, %d pictures)\n", out.c_str(), html.size() / 1e3, page.inlined);
+}
+
+// The scratch folder of a page's SVGs, beside it, removed when done.
+struct Scratch {
+  std::string dir;
+  explicit Scratch(const std::string& out)
+      : dir((fs::path(out).parent_path() / (".report." + std::to_string(getpid()))).string()) {
+    fs::create_directories(dir);
+  }
+  ~Scratch() {
+    std::error_code ec;
+    fs::remove_all(dir, ec);
+  }
+};
 
 // The final table: the run's final.json, or its latest evaluation while unfinished.
 nlohmann::json final_eval(const std::string& run, std::string& where) {
@@ -207,15 +235,8 @@ void write_run_report(const std::string& run, const std::string& out, int episod
   const std::string suite = config.at("suite").at("name").get<std::string>();
 
   Page page;
-  page.scratch = (fs::path(out).parent_path() / (".report." + std::to_string(getpid()))).string();
-  fs::create_directories(page.scratch);
-  struct Cleanup {
-    std::string dir;
-    ~Cleanup() {
-      std::error_code ec;
-      fs::remove_all(dir, ec);
-    }
-  } cleanup{page.scratch};
+  const Scratch scratch(out);
+  page.scratch = scratch.dir;
 
   page.body += "<h1>" + escape(name) + ": " + escape(method) + " on " + escape(suite) + "</h1>\n";
   std::string where;
@@ -257,6 +278,149 @@ void write_run_report(const std::string& run, const std::string& out, int episod
   std::printf("wrote %s (%.0f kB, %d pictures)\n", out.c_str(), html.size() / 1e3, page.inlined);
 }
 
+// A CSV written by itorl (no quoting): its header and rows of cells.
+struct Csv {
+  std::vector<std::string> columns;
+  std::vector<std::map<std::string, std::string>> rows;
+};
+Csv read_csv(const std::string& path) {
+  Csv csv;
+  std::istringstream in(core::read_file(path));
+  std::string line;
+  if (!std::getline(in, line)) throw core::Error(path, "", "empty (no header)");
+  csv.columns = core::split_csv(line);
+  while (std::getline(in, line)) {
+    if (line.empty()) continue;
+    const auto cells = core::split_csv(line);
+    if (cells.size() != csv.columns.size())
+      throw core::Error(path, "",
+                        "a row of " + std::to_string(cells.size()) + " cells under " +
+                            std::to_string(csv.columns.size()) + " columns");
+    std::map<std::string, std::string> row;
+    for (size_t i = 0; i < cells.size(); ++i) row[csv.columns[i]] = cells[i];
+    csv.rows.push_back(std::move(row));
+  }
+  return csv;
+}
+const std::string& cell(const std::map<std::string, std::string>& row, const std::string& column,
+                        const std::string& path) {
+  const auto it = row.find(column);
+  if (it == row.end()) throw core::Error(path, column, "no such column");
+  return it->second;
+}
+
+void write_study_report(const std::string& dir, const std::string& out, int episodes) {
+  const std::string table_path = dir + "/table.csv", runs_path = dir + "/runs.csv";
+  if (!fs::exists(table_path) || !fs::exists(runs_path))
+    throw core::Error(
+        dir, "--study",
+        "not a study's folder (no table.csv and runs.csv: `itorl suite` writes them)");
+  const Csv table = read_csv(table_path), run_rows = read_csv(runs_path);
+  fs::path folder = fs::path(dir).lexically_normal();
+  if (folder.filename().empty()) folder = folder.parent_path();
+  const std::string name = folder.filename().string();
+  const nlohmann::json paper = nlohmann::json::parse(
+      core::read_file(core::data_file("paper/tables.json", "--study")))["success"];
+
+  // Rows and columns in the order table.csv has them (the study's).
+  std::vector<std::string> methods, tasks;
+  std::map<std::string, std::vector<std::string>> splits;
+  std::map<std::string, std::map<std::string, std::string>> cells;  // task/split → method → td
+  const auto add_unique = [](std::vector<std::string>& v, const std::string& x) {
+    if (std::find(v.begin(), v.end(), x) == v.end()) v.push_back(x);
+  };
+  for (const auto& r : table.rows) {
+    const std::string &task = cell(r, "task", table_path), &method = cell(r, "method", table_path),
+                      &split = cell(r, "split", table_path);
+    add_unique(methods, method);
+    add_unique(tasks, task);
+    add_unique(splits[task], split);
+    const double mean = std::stod(cell(r, "mean", table_path));
+    const double sd = std::stod(cell(r, "std", table_path));
+    const int n = std::stoi(cell(r, "seeds", table_path));
+    std::string td = "<td data-task=\"" + escape(task) + "\" data-method=\"" + escape(method) +
+                     "\" data-split=\"" + split + "\" data-mean=\"" + cell(r, "mean", table_path) +
+                     "\">" + number(mean, "%.2f");
+    if (n > 1) td += " ± " + number(sd / std::sqrt(n), "%.2f");
+    const auto p = paper.find(task);
+    if (p != paper.end() && p->contains(method) && (*p)[method].contains(split))
+      td += "<br><span class=\"paper\">paper " +
+            number((*p)[method][split]["mean"].get<double>(), "%.2f") + "</span>";
+    cells[task + "\n" + split][method] = td + "</td>";
+  }
+
+  Page page;
+  const Scratch scratch(out);
+  page.scratch = scratch.dir;
+  page.body += "<h1>" + escape(name) +
+               "</h1>\n<p>Success rate of each method's final "
+               "evaluation, mean ± standard error over seeds (sample std / √n, from table.csv), "
+               "with the paper's value below where it has one (Table 1 and 2, "
+               "data/paper/tables.json). " +
+               std::to_string(run_rows.rows.size()) + " finished runs.</p>\n";
+  page.body += "<div class=\"wide\"><table id=\"results\"><tr><th>method</th>";
+  for (const auto& task : tasks) {
+    // The suite's short label ("multi/obs/coord") where it is registered (not a plugin's).
+    std::string label = task;
+    if (envs::SuiteRegistry::global().has_suite(task))
+      label = envs::SuiteRegistry::global().suite(task).label;
+    for (const auto& split : splits[task])
+      page.body += "<th title=\"" + escape(task) + "\">" + escape(label) + "<br>" + split + "</th>";
+  }
+  page.body += "</tr>\n";
+  for (const auto& method : methods) {
+    page.body += "<tr><td>" + escape(method) + "</td>";
+    for (const auto& task : tasks)
+      for (const auto& split : splits[task]) {
+        const auto& row = cells[task + "\n" + split];
+        const auto it = row.find(method);
+        page.body += it == row.end() ? "<td>–</td>" : it->second;
+      }
+    page.body += "</tr>\n";
+  }
+  page.body += "</table></div>\n<h2>Learning curves</h2>\n";
+
+  std::vector<StudyRun> runs;
+  for (const auto& r : run_rows.rows) {
+    StudyRun run;
+    run.task = cell(r, "task", runs_path);
+    run.method = cell(r, "method", runs_path);
+    run.seed = std::stoull(cell(r, "seed", runs_path));
+    run.dir =
+        dir + "/" + task_dir(run.task) + "/" + run.method + "/seed" + std::to_string(run.seed);
+    runs.push_back(std::move(run));
+  }
+  for (const auto& task : tasks) {
+    size_t drawn = 0;
+    const core::LinePlot plot = task_curves(task, splits[task].back(), methods, runs, &drawn);
+    if (drawn == 0) continue;
+    const std::string path = page.next_svg();
+    plot.save(path);
+    page.add_svg(path, task + ": " + splits[task].back() +
+                           " success against training minutes, mean over seeds.");
+  }
+  page.body +=
+      "<h2>Runs</h2>\n<table id=\"runs\"><tr><th>task</th><th>method</th><th>seed</th>"
+      "<th>env steps</th><th>minutes</th><th>page</th></tr>\n";
+  for (size_t i = 0; i < runs.size(); ++i) {
+    const StudyRun& r = runs[i];
+    std::string link = "–";
+    if (fs::exists(r.dir + "/config.json")) {
+      write_run_report(r.dir, r.dir + "/report.html", episodes);
+      link = "<a href=\"" +
+             escape(fs::relative(r.dir + "/report.html", fs::path(out).parent_path()).string()) +
+             "\">report</a>";
+    }
+    page.body += "<tr><td>" + escape(r.task) + "</td><td>" + escape(r.method) + "</td><td>" +
+                 std::to_string(r.seed) + "</td><td>" +
+                 escape(cell(run_rows.rows[i], "env_steps", runs_path)) + "</td><td>" +
+                 escape(cell(run_rows.rows[i], "minutes", runs_path)) + "</td><td>" + link +
+                 "</td></tr>\n";
+  }
+  page.body += "</table>\n";
+  write_page(out, name, page);
+}
+
 }  // namespace
 
 int command_report(const std::vector<std::string>& args) {
@@ -265,7 +429,9 @@ int command_report(const std::vector<std::string>& args) {
                            "script) of a run: its final table per split, learning curves, "
                            "a few held-out episodes and its config.");
   options.add_options()("run", "run folder", cxxopts::value<std::string>())(
-      "out", "the page (default: <run>/report.html)", cxxopts::value<std::string>())(
+      "study", "a study's folder (itorl suite's out: table.csv, runs.csv, the run folders)",
+      cxxopts::value<std::string>())("out", "the page (default: <run or study>/report.html)",
+                                     cxxopts::value<std::string>())(
       "episodes", "episode pictures (with attention maps) of the first held-out demos",
       cxxopts::value<int>()->default_value("3"))("h,help", "show this help");
   const auto r = parse_args(options, "report", args);
@@ -273,13 +439,18 @@ int command_report(const std::vector<std::string>& args) {
     std::cout << options.help() << "\n";
     return 0;
   }
-  if (!r.count("run")) throw core::Error("", "report", "missing --run (see itorl report --help)");
-  const std::string run = r["run"].as<std::string>();
-  const std::string out = r.count("out") ? r["out"].as<std::string>() : run + "/report.html";
+  if (r.count("run") == r.count("study"))
+    throw core::Error("", "report", "give --run DIR or --study DIR (see itorl report --help)");
+  const std::string dir =
+      r.count("run") ? r["run"].as<std::string>() : r["study"].as<std::string>();
+  const std::string out = r.count("out") ? r["out"].as<std::string>() : dir + "/report.html";
   const int episodes = r["episodes"].as<int>();
   if (episodes < 0 || episodes > 100)
     throw core::Error("", "--episodes", "expected 0..100, got " + std::to_string(episodes));
-  write_run_report(run, out, episodes);
+  if (r.count("run"))
+    write_run_report(dir, out, episodes);
+  else
+    write_study_report(dir, out, episodes);
   return 0;
 }
 

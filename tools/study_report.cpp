@@ -50,6 +50,44 @@ std::string mean_std(const std::vector<double>& v, int seeds) {
 
 }  // namespace
 
+core::LinePlot task_curves(const std::string& task, const std::string& split,
+                           const std::vector<std::string>& methods,
+                           const std::vector<StudyRun>& runs, size_t* drawn_out) {
+  core::LinePlot plot(task + ": " + split + " success, mean over seeds", "training minutes",
+                      "success");
+  size_t k = 0, drawn = 0;
+  for (const auto& method : methods) {
+    std::vector<core::Curve> curves;  // one per seed
+    for (const auto& r : runs) {
+      // The runs the table has: an unfinished seed would cut every seed's curve short
+      // (mean_curve keeps the range all of them cover).
+      if (r.task != task || r.method != method || run_state(r) != RunState::kDone ||
+          !fs::exists(r.dir + "/metrics.csv"))
+        continue;
+      const core::MetricsTable m = core::read_metrics_csv(r.dir + "/metrics.csv");
+      core::Curve c{m.column("elapsed_s"), m.column("success_" + split)};
+      for (double& x : c.x) x /= 60;
+      curves.push_back(std::move(c));
+    }
+    const core::Curve mean = core::mean_curve(curves);
+    if (!mean.x.empty()) {
+      plot.add(method, mean.x, mean.y, core::series_color(k)), ++drawn;
+    } else {
+      // The seeds' evaluation times share no range (runs of very different speed, as on a
+      // loaded machine): each seed is drawn on its own rather than none at all.
+      for (size_t i = 0; i < curves.size(); ++i)
+        if (!curves[i].x.empty())
+          plot.add(method + " (run " + std::to_string(i + 1) + ")", curves[i].x, curves[i].y,
+                   core::series_color(k)),
+              ++drawn;
+    }
+    ++k;
+  }
+  plot.set_y_range(0, 1);
+  if (drawn_out) *drawn_out = drawn;
+  return plot;
+}
+
 // table.md, table.csv, runs.csv, plots/<task>.png and, for a sweep of one numeric key,
 // plots/<task>_sweep.png from the finished runs.
 void write_results(const Study& s, const std::vector<StudyRun>& runs) {
@@ -139,39 +177,10 @@ void write_results(const Study& s, const std::vector<StudyRun>& runs) {
   // interpolated at the others' evaluation times (core::mean_curve).
   fs::create_directories(s.out + "/plots");
   for (const auto& task : s.tasks) {
-    const std::string split = task_splits[task].back();
-    core::LinePlot plot(task + ": " + split + " success, mean over seeds", "training minutes",
-                        "success");
-    size_t k = 0, drawn = 0;
-    for (const auto& method : s.methods) {
-      std::vector<core::Curve> curves;  // one per seed
-      for (const auto& r : runs) {
-        // The runs the table has: an unfinished seed would cut every seed's curve short
-        // (mean_curve keeps the range all of them cover).
-        if (r.task != task || r.method != method || run_state(r) != RunState::kDone ||
-            !fs::exists(r.dir + "/metrics.csv"))
-          continue;
-        const core::MetricsTable m = core::read_metrics_csv(r.dir + "/metrics.csv");
-        core::Curve c{m.column("elapsed_s"), m.column("success_" + split)};
-        for (double& x : c.x) x /= 60;
-        curves.push_back(std::move(c));
-      }
-      const core::Curve mean = core::mean_curve(curves);
-      if (!mean.x.empty()) {
-        plot.add(method, mean.x, mean.y, core::series_color(k)), ++drawn;
-      } else {
-        // The seeds' evaluation times share no range (runs of very different speed, as on a
-        // loaded machine): each seed is drawn on its own rather than none at all.
-        for (size_t i = 0; i < curves.size(); ++i)
-          if (!curves[i].x.empty())
-            plot.add(method + " (run " + std::to_string(i + 1) + ")", curves[i].x, curves[i].y,
-                     core::series_color(k)),
-                ++drawn;
-      }
-      ++k;
-    }
+    size_t drawn = 0;
+    const core::LinePlot plot =
+        task_curves(task, task_splits[task].back(), s.methods, runs, &drawn);
     if (drawn == 0) continue;
-    plot.set_y_range(0, 1);
     plot.save(s.out + "/plots/" + task_dir(task) + ".png");
   }
 

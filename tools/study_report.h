@@ -5,11 +5,19 @@
 
 #include <vector>
 
+#include "core/line_plot.h"
 #include "tools/study_file.h"
 
 namespace itorl::tools {
 
 /// Writes <out>/table.md, table.csv, runs.csv and plots/ from the study's finished runs.
 void write_results(const Study& s, const std::vector<StudyRun>& runs);
+
+/// The held-out success (`split`) of every method on `task` against training minutes, the
+/// mean over the finished seeds with each seed interpolated at the others' evaluation times
+/// (plots/<task>.png, itorl report --study); `*drawn` is set to the number of series.
+core::LinePlot task_curves(const std::string& task, const std::string& split,
+                           const std::vector<std::string>& methods,
+                           const std::vector<StudyRun>& runs, size_t* drawn);
 
 }  // namespace itorl::tools
