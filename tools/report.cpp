@@ -268,14 +268,7 @@ void write_run_report(const std::string& run, const std::string& out, int episod
     page.body += "<p>No metrics.csv yet.</p>\n";
   add_episodes(page, run, config, episodes);
   page.body += "<h2>Config</h2>\n<pre>" + escape(config.dump(2)) + "</pre>\n";
-
-  const std::string html =
-      "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
-      "<title>" +
-      escape(name) + " — itorl report</title><style>" + kStyle + "</style></head>\n<body>\n" +
-      page.body + "</body></html>\n";
-  core::write_file_atomic(out, html);
-  std::printf("wrote %s (%.0f kB, %d pictures)\n", out.c_str(), html.size() / 1e3, page.inlined);
+  write_page(out, name, page);
 }
 
 // A CSV written by itorl (no quoting): its header and rows of cells.
