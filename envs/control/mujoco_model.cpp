@@ -165,6 +165,12 @@ void MujocoSim::step(const Eigen::VectorXd& ctrl, int substeps) {
         "expected " + std::to_string(m->nu) + " controls, got " + std::to_string(ctrl.size()));
   for (int i = 0; i < m->nu; ++i) data_->ctrl[i] = ctrl[i];
   for (int k = 0; k < substeps; ++k) mj_step(m, data_);
+  // mj_step leaves the body positions of the state before its last integration (Gymnasium
+  // reads them so, a substep behind). They are brought to the state reached, so that what an
+  // env reports is a function of its state alone: a demo state restored (set_state, then
+  // mj_forward) reports what was recorded at it. The dynamics are not touched (the next
+  // mj_step recomputes everything); Pusher's positions move by about 0.1 mm.
+  mj_kinematics(m, data_);
 }
 
 Eigen::VectorXd MujocoSim::qpos() const {
