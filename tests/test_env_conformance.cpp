@@ -145,15 +145,7 @@ TEST_P(Conformance, SuiteKeepsTheEnvContract) {
 #else
   if (name == "control/pusher") GTEST_SKIP() << "its expert is a torch policy (a torch-free build)";
 #endif
-  core::DemoSet demos;
-  try {
-    demos = suite->generate(3, nullptr);
-  } catch (const core::Error& e) {
-    // Until the trained Pusher expert ships in data/ (issue 13, in progress).
-    if (std::string(e.what()).find("not found in itorl's data folders") != std::string::npos)
-      GTEST_SKIP() << e.what();
-    throw;
-  }
+  const core::DemoSet demos = suite->generate(3, nullptr);
   const itorl::testing::TempDir dir;
   const std::string picture = dir.file("picture.png");
   const envs::ConformanceReport report = envs::check_conformance(*suite, demos, 5, picture);
