@@ -193,7 +193,8 @@ void add_episodes(Page& page, const std::string& run, const nlohmann::json& conf
     return;
   }
   if (!fs::exists(run + "/checkpoints/latest.pt")) {
-    page.body += "<p>No checkpoint yet: no episode pictures.</p>\n";
+    page.body +=
+        "<p>No checkpoint in the folder (checkpoints/latest.pt): no episode pictures.</p>\n";
     return;
   }
   const algos::LoadedPolicy policy = algos::load_policy(run);
