@@ -62,16 +62,24 @@ void export_policy(const std::string& run, const std::string& out) {
     // load_actor read the same file: only the counters are missing (recorded as -1)
   }
 
+  write_policy(*actor, config, model_spec(demos), env_steps,
+               fs::absolute(run).lexically_normal().string(), out);
+}
+
+void write_policy(const models::Actor& actor, const nlohmann::json& config,
+                  const models::ModelSpec& spec, int64_t env_steps, const std::string& from,
+                  const std::string& out, const nlohmann::json& extra) {
   nlohmann::json policy = config;
-  policy["policy"] = {{"observation_dim", demos.spec.observation_dim},
-                      {"action_dim", demos.spec.action_dim},
-                      {"task_param_dim", demos.spec.task_param_dim},
+  policy["policy"] = {{"observation_dim", spec.observation_dim},
+                      {"action_dim", spec.action_dim},
+                      {"task_param_dim", spec.task_param_dim},
                       {"env_steps", env_steps},
-                      {"from", fs::absolute(run).lexically_normal().string()}};
+                      {"from", from}};
+  for (const auto& [key, value] : extra.items()) policy["policy"][key] = value;
   fs::create_directories(out);
   save_archive(out + "/policy.pt", [&](torch::serialize::OutputArchive& archive) {
     torch::serialize::OutputArchive sub;
-    actor->save(sub);
+    actor.save(sub);
     archive.write("actor", sub);
   });
   core::write_file_atomic(out + "/policy.json", policy.dump(2) + "\n");

@@ -23,6 +23,13 @@ namespace itorl::algos {
 /// policy.json, each atomically, so a folder holding policy.json is complete.
 void export_policy(const std::string& run, const std::string& out);
 
+/// Writes `actor` as a policy folder `out` (created): policy.pt, then policy.json, each atomically.
+/// policy.json is `config` plus the section "policy" (the dimensions of `spec`, `env_steps`,
+/// `from`) holding also every key of `extra` (e.g. the evaluation that chose it).
+void write_policy(const models::Actor& actor, const nlohmann::json& config,
+                  const models::ModelSpec& spec, int64_t env_steps, const std::string& from,
+                  const std::string& out, const nlohmann::json& extra = nlohmann::json::object());
+
 /// An actor with the config that describes it.
 struct LoadedPolicy {
   nlohmann::json config;    ///< the resolved run config

@@ -15,6 +15,7 @@
 #include "algos/collector.h"
 #include "algos/methods.h"
 #include "algos/policy.h"
+#include "algos/policy_file.h"
 #include "algos/process_group.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
@@ -133,6 +134,10 @@ struct Trainer::State {
   bool streams_open = false;  // metrics.csv and the event stream are set up (the first run())
   std::unique_ptr<core::EventWriter> events;  // rank 0 with train.tensorboard; else null
   EvaluationHook evaluation_hook;
+  nlohmann::json config;  // the resolved config (written into best/policy.json)
+  models::ModelSpec spec;
+  // train.keep_best: the evaluation best/ holds (success -1: none yet).
+  double best_success = -1, best_return = 0;
 
   /// Training seconds over all sittings, up to now.
   double elapsed() const {
@@ -167,9 +172,13 @@ struct Trainer::State {
   }
   nlohmann::json evaluate_now();
   void log_row(const nlohmann::json& eval, const TrainStatus& status);
-  /// Rank 0, once: a new run starts metrics.csv and the event stream afresh (what a run that
-  /// stopped before its first checkpoint left is of no use); a resumed one continues them.
+  /// Rank 0, once: a new run starts metrics.csv, the event stream and best/ afresh (what a run
+  /// that stopped before its first checkpoint left is of no use); a resumed one continues them.
   void open_streams();
+  /// Rank 0, train.keep_best: best/ becomes the actor if `eval` beats the best so far. The new
+  /// folder is written whole beside it (best.new), then renamed in: a crash leaves one whole
+  /// folder (best, or best.old, restored by open_streams).
+  void keep_best(const nlohmann::json& eval);
 };
 
 namespace {
@@ -202,6 +211,15 @@ Trainer::Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoS
   if (s.train.envs < 1) throw core::Error("", "train.envs", "must be >= 1");
   if (s.train.starts != "demo_states" && s.train.starts != "env")
     throw core::Error("", "train.starts", "'" + s.train.starts + "': expected demo_states or env");
+  if (!s.train.keep_best.empty()) {
+    const std::string& k = s.train.keep_best;
+    if (k != "seen" && k != "new_demo" && k != "new_map")
+      throw core::Error("", "train.keep_best",
+                        "'" + k + "': expected \"\" (off), seen, new_demo or new_map");
+    if (s.demos->indices(k == "seen" ? core::kSplitTrain : k).empty())
+      throw core::Error("", "train.keep_best",
+                        "the demo set has no " + k + " demos to choose the best policy by");
+  }
   if (s.train.envs < s.ranks)
     throw core::Error("", "train.envs",
                       "is " + std::to_string(s.train.envs) + ": each of the " +
@@ -236,7 +254,8 @@ Trainer::Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoS
   s.replay = std::make_unique<ReplayBuffer>(s.train_demos, config.at("replay").get<ReplayOptions>(),
                                             s.reward);
 
-  const auto spec = model_spec(*s.demos);
+  s.spec = model_spec(*s.demos);
+  const models::ModelSpec& spec = s.spec;
   const models::ActionBounds bounds = action_bounds(s.suite->spec());
   auto& registry = models::Registry::global();
   const Method& m = method(config.at("method").get<std::string>());
@@ -245,6 +264,7 @@ Trainer::Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoS
                       "'" + m.name + "' learns nothing: `itorl train` only evaluates it");
   s.algorithm = m.algorithm;
   s.config_text = config.dump(2);
+  s.config = config;
   s.actor = registry.make_actor(arch(config, "actor"), spec, arch_options(config, "actor"));
   if (m.algorithm == "bc") {
     s.algo = std::make_unique<BC>(s.actor, config.at("bc").get<BcOptions>(), bounds);
@@ -531,11 +551,54 @@ void Trainer::State::log_row(const nlohmann::json& eval_json, const TrainStatus&
   stat_count = 0;
 }
 
+void Trainer::State::keep_best(const nlohmann::json& eval) {
+  const std::string& split = train.keep_best;
+  if (!lead() || split.empty() || !eval.contains(split)) return;
+  const double success = eval[split]["success"].get<double>();
+  const double ret = eval[split]["return"].get<double>();
+  if (success < best_success || (success == best_success && ret <= best_return)) return;
+  best_success = success;
+  best_return = ret;
+  nlohmann::json chosen = eval[split];
+  chosen["split"] = split;
+  const std::string best = run_dir + "/best";
+  fs::remove_all(best + ".new");
+  write_policy(*actor, config, spec, env_steps, fs::absolute(run_dir).lexically_normal().string(),
+               best + ".new", {{"best", chosen}});
+  if (fs::exists(best)) fs::rename(best, best + ".old");
+  fs::rename(best + ".new", best);
+  fs::remove_all(best + ".old");
+  std::printf("best: %s success %.3f (return %.2f) at %lld env steps: %s\n", split.c_str(), success,
+              ret, static_cast<long long>(env_steps), best.c_str());
+  std::fflush(stdout);
+}
+
 void Trainer::State::open_streams() {
   if (streams_open || !lead()) return;
   streams_open = true;
   const std::string metrics = run_dir + "/metrics.csv";
   if (!resumed && fs::exists(metrics)) fs::remove(metrics);
+  // best/: what a crash while replacing it left (see keep_best), then kept or started afresh.
+  const std::string best = run_dir + "/best";
+  if (!fs::exists(best) && fs::exists(best + ".old")) fs::rename(best + ".old", best);
+  fs::remove_all(best + ".new");
+  fs::remove_all(best + ".old");
+  if (!resumed || train.keep_best.empty()) fs::remove_all(best);
+  if (fs::exists(best + "/policy.json")) {
+    const std::string file = best + "/policy.json";
+    nlohmann::json kept;
+    try {
+      kept = nlohmann::json::parse(core::read_file(file)).at("policy").at("best");
+    } catch (const nlohmann::json::exception& e) {
+      throw core::Error(file, "policy.best", std::string("unreadable: ") + e.what());
+    }
+    if (kept.value("split", "") == train.keep_best) {  // else chosen by another split: redone
+      best_success = kept.at("success").get<double>();
+      best_return = kept.at("return").get<double>();
+    } else {
+      fs::remove_all(best);
+    }
+  }
   if (!train.tensorboard) return;
   events = std::make_unique<core::EventWriter>(run_dir + "/tb", resumed ? env_steps : -1);
   if (!events->damage().empty())
@@ -716,6 +779,7 @@ nlohmann::json Trainer::run() {
             TrainStatus now = t;              // rates over the sitting so far,
             now.sitting_seconds = seconds();  // evaluations included
             s.log_row(s.last_eval, now);
+            s.keep_best(s.last_eval);
             if (s.lead() && s.evaluation_hook)
               s.evaluation_hook({s.env_steps, s.last_eval, *s.actor, s.events.get()});
             // A crash between an evaluation and the next checkpoint.

@@ -46,11 +46,18 @@ struct TrainOptions {
   /// TensorBoard event files in run_dir/tb/ (core::EventWriter): every metrics.csv column,
   /// the evaluation's returns, the resolved config as text, and what an EvaluationHook adds.
   bool tensorboard = true;
+  /// Keeps the best policy so far in run_dir/best/ (a policy folder, as `itorl export` writes):
+  /// "" (off), or the split whose success decides ("seen", "new_demo", "new_map"; ties go to the
+  /// higher return, then the earlier). Rewritten after each evaluation that beats it; a run
+  /// started afresh starts it afresh, a resumed one keeps it. Choosing by a split and then
+  /// reporting that split's success is optimistic: report the latest, or another split.
+  std::string keep_best;
 };
 /// JSON with every field; missing keys keep their defaults.
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(TrainOptions, env_steps, envs, updates_per_collect,
                                                 warmup_steps, eval_every, checkpoint_every,
-                                                start_noise, max_minutes, starts, tensorboard)
+                                                start_noise, max_minutes, starts, tensorboard,
+                                                keep_best)
 
 /// Called between an update's compute_gradients() and apply_gradients().
 using GradientHook = std::function<void(Algorithm& algorithm)>;

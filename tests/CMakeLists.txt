@@ -63,7 +63,7 @@ target_precompile_headers(test_da_networks PRIVATE <torch/torch.h>)
 foreach(t test_action_bounds test_attention_kernel test_baseline_networks test_bc test_critic_ensemble
           test_checkpoint test_evaluator test_flat_parameters test_imitator_reward test_policy_file
           test_replay test_sac test_track
-          test_trainer test_imitator)
+          test_trainer test_best_policy test_imitator)
   itorl_test(${t} itorl_algos itorl_cli)
   target_precompile_headers(${t} REUSE_FROM test_da_networks)
 endforeach()
@@ -74,6 +74,7 @@ itorl_test(test_fuzz_regressions itorl_algos itorl_cli ZLIB::ZLIB)
 target_precompile_headers(test_fuzz_regressions REUSE_FROM test_da_networks)
 target_compile_definitions(test_fuzz_regressions PRIVATE ITORL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(test_policy_file itorl)  # it trains and exports through the executable
+add_dependencies(test_best_policy itorl)  # it trains and evaluates through the executable
 
 # The plugin path end to end: cmake --install, find_package(itorl) from examples/, --plugin.
 add_test(NAME Plugin.BuildsAgainstTheInstalledPackageLoadsAndTrains

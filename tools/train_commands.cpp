@@ -454,6 +454,22 @@ int64_t load_run_actor(const std::string& run, const core::Config& config, model
   return algos::load_actor(checkpoint, actor);
 }
 
+// The actor of a run's best/ (train.keep_best); the env steps it was taken at.
+int64_t load_best_actor(const std::string& run, models::Actor& actor) {
+  const std::string best = run + "/best";
+  if (!algos::is_policy_folder(best))
+    throw core::Error(best, "--best",
+                      "no best policy: the run keeps one only with train.keep_best set, from "
+                      "its first evaluation on");
+  algos::load_actor(best + "/policy.pt", actor);
+  const std::string file = best + "/policy.json";
+  try {
+    return nlohmann::json::parse(core::read_file(file)).at("policy").at("env_steps").get<int64_t>();
+  } catch (const nlohmann::json::exception& e) {
+    throw core::Error(file, "policy.env_steps", std::string("unreadable: ") + e.what());
+  }
+}
+
 // The demos a command runs a trained run on: its own (`own`, its demos.h5), or those of `file`,
 // which must fit the run: the same domain and the same observation, action, feature and task
 // parameter dimensions (else refused, both files named). Env options that differ from the run's
@@ -512,6 +528,9 @@ int command_eval(const std::vector<std::string>& args) {
       cxxopts::value<std::string>())(
       "out", "also write the result as JSON to this file (the sweep's instead of the run's)",
       cxxopts::value<std::string>())(
+      "best",
+      "evaluate the run's best policy (best/, kept with train.keep_best) instead of its latest "
+      "checkpoint")(
       "demos",
       "evaluate on this demo file's splits instead of the run's demos.h5 (demos it never saw: "
       "same domain and dimensions)",
@@ -560,10 +579,14 @@ int command_eval(const std::vector<std::string>& args) {
   std::shared_ptr<models::Actor> actor;
   int64_t step = 0;  // what was evaluated: the checkpoint's env steps (track: nothing learned)
   if (algos::method(config.get<std::string>("method")).algorithm == "none") {
+    if (r.count("best"))
+      throw core::Error(run, "--best",
+                        "method " + config.get<std::string>("method") +
+                            " learns nothing: there is no best policy");
     track = std::make_unique<algos::TrackPolicy>();  // nothing learned: no checkpoint
   } else {
     actor = algos::make_run_actor(config.values(), own);
-    step = load_run_actor(run, config, *actor);
+    step = r.count("best") ? load_best_actor(run, *actor) : load_run_actor(run, config, *actor);
   }
   const auto evaluate = [&](double offset) {
     eval_options.start_offset = offset;
@@ -576,7 +599,8 @@ int command_eval(const std::vector<std::string>& args) {
   };
   const std::string what =
       (track ? std::string("nothing learned (method ") + config.get<std::string>("method") + ")"
-             : "checkpoint at " + std::to_string(step) + " env steps") +
+       : r.count("best") ? "best policy (best/), from " + std::to_string(step) + " env steps"
+                         : "checkpoint at " + std::to_string(step) + " env steps") +
       (r.count("demos") ? ", on the demos of " + demo_file : std::string());
   if (!r.count("offset-sweep")) {
     const auto results = evaluate(eval_options.start_offset);

@@ -1,0 +1,161 @@
+// train.keep_best: a run keeps the actor of its best evaluation so far in best/ (a policy
+// folder), `itorl eval --best` evaluates it, a resumed run keeps it and a fresh one starts over.
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "algos/policy_file.h"
+#include "algos/trainer.h"
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "tests/test_support.h"
+#include "tests/trainer_fixture.h"
+
+using namespace itorl;
+using itorl::testing::run_itorl;
+using itorl::testing::TempDir;
+namespace fs = std::filesystem;
+
+namespace {
+
+nlohmann::json read_json(const std::string& path) {
+  return nlohmann::json::parse(core::read_file(path));
+}
+
+// The evaluation keep_best must choose: the highest success on `split`, then the highest
+// return, then the earliest.
+nlohmann::json best_of(const std::string& run, const std::string& split, int64_t* steps) {
+  std::vector<std::pair<int64_t, nlohmann::json>> evals;
+  for (const auto& e : fs::directory_iterator(run + "/eval"))
+    evals.emplace_back(std::stoll(e.path().stem().string()), read_json(e.path().string()));
+  std::sort(evals.begin(), evals.end(),
+            [](const auto& a, const auto& b) { return a.first < b.first; });
+  nlohmann::json best;
+  for (const auto& [at, eval] : evals) {
+    const auto& r = eval.at(split);
+    if (best.is_null() || r.at("success").get<double>() > best.at("success").get<double>() ||
+        (r.at("success").get<double>() == best.at("success").get<double>() &&
+         r.at("return").get<double>() > best.at("return").get<double>())) {
+      best = r;
+      *steps = at;
+    }
+  }
+  return best;
+}
+
+}  // namespace
+
+TEST(BestPolicy, HoldsTheActorOfTheBestEvaluationAndItsEvaluationReproducesThere) {
+  TempDir dir;
+  const std::string run = dir.file("run");
+  const auto r = run_itorl(
+      "train --run " + run +
+      " --set suite.preset=tiny --set threads=1 --set train.envs=4 --set train.warmup_steps=40"
+      " --set train.env_steps=480 --set train.eval_every=80 --set train.checkpoint_every=0"
+      " --set eval.episodes=6 --set eval.envs=3 --set actor.embed=16 --set actor.heads=2"
+      " --set actor.encoder_layers=1 --set actor.cross_layers=1 --set actor.feed_forward=16"
+      " --set critic.embed=16 --set critic.heads=2 --set critic.encoder_layers=1"
+      " --set critic.cross_layers=1 --set critic.feed_forward=16 --set critic.hidden=16"
+      " --set sac.batch_size=40 --set replay.min_per_demo=64 --set train.keep_best=seen");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("best: seen success"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(run + "/best.new"));
+  EXPECT_FALSE(fs::exists(run + "/best.old"));
+  ASSERT_TRUE(algos::is_policy_folder(run + "/best")) << r.out;
+
+  int64_t at = -1;
+  const nlohmann::json expected = best_of(run, "seen", &at);
+  const nlohmann::json policy = read_json(run + "/best/policy.json").at("policy");
+  EXPECT_EQ(policy.at("env_steps").get<int64_t>(), at);
+  EXPECT_EQ(policy.at("best").at("split"), "seen");
+  EXPECT_EQ(policy.at("best").at("success"), expected.at("success"));
+  EXPECT_EQ(policy.at("best").at("return"), expected.at("return"));
+
+  // The kept actor is the one evaluated then: evaluated again, the same episodes, the same rate.
+  const auto again =
+      run_itorl("eval --run " + run + " --best --split seen --out " + dir.file("best_eval.json"));
+  ASSERT_EQ(again.code, 0) << again.out;
+  EXPECT_NE(again.out.find("best policy (best/), from " + std::to_string(at) + " env steps"),
+            std::string::npos)
+      << again.out;
+  const nlohmann::json evaluated = read_json(dir.file("best_eval.json")).at("seen");
+  EXPECT_EQ(evaluated.at("success"), expected.at("success"));
+  EXPECT_NEAR(evaluated.at("return").get<double>(), expected.at("return").get<double>(), 1e-9);
+
+  // It loads as any exported policy does.
+  const algos::LoadedPolicy loaded = algos::load_policy(run + "/best");
+  EXPECT_EQ(loaded.env_steps, at);
+}
+
+TEST(BestPolicy, EvalBestWithoutOneIsRefusedByName) {
+  TempDir dir;
+  const std::string run = dir.file("run");
+  const auto c = itorl::testing::tiny_train_config(80);
+  {
+    algos::Trainer t(c, itorl::testing::config_demos(c), run);
+    t.run();
+  }
+  EXPECT_FALSE(fs::exists(run + "/best"));
+  const auto r = run_itorl("eval --run " + run + " --best");
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.out.find("best: --best: no best policy"), std::string::npos) << r.out;
+}
+
+TEST(BestPolicy, AResumedRunKeepsItsBestAFreshOneStartsOverAndAnInterruptedSwapIsUndone) {
+  TempDir dir;
+  const std::string run = dir.file("run");
+  const auto c160 = itorl::testing::tiny_train_config(160, {"train.keep_best=seen"});
+  const auto c320 = itorl::testing::tiny_train_config(320, {"train.keep_best=seen"});
+  const auto set = itorl::testing::config_demos(c160);
+  {
+    algos::Trainer first(c160, set, run);
+    first.run();  // checkpoint at 160
+  }
+  ASSERT_TRUE(algos::is_policy_folder(run + "/best"));
+  // An unbeatable score: a resumed run must compare against what best/ holds.
+  nlohmann::json kept = read_json(run + "/best/policy.json");
+  const int64_t kept_at = kept["policy"]["env_steps"].get<int64_t>();
+  kept["policy"]["best"]["success"] = 2.0;
+  core::write_file_atomic(run + "/best/policy.json", kept.dump(2));
+  // A crash in the middle of replacing it: the old folder renamed aside, the new one partial.
+  fs::rename(run + "/best", run + "/best.old");
+  fs::create_directories(run + "/best.new");
+  core::write_file_atomic(run + "/best.new/policy.pt", "partial");
+  {
+    algos::Trainer resumed(c320, set, run);
+    resumed.resume();
+    resumed.run();
+  }
+  EXPECT_FALSE(fs::exists(run + "/best.new"));
+  EXPECT_FALSE(fs::exists(run + "/best.old"));
+  ASSERT_TRUE(algos::is_policy_folder(run + "/best"));
+  const nlohmann::json after = read_json(run + "/best/policy.json")["policy"];
+  EXPECT_EQ(after["env_steps"].get<int64_t>(), kept_at);
+  EXPECT_EQ(after["best"]["success"].get<double>(), 2.0);
+
+  // Started afresh in the same folder (no resume): its own evaluations decide.
+  {
+    algos::Trainer fresh(c160, set, run);
+    fresh.run();
+  }
+  ASSERT_TRUE(algos::is_policy_folder(run + "/best"));
+  EXPECT_LE(read_json(run + "/best/policy.json")["policy"]["best"]["success"].get<double>(), 1.0);
+}
+
+TEST(BestPolicy, AnUnknownSplitIsRefusedNamingTrainKeepBest) {
+  const auto c = itorl::testing::tiny_train_config(80, {"train.keep_best=best_of_all"});
+  try {
+    algos::Trainer t(c, itorl::testing::config_demos(c), "");
+    FAIL() << "accepted train.keep_best=best_of_all";
+  } catch (const core::Error& e) {
+    EXPECT_EQ(e.field(), "train.keep_best");
+    EXPECT_NE(std::string(e.what()).find("expected \"\" (off), seen, new_demo or new_map"),
+              std::string::npos)
+        << e.what();
+  }
+}
