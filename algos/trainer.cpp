@@ -583,8 +583,8 @@ void Trainer::State::open_streams() {
   if (!fs::exists(best) && fs::exists(best + ".old")) fs::rename(best + ".old", best);
   fs::remove_all(best + ".new");
   fs::remove_all(best + ".old");
-  if (!resumed || train.keep_best.empty()) fs::remove_all(best);
-  if (fs::exists(best + "/policy.json")) {
+  if (!resumed) fs::remove_all(best);
+  if (!train.keep_best.empty() && fs::exists(best + "/policy.json")) {
     const std::string file = best + "/policy.json";
     nlohmann::json kept;
     try {
