@@ -551,6 +551,20 @@ void Trainer::State::log_row(const nlohmann::json& eval_json, const TrainStatus&
   stat_count = 0;
 }
 
+namespace {
+
+// Removes `folder` so that a crash part-way leaves nothing that looks whole: renamed aside first
+// (to <folder>.del, which open_streams clears).
+void remove_folder(const std::string& folder) {
+  if (!fs::exists(folder)) return;
+  const std::string aside = folder + ".del";
+  fs::remove_all(aside);
+  fs::rename(folder, aside);
+  fs::remove_all(aside);
+}
+
+}  // namespace
+
 void Trainer::State::keep_best(const nlohmann::json& eval) {
   const std::string& split = train.keep_best;
   if (!lead() || split.empty() || !eval.contains(split)) return;
@@ -563,6 +577,7 @@ void Trainer::State::keep_best(const nlohmann::json& eval) {
   chosen["split"] = split;
   const std::string best = run_dir + "/best";
   fs::remove_all(best + ".new");
+  fs::remove_all(best + ".old");
   write_policy(*actor, config, spec, env_steps, fs::absolute(run_dir).lexically_normal().string(),
                best + ".new", {{"best", chosen}});
   if (fs::exists(best)) fs::rename(best, best + ".old");
@@ -583,20 +598,37 @@ void Trainer::State::open_streams() {
   if (!fs::exists(best) && fs::exists(best + ".old")) fs::rename(best + ".old", best);
   fs::remove_all(best + ".new");
   fs::remove_all(best + ".old");
-  if (!resumed) fs::remove_all(best);
+  fs::remove_all(best + ".del");
+  if (!resumed) remove_folder(best);
   if (!train.keep_best.empty() && fs::exists(best + "/policy.json")) {
     const std::string file = best + "/policy.json";
-    nlohmann::json kept;
+    std::string split;
+    int64_t at = 0;
+    double success = 0, ret = 0;
     try {
-      kept = nlohmann::json::parse(core::read_file(file)).at("policy").at("best");
+      const nlohmann::json policy = nlohmann::json::parse(core::read_file(file)).at("policy");
+      at = policy.at("env_steps").get<int64_t>();
+      const nlohmann::json& kept = policy.at("best");
+      split = kept.at("split").get<std::string>();
+      success = kept.at("success").get<double>();
+      ret = kept.at("return").get<double>();
     } catch (const nlohmann::json::exception& e) {
-      throw core::Error(file, "policy.best", std::string("unreadable: ") + e.what());
+      throw core::Error(file, "policy.best",
+                        std::string("unreadable (") + e.what() +
+                            "): remove the folder to start the best policy afresh");
     }
-    if (kept.value("split", "") == train.keep_best) {  // else chosen by another split: redone
-      best_success = kept.at("success").get<double>();
-      best_return = kept.at("return").get<double>();
+    if (split != train.keep_best) {
+      std::printf("best: %s was chosen by %s, this run chooses by %s: started afresh\n",
+                  best.c_str(), split.c_str(), train.keep_best.c_str());
+      remove_folder(best);
+    } else if (at > env_steps) {
+      // Taken after the checkpoint this run resumed from: its evaluation row is gone too.
+      std::printf("best: %s is from %lld env steps, after the checkpoint (%lld): started afresh\n",
+                  best.c_str(), static_cast<long long>(at), static_cast<long long>(env_steps));
+      remove_folder(best);
     } else {
-      fs::remove_all(best);
+      best_success = success;
+      best_return = ret;
     }
   }
   if (!train.tensorboard) return;

@@ -48,20 +48,22 @@ nlohmann::json best_of(const std::string& run, const std::string& split, int64_t
   return best;
 }
 
+// A tiny maze run through the CLI (config.json and demos.h5 written), evaluated every 80 steps.
+const std::string kTinyRun =
+    " --set suite.preset=tiny --set threads=1 --set train.envs=4 --set train.warmup_steps=40"
+    " --set train.env_steps=480 --set train.eval_every=80 --set train.checkpoint_every=0"
+    " --set eval.episodes=6 --set eval.envs=3 --set actor.embed=16 --set actor.heads=2"
+    " --set actor.encoder_layers=1 --set actor.cross_layers=1 --set actor.feed_forward=16"
+    " --set critic.embed=16 --set critic.heads=2 --set critic.encoder_layers=1"
+    " --set critic.cross_layers=1 --set critic.feed_forward=16 --set critic.hidden=16"
+    " --set sac.batch_size=40 --set replay.min_per_demo=64";
+
 }  // namespace
 
 TEST(BestPolicy, HoldsTheActorOfTheBestEvaluationAndItsEvaluationReproducesThere) {
   TempDir dir;
   const std::string run = dir.file("run");
-  const auto r = run_itorl(
-      "train --run " + run +
-      " --set suite.preset=tiny --set threads=1 --set train.envs=4 --set train.warmup_steps=40"
-      " --set train.env_steps=480 --set train.eval_every=80 --set train.checkpoint_every=0"
-      " --set eval.episodes=6 --set eval.envs=3 --set actor.embed=16 --set actor.heads=2"
-      " --set actor.encoder_layers=1 --set actor.cross_layers=1 --set actor.feed_forward=16"
-      " --set critic.embed=16 --set critic.heads=2 --set critic.encoder_layers=1"
-      " --set critic.cross_layers=1 --set critic.feed_forward=16 --set critic.hidden=16"
-      " --set sac.batch_size=40 --set replay.min_per_demo=64 --set train.keep_best=seen");
+  const auto r = run_itorl("train --run " + run + kTinyRun + " --set train.keep_best=seen");
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("best: seen success"), std::string::npos) << r.out;
   EXPECT_FALSE(fs::exists(run + "/best.new"));
@@ -75,6 +77,17 @@ TEST(BestPolicy, HoldsTheActorOfTheBestEvaluationAndItsEvaluationReproducesThere
   EXPECT_EQ(policy.at("best").at("split"), "seen");
   EXPECT_EQ(policy.at("best").at("success"), expected.at("success"));
   EXPECT_EQ(policy.at("best").at("return"), expected.at("return"));
+  // The test's point needs a best before the end (the run is deterministic: this holds or not
+  // for good); its actor must then differ from the latest checkpoint's.
+  ASSERT_LT(at, 480) << "the last evaluation is the best: choose a run whose best comes earlier";
+  const algos::LoadedPolicy best = algos::load_policy(run + "/best"),
+                            latest = algos::load_policy(run);
+  EXPECT_EQ(best.env_steps, at);
+  const auto a = best.actor->parameters(), b = latest.actor->parameters();
+  ASSERT_EQ(a.size(), b.size());
+  bool differ = false;
+  for (size_t i = 0; i < a.size(); ++i) differ = differ || !a[i].equal(b[i]);
+  EXPECT_TRUE(differ) << "best/ holds the latest actor, not the one of " << at << " env steps";
 
   // The kept actor is the one evaluated then: evaluated again, the same episodes, the same rate.
   const auto again =
@@ -86,20 +99,14 @@ TEST(BestPolicy, HoldsTheActorOfTheBestEvaluationAndItsEvaluationReproducesThere
   const nlohmann::json evaluated = read_json(dir.file("best_eval.json")).at("seen");
   EXPECT_EQ(evaluated.at("success"), expected.at("success"));
   EXPECT_NEAR(evaluated.at("return").get<double>(), expected.at("return").get<double>(), 1e-9);
-
-  // It loads as any exported policy does.
-  const algos::LoadedPolicy loaded = algos::load_policy(run + "/best");
-  EXPECT_EQ(loaded.env_steps, at);
 }
 
 TEST(BestPolicy, EvalBestWithoutOneIsRefusedByName) {
   TempDir dir;
   const std::string run = dir.file("run");
-  const auto c = itorl::testing::tiny_train_config(80);
-  {
-    algos::Trainer t(c, itorl::testing::config_demos(c), run);
-    t.run();
-  }
+  const auto trained =
+      run_itorl("train --run " + run + kTinyRun + " --set train.env_steps=80");  // keep_best off
+  ASSERT_EQ(trained.code, 0) << trained.out;
   EXPECT_FALSE(fs::exists(run + "/best"));
   const auto r = run_itorl("eval --run " + run + " --best");
   EXPECT_NE(r.code, 0);
@@ -158,4 +165,31 @@ TEST(BestPolicy, AnUnknownSplitIsRefusedNamingTrainKeepBest) {
               std::string::npos)
         << e.what();
   }
+}
+
+TEST(BestPolicy, ABestTakenAfterTheResumedCheckpointIsDroppedWithItsRows) {
+  // A crash between an evaluation that set best/ and the next checkpoint: the resumed run
+  // repeats those steps (their metrics rows are dropped), so that best/ goes as well.
+  TempDir dir;
+  const std::string run = dir.file("run");
+  const auto c160 = itorl::testing::tiny_train_config(160, {"train.keep_best=seen"});
+  const auto c320 = itorl::testing::tiny_train_config(320, {"train.keep_best=seen"});
+  const auto set = itorl::testing::config_demos(c160);
+  {
+    algos::Trainer first(c160, set, run);
+    first.run();  // checkpoint at 160
+  }
+  nlohmann::json kept = read_json(run + "/best/policy.json");
+  kept["policy"]["env_steps"] = 400;  // as if taken after the checkpoint
+  kept["policy"]["best"]["success"] = 2.0;
+  core::write_file_atomic(run + "/best/policy.json", kept.dump(2));
+  {
+    algos::Trainer resumed(c320, set, run);
+    resumed.resume();
+    resumed.run();
+  }
+  ASSERT_TRUE(algos::is_policy_folder(run + "/best"));
+  const nlohmann::json after = read_json(run + "/best/policy.json")["policy"];
+  EXPECT_GT(after["env_steps"].get<int64_t>(), 160);  // chosen among the resumed evaluations
+  EXPECT_LE(after["best"]["success"].get<double>(), 1.0);
 }

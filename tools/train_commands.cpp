@@ -454,13 +454,22 @@ int64_t load_run_actor(const std::string& run, const core::Config& config, model
   return algos::load_actor(checkpoint, actor);
 }
 
-// The actor of a run's best/ (train.keep_best); the env steps it was taken at.
-int64_t load_best_actor(const std::string& run, models::Actor& actor) {
+// A run's best/ (train.keep_best), or an Error saying why there is none.
+std::string best_policy_folder(const std::string& run, const core::Config& config) {
+  const std::string method = config.get<std::string>("method");
+  if (algos::method(method).algorithm == "none")
+    throw core::Error(run, "--best",
+                      "method " + method + " learns nothing: there is no best policy");
   const std::string best = run + "/best";
   if (!algos::is_policy_folder(best))
     throw core::Error(best, "--best",
                       "no best policy: the run keeps one only with train.keep_best set, from "
                       "its first evaluation on");
+  return best;
+}
+
+// The actor of a run's best/; the env steps it was taken at.
+int64_t load_best_actor(const std::string& best, models::Actor& actor) {
   algos::load_actor(best + "/policy.pt", actor);
   const std::string file = best + "/policy.json";
   try {
@@ -553,6 +562,8 @@ int command_eval(const std::vector<std::string>& args) {
     sets.push_back("eval.episodes=" + std::to_string(r["episodes"].as<int>()));
   if (r.count("threads")) sets.push_back("threads=" + std::to_string(r["threads"].as<int>()));
   const core::Config config = load_config(run + "/config.json", sets);
+  // Before the demos are read: a run without best/ is refused at once.
+  const std::string best = r.count("best") ? best_policy_folder(run, config) : std::string();
   std::string split;
   if (r.count("split")) {
     split = r["split"].as<std::string>();
@@ -579,14 +590,10 @@ int command_eval(const std::vector<std::string>& args) {
   std::shared_ptr<models::Actor> actor;
   int64_t step = 0;  // what was evaluated: the checkpoint's env steps (track: nothing learned)
   if (algos::method(config.get<std::string>("method")).algorithm == "none") {
-    if (r.count("best"))
-      throw core::Error(run, "--best",
-                        "method " + config.get<std::string>("method") +
-                            " learns nothing: there is no best policy");
     track = std::make_unique<algos::TrackPolicy>();  // nothing learned: no checkpoint
   } else {
     actor = algos::make_run_actor(config.values(), own);
-    step = r.count("best") ? load_best_actor(run, *actor) : load_run_actor(run, config, *actor);
+    step = best.empty() ? load_run_actor(run, config, *actor) : load_best_actor(best, *actor);
   }
   const auto evaluate = [&](double offset) {
     eval_options.start_offset = offset;
@@ -599,8 +606,8 @@ int command_eval(const std::vector<std::string>& args) {
   };
   const std::string what =
       (track ? std::string("nothing learned (method ") + config.get<std::string>("method") + ")"
-       : r.count("best") ? "best policy (best/), from " + std::to_string(step) + " env steps"
-                         : "checkpoint at " + std::to_string(step) + " env steps") +
+       : !best.empty() ? "best policy (best/), from " + std::to_string(step) + " env steps"
+                       : "checkpoint at " + std::to_string(step) + " env steps") +
       (r.count("demos") ? ", on the demos of " + demo_file : std::string());
   if (!r.count("offset-sweep")) {
     const auto results = evaluate(eval_options.start_offset);
