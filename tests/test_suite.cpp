@@ -316,6 +316,34 @@ TEST(Suite, ASweepOfOneNumericKeyTabulatesItsRowsAndPlotsSuccessAgainstTheValue)
       dir.file("out/maze_single_noobs_coord/trans_bc@bc.lr=0.001/seed1/config.json"));
   EXPECT_DOUBLE_EQ(nlohmann::json::parse(config)["bc"]["lr"].get<double>(), 0.001);
   EXPECT_GT(fs::file_size(dir.file("out/plots/maze_single_noobs_coord_sweep.png")), 1000u);
+  // Rows of one size: no plot against the parameter count.
+  EXPECT_FALSE(fs::exists(dir.file("out/plots/maze_single_noobs_coord_sweep_parameters.png")));
+}
+
+TEST(Suite, ASweepOfANetworkWidthRecordsParameterCountsAndPlotsSuccessAgainstThem) {
+  TempDir dir;
+  nlohmann::json study = nlohmann::json::parse(suite_json(dir.file("out")));
+  study["methods"] = {"trans_bc"};
+  study["seeds"] = {1};
+  study["method_config"].erase("daac");
+  study["sweep"] = {{"actor.embed", {16, 32}}};
+  const std::string file = dir.file("s.json");
+  itorl::core::write_file_atomic(file, study.dump(2));
+  const auto r = run_itorl("suite " + file);
+  ASSERT_EQ(r.code, 0) << r.out;
+  std::vector<int64_t> totals;
+  for (const char* row : {"trans_bc@actor.embed=16", "trans_bc@actor.embed=32"}) {
+    std::ifstream in(
+        dir.file(std::string("out/maze_single_noobs_coord/") + row + "/seed1/final.json"));
+    const nlohmann::json p = nlohmann::json::parse(in).at("parameters");
+    EXPECT_GT(p.at("actor").get<int64_t>(), 1000) << row;
+    EXPECT_EQ(p.at("critic").get<int64_t>(), 0) << row;  // BC: no critic
+    EXPECT_EQ(p.at("total").get<int64_t>(), p.at("actor").get<int64_t>()) << row;
+    totals.push_back(p.at("total").get<int64_t>());
+  }
+  EXPECT_GT(totals[1], 2 * totals[0]) << "twice the width, more than twice the parameters";
+  EXPECT_GT(fs::file_size(dir.file("out/plots/maze_single_noobs_coord_sweep_parameters.png")),
+            1000u);
 }
 
 // Two suites in one output folder would restart or resume runs the other is training.

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <set>
 #include <sstream>
 
 #include "core/atomic_file.h"
@@ -92,6 +93,7 @@ core::LinePlot task_curves(const std::string& task, const std::string& split,
 // plots/<task>_sweep.png from the finished runs.
 void write_results(const Study& s, const std::vector<StudyRun>& runs) {
   std::map<std::string, std::map<std::string, std::map<std::string, Cell>>> cells;  // t, m, split
+  std::map<std::string, std::map<std::string, double>> parameters;  // task, method: final.json's
   std::map<std::string, std::vector<std::string>> task_splits;
   for (const auto& task : s.tasks)
     task_splits[task] = envs::SuiteRegistry::global().suite(task).splits;
@@ -110,6 +112,9 @@ void write_results(const Study& s, const std::vector<StudyRun>& runs) {
     const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
     if (j.is_discarded()) throw core::Error(r.dir + "/final.json", "", "not valid JSON");
     ++finished;
+    if (j.contains("parameters") && j["parameters"].is_object() &&
+        j["parameters"].value("total", nlohmann::json()).is_number())
+      parameters[r.task][r.method] = j["parameters"]["total"].get<double>();
     std::map<std::string, double> success;
     for (const auto& split : task_splits[r.task]) {
       if (!j.contains(split)) continue;
@@ -220,6 +225,34 @@ void write_results(const Study& s, const std::vector<StudyRun>& runs) {
     plot.set_y_range(0, 1);
     plot.set_log_x(positive);
     plot.save(s.out + "/plots/" + task_dir(task) + "_sweep.png");
+
+    // When the rows differ in size (a swept width or depth): success against the parameter
+    // count (actor and one critic, final.json), log x, as the paper's model-size plot.
+    std::set<double> sizes;
+    for (const auto& [row, n] : parameters[task]) sizes.insert(n);
+    if (sizes.size() < 2) continue;
+    core::LinePlot by_size(
+        task + ": final success against parameters (actor + critic), mean over seeds",
+        "parameters (millions)", "success");
+    k = 0;
+    for (const auto& origin : origins)
+      for (const auto& split : task_splits[task]) {
+        std::vector<std::pair<double, double>> points;
+        for (const auto& row : s.methods) {
+          const auto& v = cells[task][row][split].values;
+          const auto n = parameters[task].find(row);
+          if (s.swept.at(row).from != origin || v.empty() || n == parameters[task].end()) continue;
+          points.emplace_back(n->second / 1e6, mean_and_std(v).first);
+        }
+        std::sort(points.begin(), points.end());
+        std::vector<double> x, y;
+        for (const auto& [a, b] : points) x.push_back(a), y.push_back(b);
+        if (!x.empty()) by_size.add(origin + " " + split, x, y, core::series_color(k));
+        ++k;
+      }
+    by_size.set_y_range(0, 1);
+    by_size.set_log_x(true);
+    by_size.save(s.out + "/plots/" + task_dir(task) + "_sweep_parameters.png");
   }
 }
 

@@ -408,8 +408,12 @@ int command_train(const std::vector<std::string>& args) {
     }
     return 0;
   }
-  // The mark of a finished run (itorl suite skips it): the final evaluation.
-  core::write_file_atomic(run + "/final.json", eval.dump(2) + "\n");
+  // The mark of a finished run (itorl suite skips it): the final evaluation, and the networks'
+  // sizes (the paper's Table 5 counts the actor and one critic).
+  nlohmann::json final_eval = eval;
+  final_eval["parameters"] = {
+      {"actor", actor_params}, {"critic", critic_params}, {"total", actor_params + critic_params}};
+  core::write_file_atomic(run + "/final.json", final_eval.dump(2) + "\n");
   std::printf("finished at %lld env steps\n", static_cast<long long>(trainer.env_steps()));
   print_eval(eval);
   return 0;
