@@ -220,7 +220,9 @@ TEST(MazeObstacles, SpanForwardFromTheirPointAsInTheReferenceOrCentredOnItByOpti
           }
         }
     ASSERT_GT(blocking, 50) << extent;
-    if (extent == "centred") EXPECT_GT(static_cast<double>(covered) / blocking, 1.5);
+    if (extent == "centred") {  // braced: EXPECT_* is an if/else of its own
+      EXPECT_GT(static_cast<double>(covered) / blocking, 1.5);
+    }
   }
 }
 
