@@ -175,10 +175,10 @@ struct Trainer::State {
   /// Rank 0, once: a new run starts metrics.csv, the event stream and best/ afresh (what a run
   /// that stopped before its first checkpoint left is of no use); a resumed one continues them.
   void open_streams();
-  /// Rank 0, train.keep_best: best/ becomes the actor if `eval` beats the best so far. The new
-  /// folder is written whole beside it (best.new), then renamed in: a crash leaves one whole
+  /// Rank 0, train.keep_best: best/ becomes the actor if `evaluation` beats the best so far. The
+  /// new folder is written whole beside it (best.new), then renamed in: a crash leaves one whole
   /// folder (best, or best.old, restored by open_streams).
-  void keep_best(const nlohmann::json& eval);
+  void keep_best(const nlohmann::json& evaluation);
 };
 
 namespace {
@@ -565,15 +565,15 @@ void remove_folder(const std::string& folder) {
 
 }  // namespace
 
-void Trainer::State::keep_best(const nlohmann::json& eval) {
+void Trainer::State::keep_best(const nlohmann::json& evaluation) {
   const std::string& split = train.keep_best;
-  if (!lead() || split.empty() || !eval.contains(split)) return;
-  const double success = eval[split]["success"].get<double>();
-  const double ret = eval[split]["return"].get<double>();
+  if (!lead() || split.empty() || !evaluation.contains(split)) return;
+  const double success = evaluation[split]["success"].get<double>();
+  const double ret = evaluation[split]["return"].get<double>();
   if (success < best_success || (success == best_success && ret <= best_return)) return;
   best_success = success;
   best_return = ret;
-  nlohmann::json chosen = eval[split];
+  nlohmann::json chosen = evaluation[split];
   chosen["split"] = split;
   const std::string best = run_dir + "/best";
   fs::remove_all(best + ".new");
@@ -606,9 +606,9 @@ void Trainer::State::open_streams() {
     int64_t at = 0;
     double success = 0, ret = 0;
     try {
-      const nlohmann::json policy = nlohmann::json::parse(core::read_file(file)).at("policy");
-      at = policy.at("env_steps").get<int64_t>();
-      const nlohmann::json& kept = policy.at("best");
+      const nlohmann::json section = nlohmann::json::parse(core::read_file(file)).at("policy");
+      at = section.at("env_steps").get<int64_t>();
+      const nlohmann::json& kept = section.at("best");
       split = kept.at("split").get<std::string>();
       success = kept.at("success").get<double>();
       ret = kept.at("return").get<double>();
