@@ -11,6 +11,7 @@ add_library(itorl_core
   demo_recorder.cpp
   demo_file.cpp
   error.cpp
+  fatal_signal.cpp
   failpoint.cpp
   file_lock.cpp
   line_plot.cpp

@@ -8,6 +8,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/fatal_signal.h"
 
 namespace itorl::core {
 namespace {
@@ -106,6 +107,11 @@ std::string join(const std::vector<std::string>& parts) {
 }
 
 // ---------------------------------------------------------------- reading
+
+// What a crash inside libhdf5 while reading means (found by fuzz_demo_file: a damaged file that
+// passes every check here and still makes H5Dread fault; tests/fuzz/third_party/).
+constexpr const char* kCrashedReading =
+    "libhdf5 crashed reading this: the file is damaged (regenerate it with itorl demos)";
 
 struct Reader {
   std::string path;
@@ -231,6 +237,7 @@ struct Reader {
   template <class M = MatrixRF>
   M matrix(hid_t group, const std::string& name, const std::string& field,
            hid_t mem_type = H5T_NATIVE_FLOAT) const {
+    const FatalContext crash(path, field, kCrashedReading);
     Handle set = open_dataset(group, name, field);
     const auto dims = shape(set.get(), H5T_FLOAT, 2, field);
     M m(static_cast<Eigen::Index>(dims[0]), static_cast<Eigen::Index>(dims[1]));
@@ -242,6 +249,7 @@ struct Reader {
   template <class T>
   std::vector<T> vector(hid_t group, const std::string& name, H5T_class_t cls, hid_t mem_type,
                         const std::string& field) const {
+    const FatalContext crash(path, field, kCrashedReading);
     Handle set = open_dataset(group, name, field);
     const auto dims = shape(set.get(), cls, 1, field);
     std::vector<T> v(static_cast<size_t>(dims[0]));
@@ -326,6 +334,7 @@ DemoSet read_demo_file(const std::string& path) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) throw Error(path, "", "no such file");
   if (H5Fis_hdf5(path.c_str()) <= 0) throw Error(path, "", "not an HDF5 file (or a truncated one)");
+  const FatalContext crash(path, "", kCrashedReading);
   Handle file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
   if (!file.ok()) throw Error(path, "", "cannot open as HDF5 (truncated or damaged file?)");
   Reader r{path, static_cast<double>(std::filesystem::file_size(path, ec))};

@@ -101,6 +101,18 @@ TEST(Cli, MalformedDemoFileIsReportedWithItsName) {
   EXPECT_FALSE(std::filesystem::exists(dir.file("x.png")));
 }
 
+// A damaged file that passes the reader's checks and still makes libhdf5 fault (found by
+// fuzz_demo_file, tests/fuzz/third_party/): one error line naming it, exit code 1, not a
+// segfault (core/fatal_signal.h).
+TEST(Cli, ADemoFileThatCrashesLibhdf5IsAnErrorNamingItNotASegfault) {
+  const std::string file = std::string(ITORL_SOURCE_DIR) +
+                           "/tests/fuzz/third_party/fuzz_demo_file-hdf5-H5VM_memcpyvv-segv";
+  const auto r = run_itorl("info " + file);
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("itorl: error: " + file + ": "), std::string::npos) << r.out;
+  EXPECT_EQ(lines(r.out), 1) << r.out;
+}
+
 TEST(Cli, RenderRefusesBadIndexAndFormat) {
   TempDir dir;
   const std::string demos = dir.file("demos.h5");

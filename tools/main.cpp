@@ -1,5 +1,6 @@
 // itorl: the command line (tools/commands.h). Whatever goes wrong ends as one line
-// `itorl: error: <file>: <field>: <what>` and exit code 1, never an abort.
+// `itorl: error: <file>: <field>: <what>` and exit code 1, never an abort; a crash inside
+// libhdf5 on a damaged demo file too (core/fatal_signal.h).
 
 #include <c10/util/Exception.h>
 
@@ -13,6 +14,7 @@
 #include "algos/run_expert.h"
 #include "core/allocator.h"
 #include "core/error.h"
+#include "core/fatal_signal.h"
 #include "tools/commands.h"
 
 namespace {
@@ -27,6 +29,8 @@ int main(int argc, char** argv) {
   // Past the file-size limit (ulimit -f) write(2) then fails with EFBIG, which the writers
   // report, instead of the signal killing the process mid-checkpoint.
   std::signal(SIGXFSZ, SIG_IGN);
+  // A crash inside a library reading a damaged file ends as an `itorl: error:` line naming it.
+  itorl::core::install_fatal_signal_report();
   // One line at a time into log files too (a suite's train.log): what a killed process said
   // before it died is on disk.
   std::setvbuf(stdout, nullptr, _IOLBF, 0);
