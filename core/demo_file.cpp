@@ -132,6 +132,7 @@ struct Reader {
   }
 
   Handle open_attr(hid_t obj, const char* name, const std::string& where) const {
+    const FatalContext crash(path, where + name, kCrashedReading);
     if (H5Aexists(obj, name) <= 0) fail(where + name, "missing attribute");
     Handle attr(H5Aopen(obj, name, H5P_DEFAULT), H5Aclose);
     if (!attr.ok()) fail(where + name, "cannot open attribute");
@@ -139,6 +140,7 @@ struct Reader {
   }
 
   std::string attr_string(hid_t obj, const char* name, const std::string& where) const {
+    const FatalContext crash(path, where + name, kCrashedReading);
     Handle attr = open_attr(obj, name, where);
     Handle type(H5Aget_type(attr.get()), H5Tclose);
     if (H5Tget_class(type.get()) != H5T_STRING) fail(where + name, "expected a string attribute");
@@ -170,6 +172,7 @@ struct Reader {
   template <class T>
   std::vector<T> attr_numbers(hid_t obj, const char* name, hid_t mem_type,
                               const std::string& where) const {
+    const FatalContext crash(path, where + name, kCrashedReading);
     Handle attr = open_attr(obj, name, where);
     Handle type(H5Aget_type(attr.get()), H5Tclose);
     const H5T_class_t cls = H5Tget_class(type.get());
@@ -188,6 +191,7 @@ struct Reader {
   template <class T>
   T attr_scalar(hid_t obj, const char* name, hid_t mem_type, const std::string& where) const {
     {
+      const FatalContext crash(path, where + name, kCrashedReading);
       Handle attr = open_attr(obj, name, where);
       Handle type(H5Aget_type(attr.get()), H5Tclose);
       if (H5Tget_class(type.get()) != H5T_INTEGER)
@@ -225,6 +229,22 @@ struct Reader {
                    static_cast<double>(elements) * static_cast<double>(H5Tget_size(type.get())),
                    H5Pget_layout(plist.get()) == H5D_CHUNKED);
     return dims;
+  }
+
+  // The group `name` of `parent`, `field` naming it in errors (`missing` if it is absent).
+  Handle open_group(hid_t parent, const std::string& name, const std::string& field,
+                    const char* missing) const {
+    const FatalContext crash(path, field, kCrashedReading);
+    if (H5Lexists(parent, name.c_str(), H5P_DEFAULT) <= 0) fail(field, missing);
+    Handle group(H5Gopen2(parent, name.c_str(), H5P_DEFAULT), H5Gclose);
+    if (!group.ok()) fail(field, "not a group");
+    return group;
+  }
+
+  // Whether `parent` has a link `name`.
+  bool has(hid_t parent, const char* name, const std::string& field) const {
+    const FatalContext crash(path, field, kCrashedReading);
+    return H5Lexists(parent, name, H5P_DEFAULT) > 0;
   }
 
   Handle open_dataset(hid_t group, const std::string& name, const std::string& field) const {
@@ -333,9 +353,12 @@ DemoSet read_demo_file(const std::string& path) {
   silence_hdf5();
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) throw Error(path, "", "no such file");
-  if (H5Fis_hdf5(path.c_str()) <= 0) throw Error(path, "", "not an HDF5 file (or a truncated one)");
-  const FatalContext crash(path, "", kCrashedReading);
-  Handle file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
+  Handle file = [&] {
+    const FatalContext crash(path, "", kCrashedReading);
+    if (H5Fis_hdf5(path.c_str()) <= 0)
+      throw Error(path, "", "not an HDF5 file (or a truncated one)");
+    return Handle(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
+  }();
   if (!file.ok()) throw Error(path, "", "cannot open as HDF5 (truncated or damaged file?)");
   Reader r{path, static_cast<double>(std::filesystem::file_size(path, ec))};
   const hid_t root = file.get();
@@ -368,7 +391,10 @@ DemoSet read_demo_file(const std::string& path) {
   if (episodes < 0) r.fail("total_episodes", "negative");
 
   H5G_info_t info;
-  if (H5Gget_info(root, &info) < 0) r.fail("", "cannot list groups");
+  {
+    const FatalContext crash(path, "", kCrashedReading);
+    if (H5Gget_info(root, &info) < 0) r.fail("", "cannot list groups");
+  }
   if (static_cast<int64_t>(info.nlinks) != episodes)
     r.fail("total_episodes", "says " + std::to_string(episodes) + " episodes, the file has " +
                                  std::to_string(info.nlinks) + " groups");
@@ -377,9 +403,7 @@ DemoSet read_demo_file(const std::string& path) {
   for (int64_t i = 0; i < episodes; ++i) {
     const std::string name = "episode_" + std::to_string(i);
     const std::string where = name + "/";
-    if (H5Lexists(root, name.c_str(), H5P_DEFAULT) <= 0) r.fail(name, "missing episode group");
-    Handle group(H5Gopen2(root, name.c_str(), H5P_DEFAULT), H5Gclose);
-    if (!group.ok()) r.fail(name, "not a group");
+    const Handle group = r.open_group(root, name, name, "missing episode group");
     const hid_t g = group.get();
     Demo& d = set.demos[static_cast<size_t>(i)];
     d.task.split = r.attr_string(g, "split", where);
@@ -395,11 +419,9 @@ DemoSet read_demo_file(const std::string& path) {
         r.vector<uint8_t>(g, "terminations", H5T_INTEGER, H5T_NATIVE_UINT8, where + "terminations");
     d.truncations =
         r.vector<uint8_t>(g, "truncations", H5T_INTEGER, H5T_NATIVE_UINT8, where + "truncations");
-    if (H5Lexists(g, "infos", H5P_DEFAULT) <= 0) r.fail(where + "infos", "missing group");
-    Handle infos(H5Gopen2(g, "infos", H5P_DEFAULT), H5Gclose);
-    if (!infos.ok()) r.fail(where + "infos", "not a group");
+    const Handle infos = r.open_group(g, "infos", where + "infos", "missing group");
     d.features = r.matrix(infos.get(), "features", where + "infos/features");
-    if (H5Lexists(infos.get(), "env_states", H5P_DEFAULT) > 0)  // optional
+    if (r.has(infos.get(), "env_states", where + "infos/env_states"))  // optional
       d.env_states = r.matrix<MatrixRD>(infos.get(), "env_states", where + "infos/env_states",
                                         H5T_NATIVE_DOUBLE);
     for (const auto* flags : {&d.terminations, &d.truncations})

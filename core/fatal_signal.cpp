@@ -3,22 +3,15 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cstring>
-#include <vector>
 
 namespace itorl::core {
 namespace {
 
-constexpr size_t kContextBytes = 2048;
-thread_local char t_context[kContextBytes];
-thread_local bool t_has_context = false;
-
-void set_context(const std::string& text) {
-  const size_t n = std::min(text.size(), kContextBytes - 1);
-  std::memcpy(t_context, text.data(), n);
-  t_context[n] = '\0';
-  t_has_context = true;
-}
+// The innermost FatalContext's text on this thread (null: none). Initial-exec TLS: reading it
+// in the handler is a plain load, never __tls_get_addr's slow path (which may allocate).
+__attribute__((tls_model("initial-exec"))) thread_local const char* t_context = nullptr;
 
 // Async-signal-safe output: write(2) until done.
 void say(const char* s) {
@@ -31,8 +24,8 @@ void say(const char* s) {
   }
 }
 
-const char* name_of(int signal) {
-  switch (signal) {
+const char* name_of(int sig) {
+  switch (sig) {
     case SIGSEGV:
       return "SIGSEGV";
     case SIGBUS:
@@ -46,53 +39,50 @@ const char* name_of(int signal) {
   }
 }
 
-void on_fatal_signal(int signal) {
-  if (t_has_context) {
+void on_fatal_signal(int sig) {
+  if (const char* context = t_context) {
     say("itorl: error: ");
-    say(t_context);
+    say(context);
     say(" (");
-    say(name_of(signal));
+    say(name_of(sig));
     say(" inside the library)\n");
     ::_exit(1);
   }
   say("itorl: fatal: ");
-  say(name_of(signal));
+  say(name_of(sig));
   say(": a bug in itorl or a library it calls; please report the command that caused it\n");
-  // SA_RESETHAND restored the default action: dying of the signal as without this handler.
-  ::raise(signal);
+  // SA_RESETHAND restored the default action: the process dies of the signal as without this
+  // handler (exit status 128 + signal, a core if enabled).
+  ::raise(sig);
 }
 
 }  // namespace
 
 FatalContext::FatalContext(const std::string& file, const std::string& field,
                            const std::string& what)
-    : had_previous_(t_has_context) {
-  if (had_previous_) previous_ = t_context;
-  std::string text;
-  if (!file.empty()) text += file + ": ";
-  if (!field.empty()) text += field + ": ";
-  set_context(text + what);
+    : previous_(t_context) {
+  if (!file.empty()) text_ += file + ": ";
+  if (!field.empty()) text_ += field + ": ";
+  text_ += what;
+  std::atomic_signal_fence(std::memory_order_seq_cst);  // the text is whole before it is named
+  t_context = text_.c_str();
 }
 
-FatalContext::~FatalContext() {
-  if (had_previous_)
-    set_context(previous_);
-  else
-    t_has_context = false;
-}
+FatalContext::~FatalContext() { t_context = previous_; }
 
 void install_fatal_signal_report() {
-  // An alternate stack, so that a stack overflow can still be reported (this thread's).
-  static std::vector<char> stack(1 << 16);
+  // An alternate stack for the calling thread, so that a stack overflow is reported too; never
+  // freed (it stays registered until the process ends).
+  static char stack[1 << 16];
   stack_t alt{};
-  alt.ss_sp = stack.data();
-  alt.ss_size = stack.size();
-  ::sigaltstack(&alt, nullptr);
+  alt.ss_sp = stack;
+  alt.ss_size = sizeof stack;
+  const bool alternate = ::sigaltstack(&alt, nullptr) == 0;
   struct sigaction action {};
   action.sa_handler = on_fatal_signal;
-  action.sa_flags = SA_ONSTACK | SA_RESETHAND | SA_NODEFER;
+  action.sa_flags = SA_RESETHAND | SA_NODEFER | (alternate ? SA_ONSTACK : 0);
   sigemptyset(&action.sa_mask);
-  for (const int signal : {SIGSEGV, SIGBUS, SIGFPE, SIGILL}) ::sigaction(signal, &action, nullptr);
+  for (const int sig : {SIGSEGV, SIGBUS, SIGFPE, SIGILL}) ::sigaction(sig, &action, nullptr);
 }
 
 }  // namespace itorl::core

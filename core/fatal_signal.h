@@ -10,8 +10,9 @@
 namespace itorl::core {
 
 /// Names the input the current thread is reading, for the scope of a call into a library that
-/// may crash on damaged input; restores the enclosing context when it goes. Cheap (a copy
-/// into a thread-local buffer); without install_fatal_signal_report() it does nothing more.
+/// may crash on damaged input; the enclosing context is in force again when it goes. It builds
+/// its text once and points a thread-local at it; without install_fatal_signal_report() nothing
+/// reads it.
 class FatalContext {
  public:
   FatalContext(const std::string& file, const std::string& field, const std::string& what);
@@ -20,8 +21,8 @@ class FatalContext {
   FatalContext& operator=(const FatalContext&) = delete;
 
  private:
-  std::string previous_;
-  bool had_previous_ = false;
+  std::string text_;  // "<file>: <field>: <what>", what the report prints
+  const char* previous_;
 };
 
 /// Installs the report for SIGSEGV, SIGBUS, SIGFPE and SIGILL (on an alternate stack for the

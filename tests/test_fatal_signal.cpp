@@ -4,9 +4,12 @@
 #include <gtest/gtest.h>
 
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
+#include <cstring>
 #include <functional>
 #include <string>
 
@@ -23,10 +26,15 @@ struct Outcome {
 
 // Runs `body` in a child process with the report installed; its exit status and stderr.
 Outcome in_child(const std::function<void()>& body) {
+  Outcome o;
   int fds[2];
-  EXPECT_EQ(pipe(fds), 0);
+  if (pipe(fds) != 0) {
+    ADD_FAILURE() << "pipe: " << std::strerror(errno);
+    return o;
+  }
   const pid_t pid = fork();
   if (pid == 0) {
+    prctl(PR_SET_DUMPABLE, 0);  // the child that dies of SIGSEGV writes no core
     close(fds[0]);
     dup2(fds[1], STDERR_FILENO);
     itorl::core::install_fatal_signal_report();
@@ -34,7 +42,6 @@ Outcome in_child(const std::function<void()>& body) {
     _exit(0);
   }
   close(fds[1]);
-  Outcome o;
   char buffer[4096];
   ssize_t n;
   while ((n = read(fds[0], buffer, sizeof buffer)) > 0)
