@@ -58,6 +58,27 @@ const std::string kTinyRun =
     " --set critic.cross_layers=1 --set critic.feed_forward=16 --set critic.hidden=16"
     " --set sac.batch_size=40 --set replay.min_per_demo=64";
 
+// The tiny training with train.keep_best=seen, to `steps` env steps.
+nlohmann::json best_config(int64_t steps) {
+  return itorl::testing::tiny_train_config(steps, {"train.keep_best=seen"});
+}
+
+// A new run in `run` to `steps` (a checkpoint at its end); its demos.
+std::shared_ptr<core::DemoSet> train_with_best(const std::string& run, int64_t steps) {
+  const auto set = itorl::testing::config_demos(best_config(steps));
+  algos::Trainer first(best_config(steps), set, run);
+  first.run();
+  return set;
+}
+
+// `run` resumed and trained on to `steps`.
+void resume_with_best(const std::string& run, const std::shared_ptr<core::DemoSet>& set,
+                      int64_t steps) {
+  algos::Trainer resumed(best_config(steps), set, run);
+  resumed.resume();
+  resumed.run();
+}
+
 }  // namespace
 
 TEST(BestPolicy, HoldsTheActorOfTheBestEvaluationAndItsEvaluationReproducesThere) {
@@ -116,13 +137,7 @@ TEST(BestPolicy, EvalBestWithoutOneIsRefusedByName) {
 TEST(BestPolicy, AResumedRunKeepsItsBestAFreshOneStartsOverAndAnInterruptedSwapIsUndone) {
   TempDir dir;
   const std::string run = dir.file("run");
-  const auto c160 = itorl::testing::tiny_train_config(160, {"train.keep_best=seen"});
-  const auto c320 = itorl::testing::tiny_train_config(320, {"train.keep_best=seen"});
-  const auto set = itorl::testing::config_demos(c160);
-  {
-    algos::Trainer first(c160, set, run);
-    first.run();  // checkpoint at 160
-  }
+  const auto set = train_with_best(run, 160);  // checkpoint at 160
   ASSERT_TRUE(algos::is_policy_folder(run + "/best"));
   // An unbeatable score: a resumed run must compare against what best/ holds.
   nlohmann::json kept = read_json(run + "/best/policy.json");
@@ -133,11 +148,7 @@ TEST(BestPolicy, AResumedRunKeepsItsBestAFreshOneStartsOverAndAnInterruptedSwapI
   fs::rename(run + "/best", run + "/best.old");
   fs::create_directories(run + "/best.new");
   core::write_file_atomic(run + "/best.new/policy.pt", "partial");
-  {
-    algos::Trainer resumed(c320, set, run);
-    resumed.resume();
-    resumed.run();
-  }
+  resume_with_best(run, set, 320);
   EXPECT_FALSE(fs::exists(run + "/best.new"));
   EXPECT_FALSE(fs::exists(run + "/best.old"));
   ASSERT_TRUE(algos::is_policy_folder(run + "/best"));
@@ -147,7 +158,7 @@ TEST(BestPolicy, AResumedRunKeepsItsBestAFreshOneStartsOverAndAnInterruptedSwapI
 
   // Started afresh in the same folder (no resume): its own evaluations decide.
   {
-    algos::Trainer fresh(c160, set, run);
+    algos::Trainer fresh(best_config(160), set, run);
     fresh.run();
   }
   ASSERT_TRUE(algos::is_policy_folder(run + "/best"));
@@ -172,22 +183,12 @@ TEST(BestPolicy, ABestTakenAfterTheResumedCheckpointIsDroppedWithItsRows) {
   // repeats those steps (their metrics rows are dropped), so that best/ goes as well.
   TempDir dir;
   const std::string run = dir.file("run");
-  const auto c160 = itorl::testing::tiny_train_config(160, {"train.keep_best=seen"});
-  const auto c320 = itorl::testing::tiny_train_config(320, {"train.keep_best=seen"});
-  const auto set = itorl::testing::config_demos(c160);
-  {
-    algos::Trainer first(c160, set, run);
-    first.run();  // checkpoint at 160
-  }
+  const auto set = train_with_best(run, 160);  // checkpoint at 160
   nlohmann::json kept = read_json(run + "/best/policy.json");
   kept["policy"]["env_steps"] = 400;  // as if taken after the checkpoint
   kept["policy"]["best"]["success"] = 2.0;
   core::write_file_atomic(run + "/best/policy.json", kept.dump(2));
-  {
-    algos::Trainer resumed(c320, set, run);
-    resumed.resume();
-    resumed.run();
-  }
+  resume_with_best(run, set, 320);
   ASSERT_TRUE(algos::is_policy_folder(run + "/best"));
   const nlohmann::json after = read_json(run + "/best/policy.json")["policy"];
   EXPECT_GT(after["env_steps"].get<int64_t>(), 160);  // chosen among the resumed evaluations

@@ -5,7 +5,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -207,21 +209,33 @@ void write_results(const Study& s, const std::vector<StudyRun>& runs) {
     for (const auto& row : s.methods)
       if (std::find(origins.begin(), origins.end(), s.swept.at(row).from) == origins.end())
         origins.push_back(s.swept.at(row).from);
-    size_t k = 0, drawn = 0;
-    for (const auto& origin : origins)
-      for (const auto& split : task_splits[task]) {
-        std::vector<double> x, y;
-        for (const auto& row : s.methods) {
-          const auto& point = s.swept.at(row);
-          const auto& v = cells[task][row][split].values;
-          if (point.from != origin || v.empty()) continue;
-          x.push_back(point.values.front().get<double>());
-          y.push_back(mean_and_std(v).first);
-        }
-        if (!x.empty()) plot.add(origin + " " + split, x, y, core::series_color(k)), ++drawn;
-        ++k;
-      }
-    if (drawn == 0) continue;
+    // One series per origin and split: (x of a row, mean success) over the rows that have one.
+    const auto add_series =
+        [&](core::LinePlot& target,
+            const std::function<std::optional<double>(const std::string&)>& x_of) {
+          size_t k = 0, drawn = 0;
+          for (const auto& origin : origins)
+            for (const auto& split : task_splits[task]) {
+              std::vector<std::pair<double, double>> points;
+              for (const auto& row : s.methods) {
+                const auto& v = cells[task][row][split].values;
+                const std::optional<double> x = x_of(row);
+                if (s.swept.at(row).from != origin || v.empty() || !x) continue;
+                points.emplace_back(*x, mean_and_std(v).first);
+              }
+              std::sort(points.begin(), points.end());
+              std::vector<double> xs, ys;
+              for (const auto& [a, b] : points) xs.push_back(a), ys.push_back(b);
+              if (!xs.empty())
+                target.add(origin + " " + split, xs, ys, core::series_color(k)), ++drawn;
+              ++k;
+            }
+          return drawn;
+        };
+    if (add_series(plot, [&](const std::string& row) -> std::optional<double> {
+          return s.swept.at(row).values.front().get<double>();
+        }) == 0)
+      continue;
     plot.set_y_range(0, 1);
     plot.set_log_x(positive);
     plot.save(s.out + "/plots/" + task_dir(task) + "_sweep.png");
@@ -234,22 +248,11 @@ void write_results(const Study& s, const std::vector<StudyRun>& runs) {
     core::LinePlot by_size(
         task + ": final success against parameters (actor + critic), mean over seeds",
         "parameters (millions)", "success");
-    k = 0;
-    for (const auto& origin : origins)
-      for (const auto& split : task_splits[task]) {
-        std::vector<std::pair<double, double>> points;
-        for (const auto& row : s.methods) {
-          const auto& v = cells[task][row][split].values;
-          const auto n = parameters[task].find(row);
-          if (s.swept.at(row).from != origin || v.empty() || n == parameters[task].end()) continue;
-          points.emplace_back(n->second / 1e6, mean_and_std(v).first);
-        }
-        std::sort(points.begin(), points.end());
-        std::vector<double> x, y;
-        for (const auto& [a, b] : points) x.push_back(a), y.push_back(b);
-        if (!x.empty()) by_size.add(origin + " " + split, x, y, core::series_color(k));
-        ++k;
-      }
+    add_series(by_size, [&](const std::string& row) -> std::optional<double> {
+      const auto n = parameters[task].find(row);
+      if (n == parameters[task].end()) return std::nullopt;
+      return n->second / 1e6;
+    });
     by_size.set_y_range(0, 1);
     by_size.set_log_x(true);
     by_size.save(s.out + "/plots/" + task_dir(task) + "_sweep_parameters.png");

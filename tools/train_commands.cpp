@@ -472,17 +472,6 @@ std::string best_policy_folder(const std::string& run, const core::Config& confi
   return best;
 }
 
-// The actor of a run's best/; the env steps it was taken at.
-int64_t load_best_actor(const std::string& best, models::Actor& actor) {
-  algos::load_actor(best + "/policy.pt", actor);
-  const std::string file = best + "/policy.json";
-  try {
-    return nlohmann::json::parse(core::read_file(file)).at("policy").at("env_steps").get<int64_t>();
-  } catch (const nlohmann::json::exception& e) {
-    throw core::Error(file, "policy.env_steps", std::string("unreadable: ") + e.what());
-  }
-}
-
 // The demos a command runs a trained run on: its own (`own`, its demos.h5), or those of `file`,
 // which must fit the run: the same domain and the same observation, action, feature and task
 // parameter dimensions (else refused, both files named). Env options that differ from the run's
@@ -596,8 +585,14 @@ int command_eval(const std::vector<std::string>& args) {
   if (algos::method(config.get<std::string>("method")).algorithm == "none") {
     track = std::make_unique<algos::TrackPolicy>();  // nothing learned: no checkpoint
   } else {
-    actor = algos::make_run_actor(config.values(), own);
-    step = best.empty() ? load_run_actor(run, config, *actor) : load_best_actor(best, *actor);
+    if (best.empty()) {
+      actor = algos::make_run_actor(config.values(), own);
+      step = load_run_actor(run, config, *actor);
+    } else {
+      const algos::LoadedPolicy kept = algos::load_policy(best);  // a policy folder
+      actor = kept.actor;
+      step = kept.env_steps;
+    }
   }
   const auto evaluate = [&](double offset) {
     eval_options.start_offset = offset;
