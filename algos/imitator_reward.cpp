@@ -16,6 +16,9 @@ void validate(const RewardOptions& o) {
   if (!std::isfinite(o.reference_death) || o.reference_death > 0 || o.reference_death < -1e6)
     throw core::Error("", "reward.reference_death",
                       "must be in [-1e6, 0], got " + core::format_number(o.reference_death));
+  if (!std::isfinite(o.feature_scale) || o.feature_scale <= 0 || o.feature_scale > 1e6)
+    throw core::Error("", "reward.feature_scale",
+                      "must be in (0, 1e6], got " + core::format_number(o.feature_scale));
 }
 
 ImitatorReward::ImitatorReward(RewardOptions options)
@@ -33,6 +36,7 @@ double ImitatorReward::operator()(const core::Demo& demo, const float* feature, 
   const Eigen::Index T = demo.actions.rows(), A = demo.actions.cols();
   double best = 0;
   const Eigen::Index nearest = core::nearest_step(demo, feature, &best);
+  best *= options_.feature_scale * options_.feature_scale;  // d² in the scaled unit
   double da = 0;
   for (Eigen::Index i = 0; i < A; ++i) {
     const double diff = demo.actions(nearest, i) - action[i];

@@ -6,6 +6,9 @@
 // with (s̄, ā) the expert pair whose state is nearest to s, distances taken in the env's
 // feature space (the maze: true position, also when the observation hides it). Ablations:
 // itor = false keeps only α R_ω (the ending reward), clip = false sets η = ∞.
+// feature_scale k measures d(s̄, s) in units of 1/k of the env's features (k d in place of d);
+// the nearest pair does not change, only how steeply the state term rises against η and the
+// action term (the env's unit is 1 dm on the robot domains, where a 2 cm miss costs 0.04).
 //
 // variant "reference" is the public reference's maze reward instead (its `bound` reward
 // function, configs/maze_mt.yml; ../shared/FACTS.md), for comparing the two:
@@ -34,10 +37,11 @@ struct RewardOptions {
   double alpha = 100;  ///< α = 1 / (c (1 - γ)) = 100 for c = 1, γ = 0.99 (paper Table 4)
   std::string variant = "paper";  ///< "paper" (Eq. 1) or "reference" (the reference's maze reward)
   double reference_death = -20;   ///< variant "reference": G on death (before the division by 10)
+  double feature_scale = 1.0;     ///< k: the state distance is k d(s̄, s) (1: the env's unit)
 };
 /// JSON with every field; missing keys keep their defaults.
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(RewardOptions, itor, clip, eta, alpha, variant,
-                                                reference_death)
+                                                reference_death, feature_scale)
 
 /// Checks the options; an Error names the key ("reward.variant").
 void validate(const RewardOptions& options);

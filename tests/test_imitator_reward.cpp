@@ -91,3 +91,33 @@ TEST(ImitatorReward, AnUnknownVariantIsRefusedNamingTheKey) {
     EXPECT_NE(std::string(e.what()).find("reference"), std::string::npos) << e.what();
   }
 }
+
+TEST(ImitatorReward, AFeatureScaleMeasuresTheStateDistanceInAFinerUnit) {
+  algos::RewardOptions o;
+  o.feature_scale = 2;  // half the env's unit: d_s doubles, d_s² quadruples
+  const algos::ImitatorReward r(o);
+  const core::Demo d = line();
+  // Nearest pair (1, 0) as unscaled: d_s² = 4 · 0.25 = 1, d_a² = 2 damped by e^1.
+  const float near[2] = {1, 0.5f}, a[2] = {1, 0};
+  EXPECT_NEAR(r(d, near, a, 0.0), 1 - (1.0 + 2 / std::exp(1.0)), 1e-6);
+  // On the demo nothing changes; a little off it the clip η = 2 comes sooner.
+  const float on[2] = {0, 0}, a_same[2] = {1, 0}, off[2] = {1, 0.75f};
+  EXPECT_DOUBLE_EQ(r(d, on, a_same, 0.0), 1.0);
+  EXPECT_DOUBLE_EQ(r(d, off, a, 0.0), 1 - 2.0);  // 4 · 0.5625 = 2.25 > η
+  o.variant = "reference";                       // unsquared: d_s = 2 · 0.5 = 1
+  EXPECT_NEAR(algos::ImitatorReward(o)(d, near, a, 0.0),
+              (1 - (1.0 + std::sqrt(2.0) / std::exp(1.0))) / 10, 1e-6);
+  for (double bad : {0.0, -1.0, std::nan("")}) {
+    o.feature_scale = bad;
+    EXPECT_THROW(
+        {
+          try {
+            algos::ImitatorReward{o};
+          } catch (const core::Error& e) {
+            EXPECT_NE(std::string(e.what()).find("reward.feature_scale"), std::string::npos);
+            throw;
+          }
+        },
+        core::Error);
+  }
+}
