@@ -44,6 +44,8 @@ EnvSpec control_spec(ControlKind kind, const ControlOptions& o, const std::strin
     s.action_low.assign(2, -1.0);
     s.action_high.assign(2, 1.0);
     s.feature_names = {"tip_x", "tip_y"};
+    if (o.reacher_velocity_horizon > 0)
+      s.feature_names.insert(s.feature_names.end(), {"tip_vx_tau", "tip_vy_tau"});
   } else {
     s.observation_dim = o.reveal_goal ? 23 : 20;
     s.action_dim = 7;
@@ -252,7 +254,16 @@ Eigen::VectorXf ControlEnv::features() const {
   Eigen::VectorXf f(spec_.feature_dim);
   const Eigen::Vector3d t = tip();
   if (kind_ == ControlKind::kReacher) {
-    f << static_cast<float>(t.x() * kDecimetres), static_cast<float>(t.y() * kDecimetres);
+    f[0] = static_cast<float>(t.x() * kDecimetres);
+    f[1] = static_cast<float>(t.y() * kDecimetres);
+    if (spec_.feature_dim == 4) {
+      // The fingertip's velocity J(q) q̇ of the two-link arm (links 0.1 m and 0.11 m, the MJCF's).
+      const Eigen::VectorXd q = sim_.qpos(), v = sim_.qvel();
+      const double a = q[0] + q[1], w = v[0] + v[1],
+                   k = options_.reacher_velocity_horizon * kDecimetres;
+      f[2] = static_cast<float>(k * (-0.1 * std::sin(q[0]) * v[0] - 0.11 * std::sin(a) * w));
+      f[3] = static_cast<float>(k * (0.1 * std::cos(q[0]) * v[0] + 0.11 * std::cos(a) * w));
+    }
   } else {
     const Eigen::Vector3d b = sim_.body_position(object_body_);
     for (int i = 0; i < 3; ++i) {

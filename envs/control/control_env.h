@@ -14,7 +14,8 @@
 // Hidden-goal reward: +c at the last step if the task succeeded, else 0 (R_Itor does the rest).
 // Success (at the last step): Reacher, the fingertip within 0.02 m of the target; Pusher, the
 // object's centre within 0.05 m of the goal (x-y). No episode terminates early.
-// Features (R_Itor's space, decimetres): Reacher the fingertip x, y; Pusher tips_arm and the
+// Features (R_Itor's space, decimetres): Reacher the fingertip x, y (with
+// control.reacher_velocity_horizon τ > 0 also its velocity times τ); Pusher tips_arm and the
 // object (x, y, z each). ω: the target (goal) x, y in decimetres.
 //
 // A task (core::TaskInfo): start = qpos (nq) then qvel (nv), goal = target x, y (world). Reset

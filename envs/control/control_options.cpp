@@ -25,6 +25,8 @@ void validate(const ControlOptions& o) {
           o.pusher_goal_range);
   require(in(o.pusher_min_distance, 0, 0.3), "pusher_min_distance", "in [0, 0.3] m",
           o.pusher_min_distance);
+  require(in(o.reacher_velocity_horizon, 0, 10), "reacher_velocity_horizon", "in [0, 10] s",
+          o.reacher_velocity_horizon);
   require(in(o.perturbation.arm_noise, 0, 1), "perturbation.arm_noise", "in [0, 1] rad",
           o.perturbation.arm_noise);
   require(in(o.perturbation.object_noise, 0, 0.1), "perturbation.object_noise", "in [0, 0.1] m",

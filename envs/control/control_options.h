@@ -28,6 +28,10 @@ struct ControlOptions {
   double pusher_tolerance = 0.05;   ///< success: the object's centre this close to the goal (m)
   double pusher_goal_range = 0.10;  ///< hidden goal: U(±this)² around Gymnasium's fixed goal (m)
   double pusher_min_distance = 0.17;  ///< the object starts at least this far from the goal (m)
+  /// Reacher: τ > 0 adds the fingertip's velocity times τ (where it carries the tip in τ s, in
+  /// decimetres) to R_Itor's features, so that standing still on the demo's path, short of its
+  /// end, is far from every demo state; 0: the fingertip's position only.
+  double reacher_velocity_horizon = 0.0;
   ControlPerturbation perturbation;
   /// Pusher's expert, a policy of method `sac` trained with the goal revealed and drawn
   /// (reveal_goal and pusher_random_goal) whose successful episodes become the demos: "" the
@@ -38,7 +42,8 @@ struct ControlOptions {
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(ControlOptions, reveal_goal, pusher_random_goal,
                                                 reward, reacher_tolerance, pusher_tolerance,
                                                 pusher_goal_range, pusher_min_distance,
-                                                perturbation, pusher_expert)
+                                                reacher_velocity_horizon, perturbation,
+                                                pusher_expert)
 
 /// Checks every option's range; an Error names the key (e.g. "control.reacher_tolerance").
 void validate(const ControlOptions& o);

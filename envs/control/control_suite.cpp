@@ -175,11 +175,12 @@ void ControlSuite::draw(core::Canvas& canvas, const Env& env, const core::Demo& 
     canvas.circle(side(o.x(), o.z()), 6.0, core::colors::kBlack);
     canvas.line(side(v.top.x0, -0.325), side(v.top.x1, -0.325), {0.55, 0.45, 0.35, 1}, 2.0);
   }
-  // Paths from the features (decimetres): columns 0-2 the tip (Reacher: x, y only), Pusher's
-  // 3-5 the object. Red line: the demo; blue dots: the agent.
+  // Paths from the features (decimetres): columns 0-2 the tip (Reacher: x, y only, then its
+  // velocity part), Pusher's 3-5 the object. Red line: the demo; blue dots: the agent.
   const auto draw_path = [&](const core::MatrixRF& f, int column, bool line) {
     const Eigen::Index n = f.rows();
-    const bool has_z = f.cols() >= column + 3;
+    // Reacher's columns 2-3, when present, are its velocity part, not a height.
+    const bool has_z = kind_ == ControlKind::kPusher && f.cols() >= column + 3;
     for (Eigen::Index t = 0; t < n; ++t) {
       const double u = n > 1 ? static_cast<double>(t) / (n - 1) : 0.0;  // lighter later
       const double x = f(t, column) / 10, y = f(t, column + 1) / 10,

@@ -322,3 +322,35 @@ TEST(Mujoco, AnErrorInsideASimulationIsAnErrorNotAnExit) {
   EXPECT_TRUE(compiled);
   EXPECT_TRUE(thrown) << "the smallest stack that compiled held the piled spheres";
 }
+
+TEST(ReacherEnv, AVelocityHorizonAddsWhereTheFingertipsVelocityCarriesIt) {
+  ControlOptions o;
+  o.reacher_velocity_horizon = 0.1;
+  ControlEnv env(ControlKind::kReacher, o);
+  ControlEnv plain(ControlKind::kReacher, ControlOptions{});
+  ASSERT_EQ(plain.spec().feature_dim, 2);
+  ASSERT_EQ(env.spec().feature_dim, 4);
+  Eigen::VectorXd q(4), v(4);
+  q << 0.7, -1.1, 0.0, 0.0;
+  v << 2.0, -3.0, 0.0, 0.0;
+  const Eigen::Vector2d target(0.1, 0.1);
+  env.reset(task(q, v, target), 0);
+  const Eigen::VectorXf f = env.features();
+  // The velocity by central differences of the fingertip's position along q̇.
+  const double h = 1e-6;
+  const Eigen::Vector2d ahead = reacher_tip(q[0] + h * v[0], q[1] + h * v[1]);
+  const Eigen::Vector2d behind = reacher_tip(q[0] - h * v[0], q[1] - h * v[1]);
+  const Eigen::Vector2d velocity = (ahead - behind) / (2 * h);
+  const Eigen::Vector2d tip = reacher_tip(q[0], q[1]);
+  EXPECT_NEAR(f[0], 10 * tip.x(), 1e-5);
+  EXPECT_NEAR(f[1], 10 * tip.y(), 1e-5);
+  EXPECT_NEAR(f[2], 10 * 0.1 * velocity.x(), 1e-4);  // decimetres covered in τ = 0.1 s
+  EXPECT_NEAR(f[3], 10 * 0.1 * velocity.y(), 1e-4);
+  // At rest the velocity part is zero and the position part is the plain env's.
+  plain.reset(task(q, Eigen::VectorXd::Zero(4), target), 0);
+  env.reset(task(q, Eigen::VectorXd::Zero(4), target), 0);
+  EXPECT_TRUE(env.features().head(2).isApprox(plain.features()));
+  EXPECT_EQ(env.features().tail(2).norm(), 0.0f);
+  o.reacher_velocity_horizon = -1;
+  EXPECT_THROW(ControlEnv(ControlKind::kReacher, o), core::Error);
+}
