@@ -385,14 +385,6 @@ int command_train(const std::vector<std::string>& args) {
                 config.get<int>("train.envs"),
                 (config.get<int>("replay.demos_per_batch") + group->size() - 1) / group->size(),
                 config.get<int>("replay.demos_per_batch"));
-  // With at least as many demos as ranks each demo's rows stay on one rank (Trainer), so an
-  // uneven share leaves the ranks with fewer demos idle for part of every update.
-  if (group && config.get<int>("replay.demos_per_batch") > group->size() &&
-      config.get<int>("replay.demos_per_batch") % group->size() != 0)
-    std::printf(
-        "  note: replay.demos_per_batch %d does not share evenly among %d ranks, so the ranks with "
-        "fewer demos wait for the others at every update; a multiple of %d uses them fully\n",
-        config.get<int>("replay.demos_per_batch"), group->size(), group->size());
   if (resume) {
     trainer.resume();
     std::printf("resumed at %lld env steps, %.1f minutes trained\n",
