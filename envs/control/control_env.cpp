@@ -257,12 +257,14 @@ Eigen::VectorXf ControlEnv::features() const {
     f[0] = static_cast<float>(t.x() * kDecimetres);
     f[1] = static_cast<float>(t.y() * kDecimetres);
     if (spec_.feature_dim == 4) {
-      // The fingertip's velocity J(q) q̇ of the two-link arm (links 0.1 m and 0.11 m, the MJCF's).
+      // The fingertip's velocity J(q) q̇ of the two-link arm.
       const Eigen::VectorXd q = sim_.qpos(), v = sim_.qvel();
       const double a = q[0] + q[1], w = v[0] + v[1],
                    k = options_.reacher_velocity_horizon * kDecimetres;
-      f[2] = static_cast<float>(k * (-0.1 * std::sin(q[0]) * v[0] - 0.11 * std::sin(a) * w));
-      f[3] = static_cast<float>(k * (0.1 * std::cos(q[0]) * v[0] + 0.11 * std::cos(a) * w));
+      f[2] = static_cast<float>(
+          k * (-kReacherLink0 * std::sin(q[0]) * v[0] - kReacherLink1 * std::sin(a) * w));
+      f[3] = static_cast<float>(
+          k * (kReacherLink0 * std::cos(q[0]) * v[0] + kReacherLink1 * std::cos(a) * w));
     }
   } else {
     const Eigen::Vector3d b = sim_.body_position(object_body_);
@@ -300,7 +302,7 @@ void ControlEnv::render(core::Canvas& canvas) const {
   if (kind_ == ControlKind::kReacher) {
     canvas.rect({-0.3, -0.3, 0.3, 0.3}, {0.93, 0.93, 0.93, 1}, core::colors::kGray);
     const Eigen::VectorXd q = sim_.qpos();
-    const Eigen::Vector2d elbow(0.1 * std::cos(q[0]), 0.1 * std::sin(q[0]));
+    const Eigen::Vector2d elbow(kReacherLink0 * std::cos(q[0]), kReacherLink0 * std::sin(q[0]));
     const Eigen::Vector3d t = tip();
     canvas.polyline({{0, 0}, {elbow.x(), elbow.y()}, {t.x(), t.y()}}, arm, 4.0);
     canvas.circle({t.x(), t.y()}, 4.0, {0.0, 0.8, 0.6, 1});

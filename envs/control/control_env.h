@@ -47,6 +47,8 @@ class ControlEnv : public Env {
   /// Gymnasium's episode length and frame skip.
   static constexpr int kReacherSteps = 50, kPusherSteps = 100;
   static constexpr int kReacherFrameSkip = 2, kPusherFrameSkip = 5;
+  /// Reacher's links (the MJCF's): joint 0 → joint 1, joint 1 → fingertip (m).
+  static constexpr double kReacherLink0 = 0.1, kReacherLink1 = 0.11;
   /// Pusher: where the object's and the goal's slide joints are zero (world x, y).
   static constexpr double kPusherCentreX = 0.45, kPusherCentreY = -0.05;
 

@@ -8,7 +8,7 @@
 
 namespace itorl::envs {
 namespace {
-constexpr double kL1 = 0.1, kL2 = 0.11;  // joint 0 → joint 1, joint 1 → fingertip
+constexpr double kL1 = ControlEnv::kReacherLink0, kL2 = ControlEnv::kReacherLink1;
 double wrap(double a) { return std::remainder(a, 2 * M_PI); }
 }  // namespace
 
