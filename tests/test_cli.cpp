@@ -218,6 +218,32 @@ TEST(Cli, ARunsConfigDescribesTheDemoFileItTrainsOn) {
   EXPECT_EQ(c["suite"]["new_map_demos"].get<int>(), 2) << c["suite"].dump();
 }
 
+TEST(Cli, AnEnvOptionTheDemoFilePredatesTakesTheDefaultTheEnvIsRebuiltWith) {
+  // A file written before control.reacher_velocity_horizon existed: its env is rebuilt with the
+  // domain's default (0, off), so the run's config.json must say 0, not the 0.1 that was set.
+  TempDir dir;
+  ASSERT_EQ(
+      run_itorl("demos --suite control/reacher --preset tiny --out " + dir.file("new.h5")).code, 0);
+  itorl::core::DemoSet set = itorl::core::read_demo_file(dir.file("new.h5"));
+  ASSERT_TRUE(set.spec.env_options.contains("reacher_velocity_horizon"));
+  set.spec.env_options.erase("reacher_velocity_horizon");  // and its columns, as such a file had
+  set.spec.feature_dim = 2;
+  set.spec.feature_names.resize(2);
+  for (auto& d : set.demos) d.features = d.features.leftCols(2).eval();
+  itorl::core::write_demo_file(dir.file("old.h5"), set);
+  const auto r =
+      run_itorl("train --run " + dir.file("run") + kTinyTrain +
+                " --set train.env_steps=40 --set suite.name=control/reacher --set demos=" +
+                dir.file("old.h5") + " --set control.reacher_velocity_horizon=0.1");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("control.reacher_velocity_horizon 0.1 -> 0.0 (the file predates the key"),
+            std::string::npos)
+      << r.out;
+  std::ifstream in(dir.file("run/config.json"));
+  const nlohmann::json c = nlohmann::json::parse(in);
+  EXPECT_EQ(c["control"]["reacher_velocity_horizon"].get<double>(), 0.0) << c["control"].dump();
+}
+
 TEST(Cli, AKeyOfANetworkTheMethodDoesNotHaveSaysSo) {
   TempDir dir;
   auto r = run_itorl("train --run " + dir.file("run") +

@@ -129,6 +129,21 @@ TEST(ItorlConfig, SuitePresetSetsViewLengthByTask) {
   EXPECT_EQ(d.get<int>("suite.maps"), 12);
 }
 
+TEST(ItorlConfig, ReachersPresetsMeasureRItorInTheSuccessToleranceWithTheFingertipsVelocity) {
+  for (const std::string preset : {"paper", "small", "tiny"}) {
+    auto a =
+        itorl::tools::load_config("", {"suite.name=control/reacher", "suite.preset=" + preset});
+    EXPECT_EQ(a.get<double>("control.reacher_velocity_horizon"), 0.1) << preset;
+    EXPECT_EQ(a.get<double>("reward.feature_scale"), 5.0) << preset;  // dm features / 5 = 2 cm
+  }
+  auto pusher = itorl::tools::load_config("", {"suite.name=control/pusher"});
+  EXPECT_EQ(pusher.get<double>("reward.feature_scale"), 1.0);
+  auto set = itorl::tools::load_config("", {"suite.name=control/reacher", "reward.feature_scale=2",
+                                            "control.reacher_velocity_horizon=0"});
+  EXPECT_EQ(set.get<double>("reward.feature_scale"), 2.0);
+  EXPECT_EQ(set.get<double>("control.reacher_velocity_horizon"), 0.0);
+}
+
 TEST(ItorlConfig, UnknownSuiteAndPresetAreErrors) {
   EXPECT_THROW(itorl::tools::load_config("", {"suite.name=maze/single/foo/coord"}), Error);
   EXPECT_THROW(itorl::tools::load_config("", {"suite.preset=huge"}), Error);

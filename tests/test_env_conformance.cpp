@@ -158,6 +158,27 @@ TEST_P(Conformance, SuiteKeepsTheEnvContract) {
 INSTANTIATE_TEST_SUITE_P(EveryRegisteredSuite, Conformance,
                          ::testing::ValuesIn(envs::suite_names()), suite_case_name);
 
+// Reacher's features have two layouts (fingertip only, or with its velocity x
+// control.reacher_velocity_horizon): the registered case above runs the preset's, this the other.
+TEST(Conformance, ReachersOtherFeatureLayoutKeepsTheEnvContract) {
+  const std::string name = "control/reacher";
+  nlohmann::json config = {{"suite", envs::SuiteOptions{}}};
+  config["suite"]["name"] = name;
+  const nlohmann::json preset = envs::suite_preset(name, "tiny");
+  config["suite"].update(preset.at("suite"));
+  const nlohmann::json options = preset.contains("control")
+                                     ? preset["control"]
+                                     : envs::SuiteRegistry::global().domain_of(name).defaults;
+  const double tau = options.at("reacher_velocity_horizon").get<double>() > 0 ? 0.0 : 0.1;
+  config["control"] = {{"reacher_velocity_horizon", tau}};
+  const auto suite = envs::make_suite(config);
+  EXPECT_EQ(suite->spec().feature_dim, tau > 0 ? 4 : 2);
+  const envs::ConformanceReport report =
+      envs::check_conformance(*suite, suite->generate(3, nullptr));
+  for (const auto& f : report.failures) ADD_FAILURE() << f.check << ": " << f.message;
+  EXPECT_EQ(report.checks, 10);
+}
+
 TEST(ConformanceCheck, AnHonestToyEnvPasses) { EXPECT_TRUE(failed_checks(Flaw::kNone).empty()); }
 
 TEST(ConformanceCheck, EachBrokenPromiseFailsTheCheckThatNamesIt) {

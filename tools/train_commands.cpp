@@ -81,18 +81,22 @@ void take_from_demo_file(core::Config& config, const core::DemoSet& demos, const
     if (config.values()["suite"][key] != value)
       changed += " suite." + key + " " + config.values()["suite"][key].dump() + " -> " +
                  value.dump() + ";";
-  // The domain's section: the options the file's env was built with (the env is rebuilt from
-  // them), for the keys this version knows.
-  const std::string section = envs::SuiteRegistry::global().domain_of(suite).name;
+  // The domain's section: the options the file's env was built with, for the keys this version
+  // knows. The env is rebuilt from them over the domain's defaults, so a key the file lacks
+  // (written before the key existed) takes the default, whatever the config set.
+  const envs::Domain& domain = envs::SuiteRegistry::global().domain_of(suite);
+  const std::string& section = domain.name;
   if (config.values().contains(section) && demos.spec.env_options.is_object()) {
     nlohmann::json options = nlohmann::json::object();
-    for (const auto& [key, value] : demos.spec.env_options.items())
-      if (config.values()[section].contains(key)) {
-        options[key] = value;
-        if (config.values()[section][key] != value)
-          changed += " " + section + "." + key + " " + config.values()[section][key].dump() +
-                     " -> " + value.dump() + ";";
-      }
+    for (const auto& [key, current] : config.values()[section].items()) {
+      const bool in_file = demos.spec.env_options.contains(key);
+      if (!in_file && !domain.defaults.contains(key)) continue;
+      const nlohmann::json& value = in_file ? demos.spec.env_options[key] : domain.defaults[key];
+      options[key] = value;
+      if (current != value)
+        changed += " " + section + "." + key + " " + current.dump() + " -> " + value.dump() +
+                   (in_file ? "" : " (the file predates the key: its env has the default)") + ";";
+    }
     patch[section] = options;
   }
   config.merge(patch, file);

@@ -3,6 +3,12 @@
 #include "envs/control/control_suite.h"
 
 namespace itorl::envs {
+namespace {
+// control/reacher's presets (every size): τ of the velocity features, in s, and R_Itor's
+// feature scale (0.1 m features / 5 = 2 cm).
+constexpr double kReacherVelocityHorizon = 0.1;
+constexpr double kReacherFeatureScale = 5.0;
+}  // namespace
 
 Domain control_domain() {
   Domain d;
@@ -21,13 +27,21 @@ Domain control_domain() {
     d.suites.push_back(s);
   }
   d.defaults = ControlOptions{};
-  d.preset = [](const std::string&, const std::string& preset) {
+  d.preset = [](const std::string& name, const std::string& preset) {
     // The paper's robot tasks' sizes (Table 2): 60 demos to train on, 240 held out. "small" fits
     // this machine's hour, "tiny" the tests.
     int train = 60, held_out = 240;
     if (preset == "small") train = 30, held_out = 40;
     if (preset == "tiny") train = 3, held_out = 2;
-    return robot_task_preset(train, held_out, 200.0);  // Paper Table 4: α = 200 for robot tasks
+    nlohmann::json out = robot_task_preset(train, held_out, 200.0);  // Table 4: α = 200
+    if (name == "control/reacher") {
+      // R_Itor must tell a fingertip stopped 2 cm short from one on the target (benchmarks/
+      // RESULTS.md, the aim runs of issue 13): the fingertip's velocity joins its position, and
+      // distances are measured in 2 cm, the success tolerance, instead of the features' dm.
+      out["control"] = {{"reacher_velocity_horizon", kReacherVelocityHorizon}};
+      out["reward"]["feature_scale"] = kReacherFeatureScale;
+    }
+    return out;
   };
   d.make = [](const SuiteOptions& suite, const nlohmann::json& section) {
     return std::make_unique<ControlSuite>(suite, section.get<ControlOptions>());

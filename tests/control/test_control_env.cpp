@@ -352,5 +352,11 @@ TEST(ReacherEnv, AVelocityHorizonAddsWhereTheFingertipsVelocityCarriesIt) {
   EXPECT_TRUE(env.features().head(2).isApprox(plain.features()));
   EXPECT_EQ(env.features().tail(2).norm(), 0.0f);
   o.reacher_velocity_horizon = -1;
-  EXPECT_THROW(ControlEnv(ControlKind::kReacher, o), core::Error);
+  try {
+    ControlEnv bad(ControlKind::kReacher, o);
+    ADD_FAILURE() << "a negative velocity horizon was accepted";
+  } catch (const core::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("control.reacher_velocity_horizon"), std::string::npos)
+        << e.what();
+  }
 }
