@@ -242,6 +242,35 @@ TEST(Cli, AnEnvOptionTheDemoFilePredatesTakesTheDefaultTheEnvIsRebuiltWith) {
   std::ifstream in(dir.file("run/config.json"));
   const nlohmann::json c = nlohmann::json::parse(in);
   EXPECT_EQ(c["control"]["reacher_velocity_horizon"].get<double>(), 0.0) << c["control"].dump();
+  // Evaluated on the demos of today's layout (4 feature columns): said, not refused, since no
+  // actor reads the features.
+  const auto e = run_itorl("eval --run " + dir.file("run") + " --demos " + dir.file("new.h5"));
+  EXPECT_EQ(e.code, 0) << e.out;
+  EXPECT_NE(e.out.find("features 4 (run: 2)"), std::string::npos) << e.out;
+}
+
+TEST(Cli, AKeyInsideAnEnvOptionsObjectTheDemoFilePredatesTakesTheDefaultToo) {
+  TempDir dir;
+  ASSERT_EQ(
+      run_itorl("demos --suite maze/multi/obs/coord --preset tiny --out " + dir.file("new.h5"))
+          .code,
+      0);
+  itorl::core::DemoSet set = itorl::core::read_demo_file(dir.file("new.h5"));
+  ASSERT_TRUE(set.spec.env_options["obstacle"].contains("extent"));
+  set.spec.env_options["obstacle"].erase("extent");  // written before the key existed
+  itorl::core::write_demo_file(dir.file("old.h5"), set);
+  const auto r =
+      run_itorl("train --run " + dir.file("run") + kTinyTrain +
+                " --set train.env_steps=40 --set suite.name=maze/multi/obs/coord" +
+                " --set demos=" + dir.file("old.h5") + " --set maze.obstacle.extent=centred");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("maze.obstacle.extent \"centred\" -> \"forward\" (the file predates"),
+            std::string::npos)
+      << r.out;
+  EXPECT_EQ(r.out.find("maze.obstacle {"), std::string::npos) << r.out;  // leaves, not objects
+  std::ifstream in(dir.file("run/config.json"));
+  const nlohmann::json c = nlohmann::json::parse(in);
+  EXPECT_EQ(c["maze"]["obstacle"]["extent"].get<std::string>(), "forward") << c["maze"].dump();
 }
 
 TEST(Cli, AKeyOfANetworkTheMethodDoesNotHaveSaysSo) {

@@ -144,6 +144,25 @@ TEST(ItorlConfig, ReachersPresetsMeasureRItorInTheSuccessToleranceWithTheFingert
   EXPECT_EQ(set.get<double>("control.reacher_velocity_horizon"), 0.0);
 }
 
+TEST(ItorlConfig, ARunsOwnConfigTakesTheDefaultsNotTheNewerPresetsForKeysItPredates) {
+  // A Reacher run's config.json written before control/reacher's presets set these two keys.
+  json written = itorl::tools::load_config("", {"suite.name=control/reacher"}).values();
+  written["reward"].erase("feature_scale");
+  written["control"].erase("reacher_velocity_horizon");
+  const itorl::testing::TempDir dir;
+  itorl::core::write_file_atomic(dir.file("config.json"), written.dump(2));
+  const Config run = itorl::tools::load_run_config(dir.file("config.json"), {});
+  EXPECT_EQ(run.get<double>("reward.feature_scale"), 1.0);  // as the run ran
+  EXPECT_EQ(run.get<double>("control.reacher_velocity_horizon"), 0.0);
+  EXPECT_EQ(run.get<double>("reward.alpha"), 200.0);  // what it recorded stays
+  // The same file as a user's --config takes the presets, and --set beats both.
+  const Config user = itorl::tools::load_config(dir.file("config.json"), {});
+  EXPECT_EQ(user.get<double>("reward.feature_scale"), 5.0);
+  EXPECT_EQ(itorl::tools::load_run_config(dir.file("config.json"), {"reward.feature_scale=3"})
+                .get<double>("reward.feature_scale"),
+            3.0);
+}
+
 TEST(ItorlConfig, UnknownSuiteAndPresetAreErrors) {
   EXPECT_THROW(itorl::tools::load_config("", {"suite.name=maze/single/foo/coord"}), Error);
   EXPECT_THROW(itorl::tools::load_config("", {"suite.preset=huge"}), Error);

@@ -189,8 +189,9 @@ void check_config(const core::Config& config) {
   algos::check_networks(v, spec.observation_dim, spec.action_dim, spec.task_param_dim);
 }
 
-core::Config load_config(const std::string& config_file, const std::vector<std::string>& sets,
-                         const std::vector<std::string>& plugins) {
+namespace {
+core::Config load(const std::string& config_file, const std::vector<std::string>& sets,
+                  const std::vector<std::string>& plugins, bool presets) {
   Choices choices = peek(config_file, sets);
   for (const auto& p : plugins) {
     // Absolute, so the run's config.json finds the plugin from any working directory.
@@ -241,18 +242,31 @@ core::Config load_config(const std::string& config_file, const std::vector<std::
     config.merge({{"demos", (base / demos).lexically_normal().string()}}, "demos");
   }
   const auto name = config.get<std::string>("suite.name");
-  if (config.get<std::string>("suite.preset").empty())  // the domain's first (default) preset
-    config.apply_preset(
-        {{"suite", {{"preset", envs::SuiteRegistry::global().domain_of(name).presets.front()}}}},
-        "the default preset");
-  const auto preset = config.get<std::string>("suite.preset");
-  config.apply_preset(envs::suite_preset(name, preset), "preset " + preset + " of " + name);
-  // The method's settings last, over the domain's: plain SAC's unscaled reward beats a domain's
-  // R_Itor scale. Neither overrides what the user set.
-  config.apply_preset(m.preset, "method " + m.name);
+  if (presets) {
+    if (config.get<std::string>("suite.preset").empty())  // the domain's first (default) preset
+      config.apply_preset(
+          {{"suite", {{"preset", envs::SuiteRegistry::global().domain_of(name).presets.front()}}}},
+          "the default preset");
+    const auto preset = config.get<std::string>("suite.preset");
+    config.apply_preset(envs::suite_preset(name, preset), "preset " + preset + " of " + name);
+    // The method's settings last, over the domain's: plain SAC's unscaled reward beats a
+    // domain's R_Itor scale. Neither overrides what the user set.
+    config.apply_preset(m.preset, "method " + m.name);
+  }
   if (config.get<int>("threads") < 1) throw core::Error("", "threads", "must be at least 1");
   if (config.get<int>("ranks") < 1) throw core::Error("", "ranks", "must be at least 1");
   return config;
+}
+}  // namespace
+
+core::Config load_config(const std::string& config_file, const std::vector<std::string>& sets,
+                         const std::vector<std::string>& plugins) {
+  return load(config_file, sets, plugins, /*presets=*/true);
+}
+
+core::Config load_run_config(const std::string& run_config, const std::vector<std::string>& sets,
+                             const std::vector<std::string>& plugins) {
+  return load(run_config, sets, plugins, /*presets=*/false);
 }
 
 }  // namespace itorl::tools

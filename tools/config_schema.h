@@ -36,4 +36,10 @@ void check_config(const core::Config& config);
 core::Config load_config(const std::string& config_file, const std::vector<std::string>& sets,
                          const std::vector<std::string>& plugins = {});
 
+/// A run's own config.json (resume, eval, render): as load_config without the presets. The run
+/// wrote every key it had, so a key the file lacks was added since and takes its default, which
+/// is how the run ran, never a preset's newer value (control/reacher's feature scale, say).
+core::Config load_run_config(const std::string& run_config, const std::vector<std::string>& sets,
+                             const std::vector<std::string>& plugins = {});
+
 }  // namespace itorl::tools

@@ -81,21 +81,32 @@ void take_from_demo_file(core::Config& config, const core::DemoSet& demos, const
     if (config.values()["suite"][key] != value)
       changed += " suite." + key + " " + config.values()["suite"][key].dump() + " -> " +
                  value.dump() + ";";
-  // The domain's section: the options the file's env was built with, for the keys this version
-  // knows. The env is rebuilt from them over the domain's defaults, so a key the file lacks
-  // (written before the key existed) takes the default, whatever the config set.
+  // The domain's section: the options the file's env is rebuilt with (envs::make_suite(spec,
+  // file): the domain's defaults, then the file's options over them, object by object), for the
+  // keys this version knows. So a key the file lacks, written before the key existed, takes the
+  // default whatever the config set, down to a key inside an object (maze.obstacle.extent).
   const envs::Domain& domain = envs::SuiteRegistry::global().domain_of(suite);
   const std::string& section = domain.name;
-  if (config.values().contains(section) && demos.spec.env_options.is_object()) {
+  if (config.values().contains(section)) {
+    const nlohmann::json& recorded =
+        demos.spec.env_options.is_object() ? demos.spec.env_options : nlohmann::json::object();
+    nlohmann::json rebuilt = domain.from_demos ? nlohmann::json::object() : domain.defaults;
+    rebuilt.update(recorded, /*merge_objects=*/true);
+    const nlohmann::json& current = config.values()[section];
     nlohmann::json options = nlohmann::json::object();
-    for (const auto& [key, current] : config.values()[section].items()) {
-      const bool in_file = demos.spec.env_options.contains(key);
-      if (!in_file && !domain.defaults.contains(key)) continue;
-      const nlohmann::json& value = in_file ? demos.spec.env_options[key] : domain.defaults[key];
-      options[key] = value;
-      if (current != value)
-        changed += " " + section + "." + key + " " + current.dump() + " -> " + value.dump() +
-                   (in_file ? "" : " (the file predates the key: its env has the default)") + ";";
+    for (const auto& item : current.items())
+      if (rebuilt.contains(item.key())) options[item.key()] = rebuilt[item.key()];
+    const nlohmann::json now = current.flatten(), then = options.flatten(),
+                         in_file = recorded.flatten();
+    for (const auto& [pointer, value] : then.items()) {
+      if (!now.contains(pointer) || now[pointer] == value) continue;
+      std::string key = pointer.substr(1);  // "/obstacle/extent" -> "obstacle.extent"
+      std::replace(key.begin(), key.end(), '/', '.');
+      changed +=
+          " " + section + "." + key + " " + now[pointer].dump() + " -> " + value.dump() +
+          (in_file.contains(pointer) ? ""
+                                     : " (the file predates the key: its env has the default)") +
+          ";";
     }
     patch[section] = options;
   }
@@ -291,8 +302,8 @@ int command_train(const std::vector<std::string>& args) {
     sets.push_back("ranks=" + std::to_string(group_spec->world_size));
   }
   core::Config config =
-      load_config(resume ? run_config : (r.count("config") ? r["config"].as<std::string>() : ""),
-                  sets, plugins);
+      resume ? load_run_config(run_config, sets, plugins)
+             : load_config(r.count("config") ? r["config"].as<std::string>() : "", sets, plugins);
   check_config(config);  // the suite, its domain section and the networks, before any output
   // Neither a config nor a preset: the defaults are the paper's sizes (hours on 2 cores). Say so
   // rather than start one unasked.
@@ -477,9 +488,9 @@ std::string best_policy_folder(const std::string& run, const core::Config& confi
 }
 
 // The demos a command runs a trained run on: its own (`own`, its demos.h5), or those of `file`,
-// which must fit the run: the same domain and the same observation, action, feature and task
-// parameter dimensions (else refused, both files named). Env options that differ from the run's
-// (a longer view) are said, not refused: they are what a user may mean to test.
+// which must fit the run: the same domain and the same observation, action and task parameter
+// dimensions (else refused, both files named). Env options and feature columns that differ from
+// the run's (a longer view) are said, not refused: they are what a user may mean to test.
 core::DemoSet demos_for_run(const std::string& run, const core::DemoSet& own,
                             const std::string& file) {
   core::DemoSet set = core::read_demo_file(file);
@@ -497,13 +508,18 @@ core::DemoSet demos_for_run(const std::string& run, const core::DemoSet& own,
   const std::pair<const char*, std::pair<int, int>> dims[] = {
       {"observation_dim", {a.observation_dim, b.observation_dim}},
       {"action_dim", {a.action_dim, b.action_dim}},
-      {"feature_dim", {a.feature_dim, b.feature_dim}},
       {"task_param_dim", {a.task_param_dim, b.task_param_dim}}};
   for (const auto& [name, d] : dims)
     if (d.first != d.second)
       refuse(std::string(name) + " " + std::to_string(d.second) + ", the run's " +
              std::to_string(d.first));
+  // The features are R_Itor's space: no actor reads them, and the env is rebuilt from the file,
+  // so its features and the demos' agree (`track` looks them up in both). A run evaluates on
+  // either of Reacher's layouts.
   std::string differ;
+  if (a.feature_dim != b.feature_dim)
+    differ += " features " + std::to_string(b.feature_dim) +
+              " (run: " + std::to_string(a.feature_dim) + ")";
   if (a.env_options.is_object() && b.env_options.is_object())
     for (const auto& [key, value] : b.env_options.items())
       if (a.env_options.contains(key) && a.env_options[key] != value)
@@ -558,7 +574,7 @@ int command_eval(const std::vector<std::string>& args) {
   if (r.count("episodes"))
     sets.push_back("eval.episodes=" + std::to_string(r["episodes"].as<int>()));
   if (r.count("threads")) sets.push_back("threads=" + std::to_string(r["threads"].as<int>()));
-  const core::Config config = load_config(run + "/config.json", sets);
+  const core::Config config = load_run_config(run + "/config.json", sets);
   // Before the demos are read: a run without best/ is refused at once.
   const std::string best = r.count("best") ? best_policy_folder(run, config) : std::string();
   std::string split;
@@ -699,7 +715,7 @@ int command_export(const std::vector<std::string>& args) {
 int render_run(const std::string& run, const std::string& split, int index, const std::string& out,
                const std::string& attention_out, const uint64_t* obstacle_seed, int size,
                const std::string& other_demos) {
-  const core::Config config = load_config(run + "/config.json", {});
+  const core::Config config = load_run_config(run + "/config.json", {});
   torch::set_num_threads(config.get<int>("threads"));
   // The actor is the run's; the demo drawn is of --demos if given.
   const core::DemoSet own = core::read_demo_file(run + "/demos.h5");
