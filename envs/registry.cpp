@@ -176,6 +176,12 @@ std::unique_ptr<TaskSuite> make_preset_suite(const std::string& name, const std:
   return make_suite(config);
 }
 
+nlohmann::json rebuilt_env_options(const Domain& domain, const core::DemoSetSpec& spec) {
+  nlohmann::json section = domain.from_demos ? nlohmann::json::object() : domain.defaults;
+  if (spec.env_options.is_object()) section.update(spec.env_options, /*merge_objects=*/true);
+  return section;
+}
+
 std::unique_ptr<TaskSuite> make_suite(const core::DemoSetSpec& spec, const std::string& source) {
   std::unique_ptr<TaskSuite> out;
   const Domain* d = nullptr;
@@ -190,9 +196,7 @@ std::unique_ptr<TaskSuite> make_suite(const core::DemoSetSpec& spec, const std::
     } else {
       SuiteOptions suite;
       suite.name = spec.suite;
-      nlohmann::json section = d->defaults;
-      if (spec.env_options.is_object()) section.update(spec.env_options, /*merge_objects=*/true);
-      out = checked(d->make(suite, section), spec.suite);
+      out = checked(d->make(suite, rebuilt_env_options(*d, spec)), spec.suite);
     }
   } catch (const core::Error& e) {
     throw core::Error(source, "env_options",

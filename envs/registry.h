@@ -111,6 +111,11 @@ std::unique_ptr<TaskSuite> make_suite(const SuiteOptions& suite, const nlohmann:
 std::unique_ptr<TaskSuite> make_suite(const nlohmann::json& config);
 /// Builds suite `name` at `preset` with its domain's defaults (the conformance check, tests).
 std::unique_ptr<TaskSuite> make_preset_suite(const std::string& name, const std::string& preset);
+/// The domain section a demo file's suite is rebuilt with: the domain's defaults, then the
+/// file's env options over them, object by object (a key the file lacks, written before it
+/// existed, has its default). A domain with `from_demos` rebuilds from the file alone: only
+/// the file's options.
+nlohmann::json rebuilt_env_options(const Domain& domain, const core::DemoSetSpec& spec);
 /// Rebuilds the suite a demo file was made with (its suite name and recorded env options) and
 /// checks that the file's dimensions are the suite's; Errors name `source` (the file).
 std::unique_ptr<TaskSuite> make_suite(const core::DemoSetSpec& spec, const std::string& source);

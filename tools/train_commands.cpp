@@ -81,21 +81,19 @@ void take_from_demo_file(core::Config& config, const core::DemoSet& demos, const
     if (config.values()["suite"][key] != value)
       changed += " suite." + key + " " + config.values()["suite"][key].dump() + " -> " +
                  value.dump() + ";";
-  // The domain's section: the options the file's env is rebuilt with (envs::make_suite(spec,
-  // file): the domain's defaults, then the file's options over them, object by object), for the
-  // keys this version knows. So a key the file lacks, written before the key existed, takes the
-  // default whatever the config set, down to a key inside an object (maze.obstacle.extent).
+  // The domain's section: the options the file's env is rebuilt with, for the keys this
+  // version knows. So a key the file lacks, written before the key existed, takes the default
+  // whatever the config set, down to a key inside an object (maze.obstacle.extent).
   const envs::Domain& domain = envs::SuiteRegistry::global().domain_of(suite);
   const std::string& section = domain.name;
   if (config.values().contains(section)) {
     const nlohmann::json& recorded =
         demos.spec.env_options.is_object() ? demos.spec.env_options : nlohmann::json::object();
-    nlohmann::json rebuilt = domain.from_demos ? nlohmann::json::object() : domain.defaults;
-    rebuilt.update(recorded, /*merge_objects=*/true);
+    const nlohmann::json rebuilt = envs::rebuilt_env_options(domain, demos.spec);
     const nlohmann::json& current = config.values()[section];
     nlohmann::json options = nlohmann::json::object();
     for (const auto& item : current.items())
-      if (rebuilt.contains(item.key())) options[item.key()] = rebuilt[item.key()];
+      if (rebuilt.contains(item.key())) options[item.key()] = rebuilt.at(item.key());
     const nlohmann::json now = current.flatten(), then = options.flatten(),
                          in_file = recorded.flatten();
     for (const auto& [pointer, value] : then.items()) {
