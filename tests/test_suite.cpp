@@ -136,6 +136,30 @@ TEST(Suite, RunsTabulatesAndResumesWithoutRerunningFinishedRuns) {
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_EQ(count(r.out, "warning: "), 4) << r.out;
   EXPECT_NE(r.out.find("it keeps its own; delete the folder to rerun it"), std::string::npos);
+  EXPECT_EQ(count(r.out, "eval.episodes: 2 in the run, 3 now"), 4) << r.out;
+
+  // An edit that resolves to the same configs (a key set to the value the runs had by
+  // default) is no change: a run copied in from another study that resolves the same is kept.
+  edited = suite_json(out);
+  edited.replace(edited.find("\"episodes\": 2"), 13, "\"episodes\": 2, \"seed\": 12345");
+  itorl::core::write_file_atomic(file, edited);
+  r = run_itorl("suite " + file + " --list");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(count(r.out, "warning: "), 0) << r.out;
+
+  // A run that ran with another value for a key the study file never sets (a preset or a
+  // default changed since) is noticed too; a key the run predates is not, while the study
+  // leaves it at its default.
+  nlohmann::json cfg = nlohmann::json::parse(itorl::core::read_file(seed1 + "/config.json"));
+  ASSERT_EQ(cfg["maze"]["goal_radius"], 0.5);
+  cfg["maze"]["goal_radius"] = 0.6;
+  cfg["reward"].erase("variant");
+  itorl::core::write_file_atomic(seed1 + "/config.json", cfg.dump(2));
+  r = run_itorl("suite " + file + " --list");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(count(r.out, "warning: "), 1) << r.out;
+  EXPECT_NE(r.out.find("maze.goal_radius: 0.6 in the run, 0.5 now"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("reward.variant"), std::string::npos) << r.out;
 }
 
 TEST(Suite, BadSuiteFileIsRefusedBeforeAnyRunStarts) {

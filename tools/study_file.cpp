@@ -323,10 +323,11 @@ std::vector<StudyRun> expand(const Study& s, const std::string& file) {
     }
   } cleanup{tmp};
   std::set<std::string> built;  // method|task pairs whose networks were built
-  for (const auto& r : runs) {
+  for (auto& r : runs) {
     core::write_file_atomic(tmp, r.config.dump(2) + "\n");
     try {
       const core::Config config = load_config(tmp, {});
+      r.resolved = config.values();
       // The networks, once per method and task (seeds do not change them): a demo file's
       // dimensions are known only once it is read, when the run starts.
       if (built.insert(r.method + "|" + r.task).second) check_config(config);
@@ -346,11 +347,36 @@ RunState run_state(const StudyRun& r) {
   return RunState::kNew;
 }
 
-bool stale(const StudyRun& r) {
-  std::ifstream in(r.dir + "/suite_config.json");
-  if (!in) return false;
-  const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
-  return !j.is_discarded() && j != r.config;
+namespace {
+// The keys under `at` whose values differ between run and now, over the keys both have (a key
+// since removed is not a difference the run can act on).
+void differing(const nlohmann::json& run, const nlohmann::json& now, const std::string& at,
+               std::vector<std::string>& out) {
+  if (run.is_object() && now.is_object()) {
+    for (const auto& [key, value] : run.items())
+      if (now.contains(key)) differing(value, now[key], at.empty() ? key : at + "." + key, out);
+  } else if (run != now) {
+    out.push_back(at + ": " + run.dump() + " in the run, " + now.dump() + " now");
+  }
+}
+}  // namespace
+
+std::vector<std::string> stale(const StudyRun& r) {
+  std::vector<std::string> out;
+  const std::string file = r.dir + "/config.json";
+  if (!fs::exists(file)) return out;  // not started (`itorl train` writes it first)
+  nlohmann::json run;
+  try {
+    // As a resumed run reads it: a key it predates takes its default, which is how it ran.
+    run = load_run_config(file, {}).values();
+  } catch (const core::Error&) {
+    // A key since renamed or a range since narrowed: compare what the file has, as it is (the
+    // run reports its own problem when it resumes).
+    run = nlohmann::json::parse(core::read_file(file), nullptr, false);
+    if (run.is_discarded()) return out;
+  }
+  differing(run, r.resolved, "", out);
+  return out;
 }
 
 }  // namespace itorl::tools

@@ -43,6 +43,9 @@ struct StudyRun {
   std::string method, task, dir;  ///< method: the row of the study's tables and the folder
   uint64_t seed = 0;
   nlohmann::json config;  ///< what the study gives it (written as suite_config.json)
+  /// config as `itorl train` resolves it: the method's and the domain's defaults, the suite's
+  /// presets, then config (what a run started now writes to its config.json). Set by expand().
+  nlohmann::json resolved;
 };
 
 /// Reads and checks a study file; loads the plugins its config names (a task may be a plugin's
@@ -55,9 +58,13 @@ std::vector<StudyRun> expand(const Study& s, const std::string& file);
 enum class RunState { kDone, kResume, kNew };
 /// kDone: final.json exists; kResume: a checkpoint; kNew: neither.
 RunState run_state(const StudyRun& r);
-/// Whether a started run's own suite_config.json differs from what the study file now gives it
-/// (the file was edited after the run started: the run keeps its config).
-bool stale(const StudyRun& r);
+/// How a started run's config differs from what the study now gives it, one line per key
+/// ("suite.maps: 12 in the run, 48 now"); empty when it does not. Compared is the run's own
+/// config.json, read as `itorl train --resume` reads it (a key it predates takes its default),
+/// against r.resolved, key by key: so an edited study file and a changed preset are noticed, a
+/// key added since is noticed only if the study now sets it to other than its default, and a
+/// run copied from another study with the same resolved config is not stale.
+std::vector<std::string> stale(const StudyRun& r);
 /// The folder name of a task: "maze/single/obs/coord" → "maze_single_obs_coord".
 std::string task_dir(const std::string& task);
 

@@ -173,12 +173,14 @@ int command_suite(const std::vector<std::string>& args) {
   int done = 0, stale_runs = 0;
   for (const auto& run : runs) {
     const RunState st = run_state(run);
-    if (st != RunState::kNew && stale(run)) {
+    if (const auto diff = st == RunState::kNew ? std::vector<std::string>{} : stale(run);
+        !diff.empty()) {
       ++stale_runs;
       std::printf(
-          "warning: %s started with another config than %s now gives it "
-          "(its suite_config.json): it keeps its own; delete the folder to rerun it\n",
+          "warning: %s started with another config than %s now gives it: it keeps its own; "
+          "delete the folder to rerun it\n",
           run.dir.c_str(), file.c_str());
+      for (const auto& d : diff) std::printf("  %s\n", d.c_str());
     }
     if (r.count("list"))
       std::printf("%-9s %s\n",
