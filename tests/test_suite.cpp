@@ -160,6 +160,14 @@ TEST(Suite, RunsTabulatesAndResumesWithoutRerunningFinishedRuns) {
   EXPECT_EQ(count(r.out, "warning: "), 1) << r.out;
   EXPECT_NE(r.out.find("maze.goal_radius: 0.6 in the run, 0.5 now"), std::string::npos) << r.out;
   EXPECT_EQ(r.out.find("reward.variant"), std::string::npos) << r.out;
+  // ...until the study sets it to another value: the run ran with its default.
+  edited.replace(edited.find("\"threads\": 1"), 12,
+                 "\"threads\": 1, \"reward\": {\"variant\": \"reference\"}");
+  itorl::core::write_file_atomic(file, edited);
+  r = run_itorl("suite " + file + " --list");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(count(r.out, "warning: "), 4) << r.out;
+  EXPECT_EQ(count(r.out, "reward.variant: \"paper\" in the run, \"reference\" now"), 4) << r.out;
 }
 
 TEST(Suite, BadSuiteFileIsRefusedBeforeAnyRunStarts) {
