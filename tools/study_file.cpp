@@ -370,8 +370,8 @@ std::vector<std::string> stale(const StudyRun& r) {
     // As a resumed run reads it: a key it predates takes its default, which is how it ran.
     run = load_run_config(file, {}).values();
   } catch (const core::Error&) {
-    // A key since renamed or a range since narrowed: compare what the file has, as it is (the
-    // run reports its own problem when it resumes).
+    // A key since removed or a range since narrowed (renamed keys load): compare what the file
+    // has, as it is (the run reports its own problem when it resumes).
     run = nlohmann::json::parse(core::read_file(file), nullptr, false);
     if (run.is_discarded()) return out;
   }
