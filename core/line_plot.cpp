@@ -12,9 +12,16 @@ LinePlot::LinePlot(std::string title, std::string x_label, std::string y_label)
     : title_(std::move(title)), x_label_(std::move(x_label)), y_label_(std::move(y_label)) {}
 
 void LinePlot::add(const std::string& label, const std::vector<double>& x,
-                   const std::vector<double>& y, Color color) {
+                   const std::vector<double>& y, Color color, std::vector<double> error) {
   if (x.size() != y.size()) throw Error("", label, "x and y differ in length");
-  series_.push_back({label, x, y, color});
+  if (!error.empty() && error.size() != y.size())
+    throw Error("", label,
+                "expected one error per point (" + std::to_string(y.size()) + "), got " +
+                    std::to_string(error.size()));
+  for (const double e : error)
+    if (e < 0 || std::isinf(e))
+      throw Error("", label, "an error bar must be finite and >= 0, or NaN for none");
+  series_.push_back({label, x, y, std::move(error), color});
 }
 
 void LinePlot::set_y_range(double lo, double hi) {
@@ -195,7 +202,8 @@ void LinePlot::draw(Canvas& c, Box area, const std::string& path) const {
     c.text({left - 45, p.y - 4}, y_labels[i], 11);
   }
   c.rect({left, bottom, right, top}, {0, 0, 0, 0}, colors::kBlack);
-  c.text({left, top + 15}, title_, 14);
+  // Fitted to the picture: a title as long as a run path is drawn smaller, not cut at the edge.
+  c.text_fitted({left, top + 15}, title_, 14, area.x1 - left - 10);
   c.text({(left + right) / 2 - 30, area.y0 + 12}, x_label_, 12);
   c.text({area.x0 + 6, top + 15}, y_label_, 12);
   for (size_t k = 0; k < series_.size(); ++k) {
@@ -206,6 +214,14 @@ void LinePlot::draw(Canvas& c, Box area, const std::string& path) const {
     // Every other series dashed, so that curves lying on each other both stay visible.
     const bool dashed = k % 2 == 1;
     c.polyline(points, s.color, 2.0, dashed);
+    for (size_t i = 0; i < s.error.size(); ++i) {
+      if (!usable(s.x[i], s.y[i]) || !(s.error[i] > 0)) continue;
+      const Point lo = px(s.x[i], std::clamp(s.y[i] - s.error[i], y0, y1)),
+                  hi = px(s.x[i], std::clamp(s.y[i] + s.error[i], y0, y1));
+      c.line(lo, hi, s.color, 1.5);
+      c.line({lo.x - 4, lo.y}, {lo.x + 4, lo.y}, s.color, 1.5);
+      c.line({hi.x - 4, hi.y}, {hi.x + 4, hi.y}, s.color, 1.5);
+    }
     for (const auto& p : points) c.circle(p, dashed ? 3.5 : 2.5, s.color);
     const double ly = top - 18.0 * static_cast<double>(k) - 10;
     c.line({right + 12, ly}, {right + 36, ly}, s.color, 3.0, dashed);

@@ -13,9 +13,11 @@ namespace itorl::core {
 class LinePlot {
  public:
   LinePlot(std::string title, std::string x_label, std::string y_label);
-  /// Adds a series; x and y must have the same length.
+  /// Adds a series; x and y must have the same length. `error`, empty or one per point (each
+  /// >= 0, or NaN for none), draws a bar from y - error to y + error at each point (a standard
+  /// error beside each rate).
   void add(const std::string& label, const std::vector<double>& x, const std::vector<double>& y,
-           Color color);
+           Color color, std::vector<double> error = {});
   /// Fixes the y range (default: the data's); an Error unless finite with lo < hi.
   void set_y_range(double lo, double hi);
   /// A logarithmic x-axis (ticks at 1, 2, 5 × 10^k, or at the data's x values when fewer than
@@ -31,7 +33,7 @@ class LinePlot {
  private:
   struct Series {
     std::string label;
-    std::vector<double> x, y;
+    std::vector<double> x, y, error;
     Color color;
   };
   std::string title_, x_label_, y_label_;

@@ -1,5 +1,6 @@
 // core::LinePlot and its axis ticks.
 
+#include <cairo.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -12,6 +13,29 @@
 using namespace itorl::core;
 
 namespace {
+// The number of dark pixels (r + g + b under 450 of 765: text, a series' line; not the white
+// ground or the light grey grid) of a PNG in columns [x0, x1) and rows [y0, y1) from the top.
+int dark_pixels(const std::string& png, int x0, int x1, int y0, int y1) {
+  cairo_surface_t* s = cairo_image_surface_create_from_png(png.c_str());
+  if (cairo_surface_status(s) != CAIRO_STATUS_SUCCESS) {
+    ADD_FAILURE() << "cannot read " << png;
+    cairo_surface_destroy(s);
+    return -1;
+  }
+  const unsigned char* data = cairo_image_surface_get_data(s);
+  const int stride = cairo_image_surface_get_stride(s);
+  int n = 0;
+  for (int y = y0; y < y1; ++y)
+    for (int x = x0; x < x1; ++x) {
+      const uint32_t p = *reinterpret_cast<const uint32_t*>(data + y * stride + 4 * x);
+      n += static_cast<int>((p >> 16) & 255) + static_cast<int>((p >> 8) & 255) +
+               static_cast<int>(p & 255) <
+           450;
+    }
+  cairo_surface_destroy(s);
+  return n;
+}
+
 void expect_ticks(const std::vector<double>& got, const std::vector<double>& want) {
   ASSERT_EQ(got.size(), want.size()) << ::testing::PrintToString(got);
   for (size_t i = 0; i < got.size(); ++i) EXPECT_NEAR(got[i], want[i], 1e-12) << i;
@@ -113,4 +137,38 @@ TEST(LinePlot, ALogXAxisLeavesOutPointsAtOrBelowZero) {
   none.set_log_x(true);
   EXPECT_THROW(none.save(dir.file("none.png")), Error);
   EXPECT_EQ(itorl::testing::count_files(dir.path()), 1);
+}
+
+TEST(LinePlot, ATitleLongerThanThePictureIsShrunkToFitNotCutAtTheRightEdge) {
+  itorl::testing::TempDir dir;
+  // A title as long as a run path with its description: at 14 px it is about twice the width.
+  const std::string title(110, 'M');
+  LinePlot plot(title, "x", "success");
+  plot.add("a", {0, 1}, {0.2, 0.4}, series_color(0));
+  plot.set_y_range(0, 1);
+  plot.save(dir.file("t.png"), 720, 440);
+  // The title's row (the top 40 px; the legend starts lower) is blank in the last 8 columns,
+  // and drawn further left.
+  EXPECT_EQ(dark_pixels(dir.file("t.png"), 712, 720, 0, 40), 0);
+  EXPECT_GT(dark_pixels(dir.file("t.png"), 80, 400, 0, 40), 0);
+}
+
+TEST(LinePlot, ErrorBarsSpanEachPointsValuePlusMinusItsError) {
+  itorl::testing::TempDir dir;
+  // x 0..2 over pixels 70..570 puts x = 1 at column 320; y 0..1 over rows 390..40 from the top
+  // puts y = 0.7 at row 145. The point is at 0.5 with an error of 0.25, so its bar covers 0.7.
+  const auto draw = [&](const std::string& name, std::vector<double> error) {
+    LinePlot plot("t", "x", "success");
+    plot.add("a", {0, 1, 2}, {0.1, 0.5, 0.1}, series_color(0), std::move(error));
+    plot.set_y_range(0, 1);
+    plot.save(dir.file(name), 720, 440);
+    return dir.file(name);
+  };
+  EXPECT_GT(dark_pixels(draw("bars.png", {0, 0.25, 0}), 316, 325, 144, 147), 0);
+  EXPECT_EQ(dark_pixels(draw("none.png", {}), 316, 325, 144, 147), 0);
+  // Above the bar's end (y = 0.8, row 110) nothing is drawn.
+  EXPECT_EQ(dark_pixels(dir.file("bars.png"), 316, 325, 100, 103), 0);
+  LinePlot bad("t", "x", "y");
+  EXPECT_THROW(bad.add("a", {0, 1}, {0, 1}, series_color(0), {0.1}), Error);  // one error, two y
+  EXPECT_THROW(bad.add("a", {0, 1}, {0, 1}, series_color(0), {0.1, -1}), Error);
 }

@@ -98,14 +98,15 @@ TEST(Track, ItorlTrainOnlyEvaluatesItAndEvalReadsTheRun) {
   EXPECT_NE(e.out.find("success 1.000"), std::string::npos) << e.out;
   // The offset sweep: one evaluation per range, the same episodes in each, a JSON and a plot.
   const auto w = itorl::testing::run_itorl("eval --run " + run +
-                                           " --split seen --offset-sweep 0:2:1 --episodes 10");
+                                           " --split seen --offset-sweep 0:1.2:0.4 --episodes 10");
   ASSERT_EQ(w.code, 0) << w.out;
   std::ifstream sweep_in(run + "/offset_sweep.json");
   const nlohmann::json sweep = nlohmann::json::parse(sweep_in);
-  ASSERT_EQ(sweep["offsets"].size(), 3u) << sweep.dump();
+  ASSERT_EQ(sweep["offsets"].size(), 4u) << sweep.dump();
   EXPECT_DOUBLE_EQ(sweep["offsets"][0]["seen"]["success"].get<double>(), 1.0);
-  EXPECT_DOUBLE_EQ(sweep["offsets"][2]["start_offset"].get<double>(), 2.0);
-  EXPECT_TRUE(sweep["offsets"][2]["seen"].contains("skipped_starts"));
+  // 3 × 0.4 is 1.2000000000000002 in binary; the sweep writes the offset the user meant.
+  EXPECT_EQ(sweep["offsets"][3]["start_offset"].get<double>(), 1.2) << sweep.dump();
+  EXPECT_TRUE(sweep["offsets"][3]["seen"].contains("skipped_starts"));
   EXPECT_TRUE(fs::exists(run + "/plots/offset_sweep.png"));
   // One offset, its result written where asked.
   const auto o = itorl::testing::run_itorl("eval --run " + run + " --start-offset 1.5 --out " +

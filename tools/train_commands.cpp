@@ -456,7 +456,13 @@ std::vector<double> sweep_ranges(const std::string& text) {
   const double n = std::floor((v[1] - v[0]) / v[2] + 1e-9);
   if (n > 1000) return fail("more than 1000 offsets");
   std::vector<double> out;
-  for (int k = 0; k <= static_cast<int>(n); ++k) out.push_back(v[0] + k * v[2]);
+  // Each offset rounded to 12 significant digits: 6 × 0.4 is 2.4000000000000004 in binary,
+  // and the sweep's JSON and plot should say 2.4, as the user wrote the step.
+  for (int k = 0; k <= static_cast<int>(n); ++k) {
+    char text12[32];
+    std::snprintf(text12, sizeof text12, "%.12g", v[0] + k * v[2]);
+    out.push_back(std::strtod(text12, nullptr));
+  }
   return out;
 }
 
@@ -653,7 +659,7 @@ int command_eval(const std::vector<std::string>& args) {
   std::printf("%s: %s; success against start offset, %d episodes per split\n", run.c_str(),
               what.c_str(), eval_options.episodes);
   nlohmann::json rows = nlohmann::json::array();
-  std::map<std::string, std::vector<double>> success;
+  std::map<std::string, std::vector<double>> success, success_se;
   for (const double offset : sweep) {
     const auto results = evaluate(offset);
     nlohmann::json row = algos::to_json(results, step);
@@ -662,6 +668,7 @@ int command_eval(const std::vector<std::string>& args) {
     std::printf("  offset %5.2f:", offset);
     for (const auto& [name, res] : results) {
       success[name].push_back(res.success);
+      success_se[name].push_back(res.success_se());
       std::printf("  %s %.3f ± %.3f (%d skipped)", name.c_str(), res.success, res.success_se(),
                   res.skipped_starts);
     }
@@ -680,7 +687,9 @@ int command_eval(const std::vector<std::string>& args) {
                       "start offset range R (uniform in [-R, R] per axis)", "success");
   size_t k = 0;
   for (const char* name : {"seen", "new_demo", "new_map"})
-    if (success.count(name)) plot.add(name, sweep, success[name], core::series_color(k++));
+    if (success.count(name))
+      plot.add(name + std::string(" (± standard error)"), sweep, success[name],
+               core::series_color(k++), success_se[name]);
   plot.set_y_range(0, 1);
   fs::create_directories(run + "/plots");
   plot.save(run + "/plots/offset_sweep.png");
