@@ -63,7 +63,8 @@ void export_policy(const std::string& run, const std::string& out) {
   }
 
   write_policy(*actor, config, model_spec(demos), env_steps,
-               fs::absolute(run).lexically_normal().string(), out);
+               fs::absolute(run).lexically_normal().string(), out,
+               {{"demos_digest", core::demo_digest(demos)}});
 }
 
 void write_policy(const models::Actor& actor, const nlohmann::json& config,

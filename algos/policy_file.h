@@ -5,7 +5,8 @@
 //
 //   policy.json   the run's resolved config, plus a section "policy": observation_dim,
 //                 action_dim, task_param_dim (the actor's dimensions), env_steps (of the
-//                 checkpoint exported) and from (the run folder, absolute)
+//                 checkpoint exported), from (the run folder, absolute) and, from
+//                 `itorl export`, demos_digest (core::demo_digest of the run's demos)
 //   policy.pt     a torch archive holding "actor": its parameters and buffers (the observation
 //                 normaliser included)
 

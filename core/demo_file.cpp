@@ -2,6 +2,7 @@
 
 #include <hdf5.h>
 
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <sstream>
@@ -436,6 +437,66 @@ DemoSet read_demo_file(const std::string& path) {
            "says " + std::to_string(total_steps) + ", the episodes hold " + std::to_string(steps));
   set.validate(path);
   return set;
+}
+
+namespace {
+
+// FNV-1a, 64 bits, over raw bytes: enough to tell two demo sets apart, not a cryptographic hash.
+class Fnv1a {
+ public:
+  void bytes(const void* data, size_t n) {
+    const auto* p = static_cast<const unsigned char*>(data);
+    for (size_t i = 0; i < n; ++i) h_ = (h_ ^ p[i]) * 0x100000001b3ULL;
+  }
+  template <typename T>
+  void value(const T& v) {
+    bytes(&v, sizeof v);
+  }
+  void text(const std::string& s) {
+    value(static_cast<uint64_t>(s.size()));
+    bytes(s.data(), s.size());
+  }
+  template <typename T>
+  void vector(const std::vector<T>& v) {
+    value(static_cast<uint64_t>(v.size()));
+    if (!v.empty()) bytes(v.data(), v.size() * sizeof(T));
+  }
+  template <typename M>
+  void matrix(const M& m) {
+    value(static_cast<int64_t>(m.rows()));
+    value(static_cast<int64_t>(m.cols()));
+    if (m.size() > 0) bytes(m.data(), static_cast<size_t>(m.size()) * sizeof(typename M::Scalar));
+  }
+  uint64_t get() const { return h_; }
+
+ private:
+  uint64_t h_ = 0xcbf29ce484222325ULL;
+};
+
+}  // namespace
+
+std::string demo_digest(const DemoSet& demos) {
+  Fnv1a h;
+  h.text(demos.spec.suite);
+  h.value(static_cast<uint64_t>(demos.demos.size()));
+  for (const Demo& d : demos.demos) {
+    h.text(d.task.split);
+    h.value(static_cast<int64_t>(d.task.map_id));
+    h.value(d.task.map_seed);
+    h.vector(d.task.start);
+    h.vector(d.task.goal);
+    h.vector(d.task.task_param);
+    h.matrix(d.observations);
+    h.matrix(d.actions);
+    h.matrix(d.features);
+    h.vector(d.rewards);
+    h.vector(d.terminations);
+    h.vector(d.truncations);
+    h.matrix(d.env_states);
+  }
+  char out[17];
+  std::snprintf(out, sizeof out, "%016llx", static_cast<unsigned long long>(h.get()));
+  return out;
 }
 
 }  // namespace itorl::core

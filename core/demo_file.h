@@ -30,4 +30,11 @@ void write_demo_file(const std::string& path, const DemoSet& demos);
 /// file, the episode and the field.
 DemoSet read_demo_file(const std::string& path);
 
+/// 16 hex digits: a 64-bit FNV-1a digest of the suite name and of every demo's task and
+/// numbers, bit for bit, in order (not of env_options or notes): what a demo file holds, so a
+/// set and its copy read back from a file give the same. An exported policy records its run's,
+/// so that demos made again from the run's config (a committed run keeps no demos.h5) are
+/// checked against those it trained on.
+std::string demo_digest(const DemoSet& demos);
+
 }  // namespace itorl::core

@@ -122,6 +122,33 @@ TEST(DemoFile, RoundTripIsExact) {
   EXPECT_EQ(itorl::testing::count_files(dir.path()), 1);  // no temporary left behind
 }
 
+// A run's exported policy records its demos' digest, so that demos generated again for a run
+// that kept no demos.h5 are checked against those it trained on.
+TEST(DemoFile, TheDigestSurvivesTheFileAndChangesWithAnyNumberOrTask) {
+  TempDir dir;
+  const std::string path = dir.file("demos.h5");
+  const DemoSet set = make_set();
+  write_demo_file(path, set);
+  const std::string digest = demo_digest(set);
+  EXPECT_EQ(digest.size(), 16u);
+  EXPECT_EQ(demo_digest(read_demo_file(path)), digest);
+  DemoSet changed = set;
+  changed.demos[1].actions(2, 1) = std::nextafter(changed.demos[1].actions(2, 1), 2.0f);
+  EXPECT_NE(demo_digest(changed), digest);  // one float, one ULP
+  changed = set;
+  changed.demos[0].task.map_seed += 1;
+  EXPECT_NE(demo_digest(changed), digest);
+  changed = set;
+  changed.demos[2].task.split = kSplitNewMap;
+  EXPECT_NE(demo_digest(changed), digest);
+  changed = set;
+  std::swap(changed.demos[0], changed.demos[1]);  // the order is part of the set
+  EXPECT_NE(demo_digest(changed), digest);
+  changed = set;
+  changed.notes.push_back("experts: 100 % success");  // not written to files: not digested
+  EXPECT_EQ(demo_digest(changed), digest);
+}
+
 TEST(DemoFile, NotHdf5IsRefused) {
   TempDir dir;
   write_file_atomic(dir.file("text.h5"), "hello, I am not HDF5\n");

@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/atomic_file.h"
+#include "core/demo_file.h"
 #include "core/file_lock.h"
 #include "tests/test_support.h"
 #include "tools/study_file.h"
@@ -187,6 +188,8 @@ TEST(Suite, BadSuiteFileIsRefusedBeforeAnyRunStarts) {
       {"[1, 2]", "[1.5, 2]", "seeds: expected non-negative integers"},
       {"\"parallel\": 2", "\"parallel\": 2.7",
        "parallel: expected an integer from 1 to 256, got 2.7"},
+      {"\"parallel\": 2", "\"parallel\": 2, \"keep_policy\": \"yes\"",
+       "keep_policy: expected true or false, got \"yes\""},
       {"\"config\": {\"suite\": {\"preset\": \"tiny\"}", "\"config\": {\"suite\": \"tiny\"",
        "config.suite: expected an object"},
       {"\"threads\": 1,", "\"threads\": 1, \"seed\": 7,",
@@ -213,6 +216,90 @@ TEST(Suite, BadSuiteFileIsRefusedBeforeAnyRunStarts) {
       EXPECT_EQ(r.out.find("internal error"), std::string::npos) << r.out;
       EXPECT_FALSE(fs::exists(dir.file("out"))) << c.to;  // refused before writing anything
     }
+}
+
+// keep_policy: a finished run keeps its actor in policy/, so that on a machine without its
+// checkpoints and demos.h5 (a fresh clone: neither is committed) `itorl eval --run` evaluates it
+// again, on demos made again from its config and checked against the policy's digest.
+TEST(Suite, AKeptPolicyEvaluatesACommittedRunWithoutItsCheckpointsOrDemos) {
+  TempDir dir;
+  const std::string out = dir.file("out"), file = dir.file("s.json");
+  std::string json = suite_json(out);
+  const auto set = [&](const std::string& from, const std::string& to) {
+    ASSERT_NE(json.find(from), std::string::npos) << from;
+    json.replace(json.find(from), from.size(), to);
+  };
+  set("[1, 2]", "[1]");
+  set("\"parallel\": 2", "\"parallel\": 1, \"keep_policy\": true");
+  itorl::core::write_file_atomic(file, json);
+  auto r = run_itorl("suite " + file);
+  ASSERT_EQ(r.code, 0) << r.out;
+  const std::string run = out + "/maze_single_noobs_coord/daac/seed1";
+  EXPECT_NE(r.out.find("kept the policy of " + run + ": " + run + "/policy ("), std::string::npos)
+      << r.out;
+  ASSERT_TRUE(fs::exists(run + "/policy/policy.json"));
+  EXPECT_TRUE(fs::exists(run + "/policy/policy.pt"));
+  const std::string digest =
+      itorl::core::demo_digest(itorl::core::read_demo_file(run + "/demos.h5"));
+  nlohmann::json policy =
+      nlohmann::json::parse(itorl::core::read_file(run + "/policy/policy.json"));
+  EXPECT_EQ(policy["policy"]["demos_digest"], digest);
+  for (const auto& e : fs::directory_iterator(run))  // no temporary left beside it
+    EXPECT_EQ(e.path().filename().string().find(".tmp."), std::string::npos) << e.path();
+
+  // Kept once: the next call exports nothing, unless policy/ is gone (a run that finished
+  // before the study kept policies): then it keeps it at the start.
+  r = run_itorl("suite " + file);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(r.out.find("kept the policy"), std::string::npos) << r.out;
+  fs::remove_all(run + "/policy");
+  r = run_itorl("suite " + file);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("kept the policy of " + run), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("2 finished, 0 to run"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("kept the policy of " + out + "/maze_single_noobs_coord/trans_bc"),
+            std::string::npos)
+      << r.out;
+
+  // What a fresh clone has: no checkpoints, no demos.h5. The evaluation is the run's own.
+  fs::remove_all(run + "/checkpoints");
+  fs::remove(run + "/demos.h5");
+  r = run_itorl("eval --run " + run + " --out " + dir.file("eval.json"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("generating them again"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("digest " + digest + " (as the kept policy records)"), std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("kept policy (policy/) from"), std::string::npos) << r.out;
+  const nlohmann::json eval = nlohmann::json::parse(itorl::core::read_file(dir.file("eval.json")));
+  const nlohmann::json final_eval =
+      nlohmann::json::parse(itorl::core::read_file(run + "/final.json"));
+  for (const char* split : {"seen", "new_demo"}) {
+    ASSERT_TRUE(final_eval.contains(split)) << final_eval.dump();
+    EXPECT_EQ(eval[split]["success"], final_eval[split]["success"]) << split;
+    EXPECT_EQ(eval[split]["return"], final_eval[split]["return"]) << split;
+    EXPECT_EQ(eval[split]["length"], final_eval[split]["length"]) << split;
+  }
+  EXPECT_EQ(eval["env_steps"], final_eval["env_steps"]);
+  EXPECT_EQ(itorl::core::demo_digest(itorl::core::read_demo_file(run + "/demos.h5")),
+            digest);  // kept for next time
+
+  // Demos made again that are not those the policy trained on are refused, naming the field.
+  policy["policy"]["demos_digest"] = "0123456789abcdef";
+  itorl::core::write_file_atomic(run + "/policy/policy.json", policy.dump(2));
+  fs::remove(run + "/demos.h5");
+  r = run_itorl("eval --run " + run);
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("policy.json: policy.demos_digest: the run trained on demos of digest "
+                       "0123456789abcdef"),
+            std::string::npos)
+      << r.out;
+  EXPECT_EQ(r.out.find("internal error"), std::string::npos) << r.out;
+
+  // No checkpoint and no kept policy: the error says where a policy is kept.
+  fs::remove_all(run + "/policy");
+  r = run_itorl("eval --run " + run);
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("no kept policy (" + run + "/policy"), std::string::npos) << r.out;
 }
 
 // A variant is a method with one factor changed: its runs get the study's config, its method's

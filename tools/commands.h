@@ -21,6 +21,13 @@ int command_train(const std::vector<std::string>& args);
 int command_eval(const std::vector<std::string>& args);
 /// itorl export --run DIR --out DIR: the run's actor as a policy folder (algos/policy_file.h).
 int command_export(const std::vector<std::string>& args);
+/// Where `itorl suite` keeps a finished run's policy (the study's keep_policy): <run>/policy.
+/// `itorl eval` and `itorl render --run` use it when the run has no checkpoint.
+std::string kept_policy_folder(const std::string& run);
+/// Exports a finished run's actor (its latest checkpoint) to kept_policy_folder(run), whole or
+/// not at all; nothing if it is there already or the run has no checkpoint. Returns the folder
+/// and the policy's size, or "" if it did nothing.
+std::string keep_run_policy(const std::string& run);
 /// itorl plot --run DIR: learning curves to DIR/plots/.
 int command_plot(const std::vector<std::string>& args);
 /// itorl report --run DIR [--out FILE] [--episodes N]: the run's report.html (tools/report.cpp).

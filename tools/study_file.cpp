@@ -150,12 +150,15 @@ Study read_study(const std::string& file) {
   if (!j.is_object()) throw core::Error(file, "", "expected a JSON object");
   static const std::set<std::string> known = {"name",  "out",      "methods",       "tasks",
                                               "seeds", "config",   "method_config", "variants",
-                                              "sweep", "parallel", "description"};
+                                              "sweep", "parallel", "description",   "keep_policy"};
   for (const auto& [key, value] : j.items())
     if (!known.count(key))
       throw core::Error(file, key,
                         "unknown key (known: name, description, out, methods, tasks, seeds, "
-                        "config, method_config, variants, sweep, parallel)");
+                        "config, method_config, variants, sweep, parallel, keep_policy)");
+  if (j.contains("keep_policy") && !j["keep_policy"].is_boolean())
+    throw core::Error(file, "keep_policy",
+                      "expected true or false, got " + j["keep_policy"].dump());
   Study s;
   s.name = field<std::string>(j, file, "name", fs::path(file).stem().string());
   s.out = field<std::string>(j, file, "out", "runs/suites/" + s.name);
@@ -178,6 +181,7 @@ Study read_study(const std::string& file) {
   s.method_config = field<nlohmann::json>(j, file, "method_config", nlohmann::json::object());
   s.variants = field<nlohmann::json>(j, file, "variants", nlohmann::json::object());
   s.parallel = field<int>(j, file, "parallel", 1);
+  s.keep_policy = field<bool>(j, file, "keep_policy", false);
   if (s.methods.empty()) throw core::Error(file, "methods", "needs at least one method");
   if (s.tasks.empty()) throw core::Error(file, "tasks", "needs at least one task");
   if (s.seeds.empty()) throw core::Error(file, "seeds", "needs at least one seed");

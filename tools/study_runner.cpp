@@ -200,8 +200,22 @@ int command_suite(const std::vector<std::string>& args) {
       todo.size(), s.parallel, s.out.c_str());
   if (r.count("list")) return 0;
 
+  // keep_policy: each finished run's actor, exported once (runs that finished before the key
+  // was set, or whose export a stop interrupted, are exported now if their checkpoint is here).
+  const auto keep_policy = [&](const StudyRun& run) {
+    if (!s.keep_policy) return;
+    try {
+      const std::string kept = keep_run_policy(run.dir);
+      if (!kept.empty()) std::printf("kept the policy of %s: %s\n", run.dir.c_str(), kept.c_str());
+    } catch (const std::exception& e) {  // the run itself is finished: said, not fatal
+      std::printf("warning: could not keep the policy of %s: %s\n", run.dir.c_str(), e.what());
+    }
+    std::fflush(stdout);
+  };
   int failed = 0;
   if (!r.count("table")) {
+    for (const auto& run : runs)
+      if (run_state(run) == RunState::kDone) keep_policy(run);
     g_stop = 0;
     struct sigaction action {};
     action.sa_handler = on_suite_signal;
@@ -286,6 +300,7 @@ int command_suite(const std::vector<std::string>& args) {
         std::printf("finished %s %s seed %llu in %.1f min:%s\n", run.method.c_str(),
                     run.task.c_str(), static_cast<unsigned long long>(run.seed), minutes,
                     rates.c_str());
+        keep_policy(run);
       } else if (ok) {
         std::printf("stopped %s (checkpoint written; the next `itorl suite` resumes it)\n",
                     run.dir.c_str());

@@ -44,6 +44,8 @@
 namespace itorl::tools {
 namespace fs = std::filesystem;
 
+std::string kept_policy_folder(const std::string& run) { return run + "/policy"; }
+
 namespace {
 
 void on_signal(int) { algos::stop_requested().store(true); }
@@ -473,8 +475,105 @@ int64_t load_run_actor(const std::string& run, const core::Config& config, model
     throw core::Error(checkpoint, "",
                       "no checkpoint yet (the run has not reached train.checkpoint_every = " +
                           std::to_string(config.get<int64_t>("train.checkpoint_every")) +
-                          " env steps, or was stopped before its first)");
+                          " env steps, or was stopped before its first), and no kept policy (" +
+                          kept_policy_folder(run) +
+                          ": `itorl suite` keeps one with the study's keep_policy)");
   return algos::load_actor(checkpoint, actor);
+}
+
+// The actor of a trained run: from its latest checkpoint, else from the policy a suite kept
+// (policy/, the study's keep_policy: a committed run has no checkpoints). `source` says which.
+struct TrainedActor {
+  std::shared_ptr<models::Actor> actor;
+  int64_t env_steps = 0;
+  std::string source;
+};
+
+TrainedActor load_trained_actor(const std::string& run, const core::Config& config,
+                                const core::DemoSet& own) {
+  TrainedActor t;
+  const std::string kept = kept_policy_folder(run);
+  if (!fs::exists(run + "/checkpoints/latest.pt") && algos::is_policy_folder(kept)) {
+    algos::LoadedPolicy policy = algos::load_policy(kept);
+    if (policy.observation_dim != own.spec.observation_dim ||
+        policy.action_dim != own.spec.action_dim)
+      throw core::Error(kept + "/policy.json", "policy",
+                        "its dimensions (observations " + std::to_string(policy.observation_dim) +
+                            ", actions " + std::to_string(policy.action_dim) +
+                            ") are not those of the run's demos (" +
+                            std::to_string(own.spec.observation_dim) + ", " +
+                            std::to_string(own.spec.action_dim) + ")");
+    t.actor = policy.actor;
+    t.env_steps = policy.env_steps;
+    t.source = "kept policy (policy/) from " + std::to_string(t.env_steps) + " env steps";
+    return t;
+  }
+  t.actor = algos::make_run_actor(config.values(), own);
+  t.env_steps = load_run_actor(run, config, *t.actor);
+  t.source = "checkpoint at " + std::to_string(t.env_steps) + " env steps";
+  return t;
+}
+
+// A trained run's demos: its demos.h5; or, in a run folder without one (a suite's committed
+// runs keep none: .gitignore), the demos made again as `itorl train` made them: generated from
+// the config's suite and seed, or read from the demo file its config names. Those are checked
+// against the digest its kept policy records (policy/, if kept) and written to <run>/demos.h5
+// for the next command.
+core::DemoSet run_demo_set(const std::string& run, const core::Config& config) {
+  const std::string file = run + "/demos.h5";
+  if (fs::exists(file)) return core::read_demo_file(file);
+  if (!fs::exists(run + "/config.json"))
+    throw core::Error(file, "", "missing, and " + run + " has no config.json: not a run folder");
+  const std::string named = config.get<std::string>("demos");
+  std::shared_ptr<core::DemoSet> from_file;
+  if (!named.empty()) {
+    if (!fs::exists(named))
+      throw core::Error(file, "",
+                        "missing, and so is the demo file the run trained on (config.json's "
+                        "demos: " +
+                            named + ")");
+    std::printf("%s has no demos.h5: reading them again from %s (config.json's demos)\n",
+                run.c_str(), named.c_str());
+    from_file = std::make_shared<core::DemoSet>(core::read_demo_file(named));
+  } else {
+    std::printf(
+        "%s has no demos.h5 (a suite's committed runs keep none): generating them again from "
+        "its config.json (suite %s, preset %s, seed %llu)\n",
+        run.c_str(), config.get<std::string>("suite.name").c_str(),
+        config.get<std::string>("suite.preset").c_str(),
+        static_cast<unsigned long long>(config.get<uint64_t>("seed")));
+  }
+  std::fflush(stdout);
+  const auto set = run_demos(config, true, from_file);
+  const std::string digest = core::demo_digest(*set);
+  const std::string policy_file = kept_policy_folder(run) + "/policy.json";
+  std::string checked = "no kept policy to check them against";
+  if (fs::exists(policy_file)) {
+    nlohmann::json policy;
+    try {
+      policy = nlohmann::json::parse(core::read_file(policy_file));
+    } catch (const nlohmann::json::exception& e) {
+      throw core::Error(policy_file, "", std::string("not valid JSON: ") + e.what());
+    }
+    const nlohmann::json recorded = policy.contains("policy") && policy["policy"].is_object()
+                                        ? policy["policy"].value("demos_digest", nlohmann::json())
+                                        : nlohmann::json();
+    if (recorded.is_string() && recorded.get<std::string>() != digest)
+      throw core::Error(
+          policy_file, "policy.demos_digest",
+          "the run trained on demos of digest " + recorded.get<std::string>() +
+              ", but those made again from " + run + "/config.json have digest " + digest +
+              ": this build does not make the same demos (a changed expert, env or preset?). "
+              "Evaluate the run where it was trained, or train it again");
+    if (recorded.is_string()) checked = "as the kept policy records";
+  }
+  try {
+    core::write_demo_file(file, *set);
+  } catch (const core::Error& e) {
+    std::printf("note: not kept (%s)\n", e.what());
+  }
+  std::printf("demos: %zu, digest %s (%s)\n", set->demos.size(), digest.c_str(), checked.c_str());
+  return *set;
 }
 
 // A run's best/ (train.keep_best), or an Error saying why there is none.
@@ -599,23 +698,27 @@ int command_eval(const std::vector<std::string>& args) {
                                         : std::vector<double>{eval_options.start_offset};
   torch::set_num_threads(config.get<int>("threads"));
   // The actor is the run's (built for its own demos); the episodes are those of --demos if given.
-  const core::DemoSet own = core::read_demo_file(run + "/demos.h5");
+  const core::DemoSet own = run_demo_set(run, config);
   const std::string demo_file = r.count("demos") ? r["demos"].as<std::string>() : run + "/demos.h5";
   const core::DemoSet demos = r.count("demos") ? demos_for_run(run, own, demo_file) : own;
   const auto suite = envs::make_suite(demos.spec, demo_file);
   std::unique_ptr<algos::EvalPolicy> track;
   std::shared_ptr<models::Actor> actor;
   int64_t step = 0;  // what was evaluated: the checkpoint's env steps (track: nothing learned)
+  std::string source;
   if (algos::method(config.get<std::string>("method")).algorithm == "none") {
     track = std::make_unique<algos::TrackPolicy>();  // nothing learned: no checkpoint
   } else {
     if (best.empty()) {
-      actor = algos::make_run_actor(config.values(), own);
-      step = load_run_actor(run, config, *actor);
+      TrainedActor trained = load_trained_actor(run, config, own);
+      actor = trained.actor;
+      step = trained.env_steps;
+      source = trained.source;
     } else {
       const algos::LoadedPolicy kept = algos::load_policy(best);  // a policy folder
       actor = kept.actor;
       step = kept.env_steps;
+      source = "best policy (best/), from " + std::to_string(step) + " env steps";
     }
   }
   const auto evaluate = [&](double offset) {
@@ -629,8 +732,7 @@ int command_eval(const std::vector<std::string>& args) {
   };
   const std::string what =
       (track ? std::string("nothing learned (method ") + config.get<std::string>("method") + ")"
-       : !best.empty() ? "best policy (best/), from " + std::to_string(step) + " env steps"
-                       : "checkpoint at " + std::to_string(step) + " env steps") +
+             : source) +
       (r.count("demos") ? ", on the demos of " + demo_file : std::string());
   if (!r.count("offset-sweep")) {
     const auto results = evaluate(eval_options.start_offset);
@@ -719,13 +821,34 @@ int command_export(const std::vector<std::string>& args) {
   return 0;
 }
 
+std::string keep_run_policy(const std::string& run) {
+  const std::string out = kept_policy_folder(run);
+  if (algos::is_policy_folder(out) || !fs::exists(run + "/checkpoints/latest.pt")) return "";
+  // Exported beside, then renamed: a policy/ folder is whole or absent. The temporary's name
+  // is one .gitignore leaves out (*.tmp.*).
+  const std::string partial = out + ".tmp.export";
+  fs::remove_all(partial);
+  algos::export_policy(run, partial);
+  fs::remove_all(out);  // a policy/ without policy.json, left by hand
+  fs::rename(partial, out);
+  const auto bytes = fs::file_size(out + "/policy.pt");
+  char text[64];
+  std::snprintf(text, sizeof text, " (%.0f kB)", static_cast<double>(bytes) / 1e3);
+  return out + text;
+}
+
 int render_run(const std::string& run, const std::string& split, int index, const std::string& out,
                const std::string& attention_out, const uint64_t* obstacle_seed, int size,
                const std::string& other_demos) {
   const core::Config config = load_run_config(run + "/config.json", {});
   torch::set_num_threads(config.get<int>("threads"));
+  if (algos::method(config.get<std::string>("method")).algorithm == "none")
+    throw core::Error(run, "method",
+                      "'" + config.get<std::string>("method") +
+                          "' has no networks to draw: `itorl render --demos " + run +
+                          "/demos.h5` draws its demos, `itorl eval --run` its success");
   // The actor is the run's; the demo drawn is of --demos if given.
-  const core::DemoSet own = core::read_demo_file(run + "/demos.h5");
+  const core::DemoSet own = run_demo_set(run, config);
   const std::string demo_file = other_demos.empty() ? run + "/demos.h5" : other_demos;
   const core::DemoSet demos = other_demos.empty() ? own : demos_for_run(run, own, other_demos);
   if (!split.empty()) {  // --demo counts within the split
@@ -742,13 +865,7 @@ int render_run(const std::string& run, const std::string& split, int index, cons
         demo_file, "--demo",
         "expected 0.." + std::to_string(demos.demos.size() - 1) + ", got " + std::to_string(index));
   const auto suite = envs::make_suite(demos.spec, demo_file);
-  if (algos::method(config.get<std::string>("method")).algorithm == "none")
-    throw core::Error(run, "method",
-                      "'" + config.get<std::string>("method") +
-                          "' has no networks to draw: `itorl render --demos " + run +
-                          "/demos.h5` draws its demos, `itorl eval --run` its success");
-  auto actor = algos::make_run_actor(config.values(), own);
-  load_run_actor(run, config, *actor);
+  const std::shared_ptr<models::Actor> actor = load_trained_actor(run, config, own).actor;
   auto env = suite->make_env();
   const core::Demo& demo = demos.demos[static_cast<size_t>(index)];
   const auto in_split = demos.indices(demo.task.split);
