@@ -67,6 +67,30 @@ void export_policy(const std::string& run, const std::string& out) {
                {{"demos_digest", core::demo_digest(demos)}});
 }
 
+namespace {
+
+// Module::save, with every tensor in storage of its own. A trained actor's parameters are views
+// of one flat buffer that holds the critics' too (FlatParameters), and an actor loaded from a
+// checkpoint views the storage it was read into: saved as they are, each view writes the whole
+// storage, 3.3 times the actor's own numbers at dn_small_60's sizes.
+void save_compact(const torch::nn::Module& module, torch::serialize::OutputArchive& archive) {
+  for (const auto& p : module.named_parameters(/*recurse=*/false)) {
+    torch::Tensor own = p.value().detach().clone();
+    own.set_requires_grad(p.value().requires_grad());
+    archive.write(p.key(), own);
+  }
+  for (const auto& b : module.named_buffers(/*recurse=*/false))
+    archive.write(b.key(), b.value().detach().clone(), /*is_buffer=*/true);
+  for (const auto& child : module.named_children())
+    if (child.value()->is_serializable()) {
+      torch::serialize::OutputArchive sub;
+      save_compact(*child.value(), sub);
+      archive.write(child.key(), sub);
+    }
+}
+
+}  // namespace
+
 void write_policy(const models::Actor& actor, const nlohmann::json& config,
                   const models::ModelSpec& spec, int64_t env_steps, const std::string& from,
                   const std::string& out, const nlohmann::json& extra) {
@@ -80,7 +104,7 @@ void write_policy(const models::Actor& actor, const nlohmann::json& config,
   fs::create_directories(out);
   save_archive(out + "/policy.pt", [&](torch::serialize::OutputArchive& archive) {
     torch::serialize::OutputArchive sub;
-    actor.save(sub);
+    save_compact(actor, sub);
     archive.write("actor", sub);
   });
   core::write_file_atomic(out + "/policy.json", policy.dump(2) + "\n");

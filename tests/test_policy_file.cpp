@@ -30,7 +30,7 @@ class PolicyFile : public ::testing::Test {
         " --set method=sac --set suite.name=control/reacher --set control.reveal_goal=true"
         " --set suite.preset=tiny --set threads=1 --set train.envs=2 --set "
         "train.warmup_steps=40 --set train.env_steps=120 --set train.eval_every=0 --set "
-        "eval.episodes=1 --set sac.batch_size=32 --set actor.hidden=16 --set critic.hidden=16");
+        "eval.episodes=1 --set sac.batch_size=32 --set actor.hidden=16 --set critic.hidden=128");
     ASSERT_EQ(r.code, 0) << r.out;
   }
   static void TearDownTestSuite() {
@@ -74,6 +74,14 @@ TEST_F(PolicyFile, ExportedPolicyActsAsTheRunsCheckpointAndHoldsOnlyTheActor) {
   const torch::Tensor a = mean_action(*from_run.actor, obs);
   const torch::Tensor b = mean_action(*exported.actor, obs);
   EXPECT_TRUE(torch::equal(a, b)) << a << b;
+  // Only the actor's numbers are written, each once: the trained actor's parameters are views
+  // of one buffer holding the critics' too, which a plain Module::save writes whole.
+  int64_t floats = 0;
+  for (const auto& t : exported.actor->parameters()) floats += t.numel();
+  for (const auto& t : exported.actor->buffers()) floats += t.numel();
+  EXPECT_LT(std::filesystem::file_size(policy + "/policy.pt"),
+            static_cast<uintmax_t>(floats) * 4 + 64 * 1024)
+      << floats << " floats";
 }
 
 TEST_F(PolicyFile, ExportRefusesAFolderInUseAndARunWithoutACheckpoint) {
