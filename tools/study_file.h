@@ -36,9 +36,9 @@ struct Study {
   };
   std::map<std::string, SweepPoint> swept;
   int parallel = 1;
-  /// Each finished run's actor exported to <run>/policy (itorl export, about 0.1-1 MB): what a
-  /// committed run keeps to be evaluated again (`itorl eval --run`) on a machine where its
-  /// checkpoints and demos.h5 (not committed) are gone; its demos are made again from its
+  /// Each finished run's actor exported to <run>/policy (itorl export; 742 kB at dn_small_60's
+  /// sizes): what a committed run keeps to be evaluated again (`itorl eval --run`) on a machine
+  /// where its checkpoints and demos.h5 (not committed) are gone; its demos are made again from its
   /// config and checked against the digest the policy records.
   bool keep_policy = false;
 };
