@@ -350,6 +350,29 @@ TEST(Distributed, LauncherPassesSigtermToEveryRankAndTheRunResumes) {
   EXPECT_TRUE(std::filesystem::exists(run + "/final.json"));
 }
 
+// `itorl suite` starts a run with the stop signals blocked, and forwards a stop once: a stop
+// that reaches the launcher before its ranks exist (pending until `itorl train` has its
+// handlers) must still stop them, with a checkpoint.
+TEST(Distributed, AStopThatArrivesBeforeTheRanksStartStillStopsThem) {
+  it::TempDir dir;
+  const std::string run = dir.file("run");
+  sigset_t term, previous;
+  sigemptyset(&term);
+  sigaddset(&term, SIGTERM);
+  sigprocmask(SIG_BLOCK, &term, &previous);  // inherited by the child, as the suite's are
+  const pid_t launcher = start(std::string(ITORL_EXE) + " train --ranks 2 --run " + run + kTiny +
+                                   " --set train.env_steps=100000000",
+                               dir.file("log"));
+  sigprocmask(SIG_SETMASK, &previous, nullptr);
+  kill(launcher, SIGTERM);  // pending in the child until it unblocks it
+  const int status = wait_for(launcher, 90);
+  const std::string log = core::read_file(dir.file("log"));
+  if (status == -1) kill(launcher, SIGKILL);  // its ranks follow (PDEATHSIG)
+  ASSERT_NE(status, -1) << "the ranks trained on: the stop was lost\n" << log;
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << log;
+  EXPECT_NE(log.find("checkpoint written"), std::string::npos) << log;
+}
+
 TEST(Distributed, AKilledRankStopsTheLauncherNamingItAndTheCheckpointResumes) {
   it::TempDir dir;
   const std::string run = dir.file("run");

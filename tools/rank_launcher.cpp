@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "algos/process_group.h"
+#include "algos/trainer.h"
 #include "core/error.h"
 #include "tools/commands.h"
 
@@ -68,6 +69,10 @@ int launch_ranks(int ranks, const std::vector<std::string>& train_args, double t
   action.sa_handler = remember_signal;
   sigemptyset(&action.sa_mask);
   for (int s : {SIGINT, SIGTERM, SIGHUP}) sigaction(s, &action, nullptr);
+  // A stop that came before these handlers (`itorl train`'s own took it: one `itorl suite`
+  // forwarded while this process started) is passed on as soon as the ranks exist: the suite
+  // forwards a stop only once.
+  if (algos::stop_requested().load()) forwarded_signal.store(SIGTERM);
   // As `itorl suite` does: the stop signals stay blocked in the child until `itorl train` has
   // its handlers, so one sent while a rank loads is not lost.
   const sigset_t block = stop_signals();
