@@ -72,7 +72,7 @@ namespace {
 // Module::save, with every tensor in storage of its own. A trained actor's parameters are views
 // of one flat buffer that holds the critics' too (FlatParameters), and an actor loaded from a
 // checkpoint views the storage it was read into: saved as they are, each view writes the whole
-// storage, 3.3 times the actor's own numbers at dn_small_60's sizes.
+// storage: 3.4 times the actor's own numbers at dn_small_60's sizes (2289 kB for 674 kB).
 void save_compact(const torch::nn::Module& module, torch::serialize::OutputArchive& archive) {
   for (const auto& p : module.named_parameters(/*recurse=*/false)) {
     torch::Tensor own = p.value().detach().clone();
