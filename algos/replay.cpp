@@ -20,6 +20,10 @@ ReplayBuffer::ReplayBuffer(const std::vector<const core::Demo*>& demos,
   A_ = demos[0]->actions.cols();
   capacity_ =
       std::max<int64_t>(options.min_per_demo, options.size / static_cast<int64_t>(demos.size()));
+  if (capacity_ < 1)
+    throw core::Error("", "replay.min_per_demo",
+                      "the rings would hold no transition (replay.size / demos and "
+                      "replay.min_per_demo are both < 1)");
   buffers_.resize(demos.size());
   for (const core::Demo* d : demos) {
     const int64_t T = d->length();
@@ -130,18 +134,24 @@ Batch ReplayBuffer::sample(int batch_size, core::Rng& rng, bool expert_only,
   return b;
 }
 
+// A ring fills from row 0 and wraps only once full, so until then it holds rows 0..count-1
+// (next == count): only those are written. On 240 maps a run has 1200 rings of 1000 rows with
+// a few hundred filled each, and writing whole rings made its checkpoints five times the size
+// of what they held. load() takes both this and whole rings (checkpoints written before).
 void ReplayBuffer::save(torch::serialize::OutputArchive& archive) const {
   for (size_t i = 0; i < buffers_.size(); ++i) {
     const Ring& r = buffers_[i];
     const std::string p = "replay/" + std::to_string(i) + "/";
-    auto vec = [](const std::vector<float>& v) {
-      return torch::tensor(v.empty() ? std::vector<float>{} : v);
+    auto rows = [&](const std::vector<float>& v, int64_t width) {
+      const int64_t n = r.count * width;
+      if (n == 0) return torch::empty({0});
+      return torch::from_blob(const_cast<float*>(v.data()), {n}).clone();
     };
-    archive.write(p + "observations", vec(r.observations));
-    archive.write(p + "next_observations", vec(r.next_observations));
-    archive.write(p + "actions", vec(r.actions));
-    archive.write(p + "rewards", vec(r.rewards));
-    archive.write(p + "terminated", vec(r.terminated));
+    archive.write(p + "observations", rows(r.observations, S_));
+    archive.write(p + "next_observations", rows(r.next_observations, S_));
+    archive.write(p + "actions", rows(r.actions, A_));
+    archive.write(p + "rewards", rows(r.rewards, 1));
+    archive.write(p + "terminated", rows(r.terminated, 1));
     archive.write(p + "cursor", torch::tensor({r.next, r.count}, torch::kLong));
   }
 }
@@ -150,24 +160,45 @@ void ReplayBuffer::load(torch::serialize::InputArchive& archive) {
   for (size_t i = 0; i < buffers_.size(); ++i) {
     Ring& r = buffers_[i];
     const std::string p = "replay/" + std::to_string(i) + "/";
-    auto read = [&](const std::string& key, std::vector<float>& out, int64_t expected) {
-      torch::Tensor t;
-      archive.read(p + key, t);
-      if (t.numel() != 0 && t.numel() != expected)
-        throw core::Error(
-            "", p + key,
-            "expected " + std::to_string(expected) + " values, got " + std::to_string(t.numel()));
-      out.assign(t.data_ptr<float>(), t.data_ptr<float>() + t.numel());
-    };
-    read("observations", r.observations, capacity_ * S_);
-    read("next_observations", r.next_observations, capacity_ * S_);
-    read("actions", r.actions, capacity_ * A_);
-    read("rewards", r.rewards, capacity_);
-    read("terminated", r.terminated, capacity_);
     torch::Tensor cursor;
     archive.read(p + "cursor", cursor);
-    r.next = cursor[0].item<int64_t>();
-    r.count = cursor[1].item<int64_t>();
+    if (cursor.numel() != 2 || cursor.scalar_type() != torch::kLong)
+      throw core::Error("", p + "cursor", "expected 2 integers (next, count)");
+    const int64_t next = cursor[0].item<int64_t>(), count = cursor[1].item<int64_t>();
+    // Filled from row 0: next == count until the ring is full, then any row.
+    if (count < 0 || count > capacity_ || next < 0 || next >= capacity_ ||
+        (count < capacity_ && next != count))
+      throw core::Error("", p + "cursor",
+                        "next " + std::to_string(next) + ", count " + std::to_string(count) +
+                            " do not fit a ring of capacity " + std::to_string(capacity_) +
+                            " (0 <= count <= capacity, next = count until full, next < "
+                            "capacity): a checkpoint of other replay options, or damaged");
+    // The rows stored (this version) or the whole ring (before); nothing for an unused ring.
+    auto read = [&](const std::string& key, std::vector<float>& out, int64_t width) {
+      torch::Tensor t;
+      archive.read(p + key, t);
+      const int64_t n = t.numel();
+      if (n != count * width && n != capacity_ * width)
+        throw core::Error("", p + key,
+                          "expected " + std::to_string(count * width) + " values (" +
+                              std::to_string(count) + " rows of " + std::to_string(width) +
+                              ") or " + std::to_string(capacity_ * width) +
+                              " (the whole ring), got " + std::to_string(n));
+      if (n == 0) {  // never added to: allocated at the first add, as before
+        out.clear();
+        return;
+      }
+      t = t.to(torch::kFloat).contiguous();
+      out.assign(t.data_ptr<float>(), t.data_ptr<float>() + n);
+      out.resize(static_cast<size_t>(capacity_ * width), 0.0f);
+    };
+    read("observations", r.observations, S_);
+    read("next_observations", r.next_observations, S_);
+    read("actions", r.actions, A_);
+    read("rewards", r.rewards, 1);
+    read("terminated", r.terminated, 1);
+    r.next = next;
+    r.count = count;
   }
 }
 

@@ -1,6 +1,9 @@
 #include <gtest/gtest.h>
 
+#include <sstream>
+
 #include "algos/replay.h"
+#include "core/error.h"
 
 using namespace itorl;
 
@@ -73,6 +76,28 @@ TEST(ReplayBuffer, RingOverwritesTheOldest) {
   EXPECT_GE(b.observations.select(1, 0).min().item<float>(), 7.f);
 }
 
+namespace {
+std::string saved(const algos::ReplayBuffer& buffer) {
+  torch::serialize::OutputArchive out;
+  buffer.save(out);
+  std::stringstream stream;
+  out.save_to(stream);
+  return stream.str();
+}
+
+void load(algos::ReplayBuffer& buffer, const std::string& bytes) {
+  std::stringstream stream(bytes);
+  torch::serialize::InputArchive in;
+  in.load_from(stream);
+  buffer.load(in);
+}
+
+void add(algos::ReplayBuffer& buffer, int demo, int k) {
+  const float obs[3] = {static_cast<float>(k), 1, 2}, act[2] = {0.5f, -0.5f};
+  buffer.add(demo, obs, act, static_cast<float>(k), obs, k % 7 == 0);
+}
+}  // namespace
+
 TEST(ReplayBuffer, SaveLoadRoundTrip) {
   const auto ds = demos(2);
   algos::ReplayOptions o;
@@ -84,16 +109,97 @@ TEST(ReplayBuffer, SaveLoadRoundTrip) {
     const float obs[3] = {static_cast<float>(k), 1, 2}, act[2] = {0.5f, -0.5f};
     a.add(k % 2, obs, act, static_cast<float>(k), obs, k == 3);
   }
-  torch::serialize::OutputArchive out;
-  a.save(out);
-  std::stringstream stream;
-  out.save_to(stream);
-  torch::serialize::InputArchive in;
-  in.load_from(stream);
-  b.load(in);
+  load(b, saved(a));
   core::Rng r1(3), r2(3);
   const auto x = a.sample(32, r1), y = b.sample(32, r2);
   EXPECT_TRUE(torch::equal(x.observations, y.observations));
   EXPECT_TRUE(torch::equal(x.rewards, y.rewards));
   EXPECT_TRUE(torch::equal(x.terminated, y.terminated));
+}
+
+
+// A ring that has not wrapped is written as the rows it holds, not its whole capacity: a run on
+// 240 maps has 1200 rings of 1000 rows, a few hundred of each filled, and its checkpoints were
+// five times the size of what they held. After a load the ring goes on as if never saved.
+TEST(ReplayBuffer, ACheckpointHoldsTheTransitionsStoredNotTheWholeCapacity) {
+  const auto ds = demos(2);
+  algos::ReplayOptions o;
+  o.min_per_demo = 1000;
+  o.size = 0;
+  algos::ReplayBuffer a({&ds[0], &ds[1]}, o, algos::ImitatorReward({})),
+      b({&ds[0], &ds[1]}, o, algos::ImitatorReward({}));
+  for (int k = 0; k < 10; ++k) add(a, 0, k);
+  const std::string bytes = saved(a);
+  // 10 rows of 3 + 3 + 2 + 1 + 1 floats are 400 bytes; 1000 rows would be 40,000.
+  EXPECT_LT(bytes.size(), 12000u);
+  load(b, bytes);
+  EXPECT_EQ(b.size(), 10);
+  // Both go on past the capacity (the ring wraps) and stay equal, demo 1 (empty when saved) too.
+  for (int k = 10; k < 1500; ++k) add(a, k % 2, k), add(b, k % 2, k);
+  EXPECT_EQ(a.size(), b.size());
+  core::Rng r1(3), r2(3);
+  const auto x = a.sample(64, r1), y = b.sample(64, r2);
+  EXPECT_TRUE(torch::equal(x.observations, y.observations));
+  EXPECT_TRUE(torch::equal(x.rewards, y.rewards));
+  EXPECT_TRUE(torch::equal(x.terminated, y.terminated));
+  // A full ring is written whole and loads the same.
+  algos::ReplayBuffer c({&ds[0], &ds[1]}, o, algos::ImitatorReward({}));
+  load(c, saved(a));
+  core::Rng r3(4), r4(4);
+  EXPECT_TRUE(torch::equal(a.sample(64, r3).observations, c.sample(64, r4).observations));
+}
+
+// Checkpoints written before the change hold every ring at its full capacity: they still load.
+TEST(ReplayBuffer, ACheckpointWithWholeRingsStillLoads) {
+  const auto ds = demos(1);
+  algos::ReplayOptions o;
+  o.min_per_demo = 8;
+  o.size = 0;
+  o.demo_fraction = 0;
+  algos::ReplayBuffer a({&ds[0]}, o, algos::ImitatorReward({}));
+  torch::serialize::OutputArchive out;
+  auto obs = torch::zeros({8, 3});
+  obs.select(1, 0).slice(0, 0, 3).fill_(7);  // 3 rows stored, 5 empty
+  out.write("replay/0/observations", obs.reshape({-1}));
+  out.write("replay/0/next_observations", obs.reshape({-1}));
+  out.write("replay/0/actions", torch::zeros({16}));
+  out.write("replay/0/rewards", torch::zeros({8}));
+  out.write("replay/0/terminated", torch::zeros({8}));
+  out.write("replay/0/cursor", torch::tensor({int64_t{3}, int64_t{3}}, torch::kLong));
+  std::stringstream stream;
+  out.save_to(stream);
+  load(a, stream.str());
+  EXPECT_EQ(a.size(), 3);
+  core::Rng rng(5);
+  const auto b = a.sample(16, rng);
+  EXPECT_EQ(b.observations.select(1, 0).min().item<float>(), 7.f);  // never an empty row
+}
+
+// A cursor outside its ring (a damaged or foreign checkpoint) is refused, naming the key; it
+// used to be taken as it was, and the next add wrote past the ring's end.
+TEST(ReplayBuffer, ACheckpointWhoseCursorLiesOutsideTheRingIsRefused) {
+  const auto ds = demos(1);
+  algos::ReplayOptions o;
+  o.min_per_demo = 8;
+  o.size = 0;
+  for (const auto& cursor :
+       std::vector<std::pair<int64_t, int64_t>>{{5000, 3}, {3, 9}, {-1, 3}, {2, 3}, {3, -1}}) {
+    torch::serialize::OutputArchive out;  // whole rings, which every version reads
+    out.write("replay/0/observations", torch::ones({24}));
+    out.write("replay/0/next_observations", torch::ones({24}));
+    out.write("replay/0/actions", torch::zeros({16}));
+    out.write("replay/0/rewards", torch::zeros({8}));
+    out.write("replay/0/terminated", torch::zeros({8}));
+    out.write("replay/0/cursor", torch::tensor({cursor.first, cursor.second}, torch::kLong));
+    std::stringstream stream;
+    out.save_to(stream);
+    algos::ReplayBuffer b({&ds[0]}, o, algos::ImitatorReward({}));
+    try {
+      load(b, stream.str());
+      ADD_FAILURE() << "cursor " << cursor.first << ", " << cursor.second << " was taken";
+    } catch (const core::Error& e) {
+      EXPECT_EQ(e.field(), "replay/0/cursor") << e.what();
+      EXPECT_NE(std::string(e.what()).find("capacity 8"), std::string::npos) << e.what();
+    }
+  }
 }
