@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/write_all.h"
 
 namespace itorl::core {
 namespace fs = std::filesystem;
@@ -52,11 +53,15 @@ void AtomicFile::write(const void* data, size_t size) {
     fd_ = open(temp_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
     if (fd_ < 0) throw Error(path_, "", "cannot create: " + write_error(errno));
   }
+  write_all(fd_, data, size, path_);
+}
+
+void write_all(int fd, const void* data, size_t size, const std::string& path) {
   const char* p = static_cast<const char*>(data);
   while (size > 0) {
-    const ssize_t n = ::write(fd_, p, size);
+    const ssize_t n = ::write(fd, p, size);
     if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) throw Error(path_, "", "cannot write: " + write_error(n < 0 ? errno : ENOSPC));
+    if (n <= 0) throw Error(path, "", "cannot write: " + write_error(n < 0 ? errno : ENOSPC));
     p += n;
     size -= static_cast<size_t>(n);
   }

@@ -13,6 +13,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/write_all.h"
 
 namespace itorl::core {
 namespace fs = std::filesystem;
@@ -372,15 +373,7 @@ void EventWriter::write_event(int64_t step, const std::string& summary,
   record += payload;
   const uint32_t payload_crc = masked_crc32c(payload.data(), payload.size());
   record.append(reinterpret_cast<const char*>(&payload_crc), 4);
-  const char* p = record.data();
-  size_t left = record.size();
-  while (left > 0) {
-    const ssize_t n = ::write(fd_, p, left);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) throw Error(path_, "", "cannot write: " + write_error(n < 0 ? errno : ENOSPC));
-    p += n;
-    left -= static_cast<size_t>(n);
-  }
+  write_all(fd_, record.data(), record.size(), path_);
 }
 
 void EventWriter::scalars(int64_t step, const std::vector<std::pair<std::string, double>>& values) {
