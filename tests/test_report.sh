@@ -62,6 +62,23 @@ page=$tmp/run/report.html
 # success and losses, then two episodes with their attention maps: 6 pictures
 if [ "$mode" = page ]; then
   $check "$page" "$tmp/run" --svgs 6
+  # A committed run (a suite's keep_policy): policy/ kept, no checkpoints and no demos.h5. The
+  # episodes are drawn from the kept policy on demos made again, checked against its digest.
+  "$itorl" export --run "$tmp/run" --out "$tmp/run/policy" >"$tmp/export.log" 2>&1 ||
+    { cat "$tmp/export.log"; fail "export"; }
+  rm -rf "$tmp/run/checkpoints" "$tmp/run/demos.h5" "$page"
+  "$itorl" report --run "$tmp/run" --episodes 2 >"$tmp/report2.log" 2>&1 ||
+    { cat "$tmp/report2.log"; fail "report on a run with only its kept policy"; }
+  grep -q "generating them again" "$tmp/report2.log" || { cat "$tmp/report2.log"; fail "demos not made again"; }
+  grep -q "as the kept policy records" "$tmp/report2.log" || { cat "$tmp/report2.log"; fail "digest not checked"; }
+  grep -q "kept policy (policy/) from" "$page" || fail "the episodes do not say they are the kept policy's"
+  $check "$page" "$tmp/run" --svgs 6
+  # Neither checkpoint nor policy: the page says so and has no episodes.
+  rm -rf "$tmp/run/policy"
+  "$itorl" report --run "$tmp/run" --episodes 2 >"$tmp/report3.log" 2>&1 ||
+    { cat "$tmp/report3.log"; fail "report on a run with no networks"; }
+  grep -q "no kept policy (policy/): no" "$page" || fail "no word on the missing policy"
+  if grep -q "<h2>Episodes on" "$page"; then fail "episodes drawn without a policy"; fi
   # Bad input: a folder that is not a run.
   if err=$("$itorl" report --run "$tmp" 2>&1); then fail "a folder without config.json was reported"; fi
   grep -q "error: .*config.json" <<<"$err" || { echo "$err"; fail "no named error"; }

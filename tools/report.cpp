@@ -26,6 +26,7 @@
 #include "envs/registry.h"
 #include "tools/cli_args.h"
 #include "tools/commands.h"
+#include "tools/config_schema.h"
 #include "tools/episode_pictures.h"
 #include "tools/study_report.h"
 
@@ -192,21 +193,25 @@ void add_episodes(Page& page, const std::string& run, const nlohmann::json& conf
                  " has no networks: no episode pictures.</p>\n";
     return;
   }
-  if (!fs::exists(run + "/checkpoints/latest.pt")) {
+  if (!fs::exists(run + "/checkpoints/latest.pt") &&
+      !algos::is_policy_folder(kept_policy_folder(run))) {
     page.body +=
-        "<p>No checkpoint in the folder (checkpoints/latest.pt): no episode pictures.</p>\n";
+        "<p>No checkpoint in the folder (checkpoints/latest.pt) and no kept policy (policy/): no "
+        "episode pictures.</p>\n";
     return;
   }
-  const algos::LoadedPolicy policy = algos::load_policy(run);
-  const core::DemoSet demos = core::read_demo_file(run + "/demos.h5");
+  // As `itorl eval --run` does: a committed run (a suite's keep_policy) has its policy/ but
+  // neither checkpoints nor demos.h5; its demos are made again and checked against the policy.
+  const core::Config run_config = load_run_config(run + "/config.json", {});
+  const core::DemoSet demos = run_demo_set(run, run_config);
+  const TrainedActor policy = load_trained_actor(run, run_config, demos);
   const auto suite = envs::make_suite(demos.spec, run + "/demos.h5");
   const uint64_t seed = config.at("eval").value("seed", uint64_t{0});
   for (const char* name : {"new_demo", "new_map", core::kSplitTrain}) {
     const auto in = demos.indices(name);
     if (in.empty()) continue;
     const std::string split = algos::report_name(name);
-    page.body += "<h2>Episodes on " + split + " demos (checkpoint at " +
-                 std::to_string(policy.env_steps) + " env steps)</h2>\n";
+    page.body += "<h2>Episodes on " + split + " demos (" + escape(policy.source) + ")</h2>\n";
     for (int i = 0; i < count && i < static_cast<int>(in.size()); ++i) {
       const std::string picture = page.next_svg(), attention = page.next_svg();
       const std::string title = split + " demo " + std::to_string(i);

@@ -481,14 +481,10 @@ int64_t load_run_actor(const std::string& run, const core::Config& config, model
   return algos::load_actor(checkpoint, actor);
 }
 
-// The actor of a trained run: from its latest checkpoint, else from the policy a suite kept
-// (policy/, the study's keep_policy: a committed run has no checkpoints). `source` says which.
-struct TrainedActor {
-  std::shared_ptr<models::Actor> actor;
-  int64_t env_steps = 0;
-  std::string source;
-};
+}  // namespace
 
+// The actor of a trained run: from its latest checkpoint, else from the policy a suite kept
+// (policy/, the study's keep_policy: a committed run has no checkpoints).
 TrainedActor load_trained_actor(const std::string& run, const core::Config& config,
                                 const core::DemoSet& own) {
   TrainedActor t;
@@ -575,6 +571,8 @@ core::DemoSet run_demo_set(const std::string& run, const core::Config& config) {
   std::printf("demos: %zu, digest %s (%s)\n", set->demos.size(), digest.c_str(), checked.c_str());
   return *set;
 }
+
+namespace {
 
 // A run's best/ (train.keep_best), or an Error saying why there is none.
 std::string best_policy_folder(const std::string& run, const core::Config& config) {
