@@ -111,6 +111,20 @@ TEST(Suite, RunsTabulatesAndResumesWithoutRerunningFinishedRuns) {
   char seen[32];
   std::snprintf(seen, sizeof seen, ",%.4f,", v[1]);
   EXPECT_NE(runs.substr(row, runs.find('\n', row) - row).find(seen), std::string::npos) << runs;
+  // Each row ends with the episodes behind its rates (final.json's), to weigh them by; a split
+  // the task lacks (new_map of a single-map task) is empty.
+  EXPECT_EQ(runs.substr(0, runs.find('\n')),
+            "task,method,seed,env_steps,updates,minutes,seen,new_demo,new_map,seen_episodes,"
+            "new_demo_episodes,new_map_episodes");
+  {
+    std::ifstream in(out + "/maze_single_noobs_coord/daac/seed2/final.json");
+    const nlohmann::json f = nlohmann::json::parse(in);
+    const std::string line = runs.substr(row, runs.find('\n', row) - row);
+    const std::string tail = "," + std::to_string(f["seen"]["episodes"].get<int>()) + "," +
+                             std::to_string(f["new_demo"]["episodes"].get<int>()) + ",";
+    ASSERT_GE(line.size(), tail.size());
+    EXPECT_EQ(line.substr(line.size() - tail.size()), tail) << runs;
+  }
 
   // Again: nothing to run, nothing rerun.
   const auto stamp = fs::last_write_time(seed1 + "/final.json");

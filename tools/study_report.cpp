@@ -107,7 +107,8 @@ void write_results(const Study& s, const std::vector<StudyRun>& runs) {
   };
   int finished = 0;
   std::ostringstream per_run;  // runs.csv: every finished run's final evaluation and its budget
-  per_run << "task,method,seed,env_steps,updates,minutes,seen,new_demo,new_map\n";
+  per_run << "task,method,seed,env_steps,updates,minutes,seen,new_demo,new_map,seen_episodes,"
+             "new_demo_episodes,new_map_episodes\n";
   for (const auto& r : runs) {
     if (run_state(r) != RunState::kDone) continue;
     std::ifstream in(r.dir + "/final.json");
@@ -117,7 +118,7 @@ void write_results(const Study& s, const std::vector<StudyRun>& runs) {
     if (j.contains("parameters") && j["parameters"].is_object() &&
         j["parameters"].value("total", nlohmann::json()).is_number())
       parameters[r.task][r.method] = j["parameters"]["total"].get<double>();
-    std::map<std::string, double> success;
+    std::map<std::string, double> success, episodes;  // per split
     for (const auto& split : task_splits[r.task]) {
       if (!j.contains(split)) continue;
       const nlohmann::json v =
@@ -126,6 +127,8 @@ void write_results(const Study& s, const std::vector<StudyRun>& runs) {
         throw core::Error(r.dir + "/final.json", split + ".success", "expected a number");
       cells[r.task][r.method][split].values.push_back(v.get<double>());
       success[split] = v.get<double>();
+      const nlohmann::json n = j[split].value("episodes", nlohmann::json());
+      if (n.is_number()) episodes[split] = n.get<double>();
     }
     // Updates and training minutes from the run's last metrics row (its final evaluation).
     double updates = NAN, minutes = NAN;
@@ -136,14 +139,19 @@ void write_results(const Study& s, const std::vector<StudyRun>& runs) {
         minutes = m.column("elapsed_s").back() / 60;
       }
     }
-    auto split_cell = [&](const char* split) {
-      const auto it = success.find(split);
-      return it == success.end() ? std::string() : cell(it->second, "%.4f");
+    auto split_cell = [&](const std::map<std::string, double>& of, const char* split,
+                          const char* format) {
+      const auto it = of.find(split);
+      return it == of.end() ? std::string() : cell(it->second, format);
     };
     per_run << r.task << "," << r.method << "," << r.seed << ","
             << j.value("env_steps", nlohmann::json(0)).get<int64_t>() << ","
-            << cell(updates, "%.0f") << "," << cell(minutes, "%.2f") << "," << split_cell("seen")
-            << "," << split_cell("new_demo") << "," << split_cell("new_map") << "\n";
+            << cell(updates, "%.0f") << "," << cell(minutes, "%.2f");
+    for (const char* split : {"seen", "new_demo", "new_map"})
+      per_run << "," << split_cell(success, split, "%.4f");
+    for (const char* split : {"seen", "new_demo", "new_map"})
+      per_run << "," << split_cell(episodes, split, "%.0f");
+    per_run << "\n";
   }
   core::write_file_atomic(s.out + "/runs.csv", per_run.str());
   const int seeds = static_cast<int>(s.seeds.size());
