@@ -179,7 +179,12 @@ void LinePlot::draw(Canvas& c, Box area, const std::string& path) const {
   widen_flat(y0, y1);
   const double u0 = ux(x0), u1 = ux(x1);
   // Pixel layout: the canvas world is the pixel grid itself (y up), margins for labels.
-  const double left = area.x0 + 70, right = area.x1 - 150.0, bottom = area.y0 + 50,
+  // The legend's column: 150 px, or wide enough for the longest label at 12 px (its line and
+  // gaps take 46), up to 40 % of the picture; a label longer still is drawn smaller (below).
+  double label_px = 0;
+  for (const auto& s : series_) label_px = std::max(label_px, c.text_width(s.label, 12));
+  const double legend = std::max(150.0, std::min(label_px + 50, 0.4 * (area.x1 - area.x0)));
+  const double left = area.x0 + 70, right = area.x1 - legend, bottom = area.y0 + 50,
                top = area.y1 - 40.0;
   auto px = [&](double x, double y) {
     return Point{left + (ux(x) - u0) / (u1 - u0) * (right - left),
@@ -225,7 +230,7 @@ void LinePlot::draw(Canvas& c, Box area, const std::string& path) const {
     for (const auto& p : points) c.circle(p, dashed ? 3.5 : 2.5, s.color);
     const double ly = top - 18.0 * static_cast<double>(k) - 10;
     c.line({right + 12, ly}, {right + 36, ly}, s.color, 3.0, dashed);
-    c.text({right + 42, ly - 4}, s.label, 12);
+    c.text_fitted({right + 42, ly - 4}, s.label, 12, area.x1 - right - 46);
   }
 }
 

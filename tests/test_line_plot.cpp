@@ -153,6 +153,25 @@ TEST(LinePlot, ATitleLongerThanThePictureIsShrunkToFitNotCutAtTheRightEdge) {
   EXPECT_GT(dark_pixels(dir.file("t.png"), 80, 400, 0, 40), 0);
 }
 
+// The legend's column widens for a long label ("new_map (± standard error)" of the offset
+// sweep was cut at the picture's edge), and a label longer than its widest is drawn smaller.
+TEST(LinePlot, ALegendLabelLongerThanItsColumnIsNotCutAtTheRightEdge) {
+  itorl::testing::TempDir dir;
+  int k = 0;
+  for (const std::string& label :
+       {std::string("new_map (± standard error)"), std::string(80, 'M')}) {
+    LinePlot plot("t", "x", "success");
+    plot.add(label, {0, 1}, {0.2, 0.4}, series_color(0));
+    plot.set_y_range(0, 1);
+    const std::string png = dir.file("l" + std::to_string(k++) + ".png");
+    plot.save(png, 720, 440);
+    // The first legend row (about 50 px from the top) is blank in the last 4 columns, and the
+    // label reaches up to them: it ends 4 px from the edge, where the widened column ends.
+    EXPECT_EQ(dark_pixels(png, 716, 720, 38, 64), 0) << label;
+    EXPECT_GT(dark_pixels(png, 690, 716, 38, 64), 0) << label;
+  }
+}
+
 TEST(LinePlot, ErrorBarsSpanEachPointsValuePlusMinusItsError) {
   itorl::testing::TempDir dir;
   // x 0..2 over pixels 70..570 puts x = 1 at column 320; y 0..1 over rows 390..40 from the top
