@@ -20,10 +20,6 @@ ReplayBuffer::ReplayBuffer(const std::vector<const core::Demo*>& demos,
   A_ = demos[0]->actions.cols();
   capacity_ =
       std::max<int64_t>(options.min_per_demo, options.size / static_cast<int64_t>(demos.size()));
-  if (capacity_ < 1)
-    throw core::Error("", "replay.min_per_demo",
-                      "the rings would hold no transition (replay.size / demos and "
-                      "replay.min_per_demo are both < 1)");
   buffers_.resize(demos.size());
   for (const core::Demo* d : demos) {
     const int64_t T = d->length();

@@ -92,6 +92,21 @@ void load(algos::ReplayBuffer& buffer, const std::string& bytes) {
   buffer.load(in);
 }
 
+// A checkpoint's replay part as versions before the change wrote it: demo 0's ring whole (8 rows
+// of 3 observation and 2 action columns), its observations `observations` (24 values).
+std::string whole_ring(const torch::Tensor& observations, int64_t next, int64_t count) {
+  torch::serialize::OutputArchive out;
+  out.write("replay/0/observations", observations);
+  out.write("replay/0/next_observations", observations);
+  out.write("replay/0/actions", torch::zeros({16}));
+  out.write("replay/0/rewards", torch::zeros({8}));
+  out.write("replay/0/terminated", torch::zeros({8}));
+  out.write("replay/0/cursor", torch::tensor({next, count}, torch::kLong));
+  std::stringstream stream;
+  out.save_to(stream);
+  return stream.str();
+}
+
 void add(algos::ReplayBuffer& buffer, int demo, int k) {
   const float obs[3] = {static_cast<float>(k), 1, 2}, act[2] = {0.5f, -0.5f};
   buffer.add(demo, obs, act, static_cast<float>(k), obs, k % 7 == 0);
@@ -116,7 +131,6 @@ TEST(ReplayBuffer, SaveLoadRoundTrip) {
   EXPECT_TRUE(torch::equal(x.rewards, y.rewards));
   EXPECT_TRUE(torch::equal(x.terminated, y.terminated));
 }
-
 
 // A ring that has not wrapped is written as the rows it holds, not its whole capacity: a run on
 // 240 maps has 1200 rings of 1000 rows, a few hundred of each filled, and its checkpoints were
@@ -157,18 +171,9 @@ TEST(ReplayBuffer, ACheckpointWithWholeRingsStillLoads) {
   o.size = 0;
   o.demo_fraction = 0;
   algos::ReplayBuffer a({&ds[0]}, o, algos::ImitatorReward({}));
-  torch::serialize::OutputArchive out;
   auto obs = torch::zeros({8, 3});
   obs.select(1, 0).slice(0, 0, 3).fill_(7);  // 3 rows stored, 5 empty
-  out.write("replay/0/observations", obs.reshape({-1}));
-  out.write("replay/0/next_observations", obs.reshape({-1}));
-  out.write("replay/0/actions", torch::zeros({16}));
-  out.write("replay/0/rewards", torch::zeros({8}));
-  out.write("replay/0/terminated", torch::zeros({8}));
-  out.write("replay/0/cursor", torch::tensor({int64_t{3}, int64_t{3}}, torch::kLong));
-  std::stringstream stream;
-  out.save_to(stream);
-  load(a, stream.str());
+  load(a, whole_ring(obs.reshape({-1}), 3, 3));
   EXPECT_EQ(a.size(), 3);
   core::Rng rng(5);
   const auto b = a.sample(16, rng);
@@ -184,18 +189,9 @@ TEST(ReplayBuffer, ACheckpointWhoseCursorLiesOutsideTheRingIsRefused) {
   o.size = 0;
   for (const auto& cursor :
        std::vector<std::pair<int64_t, int64_t>>{{5000, 3}, {3, 9}, {-1, 3}, {2, 3}, {3, -1}}) {
-    torch::serialize::OutputArchive out;  // whole rings, which every version reads
-    out.write("replay/0/observations", torch::ones({24}));
-    out.write("replay/0/next_observations", torch::ones({24}));
-    out.write("replay/0/actions", torch::zeros({16}));
-    out.write("replay/0/rewards", torch::zeros({8}));
-    out.write("replay/0/terminated", torch::zeros({8}));
-    out.write("replay/0/cursor", torch::tensor({cursor.first, cursor.second}, torch::kLong));
-    std::stringstream stream;
-    out.save_to(stream);
     algos::ReplayBuffer b({&ds[0]}, o, algos::ImitatorReward({}));
-    try {
-      load(b, stream.str());
+    try {  // whole rings, which every version reads: only the cursor is wrong
+      load(b, whole_ring(torch::ones({24}), cursor.first, cursor.second));
       ADD_FAILURE() << "cursor " << cursor.first << ", " << cursor.second << " was taken";
     } catch (const core::Error& e) {
       EXPECT_EQ(e.field(), "replay/0/cursor") << e.what();
