@@ -135,6 +135,8 @@ std::map<std::string, SplitResult> evaluate_sums(EvalPolicy& policy, const envs:
       }
     SplitResult r;
     r.start_offset = options.start_offset;
+    std::vector<EpisodeRecord> split_records;
+    std::vector<double> episode_return(options.records ? chosen.size() : 0, 0.0);
     for (size_t first = 0; first < chosen.size(); first += static_cast<size_t>(options.envs)) {
       const int m = static_cast<int>(
           std::min<size_t>(static_cast<size_t>(options.envs), chosen.size() - first));
@@ -155,6 +157,22 @@ std::map<std::string, SplitResult> evaluate_sums(EvalPolicy& policy, const envs:
       std::vector<const envs::Env*> batch_envs;
       for (int i = 0; i < m; ++i) batch_envs.push_back(&vec.env(i));
       std::vector<bool> done(static_cast<size_t>(m), false);
+      // With records: each episode's furthest step along its task's demo (not the handed one).
+      std::vector<int> furthest(static_cast<size_t>(m), 0);
+      const auto task_demo = [&](int i) -> const core::Demo& {
+        return demos.demos[static_cast<size_t>(chosen[first + static_cast<size_t>(i)])];
+      };
+      const auto advance = [&](int i) {
+        const Eigen::VectorXf f = vec.env(i).features();
+        if (f.size() != task_demo(i).features.cols())
+          throw core::Error("", "eval",
+                            "the env has " + std::to_string(f.size()) + " features, the demo " +
+                                std::to_string(task_demo(i).features.cols()));
+        int& best = furthest[static_cast<size_t>(i)];
+        best = std::max(best, core::nearest_step(task_demo(i), f.data()));
+      };
+      if (options.records)
+        for (int i = 0; i < m; ++i) advance(i);
       int remaining = m;
       while (remaining > 0) {
         const core::MatrixRF actions = policy.act(obs, batch_envs);
@@ -169,17 +187,51 @@ std::map<std::string, SplitResult> evaluate_sums(EvalPolicy& policy, const envs:
           const int i = live[k];
           obs.row(i) = steps[k].observation.transpose();
           r.ret += steps[k].reward;
+          if (options.records) {
+            advance(i);
+            episode_return[first + static_cast<size_t>(i)] += steps[k].reward;
+          }
           if (steps[k].terminated || steps[k].truncated) {
             done[static_cast<size_t>(i)] = true;
             --remaining;
-            r.success += steps[k].info.success ? 1 : 0;
+            const envs::StepInfo& info = steps[k].info;
+            const char* outcome = info.success         ? "success"
+                                  : info.dead          ? "dead"
+                                  : steps[k].truncated ? "time_limit"
+                                                       : "ended";
+            r.success += info.success ? 1 : 0;
+            r.dead += !info.success && info.dead ? 1 : 0;
+            r.time_limit += !info.success && !info.dead && steps[k].truncated ? 1 : 0;
             r.length += vec.env(i).steps();
             ++r.episodes;
+            if (options.records) {
+              const core::Demo& d = task_demo(i);
+              const Eigen::VectorXf f = vec.env(i).features();
+              EpisodeRecord e;
+              e.split = report_name(split);
+              e.episode = static_cast<int>(episode[first + static_cast<size_t>(i)]);
+              e.demo = chosen[first + static_cast<size_t>(i)];
+              e.map_id = d.task.map_id;
+              e.demo_steps = d.length();
+              e.outcome = outcome;
+              e.steps = vec.env(i).steps();
+              e.ret = episode_return[first + static_cast<size_t>(i)];
+              e.reached =
+                  d.length() > 0 ? (furthest[static_cast<size_t>(i)] + 1.0) / d.length() : 0.0;
+              e.final_distance = (f - d.features.row(d.length()).transpose()).norm();
+              split_records.push_back(std::move(e));
+            }
           }
         }
       }
     }
     results[report_name(split)] = r;
+    if (options.records) {
+      std::sort(
+          split_records.begin(), split_records.end(),
+          [](const EpisodeRecord& a, const EpisodeRecord& b) { return a.episode < b.episode; });
+      options.records->insert(options.records->end(), split_records.begin(), split_records.end());
+    }
   }
   return results;
 }
@@ -197,6 +249,8 @@ nlohmann::json to_json(const std::map<std::string, SplitResult>& results, int64_
                 {"return", r.ret},
                 {"length", r.length},
                 {"episodes", r.episodes}};
+    j[split]["dead"] = r.dead;
+    j[split]["time_limit"] = r.time_limit;
     if (r.start_offset > 0) {
       j[split]["start_offset"] = r.start_offset;
       j[split]["skipped_starts"] = r.skipped_starts;

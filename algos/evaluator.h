@@ -14,6 +14,8 @@
 
 namespace itorl::algos {
 
+struct EpisodeRecord;
+
 struct EvalOptions {
   int episodes = 100;     ///< at most this many demos per split (spread evenly over the split)
   uint64_t seed = 12345;  ///< episode i of a split draws its obstacles from seed + i
@@ -28,15 +30,39 @@ struct EvalOptions {
   /// coordinate of the agent's position (Env::offset_start), drawn again while it lands on a
   /// wall. 0: at the demo's start. The reference evaluates with 0.1.
   double start_offset = 0;
+  /// Not a config key (`itorl eval --episodes-out`): when set, every episode's EpisodeRecord is
+  /// appended to it, each split's in episode order.
+  std::vector<EpisodeRecord>* records = nullptr;
 };
 /// JSON with the config's fields (demo_shift is not one); missing keys keep their defaults.
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(EvalOptions, episodes, seed, envs, start_offset)
 
+/// One evaluation episode: the task it was to carry out and how it ended.
+struct EpisodeRecord {
+  std::string split;    ///< the report name: seen, new_demo or new_map
+  int episode = 0;      ///< j, its place in the split's evaluation (obstacles from seed + j)
+  int demo = 0;         ///< the index in the demo set of its task's demo
+  int map_id = 0;       ///< the map of that task
+  int demo_steps = 0;   ///< T, that demo's length
+  std::string outcome;  ///< "success", "dead" (crashed: the maze's walls and obstacles),
+                        ///< "time_limit", or "ended" (ended inside the MDP otherwise)
+  int steps = 0;
+  double ret = 0;
+  /// How far along its task's demo it got: over the episode, the furthest demo step nearest to
+  /// the agent in feature space (core::nearest_step), plus one, over T (1: the last step).
+  double reached = 0;
+  /// The feature-space distance from its last state to the demo's last (the maze: a point
+  /// within the goal radius, where the expert stopped).
+  double final_distance = 0;
+};
+
 /// Per split name ("seen", "new_demo", "new_map"; absent splits left out): success rate,
-/// mean return (env reward), mean length, episodes.
+/// mean return (env reward), mean length, episodes; and how many episodes crashed or ran out
+/// of time (counts, not rates).
 struct SplitResult {
   double success = 0, ret = 0, length = 0;
   int episodes = 0;
+  int dead = 0, time_limit = 0;
   /// With a start offset: its range, and the draws skipped because they landed on a wall.
   double start_offset = 0;
   int skipped_starts = 0;
@@ -97,8 +123,8 @@ std::map<std::string, SplitResult> evaluate_sums(EvalPolicy& policy, const envs:
 /// Sums (of all parts) → means.
 std::map<std::string, SplitResult> means_of(std::map<std::string, SplitResult> sums);
 
-/// The JSON of eval/<step>.json: per split success, success_se, return, length, episodes
-/// (with a start offset also start_offset and skipped_starts).
+/// The JSON of eval/<step>.json: per split success, success_se, return, length, episodes,
+/// dead, time_limit (with a start offset also start_offset and skipped_starts).
 nlohmann::json to_json(const std::map<std::string, SplitResult>& results, int64_t step);
 
 /// "train" is reported as "seen".

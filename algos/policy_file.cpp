@@ -37,6 +37,8 @@ int64_t dim(const nlohmann::json& policy, const std::string& file, const char* k
 
 bool is_policy_folder(const std::string& folder) { return fs::exists(folder + "/policy.json"); }
 
+std::string kept_policy_folder(const std::string& run) { return run + "/policy"; }
+
 void export_policy(const std::string& run, const std::string& out) {
   if (is_policy_folder(run))
     throw core::Error(run, "--run", "is already an exported policy (policy.json), not a run");
@@ -132,12 +134,19 @@ LoadedPolicy load_policy(const std::string& folder) {
   if (!is_policy_folder(folder)) {  // a run folder
     p.config_file = folder + "/config.json";
     p.config = read_json(p.config_file, "a run's config.json or a policy's policy.json");
+    const std::string checkpoint = folder + "/checkpoints/latest.pt";
+    if (!fs::exists(checkpoint)) {
+      // A committed run keeps its policy, not its checkpoints (nor its demos).
+      const std::string kept = kept_policy_folder(folder);
+      if (is_policy_folder(kept)) return load_policy(kept);
+      throw core::Error(checkpoint, "",
+                        "no checkpoint yet (the run has not written its first), and no kept "
+                        "policy (" +
+                            kept + ": `itorl suite` keeps one with the study's keep_policy)");
+    }
     open_plugins(p.config, p.config_file);
     const core::DemoSet demos = core::read_demo_file(folder + "/demos.h5");
     p.actor = make_run_actor(p.config, demos);
-    const std::string checkpoint = folder + "/checkpoints/latest.pt";
-    if (!fs::exists(checkpoint))
-      throw core::Error(checkpoint, "", "no checkpoint yet (the run has not written its first)");
     p.env_steps = load_actor(checkpoint, *p.actor);
     p.observation_dim = demos.spec.observation_dim;
     p.action_dim = demos.spec.action_dim;

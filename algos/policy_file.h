@@ -42,11 +42,16 @@ struct LoadedPolicy {
 };
 
 /// Loads a policy folder (policy.json and policy.pt) or a run folder (config.json, demos.h5 and
-/// checkpoints/latest.pt), after the plug-in libraries its config records (their architectures).
-/// An Error names the file and field that is missing or does not fit.
+/// checkpoints/latest.pt; a run without a checkpoint, as a study commits it, from its kept
+/// policy, kept_policy_folder), after the plug-in libraries its config records (their
+/// architectures). An Error names the file and field that is missing or does not fit.
 LoadedPolicy load_policy(const std::string& folder);
 
 /// True if `folder` holds a policy.json (an exported policy rather than a run).
 bool is_policy_folder(const std::string& folder);
+
+/// Where a study keeps a finished run's policy (`keep_policy`): <run>/policy. What acts for the
+/// run once its checkpoints are gone.
+std::string kept_policy_folder(const std::string& run);
 
 }  // namespace itorl::algos

@@ -494,7 +494,8 @@ nlohmann::json Trainer::State::evaluate_now() {
     std::vector<double> packed;
     for (const auto& [split, r] : sums)
       packed.insert(packed.end(), {r.success, r.ret, r.length, static_cast<double>(r.episodes),
-                                   static_cast<double>(r.skipped_starts)});
+                                   static_cast<double>(r.skipped_starts),
+                                   static_cast<double>(r.dead), static_cast<double>(r.time_limit)});
     const torch::Tensor t = torch::tensor(packed, torch::kFloat64);
     group->all_reduce_sum(t);
     int64_t k = 0;
@@ -504,6 +505,8 @@ nlohmann::json Trainer::State::evaluate_now() {
       r.length = t[k++].item<double>();
       r.episodes = static_cast<int>(t[k++].item<double>());
       r.skipped_starts = static_cast<int>(t[k++].item<double>());
+      r.dead = static_cast<int>(t[k++].item<double>());
+      r.time_limit = static_cast<int>(t[k++].item<double>());
     }
     results = means_of(sums);
   }

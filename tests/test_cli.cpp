@@ -6,8 +6,11 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -320,6 +323,52 @@ TEST(Cli, TrainEvalRenderPlotAndResume) {
     EXPECT_TRUE(e.contains("new_demo")) << e.dump();
     EXPECT_FALSE(e.contains("seen")) << e.dump();
   }
+  // One CSV row per episode, whose outcomes add up to the evaluation's counts.
+  r = run_itorl("eval --run " + run + " --split new_demo --out " + dir.file("e3.json") +
+                " --episodes-out " + dir.file("episodes.csv"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("out of time"), std::string::npos) << r.out;
+  {
+    std::ifstream in(dir.file("e3.json"));
+    const nlohmann::json e = nlohmann::json::parse(in)["new_demo"];
+    std::ifstream csv(dir.file("episodes.csv"));
+    std::string line;
+    std::getline(csv, line);
+    EXPECT_EQ(line,
+              "split,episode,demo,map_id,demo_steps,outcome,steps,return,reached,final_distance");
+    int rows = 0, success = 0, dead = 0, time_limit = 0;
+    while (std::getline(csv, line)) {
+      std::vector<std::string> cells;
+      std::stringstream row(line);
+      for (std::string cell; std::getline(row, cell, ',');) cells.push_back(cell);
+      ASSERT_EQ(cells.size(), 10u) << line;
+      EXPECT_EQ(cells[0], "new_demo") << line;
+      EXPECT_EQ(std::stoi(cells[1]), rows) << "episodes in order: " << line;
+      success += cells[5] == "success";
+      dead += cells[5] == "dead";
+      time_limit += cells[5] == "time_limit";
+      ++rows;
+    }
+    EXPECT_EQ(rows, e["episodes"].get<int>());
+    EXPECT_EQ(success, std::lround(e["success"].get<double>() * rows));
+    EXPECT_EQ(dead, e["dead"].get<int>());
+    EXPECT_EQ(time_limit, e["time_limit"].get<int>());
+    // benchmarks/episodes_table.awk tabulates the file: the split's row gives its episodes.
+    const std::string awk = "awk -f " + std::string(ITORL_SOURCE_DIR) +
+                            "/benchmarks/episodes_table.awk " + dir.file("episodes.csv");
+    FILE* pipe = popen(awk.c_str(), "r");
+    ASSERT_NE(pipe, nullptr);
+    std::string table;
+    for (char buffer[512]; std::fgets(buffer, sizeof buffer, pipe);) table += buffer;
+    EXPECT_EQ(pclose(pipe), 0) << table;
+    EXPECT_NE(table.find("| new_demo | " + std::to_string(rows) + " |"), std::string::npos)
+        << table;
+  }
+  r = run_itorl("eval --run " + run + " --offset-sweep 0:1:0.5 --episodes-out " +
+                dir.file("sweep.csv"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("--episodes-out"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("sweep.csv")));
   // Through --demos, its own demo file gives exactly the numbers of plain eval.
   r = run_itorl("eval --run " + run + " --split new_demo --demos " + run + "/demos.h5 --out " +
                 dir.file("e2.json"));

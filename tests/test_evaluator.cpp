@@ -5,6 +5,9 @@
 
 #include <torch/torch.h>
 
+#include <algorithm>
+#include <cmath>
+
 #include "algos/evaluator.h"
 #include "core/error.h"
 #include "envs/registry.h"
@@ -109,6 +112,84 @@ TEST(Evaluator, StartOffsetsAreReproducibleCountTheirSkippedDrawsAndMoveTheStart
   EXPECT_DOUBLE_EQ((a.at("seen").success + b.at("seen").success) / r.episodes, r.success);
   options.start_offset = -1;
   EXPECT_THROW(algos::evaluate(track, *suite, demos, options), core::Error);
+}
+
+TEST(Evaluator, EveryEpisodeIsRecordedWithHowItEndedAndHowFarAlongItsDemoItGot) {
+  const auto suite = envs::make_preset_suite("maze/single/noobs/coord", "tiny");
+  const core::DemoSet demos = suite->generate(3, nullptr);
+  const std::vector<int> train = demos.indices("train");
+  algos::TrackPolicy track;
+  algos::EvalOptions options;
+  options.episodes = 12;
+  options.envs = 4;
+  const auto unrecorded = algos::evaluate(track, *suite, demos, options, 1, "seen");
+  // Started on its demo, track retraces it exactly: every episode succeeds in T steps at the
+  // demo's last state, having passed every step of it.
+  std::vector<algos::EpisodeRecord> records;
+  options.records = &records;
+  const auto on_demo = algos::evaluate(track, *suite, demos, options, 1, "seen");
+  const int n = on_demo.at("seen").episodes;
+  ASSERT_EQ(static_cast<int>(records.size()), n);
+  EXPECT_DOUBLE_EQ(on_demo.at("seen").success, unrecorded.at("seen").success);
+  EXPECT_EQ(on_demo.at("seen").dead + on_demo.at("seen").time_limit, 0);
+  for (int j = 0; j < n; ++j) {
+    const algos::EpisodeRecord& e = records[static_cast<size_t>(j)];
+    EXPECT_EQ(e.split, "seen");
+    EXPECT_EQ(e.episode, j);
+    EXPECT_NE(std::find(train.begin(), train.end(), e.demo), train.end()) << e.demo;
+    const core::Demo& d = demos.demos[static_cast<size_t>(e.demo)];
+    EXPECT_EQ(e.demo_steps, d.length());
+    EXPECT_EQ(e.map_id, d.task.map_id);
+    EXPECT_EQ(e.outcome, "success");
+    EXPECT_EQ(e.steps, d.length());
+    EXPECT_DOUBLE_EQ(e.reached, 1.0);
+    EXPECT_LT(e.final_distance, 1e-4);
+  }
+  // Far from its demo it fails, and the records add up to the split's result.
+  options.start_offset = 20.0;
+  records.clear();
+  const algos::SplitResult far =
+      algos::evaluate(track, *suite, demos, options, 1, "seen").at("seen");
+  ASSERT_EQ(static_cast<int>(records.size()), far.episodes);
+  int success = 0, dead = 0, time_limit = 0, short_of_the_end = 0;
+  double ret = 0;
+  for (const auto& e : records) {
+    success += e.outcome == "success";
+    dead += e.outcome == "dead";
+    time_limit += e.outcome == "time_limit";
+    ret += e.ret;
+    if (e.outcome != "success") {
+      EXPECT_GT(e.final_distance, 0.0);
+      short_of_the_end += e.reached < 1.0;
+    }
+  }
+  EXPECT_LT(success, far.episodes);
+  EXPECT_GT(short_of_the_end, 0) << "some failure stopped before its demo's last step";
+  EXPECT_EQ(success, std::lround(far.success * far.episodes));
+  EXPECT_EQ(dead, far.dead);
+  EXPECT_EQ(time_limit, far.time_limit);
+  EXPECT_EQ(success + dead + time_limit, far.episodes) << "the maze ends an episode no other way";
+  EXPECT_NEAR(ret / far.episodes, far.ret, 1e-9);
+  const nlohmann::json j = algos::to_json({{"seen", far}}, 0);
+  EXPECT_EQ(j["seen"]["dead"].get<int>(), far.dead);
+  EXPECT_EQ(j["seen"]["time_limit"].get<int>(), far.time_limit);
+  // In two parts (as two ranks evaluate), the records are the whole's, shared out.
+  std::vector<algos::EpisodeRecord> a, b;
+  options.records = &a;
+  const auto part_a = algos::evaluate_sums(track, *suite, demos, options, 1, "seen", {0, 2});
+  options.records = &b;
+  const auto part_b = algos::evaluate_sums(track, *suite, demos, options, 1, "seen", {1, 2});
+  EXPECT_EQ(part_a.at("seen").dead + part_b.at("seen").dead, far.dead);
+  EXPECT_EQ(part_a.at("seen").time_limit + part_b.at("seen").time_limit, far.time_limit);
+  a.insert(a.end(), b.begin(), b.end());
+  std::sort(a.begin(), a.end(), [](const auto& x, const auto& y) { return x.episode < y.episode; });
+  ASSERT_EQ(a.size(), records.size());
+  for (size_t k = 0; k < a.size(); ++k) {
+    EXPECT_EQ(a[k].episode, records[k].episode);
+    EXPECT_EQ(a[k].outcome, records[k].outcome);
+    EXPECT_EQ(a[k].steps, records[k].steps);
+    EXPECT_DOUBLE_EQ(a[k].reached, records[k].reached);
+  }
 }
 
 TEST(Evaluator, AnEnvWithoutAPositionToOffsetRefusesAStartOffsetNamingTheKey) {

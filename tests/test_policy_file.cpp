@@ -84,6 +84,32 @@ TEST_F(PolicyFile, ExportedPolicyActsAsTheRunsCheckpointAndHoldsOnlyTheActor) {
       << floats << " floats";
 }
 
+TEST_F(PolicyFile, ARunFolderWithoutCheckpointsActsFromItsKeptPolicy) {
+  // A study's committed run: config.json and policy/, no checkpoints, no demos.h5.
+  TempDir out;
+  const std::string committed = out.file("committed");
+  std::filesystem::create_directories(committed);
+  std::filesystem::copy_file(run() + "/config.json", committed + "/config.json");
+  try {
+    algos::load_policy(committed);
+    FAIL() << "loaded a run with neither a checkpoint nor a kept policy";
+  } catch (const core::Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("checkpoints/latest.pt"), std::string::npos) << what;
+    EXPECT_NE(what.find(algos::kept_policy_folder(committed)), std::string::npos) << what;
+  }
+  ASSERT_EQ(
+      run_itorl("export --run " + run() + " --out " + algos::kept_policy_folder(committed)).code,
+      0);
+  algos::LoadedPolicy from_run = algos::load_policy(run());
+  algos::LoadedPolicy kept = algos::load_policy(committed);
+  EXPECT_EQ(kept.env_steps, 120);
+  EXPECT_EQ(kept.config_file, algos::kept_policy_folder(committed) + "/policy.json");
+  torch::manual_seed(4);
+  const torch::Tensor obs = torch::randn({5, 10}) * 3;
+  EXPECT_TRUE(torch::equal(mean_action(*from_run.actor, obs), mean_action(*kept.actor, obs)));
+}
+
 TEST_F(PolicyFile, ExportRefusesAFolderInUseAndARunWithoutACheckpoint) {
   TempDir out;
   { std::ofstream(out.file("keep.txt")) << "mine"; }

@@ -31,10 +31,8 @@ int command_train(const std::vector<std::string>& args);
 int command_eval(const std::vector<std::string>& args);
 /// itorl export --run DIR --out DIR: the run's actor as a policy folder (algos/policy_file.h).
 int command_export(const std::vector<std::string>& args);
-/// Where `itorl suite` keeps a finished run's policy (the study's keep_policy): <run>/policy.
-/// `itorl eval` and `itorl render --run` use it when the run has no checkpoint.
-std::string kept_policy_folder(const std::string& run);
-/// Exports a finished run's actor (its latest checkpoint) to kept_policy_folder(run), whole or
+/// Exports a finished run's actor (its latest checkpoint) to algos::kept_policy_folder(run) (what
+/// `itorl eval`, `render --run` and `report --run` use when the run has no checkpoint), whole or
 /// not at all; nothing if it is there already or the run has no checkpoint. Returns the folder
 /// and the policy's size, or "" if it did nothing.
 std::string keep_run_policy(const std::string& run);
@@ -42,7 +40,7 @@ std::string keep_run_policy(const std::string& run);
 /// from its config.json, checked against its kept policy's demo digest and written to
 /// <run>/demos.h5 for the next command. Prints what it did.
 core::DemoSet run_demo_set(const std::string& run, const core::Config& config);
-/// A trained run's actor: from checkpoints/latest.pt, else from kept_policy_folder(run).
+/// A trained run's actor: from checkpoints/latest.pt, else from algos::kept_policy_folder(run).
 /// `source` says which, for progress output ("checkpoint at N env steps").
 struct TrainedActor {
   std::shared_ptr<models::Actor> actor;

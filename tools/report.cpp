@@ -194,7 +194,7 @@ void add_episodes(Page& page, const std::string& run, const nlohmann::json& conf
     return;
   }
   if (!fs::exists(run + "/checkpoints/latest.pt") &&
-      !algos::is_policy_folder(kept_policy_folder(run))) {
+      !algos::is_policy_folder(algos::kept_policy_folder(run))) {
     page.body +=
         "<p>No checkpoint in the folder (checkpoints/latest.pt) and no kept policy (policy/): no "
         "episode pictures.</p>\n";

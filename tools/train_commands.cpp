@@ -44,8 +44,6 @@
 namespace itorl::tools {
 namespace fs = std::filesystem;
 
-std::string kept_policy_folder(const std::string& run) { return run + "/policy"; }
-
 namespace {
 
 void on_signal(int) { algos::stop_requested().store(true); }
@@ -150,10 +148,31 @@ std::vector<std::string> without_ranks(const std::vector<std::string>& args) {
 
 void print_eval(const nlohmann::json& eval) {
   for (const char* split : {"seen", "new_demo", "new_map"})
-    if (eval.contains(split))
-      std::printf("  %-9s success %.3f ± %.3f  (%d episodes, mean length %.1f)\n", split,
-                  eval[split]["success"].get<double>(), eval[split].value("success_se", 0.0),
-                  eval[split]["episodes"].get<int>(), eval[split]["length"].get<double>());
+    if (eval.contains(split)) {
+      const nlohmann::json& e = eval[split];
+      // How the failures ended, where the evaluation counted it (eval files before it did not).
+      std::string failures;
+      if (e.contains("dead") && e.contains("time_limit"))
+        failures = "  " + std::to_string(e["dead"].get<int>()) + " crashed, " +
+                   std::to_string(e["time_limit"].get<int>()) + " out of time";
+      std::printf("  %-9s success %.3f ± %.3f  (%d episodes, mean length %.1f)%s\n", split,
+                  e["success"].get<double>(), e.value("success_se", 0.0), e["episodes"].get<int>(),
+                  e["length"].get<double>(), failures.c_str());
+    }
+}
+
+// itorl eval --episodes-out: one CSV row per episode (algos::EpisodeRecord), written whole.
+void write_episodes_csv(const std::string& file, const std::vector<algos::EpisodeRecord>& records) {
+  std::string text =
+      "split,episode,demo,map_id,demo_steps,outcome,steps,return,reached,final_distance\n";
+  char row[256];
+  for (const auto& e : records) {
+    std::snprintf(row, sizeof row, "%s,%d,%d,%d,%d,%s,%d,%.6g,%.6g,%.6g\n", e.split.c_str(),
+                  e.episode, e.demo, e.map_id, e.demo_steps, e.outcome.c_str(), e.steps, e.ret,
+                  e.reached, e.final_distance);
+    text += row;
+  }
+  core::write_file_atomic(file, text);
 }
 
 // Method `track` (algorithm "none"): nothing to train. The run folder gets what a trained run's
@@ -476,7 +495,7 @@ int64_t load_run_actor(const std::string& run, const core::Config& config, model
                       "no checkpoint yet (the run has not reached train.checkpoint_every = " +
                           std::to_string(config.get<int64_t>("train.checkpoint_every")) +
                           " env steps, or was stopped before its first), and no kept policy (" +
-                          kept_policy_folder(run) +
+                          algos::kept_policy_folder(run) +
                           ": `itorl suite` keeps one with the study's keep_policy)");
   return algos::load_actor(checkpoint, actor);
 }
@@ -488,7 +507,7 @@ int64_t load_run_actor(const std::string& run, const core::Config& config, model
 TrainedActor load_trained_actor(const std::string& run, const core::Config& config,
                                 const core::DemoSet& own) {
   TrainedActor t;
-  const std::string kept = kept_policy_folder(run);
+  const std::string kept = algos::kept_policy_folder(run);
   if (!fs::exists(run + "/checkpoints/latest.pt") && algos::is_policy_folder(kept)) {
     algos::LoadedPolicy policy = algos::load_policy(kept);
     if (policy.observation_dim != own.spec.observation_dim ||
@@ -542,7 +561,7 @@ core::DemoSet run_demo_set(const std::string& run, const core::Config& config) {
   std::fflush(stdout);
   const auto set = run_demos(config, true, from_file);
   const std::string digest = core::demo_digest(*set);
-  const std::string policy_file = kept_policy_folder(run) + "/policy.json";
+  const std::string policy_file = algos::kept_policy_folder(run) + "/policy.json";
   std::string checked = "no kept policy to check them against";
   if (fs::exists(policy_file)) {
     nlohmann::json policy;
@@ -661,7 +680,12 @@ int command_eval(const std::vector<std::string>& args) {
       "demo-shift",
       "diagnostic: hand each episode's policy the demo K places further along its split (a "
       "policy that reads its demo fails; one that knows the task from the scene does not)",
-      cxxopts::value<int>())("h,help", "show this help");
+      cxxopts::value<int>())(
+      "episodes-out",
+      "also write one CSV row per episode to this file: its split, demo, map, the demo's "
+      "length, how it ended (success, dead, time_limit), its steps and return, how far along "
+      "its demo it got (reached) and its last distance to the demo's end (README, file formats)",
+      cxxopts::value<std::string>())("h,help", "show this help");
   const auto r = parse_args(options, "eval", args);
   if (r.count("help")) {
     std::cout << options.help() << "\n";
@@ -671,6 +695,10 @@ int command_eval(const std::vector<std::string>& args) {
   const std::string run = r["run"].as<std::string>();
   if (r.count("start-offset") && r.count("offset-sweep"))
     throw core::Error("", "--offset-sweep", "give --start-offset or --offset-sweep, not both");
+  if (r.count("episodes-out") && r.count("offset-sweep"))
+    throw core::Error("", "--episodes-out",
+                      "records one evaluation's episodes: not with --offset-sweep (evaluate at "
+                      "one --start-offset instead)");
   std::vector<std::string> sets;
   if (r.count("episodes"))
     sets.push_back("eval.episodes=" + std::to_string(r["episodes"].as<int>()));
@@ -733,6 +761,8 @@ int command_eval(const std::vector<std::string>& args) {
              : source) +
       (r.count("demos") ? ", on the demos of " + demo_file : std::string());
   if (!r.count("offset-sweep")) {
+    std::vector<algos::EpisodeRecord> records;
+    if (r.count("episodes-out")) eval_options.records = &records;
     const auto results = evaluate(eval_options.start_offset);
     std::printf("%s: %s%s\n", run.c_str(), what.c_str(),
                 eval_options.demo_shift != 0
@@ -752,6 +782,11 @@ int command_eval(const std::vector<std::string>& args) {
       if (eval_options.demo_shift != 0) eval["demo_shift"] = eval_options.demo_shift;
       core::write_file_atomic(r["out"].as<std::string>(), eval.dump(2) + "\n");
       std::printf("wrote %s\n", r["out"].as<std::string>().c_str());
+    }
+    if (r.count("episodes-out")) {
+      write_episodes_csv(r["episodes-out"].as<std::string>(), records);
+      std::printf("wrote %s (%zu episodes)\n", r["episodes-out"].as<std::string>().c_str(),
+                  records.size());
     }
     return 0;
   }
@@ -820,7 +855,7 @@ int command_export(const std::vector<std::string>& args) {
 }
 
 std::string keep_run_policy(const std::string& run) {
-  const std::string out = kept_policy_folder(run);
+  const std::string out = algos::kept_policy_folder(run);
   if (algos::is_policy_folder(out) || !fs::exists(run + "/checkpoints/latest.pt")) return "";
   // Exported beside, then renamed: a policy/ folder is whole or absent. The temporary's name
   // is one .gitignore leaves out (*.tmp.*).
