@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "algos/policy.h"
 #include "core/error.h"
@@ -110,6 +111,11 @@ std::map<std::string, SplitResult> evaluate_sums(EvalPolicy& policy, const envs:
   if (!(options.start_offset >= 0 && std::isfinite(options.start_offset)))
     throw core::Error("", "eval.start_offset", "must be a finite range >= 0");
   std::map<std::string, SplitResult> results;
+  // With records: each map's training demos, whose ends an episode's last state is measured to.
+  std::map<int, std::vector<int>> train_by_map;
+  if (options.records)
+    for (const int t : demos.indices(core::kSplitTrain))
+      train_by_map[demos.demos[static_cast<size_t>(t)].task.map_id].push_back(t);
   std::vector<std::unique_ptr<envs::Env>> list;
   for (int i = 0; i < options.envs; ++i) list.push_back(suite.make_env());
   envs::VecEnv vec(std::move(list), 0, threads);
@@ -219,6 +225,16 @@ std::map<std::string, SplitResult> evaluate_sums(EvalPolicy& policy, const envs:
               e.reached =
                   d.length() > 0 ? (furthest[static_cast<size_t>(i)] + 1.0) / d.length() : 0.0;
               e.final_distance = (f - d.features.row(d.length()).transpose()).norm();
+              double other = std::numeric_limits<double>::infinity();
+              if (const auto it = train_by_map.find(d.task.map_id); it != train_by_map.end())
+                for (const int t : it->second) {
+                  if (t == e.demo) continue;
+                  const core::Demo& o = demos.demos[static_cast<size_t>(t)];
+                  other =
+                      std::min<double>(other, (f - o.features.row(o.length()).transpose()).norm());
+                }
+              e.other_end_distance =
+                  std::isinf(other) ? std::numeric_limits<double>::quiet_NaN() : other;
               split_records.push_back(std::move(e));
             }
           }

@@ -54,6 +54,9 @@ struct EpisodeRecord {
   /// The feature-space distance from its last state to the demo's last (the maze: a point
   /// within the goal radius, where the expert stopped).
   double final_distance = 0;
+  /// The same to the nearest last state of another training demo of the same map (the maze: a
+  /// goal the policy was trained to reach there); NaN where there is none (new maps).
+  double other_end_distance = 0;
 };
 
 /// Per split name ("seen", "new_demo", "new_map"; absent splits left out): success rate,

@@ -1,14 +1,17 @@
 # How an evaluation's episodes ended, per split, from `itorl eval --episodes-out FILE.csv`:
 #
-#   awk -f benchmarks/episodes_table.awk [-v bins=20,30,40] FILE.csv [FILE.csv ...]
+#   awk -f benchmarks/episodes_table.awk [-v bins=20,30,40] [-v near=1] FILE.csv [FILE.csv ...]
 #
 # Per split: episodes, success, crashed (dead), out of time (time_limit), ended otherwise, and
 # for the failures the mean of `reached` (how far along its demo an episode got, 1 = its last
-# step) and of `final_distance`. Then success by the demo's length T, in bins split at `bins` (T <= 20,
+# step) and of `final_distance`, and the share that ended within `near` (default 1: two of the
+# maze's goal radii) of the end of another training demo of their map, of those whose map has
+# one (not new maps): a policy that heads for a goal it was trained to reach there. Then success by the demo's length T, in bins split at `bins` (T <= 20,
 # 21-30, 31-40, > 40 by default). Several files pool their episodes (seeds of one row).
 BEGIN {
   FS = ","
   if (bins == "") bins = "20,30,40"
+  if (near == "") near = 1
   nb = split(bins, edge, ",")
 }
 FNR == 1 {
@@ -33,6 +36,11 @@ NF == 0 || $col["split"] == "split" { next }  # a blank line; a header of files 
     ++failed[s]
     reached[s] += $col["reached"]
     distance[s] += $col["final_distance"]
+    # Ended within `near` of the end of another training demo of its map (empty cell: none).
+    if (("other_end_distance" in col) && $col["other_end_distance"] != "") {
+      ++compared[s]
+      if ($col["other_end_distance"] + 0 < near + 0) ++near_other[s]
+    }
   }
   t = $col["demo_steps"] + 0
   b = nb + 1
@@ -49,14 +57,15 @@ END {
     print "no episodes: give one or more `itorl eval --episodes-out` files" > "/dev/stderr"
     exit 1
   }
-  printf "| split | episodes | success | crashed | out of time | ended otherwise | failures: mean reached | failures: mean final distance |\n"
-  printf "|---|---|---|---|---|---|---|---|\n"
+  printf "| split | episodes | success | crashed | out of time | ended otherwise | failures: mean reached | failures: mean final distance | failures: ended within " near " of another demo's end |\n"
+  printf "|---|---|---|---|---|---|---|---|---|\n"
   for (i = 1; i <= splits; ++i) {
     s = order[i]
-    printf "| %s | %d | %s | %s | %s | %s | %s | %s |\n", s, n[s],
+    printf "| %s | %d | %s | %s | %s | %s | %s | %s | %s |\n", s, n[s],
            rate(outcome[s, "success"], n[s]), rate(outcome[s, "dead"], n[s]),
            rate(outcome[s, "time_limit"], n[s]), rate(outcome[s, "ended"], n[s]),
-           rate(reached[s], failed[s]), rate(distance[s], failed[s])
+           rate(reached[s], failed[s]), rate(distance[s], failed[s]),
+           cell(near_other[s], compared[s])
   }
   printf "\nsuccess (episodes) by the demo's length T:\n\n| split |"
   lo = 0

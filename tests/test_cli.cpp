@@ -335,13 +335,16 @@ TEST(Cli, TrainEvalRenderPlotAndResume) {
     std::string line;
     std::getline(csv, line);
     EXPECT_EQ(line,
-              "split,episode,demo,map_id,demo_steps,outcome,steps,return,reached,final_distance");
+              "split,episode,demo,map_id,demo_steps,outcome,steps,return,reached,final_distance,"
+              "other_end_distance");
     int rows = 0, success = 0, dead = 0, time_limit = 0;
     while (std::getline(csv, line)) {
       std::vector<std::string> cells;
       std::stringstream row(line);
       for (std::string cell; std::getline(row, cell, ',');) cells.push_back(cell);
-      ASSERT_EQ(cells.size(), 10u) << line;
+      if (!line.empty() && line.back() == ',') cells.emplace_back();  // an empty last cell
+      ASSERT_EQ(cells.size(), 11u) << line;
+      EXPECT_FALSE(cells[10].empty()) << "the one map has other training demos: " << line;
       EXPECT_EQ(cells[0], "new_demo") << line;
       EXPECT_EQ(std::stoi(cells[1]), rows) << "episodes in order: " << line;
       success += cells[5] == "success";

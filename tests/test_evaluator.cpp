@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "algos/evaluator.h"
 #include "core/error.h"
@@ -81,13 +82,22 @@ TEST(Evaluator, DemoShiftHandsEveryEpisodeAnotherTasksDemo) {
   EXPECT_EQ(cyclic.in_handed_demo, cyclic.starts);
 }
 
-TEST(Evaluator, StartOffsetsAreReproducibleCountTheirSkippedDrawsAndMoveTheStart) {
-  const auto suite = envs::make_preset_suite("maze/single/noobs/coord", "tiny");
-  const core::DemoSet demos = suite->generate(3, nullptr);
+// The demo-tracing policy on a tiny preset's demos (seed 3), episodes run 4 at a time.
+struct TrackOn {
+  explicit TrackOn(const std::string& name)
+      : suite(envs::make_preset_suite(name, "tiny")), demos(suite->generate(3, nullptr)) {
+    options.envs = 4;
+  }
+  std::unique_ptr<envs::TaskSuite> suite;
+  core::DemoSet demos;
   algos::TrackPolicy track;
   algos::EvalOptions options;
+};
+
+TEST(Evaluator, StartOffsetsAreReproducibleCountTheirSkippedDrawsAndMoveTheStart) {
+  TrackOn t("maze/single/noobs/coord");
+  auto& [suite, demos, track, options] = t;
   options.episodes = 40;
-  options.envs = 4;
   const auto at_start = algos::evaluate(track, *suite, demos, options, 1, "seen");
   EXPECT_DOUBLE_EQ(at_start.at("seen").success, 1.0);  // on its demo, track retraces it
   EXPECT_FALSE(algos::to_json(at_start, 0)["seen"].contains("skipped_starts"));
@@ -115,13 +125,10 @@ TEST(Evaluator, StartOffsetsAreReproducibleCountTheirSkippedDrawsAndMoveTheStart
 }
 
 TEST(Evaluator, EveryEpisodeIsRecordedWithHowItEndedAndHowFarAlongItsDemoItGot) {
-  const auto suite = envs::make_preset_suite("maze/single/noobs/coord", "tiny");
-  const core::DemoSet demos = suite->generate(3, nullptr);
+  TrackOn t("maze/single/noobs/coord");
+  auto& [suite, demos, track, options] = t;
   const std::vector<int> train = demos.indices("train");
-  algos::TrackPolicy track;
-  algos::EvalOptions options;
   options.episodes = 12;
-  options.envs = 4;
   const auto unrecorded = algos::evaluate(track, *suite, demos, options, 1, "seen");
   // Started on its demo, track retraces it exactly: every episode succeeds in T steps at the
   // demo's last state, having passed every step of it.
@@ -190,6 +197,43 @@ TEST(Evaluator, EveryEpisodeIsRecordedWithHowItEndedAndHowFarAlongItsDemoItGot) 
     EXPECT_EQ(a[k].steps, records[k].steps);
     EXPECT_DOUBLE_EQ(a[k].reached, records[k].reached);
   }
+}
+
+TEST(Evaluator, AnEpisodesEndIsMeasuredToTheOtherTrainingDemosOfItsMap) {
+  // 3 maps × 3 training demos, 1 new demo per map, 1 new map of 2 demos.
+  TrackOn t("maze/multi/noobs/coord");
+  auto& [suite, demos, track, options] = t;
+  std::vector<algos::EpisodeRecord> records;
+  options.records = &records;
+  const auto results = algos::evaluate(track, *suite, demos, options);
+  ASSERT_EQ(results.size(), 3u);
+  const std::vector<int> train = demos.indices("train");
+  int measured = 0, none = 0;
+  for (const auto& e : records) {
+    ASSERT_EQ(e.outcome, "success") << "track retraces every demo of a map without obstacles";
+    // It ends where its demo ended: the distance to the others' ends is theirs to its end.
+    const core::Demo& d = demos.demos[static_cast<size_t>(e.demo)];
+    const Eigen::VectorXf end = d.features.row(d.length()).transpose();
+    double expected = std::numeric_limits<double>::infinity();
+    for (const int t : train) {
+      const core::Demo& o = demos.demos[static_cast<size_t>(t)];
+      if (t != e.demo && o.task.map_id == d.task.map_id)
+        expected =
+            std::min<double>(expected, (end - o.features.row(o.length()).transpose()).norm());
+    }
+    if (e.split == "new_map") {
+      EXPECT_TRUE(std::isinf(expected)) << "a new map has no training demo";
+      EXPECT_TRUE(std::isnan(e.other_end_distance)) << e.other_end_distance;
+      ++none;
+    } else {
+      ASSERT_TRUE(std::isfinite(expected)) << e.split;
+      EXPECT_NEAR(e.other_end_distance, expected, 1e-5) << e.split << " episode " << e.episode;
+      EXPECT_GT(e.other_end_distance, 0.0) << "the map's demos end at different goals";
+      ++measured;
+    }
+  }
+  EXPECT_EQ(measured, 9 + 3);  // the seen and new_demo episodes
+  EXPECT_EQ(none, 2);
 }
 
 TEST(Evaluator, AnEnvWithoutAPositionToOffsetRefusesAStartOffsetNamingTheKey) {

@@ -164,12 +164,17 @@ void print_eval(const nlohmann::json& eval) {
 // itorl eval --episodes-out: one CSV row per episode (algos::EpisodeRecord), written whole.
 void write_episodes_csv(const std::string& file, const std::vector<algos::EpisodeRecord>& records) {
   std::string text =
-      "split,episode,demo,map_id,demo_steps,outcome,steps,return,reached,final_distance\n";
-  char row[256];
+      "split,episode,demo,map_id,demo_steps,outcome,steps,return,reached,final_distance,"
+      "other_end_distance\n";
+  char row[256], other[32] = "";
   for (const auto& e : records) {
-    std::snprintf(row, sizeof row, "%s,%d,%d,%d,%d,%s,%d,%.6g,%.6g,%.6g\n", e.split.c_str(),
+    if (std::isnan(e.other_end_distance))
+      other[0] = '\0';  // no other training demo on its map: an empty cell
+    else
+      std::snprintf(other, sizeof other, "%.6g", e.other_end_distance);
+    std::snprintf(row, sizeof row, "%s,%d,%d,%d,%d,%s,%d,%.6g,%.6g,%.6g,%s\n", e.split.c_str(),
                   e.episode, e.demo, e.map_id, e.demo_steps, e.outcome.c_str(), e.steps, e.ret,
-                  e.reached, e.final_distance);
+                  e.reached, e.final_distance, other);
     text += row;
   }
   core::write_file_atomic(file, text);
