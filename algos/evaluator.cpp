@@ -213,6 +213,9 @@ std::map<std::string, SplitResult> evaluate_sums(EvalPolicy& policy, const envs:
             if (options.records) {
               const core::Demo& d = task_demo(i);
               const Eigen::VectorXf f = vec.env(i).features();
+              const auto to_end = [&f](const core::Demo& x) -> double {
+                return (f - x.features.row(x.length()).transpose()).norm();
+              };
               EpisodeRecord e;
               e.split = report_name(split);
               e.episode = static_cast<int>(episode[first + static_cast<size_t>(i)]);
@@ -224,14 +227,12 @@ std::map<std::string, SplitResult> evaluate_sums(EvalPolicy& policy, const envs:
               e.ret = episode_return[first + static_cast<size_t>(i)];
               e.reached =
                   d.length() > 0 ? (furthest[static_cast<size_t>(i)] + 1.0) / d.length() : 0.0;
-              e.final_distance = (f - d.features.row(d.length()).transpose()).norm();
+              e.final_distance = to_end(d);
               double other = std::numeric_limits<double>::infinity();
               if (const auto it = train_by_map.find(d.task.map_id); it != train_by_map.end())
                 for (const int t : it->second) {
                   if (t == e.demo) continue;
-                  const core::Demo& o = demos.demos[static_cast<size_t>(t)];
-                  other =
-                      std::min<double>(other, (f - o.features.row(o.length()).transpose()).norm());
+                  other = std::min(other, to_end(demos.demos[static_cast<size_t>(t)]));
                 }
               e.other_end_distance =
                   std::isinf(other) ? std::numeric_limits<double>::quiet_NaN() : other;
