@@ -653,3 +653,58 @@ TEST(Suite, ARunOfTwoRanksTakesTwoParallelSlots) {
     EXPECT_EQ(config.at("ranks").get<int>(), 2);
   }
 }
+
+TEST(Suite, OnlyTheSelectedRunsStartAndMaxRunsStopsAfterThatMany) {
+  TempDir dir;
+  const std::string out = dir.file("out"), file = dir.file("s.json");
+  itorl::core::write_file_atomic(file, suite_json(out));
+  const std::string task = out + "/maze_single_noobs_coord/";
+  // A name the study does not have is refused before anything is made, naming the option,
+  // the value and what the study has.
+  for (const std::string& bad : {"--methods daac,nope", "--tasks maze/multi/noobs/coord",
+                                 "--seeds 3", "--seeds x", "--max-runs 0"}) {
+    const auto r = run_itorl("suite " + file + " " + bad);
+    EXPECT_NE(r.code, 0) << bad << "\n" << r.out;
+    const std::string option = bad.substr(0, bad.find(' '));
+    EXPECT_NE(r.out.find(option), std::string::npos) << bad << "\n" << r.out;
+    EXPECT_FALSE(fs::exists(out)) << bad;
+  }
+  {
+    const auto r = run_itorl("suite " + file + " --methods nope");
+    EXPECT_NE(r.out.find("daac, trans_bc"), std::string::npos) << r.out;
+  }
+  // --list with a selection lists only the selected runs.
+  {
+    const auto r = run_itorl("suite " + file + " --list --methods trans_bc");
+    ASSERT_EQ(r.code, 0) << r.out;
+    EXPECT_EQ(count(r.out, "new "), 2) << r.out;
+    EXPECT_EQ(r.out.find("/daac/"), std::string::npos) << r.out;
+  }
+  // Only trans_bc seed 2 runs; the others are not touched.
+  {
+    const auto r = run_itorl("suite " + file + " --methods trans_bc --seeds 2");
+    ASSERT_EQ(r.code, 0) << r.out;
+    EXPECT_EQ(count(r.out, "] start"), 1) << r.out;
+    EXPECT_EQ(count(r.out, "finished trans_bc"), 1) << r.out;
+    EXPECT_TRUE(fs::exists(task + "trans_bc/seed2/final.json"));
+    EXPECT_FALSE(fs::exists(task + "trans_bc/seed1"));
+    EXPECT_FALSE(fs::exists(task + "daac"));
+  }
+  // --max-runs 1 starts one of the two daac runs and says how many of the selected remain; the
+  // table and the count of finished runs are still the whole study's.
+  {
+    const auto r = run_itorl("suite " + file + " --methods daac --max-runs 1");
+    ASSERT_EQ(r.code, 0) << r.out;
+    EXPECT_EQ(count(r.out, "] start"), 1) << r.out;
+    EXPECT_NE(r.out.find("[1/1] start daac maze/single/noobs/coord seed 1"), std::string::npos)
+        << r.out;
+    EXPECT_NE(r.out.find("--max-runs 1: 1 started, 1 left"), std::string::npos) << r.out;
+    const std::string table = itorl::core::read_file(out + "/table.md");
+    EXPECT_NE(table.find("| daac |"), std::string::npos) << table;
+    EXPECT_NE(table.find("| trans_bc |"), std::string::npos) << table;
+    EXPECT_TRUE(fs::exists(task + "daac/seed1/final.json"));
+    EXPECT_FALSE(fs::exists(task + "daac/seed2"));
+    EXPECT_FALSE(fs::exists(task + "trans_bc/seed1"));
+    EXPECT_NE(r.out.find("(2 of 4 runs finished)"), std::string::npos) << r.out;
+  }
+}

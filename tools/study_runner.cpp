@@ -16,8 +16,10 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <optional>
+#include <set>
 
 #include <cxxopts.hpp>
 #include <nlohmann/json.hpp>
@@ -125,6 +127,42 @@ std::string find_study_file(const std::string& name) {
   throw core::Error(name, "", message);
 }
 
+// The runs --methods, --tasks and --seeds select (each absent: all): a value the study does
+// not have is an Error naming the option and listing what it has.
+struct Selection {
+  std::set<std::string> methods, tasks;
+  std::set<uint64_t> seeds;
+  std::string what;  ///< "--methods track --seeds 2", empty when nothing is selected
+  bool admits(const StudyRun& run) const {
+    return (methods.empty() || methods.count(run.method)) &&
+           (tasks.empty() || tasks.count(run.task)) && (seeds.empty() || seeds.count(run.seed));
+  }
+};
+
+Selection select_runs(const cxxopts::ParseResult& r, const Study& s) {
+  Selection out;
+  const auto pick = [&](const char* option, const std::vector<std::string>& has, auto add) {
+    if (!r.count(option)) return;
+    std::string listed;
+    for (const auto& h : has) listed += (listed.empty() ? "" : ", ") + h;
+    out.what += std::string(out.what.empty() ? "" : " ") + "--" + option + " ";
+    const auto& values = r[option].as<std::vector<std::string>>();
+    for (size_t i = 0; i < values.size(); ++i) {
+      if (std::find(has.begin(), has.end(), values[i]) == has.end())
+        throw core::Error("", std::string("--") + option,
+                          "the study has no " + values[i] + " (it has: " + listed + ")");
+      add(values[i]);
+      out.what += (i ? "," : "") + values[i];
+    }
+  };
+  pick("methods", s.methods, [&](const std::string& v) { out.methods.insert(v); });
+  pick("tasks", s.tasks, [&](const std::string& v) { out.tasks.insert(v); });
+  std::vector<std::string> seeds;
+  for (uint64_t seed : s.seeds) seeds.push_back(std::to_string(seed));
+  pick("seeds", seeds, [&](const std::string& v) { out.seeds.insert(std::stoull(v)); });
+  return out;
+}
+
 }  // namespace
 
 int command_suite(const std::vector<std::string>& args) {
@@ -136,8 +174,13 @@ int command_suite(const std::vector<std::string>& args) {
       "parallel", "runs at a time (default: the suite's `parallel`)", cxxopts::value<int>())(
       "out", "output folder (default: the suite's `out`, else runs/suites/<name>)",
       cxxopts::value<std::string>())("list", "print every run and its state, run nothing")(
-      "table", "only (re)write the table and plots from the finished runs")("h,help",
-                                                                            "show this help");
+      "table", "only (re)write the table and plots from the finished runs")(
+      "methods", "run only these of the study's methods (rows: variants and sweep rows too)",
+      cxxopts::value<std::vector<std::string>>())("tasks", "run only these of its tasks",
+                                                  cxxopts::value<std::vector<std::string>>())(
+      "seeds", "run only these of its seeds", cxxopts::value<std::vector<std::string>>())(
+      "max-runs", "start at most N runs, then stop when they finish (run again for the rest)",
+      cxxopts::value<int>())("h,help", "show this help");
   options.parse_positional({"suite"});
   options.positional_help("SUITE.json | NAME (benchmarks/suites/NAME.json)");
   const auto r = parse_args(options, "suite", args);
@@ -153,6 +196,12 @@ int command_suite(const std::vector<std::string>& args) {
   if (r.count("parallel")) s.parallel = r["parallel"].as<int>();
   if (s.parallel < 1) throw core::Error("", "--parallel", "must be at least 1");
   const std::vector<StudyRun> runs = expand(s, file);
+  const Selection only = select_runs(r, s);
+  int max_runs = std::numeric_limits<int>::max();
+  if (r.count("max-runs")) {
+    max_runs = r["max-runs"].as<int>();
+    if (max_runs < 1) throw core::Error("", "--max-runs", "must be at least 1");
+  }
   // <out>/.suite.lock, held by the suite that runs or tabulates in `out`: a second suite on the
   // same folder would restart or resume runs the first is training. --list only looks.
   const std::string lock_file = s.out + "/.suite.lock";
@@ -170,8 +219,10 @@ int command_suite(const std::vector<std::string>& args) {
         s.out.c_str());
 
   std::vector<std::pair<const StudyRun*, RunState>> todo;
-  int done = 0, stale_runs = 0;
+  int done = 0, stale_runs = 0, selected = 0;
   for (const auto& run : runs) {
+    if (!only.admits(run)) continue;
+    ++selected;
     const RunState st = run_state(run);
     if (const auto diff = st == RunState::kNew ? std::vector<std::string>{} : stale(run);
         !diff.empty()) {
@@ -193,11 +244,18 @@ int command_suite(const std::vector<std::string>& args) {
     else
       todo.emplace_back(&run, st);
   }
+  const std::string selection =
+      only.what.empty() ? "" : ", " + std::to_string(selected) + " selected (" + only.what + ")";
+  const size_t to_start = std::min(todo.size(), static_cast<size_t>(max_runs));
+  const std::string limited =
+      to_start < todo.size() && !r.count("list") && !r.count("table")
+          ? " (this call starts " + std::to_string(to_start) + ": --max-runs)"
+          : "";
   std::printf(
-      "suite %s: %zu runs (%zu methods x %zu tasks x %zu seeds), %d finished, %zu to run, "
+      "suite %s: %zu runs (%zu methods x %zu tasks x %zu seeds)%s, %d finished, %zu to run%s, "
       "%d at a time; output in %s\n",
-      s.name.c_str(), runs.size(), s.methods.size(), s.tasks.size(), s.seeds.size(), done,
-      todo.size(), s.parallel, s.out.c_str());
+      s.name.c_str(), runs.size(), s.methods.size(), s.tasks.size(), s.seeds.size(),
+      selection.c_str(), done, todo.size(), limited.c_str(), s.parallel, s.out.c_str());
   if (r.count("list")) return 0;
 
   // keep_policy: each finished run's actor, exported once (runs that finished before the key
@@ -252,12 +310,12 @@ int command_suite(const std::vector<std::string>& args) {
       for (const auto& [child, info] : running) n += slots_of(*info.first);
       return n;
     };
-    while ((next < todo.size() && !g_stop) || !running.empty()) {
-      while (!g_stop && next < todo.size() &&
+    while ((next < to_start && !g_stop) || !running.empty()) {
+      while (!g_stop && next < to_start &&
              (running.empty() || used() + slots_of(*todo[next].first) <= s.parallel)) {
         const auto& [run, st] = todo[next++];
         running[launch(*run, st)] = {run, std::chrono::steady_clock::now()};
-        std::printf("[%d/%zu] %s %s %s seed %llu (log: %s/train.log)\n", ++started, todo.size(),
+        std::printf("[%d/%zu] %s %s %s seed %llu (log: %s/train.log)\n", ++started, to_start,
                     st == RunState::kResume ? "resume" : "start", run->method.c_str(),
                     run->task.c_str(), static_cast<unsigned long long>(run->seed),
                     run->dir.c_str());
@@ -324,8 +382,19 @@ int command_suite(const std::vector<std::string>& args) {
     }
   }
   write_results(s, runs);
-  std::printf("wrote %s/table.md, table.csv, runs.csv and plots/ (%d of %zu runs finished%s)\n",
-              s.out.c_str(), done, runs.size(),
+  const auto finished = std::count_if(runs.begin(), runs.end(), [](const StudyRun& run) {
+    return run_state(run) == RunState::kDone;
+  });
+  if (!r.count("table") && !g_stop && to_start < todo.size()) {
+    // Left: the selected runs still unfinished, a run that failed or stopped early included.
+    const auto left = std::count_if(runs.begin(), runs.end(), [&](const StudyRun& run) {
+      return only.admits(run) && run_state(run) != RunState::kDone;
+    });
+    std::printf("--max-runs %d: %zu started, %td left; run the same command again for them\n",
+                max_runs, to_start, left);
+  }
+  std::printf("wrote %s/table.md, table.csv, runs.csv and plots/ (%td of %zu runs finished%s)\n",
+              s.out.c_str(), finished, runs.size(),
               failed ? (", " + std::to_string(failed) + " failed").c_str() : "");
   if (stale_runs)
     std::printf("%d run(s) kept a config the suite file no longer gives (warnings above)\n",
