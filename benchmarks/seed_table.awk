@@ -1,5 +1,7 @@
 # A study's rows over seeds, from its runs.csv (itorl suite writes it):
 #   awk -f benchmarks/seed_table.awk benchmarks/results/<study>/runs.csv
+#   awk -v task=maze/multi/obs/coord -f benchmarks/seed_table.awk ...   # one task's runs only
+# (without task, a method's runs on every task of the study pool into its one row).
 # Per row and split: the mean of the seeds' final success, ± its standard error, and in brackets
 # the two estimates that error is the larger of:
 #   s: the seeds' spread, sample std / sqrt(n) (each run's rate carries its own episode noise
@@ -9,6 +11,7 @@
 # Columns are found by name; a split with no episodes (a single-map task's new_map) prints "–".
 BEGIN { FS = ","; split("seen new_demo new_map", names, " ") }
 NR == 1 { for (i = 1; i <= NF; i++) col[$i] = i; next }
+task != "" && $col["task"] != task { next }
 {
   row = $col["method"]
   if (!(row in runs)) order[++rows] = row
