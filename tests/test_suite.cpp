@@ -661,8 +661,9 @@ TEST(Suite, OnlyTheSelectedRunsStartAndMaxRunsStopsAfterThatMany) {
   const std::string task = out + "/maze_single_noobs_coord/";
   // A name the study does not have is refused before anything is made, naming the option,
   // the value and what the study has.
-  for (const std::string& bad : {"--methods daac,nope", "--tasks maze/multi/noobs/coord",
-                                 "--seeds 3", "--seeds x", "--max-runs 0"}) {
+  for (const char* value : {"--methods daac,nope", "--tasks maze/multi/noobs/coord", "--seeds 3",
+                            "--seeds x", "--max-runs 0"}) {
+    const std::string bad = value;
     const auto r = run_itorl("suite " + file + " " + bad);
     EXPECT_NE(r.code, 0) << bad << "\n" << r.out;
     const std::string option = bad.substr(0, bad.find(' '));
@@ -707,4 +708,34 @@ TEST(Suite, OnlyTheSelectedRunsStartAndMaxRunsStopsAfterThatMany) {
     EXPECT_FALSE(fs::exists(task + "trans_bc/seed1"));
     EXPECT_NE(r.out.find("(2 of 4 runs finished)"), std::string::npos) << r.out;
   }
+}
+
+TEST(Suite, SeedTableGivesOneTasksRowsOverSeedsWithTheLargerOfTheTwoErrors) {
+  TempDir dir;
+  const std::string runs = dir.file("runs.csv");
+  itorl::core::write_file_atomic(
+      runs,
+      "task,method,seed,env_steps,updates,minutes,seen,new_demo,new_map,seen_episodes,"
+      "new_demo_episodes,new_map_episodes\n"
+      "a,daac,1,0,,,0.2000,0.5000,0.5000,100,100,100\n"
+      "a,daac,2,0,,,0.4000,0.5000,0.5000,100,100,100\n"
+      "b,daac,1,0,,,1.0000,1.0000,1.0000,100,100,100\n");
+  const auto table = [&](const std::string& options) {
+    const std::string awk = "awk " + options + " -f " + std::string(ITORL_SOURCE_DIR) +
+                            "/benchmarks/seed_table.awk " + runs;
+    FILE* pipe = popen(awk.c_str(), "r");
+    std::string out;
+    for (char buffer[512]; pipe && std::fgets(buffer, sizeof buffer, pipe);) out += buffer;
+    EXPECT_EQ(pipe ? pclose(pipe) : -1, 0) << out;
+    return out;
+  };
+  // Task a alone: seen 0.3, its seeds' spread (std 0.141 / sqrt 2 = 0.100) above the pooled
+  // binomial error (sqrt(0.3 · 0.7 / 200) = 0.032); new_demo the binomial one (spread 0).
+  const std::string a = table("-v task=a");
+  EXPECT_NE(a.find("| daac | 2 | 0.300 ± 0.100 (s 0.100, b 0.032) | 0.500 ± 0.035 (s 0.000, "
+                   "b 0.035) |"),
+            std::string::npos)
+      << a;
+  // Without task, the method's three runs on both tasks pool into one row.
+  EXPECT_NE(table("").find("| daac | 3 |"), std::string::npos);
 }
