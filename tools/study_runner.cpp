@@ -130,19 +130,20 @@ std::string find_study_file(const std::string& name) {
 // The runs --methods, --tasks and --seeds select (each absent: all): a value the study does
 // not have is an Error naming the option and listing what it has.
 struct Selection {
-  std::set<std::string> methods, tasks;
-  std::set<uint64_t> seeds;
+  std::set<std::string> methods, tasks, seeds;  ///< seeds as written: "2"
   std::string what;  ///< "--methods track --seeds 2", empty when nothing is selected
   bool admits(const StudyRun& run) const {
     return (methods.empty() || methods.count(run.method)) &&
-           (tasks.empty() || tasks.count(run.task)) && (seeds.empty() || seeds.count(run.seed));
+           (tasks.empty() || tasks.count(run.task)) &&
+           (seeds.empty() || seeds.count(std::to_string(run.seed)));
   }
 };
 
 Selection select_runs(const cxxopts::ParseResult& r, const Study& s) {
   Selection out;
-  const auto pick = [&](const char* option, const std::vector<std::string>& has, auto add) {
-    if (!r.count(option)) return;
+  const auto pick = [&](const char* option, const std::vector<std::string>& has) {
+    std::set<std::string> picked;
+    if (!r.count(option)) return picked;
     std::string listed;
     for (const auto& h : has) listed += (listed.empty() ? "" : ", ") + h;
     out.what += std::string(out.what.empty() ? "" : " ") + "--" + option + " ";
@@ -151,15 +152,16 @@ Selection select_runs(const cxxopts::ParseResult& r, const Study& s) {
       if (std::find(has.begin(), has.end(), values[i]) == has.end())
         throw core::Error("", std::string("--") + option,
                           "the study has no " + values[i] + " (it has: " + listed + ")");
-      add(values[i]);
+      picked.insert(values[i]);
       out.what += (i ? "," : "") + values[i];
     }
+    return picked;
   };
-  pick("methods", s.methods, [&](const std::string& v) { out.methods.insert(v); });
-  pick("tasks", s.tasks, [&](const std::string& v) { out.tasks.insert(v); });
+  out.methods = pick("methods", s.methods);
+  out.tasks = pick("tasks", s.tasks);
   std::vector<std::string> seeds;
   for (uint64_t seed : s.seeds) seeds.push_back(std::to_string(seed));
-  pick("seeds", seeds, [&](const std::string& v) { out.seeds.insert(std::stoull(v)); });
+  out.seeds = pick("seeds", seeds);
   return out;
 }
 
@@ -344,7 +346,6 @@ int command_suite(const std::vector<std::string>& args) {
       running.erase(it);
       const bool ok = WIFEXITED(status) && WEXITSTATUS(status) == 0;
       if (ok && run_state(run) == RunState::kDone) {
-        ++done;
         std::ifstream in(run.dir + "/final.json");
         const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
         std::string rates;
