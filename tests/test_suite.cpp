@@ -19,6 +19,7 @@
 #include "core/atomic_file.h"
 #include "core/demo_file.h"
 #include "core/file_lock.h"
+#include "core/metrics.h"
 #include "tests/test_support.h"
 #include "tools/study_file.h"
 
@@ -137,10 +138,22 @@ TEST(Suite, RunsTabulatesAndResumesWithoutRerunningFinishedRuns) {
   fs::remove(seed1 + "/final.json");
   r = run_itorl("suite " + file + " --list");
   EXPECT_NE(r.out.find("resume    " + seed1), std::string::npos) << r.out;
+  // It says how far the run got, by its metrics.csv's last row, against its own budget (the
+  // suite's 120 env steps): what is left is what a sitting must find time for.
+  {
+    const itorl::core::MetricsTable m = itorl::core::read_metrics_csv(seed1 + "/metrics.csv");
+    char logged[96];
+    std::snprintf(logged, sizeof logged, "(logged %.0f of 120 env steps, %.1f min)",
+                  m.column("env_steps").back(), m.column("elapsed_s").back() / 60);
+    EXPECT_NE(r.out.find("resume    " + seed1 + "  " + logged), std::string::npos) << logged << "\n"
+                                                                                   << r.out;
+  }
   r = run_itorl("suite " + file);
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("3 finished, 1 to run"), std::string::npos) << r.out;
   EXPECT_EQ(count(r.out, "resume daac"), 1) << r.out;
+  EXPECT_NE(r.out.find("resume daac maze/single/noobs/coord seed 1 (logged "), std::string::npos)
+      << r.out;
   EXPECT_TRUE(fs::exists(seed1 + "/final.json"));
 
   // The suite file edited after its runs started: they keep their own config, and say so.
@@ -543,6 +556,15 @@ TEST(Suite, SigtermStopsRunsWithACheckpointAndTheNextCallResumesThem) {
   const auto r = run_itorl("suite " + file);
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("resume daac maze/single/noobs/coord seed 1"), std::string::npos) << r.out;
+  // With a time budget, what the run has trained of it (all its sittings count).
+  {
+    const size_t at = r.out.find("resume daac maze/single/noobs/coord seed 1");
+    ASSERT_NE(at, std::string::npos) << r.out;
+    const std::string line = r.out.substr(at, r.out.find('\n', at) - at);
+    EXPECT_NE(line.find(" (logged "), std::string::npos) << line;
+    EXPECT_NE(line.find(" of 100000000 env steps, "), std::string::npos) << line;
+    EXPECT_NE(line.find(" of 0.3 min) (log: "), std::string::npos) << line;
+  }
   EXPECT_TRUE(fs::exists(seed1 + "/final.json"));
   EXPECT_NE(itorl::core::read_file(seed1 + "/train.log").find("resumed at"), std::string::npos);
 }

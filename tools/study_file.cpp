@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -11,6 +12,7 @@
 #include "core/atomic_file.h"
 #include "core/config.h"
 #include "core/error.h"
+#include "core/metrics.h"
 #include "envs/registry.h"
 #include "tools/config_schema.h"
 #include "tools/plugins.h"
@@ -363,24 +365,60 @@ void differing(const nlohmann::json& run, const nlohmann::json& now, const std::
     out.push_back(at + ": " + run.dump() + " in the run, " + now.dump() + " now");
   }
 }
+
+// A started run's config.json as `itorl train --resume` reads it: a key it predates takes its
+// default, which is how it ran. A key since removed or a range since narrowed (renamed keys load):
+// what the file has, as it is (the run reports its own problem when it resumes). Discarded JSON
+// when the file is missing or not JSON.
+nlohmann::json run_config_values(const StudyRun& r) {
+  const std::string file = r.dir + "/config.json";
+  if (!fs::exists(file)) return nlohmann::json(nlohmann::json::value_t::discarded);
+  try {
+    return load_run_config(file, {}).values();
+  } catch (const core::Error&) {
+    return nlohmann::json::parse(core::read_file(file), nullptr, false);
+  }
+}
 }  // namespace
 
 std::vector<std::string> stale(const StudyRun& r) {
   std::vector<std::string> out;
-  const std::string file = r.dir + "/config.json";
-  if (!fs::exists(file)) return out;  // not started (`itorl train` writes it first)
-  nlohmann::json run;
-  try {
-    // As a resumed run reads it: a key it predates takes its default, which is how it ran.
-    run = load_run_config(file, {}).values();
-  } catch (const core::Error&) {
-    // A key since removed or a range since narrowed (renamed keys load): compare what the file
-    // has, as it is (the run reports its own problem when it resumes).
-    run = nlohmann::json::parse(core::read_file(file), nullptr, false);
-    if (run.is_discarded()) return out;
-  }
-  differing(run, r.resolved, "", out);
+  const nlohmann::json run = run_config_values(r);
+  if (!run.is_discarded()) differing(run, r.resolved, "", out);
   return out;
+}
+
+std::optional<LoggedRow> last_logged(const std::string& run_dir) {
+  const std::string file = run_dir + "/metrics.csv";
+  if (!fs::exists(file)) return std::nullopt;
+  const core::MetricsTable m = core::read_metrics_csv(file);
+  if (m.rows.empty()) return std::nullopt;
+  return LoggedRow{m.column("env_steps").back(), m.column("updates").back(),
+                   m.column("elapsed_s").back() / 60};
+}
+
+std::string logged_progress(const StudyRun& r) {
+  std::optional<LoggedRow> row;
+  try {
+    row = last_logged(r.dir);
+  } catch (const core::Error&) {
+  }
+  if (!row) return "";
+  // The run keeps the budget it started with (stale() says when the study's differs).
+  const nlohmann::json run = run_config_values(r);
+  const nlohmann::json train = run.is_object() && run.contains("train") && run["train"].is_object()
+                                   ? run["train"]
+                                   : r.resolved.value("train", nlohmann::json::object());
+  auto number = [&](const char* key) {  // a raw config.json may hold anything
+    return train.contains(key) && train[key].is_number() ? train[key].get<double>() : 0.0;
+  };
+  const double budget_minutes = number("max_minutes");
+  char out[160];
+  std::snprintf(out, sizeof out, "logged %.0f of %.0f env steps, %.1f", row->env_steps,
+                number("env_steps"), row->minutes);
+  char budget[48] = " min";
+  if (budget_minutes > 0) std::snprintf(budget, sizeof budget, " of %g min", budget_minutes);
+  return std::string(out) + budget;
 }
 
 }  // namespace itorl::tools

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -70,6 +71,19 @@ RunState run_state(const StudyRun& r);
 /// key added since is noticed only if the study now sets it to other than its default, and a
 /// run copied from another study with the same resolved config is not stale.
 std::vector<std::string> stale(const StudyRun& r);
+/// A run's last metrics.csv row (its last evaluation): env steps, updates, training minutes
+/// (all its sittings). nullopt when the run has none yet; an Error when the file is unreadable.
+struct LoggedRow {
+  double env_steps = 0, updates = 0, minutes = 0;
+};
+std::optional<LoggedRow> last_logged(const std::string& run_dir);
+/// How far a started run got by last_logged(), against its own budget (its config.json's
+/// train.env_steps and, when set, train.max_minutes, which counts all its sittings): "logged
+/// 421072 of 2000000 env steps, 43.2 of 180 min". That row is the run's last evaluation: a run
+/// stopped cleanly resumes from its stop, up to train.eval_every env steps after it; one that
+/// crashed from its last checkpoint, up to train.checkpoint_every before it. Empty when the run
+/// has logged nothing or its metrics.csv cannot be read (the run says why when it resumes).
+std::string logged_progress(const StudyRun& r);
 /// The folder name of a task: "maze/single/obs/coord" → "maze_single_obs_coord".
 std::string task_dir(const std::string& task);
 

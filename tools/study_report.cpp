@@ -132,12 +132,9 @@ void write_results(const Study& s, const std::vector<StudyRun>& runs) {
     }
     // Updates and training minutes from the run's last metrics row (its final evaluation).
     double updates = NAN, minutes = NAN;
-    if (fs::exists(r.dir + "/metrics.csv")) {
-      const core::MetricsTable m = core::read_metrics_csv(r.dir + "/metrics.csv");
-      if (!m.rows.empty()) {
-        updates = m.column("updates").back();
-        minutes = m.column("elapsed_s").back() / 60;
-      }
+    if (const std::optional<LoggedRow> last = last_logged(r.dir)) {
+      updates = last->updates;
+      minutes = last->minutes;
     }
     auto split_cell = [&](const std::map<std::string, double>& of, const char* split,
                           const char* format) {

@@ -235,12 +235,14 @@ int command_suite(const std::vector<std::string>& args) {
           run.dir.c_str(), file.c_str());
       for (const auto& d : diff) std::printf("  %s\n", d.c_str());
     }
-    if (r.count("list"))
-      std::printf("%-9s %s\n",
+    if (r.count("list")) {
+      const std::string progress = st == RunState::kResume ? logged_progress(run) : "";
+      std::printf("%-9s %s%s\n",
                   st == RunState::kDone     ? "finished"
                   : st == RunState::kResume ? "resume"
                                             : "new",
-                  run.dir.c_str());
+                  run.dir.c_str(), progress.empty() ? "" : ("  (" + progress + ")").c_str());
+    }
     if (st == RunState::kDone)
       ++done;
     else
@@ -316,11 +318,12 @@ int command_suite(const std::vector<std::string>& args) {
       while (!g_stop && next < to_start &&
              (running.empty() || used() + slots_of(*todo[next].first) <= s.parallel)) {
         const auto& [run, st] = todo[next++];
+        const std::string progress = st == RunState::kResume ? logged_progress(*run) : "";
         running[launch(*run, st)] = {run, std::chrono::steady_clock::now()};
-        std::printf("[%d/%zu] %s %s %s seed %llu (log: %s/train.log)\n", ++started, to_start,
+        std::printf("[%d/%zu] %s %s %s seed %llu %s(log: %s/train.log)\n", ++started, to_start,
                     st == RunState::kResume ? "resume" : "start", run->method.c_str(),
                     run->task.c_str(), static_cast<unsigned long long>(run->seed),
-                    run->dir.c_str());
+                    progress.empty() ? "" : ("(" + progress + ") ").c_str(), run->dir.c_str());
         std::fflush(stdout);
       }
       // A stop request goes on to every run (Ctrl-C reaches them from the terminal as well; a
