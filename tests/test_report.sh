@@ -2,7 +2,8 @@
 # Report.*: `itorl report` on a tiny trained DAAC run and a tiny study (itorl suite).
 #   page:    the run's page is self-contained, its ids unique, its table final.json
 #            (check_report.py);
-#   study:   the study's page: its table is table.csv with the paper's values, every run's
+#   study:   the study's page: its table is table.csv with the paper's values, its table at
+#            equal env steps table_steps.csv, both curves (minutes, env steps), every run's
 #            page linked and written;
 #   browser: headless Chromium loads both from disk; each screenshot is of the window's size
 #            and not blank, and the DOM it built passes the same checks. Skipped (exit 77)
@@ -40,7 +41,7 @@ JSON
 }
 if [ "$mode" = study ]; then
   study
-  $check "$tmp/study/report.html" "$tmp/study" --study --svgs 1 --paper "$src/data/paper/tables.json"
+  $check "$tmp/study/report.html" "$tmp/study" --study --svgs 2 --paper "$src/data/paper/tables.json"
   [ -f "$tmp/study/maze_single_noobs_coord/daac/seed1/report.html" ] || fail "no run page"
   if err=$("$itorl" report --study "$tmp/study/maze_single_noobs_coord" 2>&1); then
     fail "a folder without table.csv was reported"
@@ -114,5 +115,5 @@ shot "$page" run_dom
 $check "$tmp/run_dom.html" "$tmp/run" --svgs 6
 study
 shot "$tmp/study/report.html" study_dom
-$check "$tmp/study_dom.html" "$tmp/study" --study --svgs 1 --paper "$src/data/paper/tables.json"
+$check "$tmp/study_dom.html" "$tmp/study" --study --svgs 2 --paper "$src/data/paper/tables.json"
 echo "report browser test passed"

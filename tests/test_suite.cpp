@@ -676,6 +676,111 @@ TEST(Suite, ARunOfTwoRanksTakesTwoParallelSlots) {
   }
 }
 
+// Runs finished on machines of different speed reach different env steps in the same minutes:
+// the second table compares them at the env steps all of a task's runs evaluated at.
+TEST(Suite, TheTableAtEqualEnvStepsTakesEveryRunAtTheStepsAllOfThemEvaluatedAt) {
+  TempDir dir;
+  const std::string out = dir.file("out"), file = dir.file("s.json");
+  itorl::core::write_file_atomic(file, suite_json(out));
+  // Four finished runs, made by hand: final.json and metrics.csv (env steps, seen success).
+  const auto make_run = [&](const std::string& method, int seed,
+                            const std::vector<std::pair<int, double>>& rows) {
+    const std::string run =
+        out + "/maze_single_noobs_coord/" + method + "/seed" + std::to_string(seed);
+    fs::create_directories(run);
+    std::string csv = "env_steps,elapsed_s,updates,success_seen,success_new_demo\n";
+    for (const auto& [steps, seen] : rows)
+      csv += std::to_string(steps) + "," + std::to_string(steps) + ",1," + std::to_string(seen) +
+             ",0.5\n";
+    itorl::core::write_file_atomic(run + "/metrics.csv", csv);
+    const nlohmann::json final_json = {
+        {"env_steps", rows.back().first},
+        {"seen", {{"success", rows.back().second}, {"episodes", 10}}},
+        {"new_demo", {{"success", 0.5}, {"episodes", 10}}}};
+    itorl::core::write_file_atomic(run + "/final.json", final_json.dump());
+  };
+  make_run("daac", 1, {{80, 0.1}, {160, 0.2}, {240, 0.3}, {250, 0.4}});
+  make_run("daac", 2, {{80, 0.2}, {160, 0.4}, {205, 0.6}});
+  make_run("trans_bc", 1, {{80, 0.5}, {160, 0.6}});
+  make_run("trans_bc", 2, {{80, 0.7}, {160, 0.8}, {240, 0.9}});
+  auto r = run_itorl("suite " + file);  // nothing to run: it writes the tables
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(count(r.out, "] start"), 0) << r.out;
+  // 160 is the largest step all four evaluated at; the final table has the last rows instead.
+  std::string md = itorl::core::read_file(out + "/table.md"),
+              csv = itorl::core::read_file(out + "/table_steps.csv");
+  EXPECT_NE(md.find("| daac | 0.50 ± 0.14 | 0.50 ± 0.00 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("## At equal env steps"), std::string::npos) << md;
+  EXPECT_NE(md.find("single/noobs/coord seen at 160 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| daac | 0.30 ± 0.14 | 0.50 ± 0.00 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| trans_bc | 0.70 ± 0.14 | 0.50 ± 0.00 |"), std::string::npos) << md;
+  EXPECT_EQ(csv,
+            "task,method,split,env_steps,exact,mean,std,seeds\n"
+            "maze/single/noobs/coord,daac,seen,160,1,0.3000,0.1414,2\n"
+            "maze/single/noobs/coord,daac,new_demo,160,1,0.5000,0.0000,2\n"
+            "maze/single/noobs/coord,trans_bc,seen,160,1,0.7000,0.1414,2\n"
+            "maze/single/noobs/coord,trans_bc,new_demo,160,1,0.5000,0.0000,2\n");
+  EXPECT_EQ(count(md, "|---|---|---|\n"), 2) << md;  // both tables: method and two splits
+  // The curves against minutes and against env steps.
+  EXPECT_TRUE(fs::exists(out + "/plots/maze_single_noobs_coord.png"));
+  EXPECT_TRUE(fs::exists(out + "/plots/maze_single_noobs_coord_steps.png"));
+  // A run's final evaluation after the common step counts (trans_bc seed 1 now ends at 200):
+  // the others stay at 160, one evaluation interval before it.
+  make_run("trans_bc", 1, {{80, 0.5}, {160, 0.6}, {200, 0.65}});
+  r = run_itorl("suite " + file);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(itorl::core::read_file(out + "/table_steps.csv")
+                .find("maze/single/noobs/coord,trans_bc,seen,160,1,0.7000,0.1414,2\n"),
+            std::string::npos);
+
+  // No step in common (another evaluation cadence): each run at its last evaluation at or
+  // before the fewest env steps any of them reached (200, trans_bc seed 1's last).
+  make_run("trans_bc", 1, {{100, 0.5}, {200, 0.6}});
+  r = run_itorl("suite " + file);
+  ASSERT_EQ(r.code, 0) << r.out;
+  md = itorl::core::read_file(out + "/table.md");
+  csv = itorl::core::read_file(out + "/table_steps.csv");
+  EXPECT_NE(md.find("single/noobs/coord seen at most 200 |"), std::string::npos) << md;
+  EXPECT_NE(csv.find("maze/single/noobs/coord,daac,seen,200,0,0.3000,0.1414,2\n"),
+            std::string::npos)
+      << csv;
+  EXPECT_NE(csv.find("maze/single/noobs/coord,trans_bc,seen,200,0,0.7000,0.1414,2\n"),
+            std::string::npos)
+      << csv;
+
+  // Cadences that meet only far before the end (every 40 and every 60 env steps: at 120) are
+  // compared near the end instead, at most at the fewest env steps reached (200).
+  make_run("daac", 1, {{40, 0.1}, {80, 0.1}, {120, 0.1}, {160, 0.1}, {200, 0.3}});
+  make_run("daac", 2, {{60, 0.2}, {120, 0.2}, {180, 0.5}, {240, 0.6}});
+  make_run("trans_bc", 1, {{120, 0.6}, {240, 0.7}});
+  make_run("trans_bc", 2, {{120, 0.8}, {240, 0.9}});
+  r = run_itorl("suite " + file);
+  ASSERT_EQ(r.code, 0) << r.out;
+  csv = itorl::core::read_file(out + "/table_steps.csv");
+  EXPECT_NE(csv.find("maze/single/noobs/coord,daac,seen,200,0,0.4000,0.1414,2\n"),
+            std::string::npos)
+      << csv;
+  EXPECT_NE(csv.find("maze/single/noobs/coord,trans_bc,seen,200,0,0.7000,0.1414,2\n"),
+            std::string::npos)
+      << csv;
+  // A run with no evaluation by then (trans_bc seed 2's first now at 240) is left out of its
+  // cells, and the cell says how many seeds it has.
+  make_run("trans_bc", 2, {{240, 0.9}});
+  r = run_itorl("suite " + file);
+  ASSERT_EQ(r.code, 0) << r.out;
+  md = itorl::core::read_file(out + "/table.md");
+  EXPECT_NE(md.find("| trans_bc | 0.80 ± 0.14 | 0.50 ± 0.00 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| trans_bc | 0.60 (n = 1) (1/2) | 0.50 (n = 1) (1/2) |"), std::string::npos)
+      << md;
+  // A finished run without a metrics.csv (track: no training) counts at its final evaluation.
+  fs::remove(out + "/maze_single_noobs_coord/trans_bc/seed2/metrics.csv");
+  r = run_itorl("suite " + file);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(itorl::core::read_file(out + "/table_steps.csv")
+                .find("maze/single/noobs/coord,trans_bc,seen,200,0,0.7500,0.2121,2\n"),
+            std::string::npos);
+}
+
 TEST(Suite, OnlyTheSelectedRunsStartAndMaxRunsStopsAfterThatMany) {
   TempDir dir;
   const std::string out = dir.file("out"), file = dir.file("s.json");

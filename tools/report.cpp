@@ -357,27 +357,70 @@ void write_study_report(const std::string& dir, const std::string& out, int epis
                "with the paper's value below where it has one (Table 1 and 2, "
                "data/paper/tables.json). " +
                std::to_string(run_rows.rows.size()) + " finished runs.</p>\n";
-  page.body += "<div class=\"wide\"><table id=\"results\"><tr><th>method</th>";
-  for (const auto& task : tasks) {
-    // The suite's short label ("multi/obs/coord") where it is registered (not a plugin's).
-    std::string label = task;
-    if (envs::SuiteRegistry::global().has_suite(task))
-      label = envs::SuiteRegistry::global().suite(task).label;
-    for (const auto& split : splits[task])
-      page.body += "<th title=\"" + escape(task) + "\">" + escape(label) + "<br>" + split + "</th>";
-  }
-  page.body += "</tr>\n";
-  for (const auto& method : methods) {
-    page.body += "<tr><td>" + escape(method) + "</td>";
-    for (const auto& task : tasks)
-      for (const auto& split : splits[task]) {
-        const auto& row = cells[task + "\n" + split];
-        const auto it = row.find(method);
-        page.body += it == row.end() ? "<td>–</td>" : it->second;
-      }
+  // The suite's short label ("multi/obs/coord") where it is registered (not a plugin's).
+  const auto label_of = [](const std::string& task) {
+    return envs::SuiteRegistry::global().has_suite(task)
+               ? envs::SuiteRegistry::global().suite(task).label
+               : task;
+  };
+  // A table of `of` (task/split → method → td): a column per task and split, a row per method.
+  // `at` (task → the text after the split in its header) names the tasks it has; all if null.
+  const auto add_table = [&](const std::string& id,
+                             std::map<std::string, std::map<std::string, std::string>>& of,
+                             const std::map<std::string, std::string>* at) {
+    const auto has = [&](const std::string& task) { return !at || at->count(task); };
+    page.body += "<div class=\"wide\"><table id=\"" + id + "\"><tr><th>method</th>";
+    for (const auto& task : tasks) {
+      if (!has(task)) continue;
+      for (const auto& split : splits[task])
+        page.body += "<th title=\"" + escape(task) + "\">" + escape(label_of(task)) + "<br>" +
+                     split + (at ? " " + escape(at->at(task)) : "") + "</th>";
+    }
     page.body += "</tr>\n";
+    for (const auto& method : methods) {
+      page.body += "<tr><td>" + escape(method) + "</td>";
+      for (const auto& task : tasks) {
+        if (!has(task)) continue;
+        for (const auto& split : splits[task]) {
+          const auto& row = of[task + "\n" + split];
+          const auto it = row.find(method);
+          page.body += it == row.end() ? "<td>–</td>" : it->second;
+        }
+      }
+      page.body += "</tr>\n";
+    }
+    page.body += "</table></div>\n";
+  };
+  add_table("results", cells, nullptr);
+
+  // The same at equal env steps (table_steps.csv; a study reported before it existed has none).
+  const std::string steps_path = dir + "/table_steps.csv";
+  if (fs::exists(steps_path)) {
+    const Csv at = read_csv(steps_path);
+    std::map<std::string, std::string> at_label;                    // task → "at N"
+    std::map<std::string, std::map<std::string, std::string>> tds;  // task/split → method → td
+    for (const auto& r : at.rows) {
+      const std::string &task = cell(r, "task", steps_path),
+                        &method = cell(r, "method", steps_path),
+                        &split = cell(r, "split", steps_path);
+      at_label[task] = (cell(r, "exact", steps_path) == "1" ? "at " : "at most ") +
+                       cell(r, "env_steps", steps_path);
+      const int n = std::stoi(cell(r, "seeds", steps_path));
+      std::string td = "<td data-table=\"at_steps\" data-task=\"" + escape(task) +
+                       "\" data-method=\"" + escape(method) + "\" data-split=\"" + split +
+                       "\" data-mean=\"" + cell(r, "mean", steps_path) + "\">" +
+                       number(std::stod(cell(r, "mean", steps_path)), "%.2f");
+      if (n > 1) td += " ± " + number(std::stod(cell(r, "std", steps_path)) / std::sqrt(n), "%.2f");
+      tds[task + "\n" + split][method] = td + "</td>";
+    }
+    page.body +=
+        "<h2>At equal env steps</h2>\n<p>Each finished run's evaluation at the same env steps "
+        "per task (table_steps.csv; <code>at N</code>: the largest step all of the task's runs "
+        "evaluated at; <code>at most N</code>: each run's last evaluation at or before it), since "
+        "the same minutes reach fewer on a slower machine; mean ± standard error over seeds.</p>\n";
+    add_table("at_steps", tds, &at_label);
   }
-  page.body += "</table></div>\n<h2>Learning curves</h2>\n";
+  page.body += "<h2>Learning curves</h2>\n";
 
   std::vector<StudyRun> runs;
   for (const auto& r : run_rows.rows) {
@@ -389,15 +432,17 @@ void write_study_report(const std::string& dir, const std::string& out, int epis
         dir + "/" + task_dir(run.task) + "/" + run.method + "/seed" + std::to_string(run.seed);
     runs.push_back(std::move(run));
   }
-  for (const auto& task : tasks) {
-    size_t drawn = 0;
-    const core::LinePlot plot = task_curves(task, splits[task].back(), methods, runs, &drawn);
-    if (drawn == 0) continue;
-    const std::string path = page.next_svg();
-    plot.save(path);
-    page.add_svg(path, task + ": " + splits[task].back() +
-                           " success against training minutes, mean over seeds.");
-  }
+  for (const auto& task : tasks)
+    for (const CurveX x : {CurveX::kMinutes, CurveX::kEnvSteps}) {
+      size_t drawn = 0;
+      const core::LinePlot plot = task_curves(task, splits[task].back(), methods, runs, &drawn, x);
+      if (drawn == 0) continue;
+      const std::string path = page.next_svg();
+      plot.save(path);
+      page.add_svg(path, task + ": " + splits[task].back() + " success against " +
+                             (x == CurveX::kMinutes ? "training minutes" : "env steps") +
+                             ", mean over seeds.");
+    }
   page.body +=
       "<h2>Runs</h2>\n<table id=\"runs\"><tr><th>task</th><th>method</th><th>seed</th>"
       "<th>env steps</th><th>minutes</th><th>page</th></tr>\n";

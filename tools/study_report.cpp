@@ -51,13 +51,106 @@ std::string mean_std(const std::vector<double>& v, int seeds) {
   return out;
 }
 
+// One finished run's evaluations, from its metrics.csv: the env steps of each row and the
+// success per split at it (NaN where the row has none).
+struct Evaluations {
+  std::vector<double> steps;
+  std::map<std::string, std::vector<double>> success;
+};
+
+// One task's runs at equal env steps: the step count, whether every run evaluated exactly at
+// it, and the rates per method and split.
+struct AtSteps {
+  double steps = 0;
+  bool exact = true;
+  std::map<std::string, std::map<std::string, Cell>> cells;
+};
+
+// Each finished run's evaluation at one env-step count per task, so that runs whose machines
+// made different rates in the same minutes compare at the same env steps. `fewest` is the
+// fewest env steps any of the task's finished runs reached (its last row). The step count is
+// the largest all the runs evaluated at, when no run has more than one evaluation after it up
+// to `fewest` (runs of one train.eval_every and train.envs: at most their final one); else
+// (no step in common, or cadences that meet only far below `fewest`) it is `fewest`, each run
+// at its last evaluation at or before it, `exact` false. A finished run with no metrics.csv
+// (track: it does not train) counts at its final evaluation and sets no step.
+std::map<std::string, AtSteps> at_equal_steps(
+    const Study& s, const std::vector<StudyRun>& runs,
+    const std::map<std::string, std::vector<std::string>>& task_splits) {
+  std::map<std::string, AtSteps> out;
+  for (const auto& task : s.tasks) {
+    std::vector<std::pair<const StudyRun*, Evaluations>> done;
+    std::vector<const StudyRun*> untrained;  // finished without a metrics.csv: track
+    for (const auto& r : runs) {
+      if (r.task != task || run_state(r) != RunState::kDone) continue;
+      if (!fs::exists(r.dir + "/metrics.csv")) {
+        untrained.push_back(&r);
+        continue;
+      }
+      const core::MetricsTable m = core::read_metrics_csv(r.dir + "/metrics.csv");
+      const std::vector<double> steps = m.column("env_steps");
+      std::map<std::string, std::vector<double>> success;
+      for (const auto& split : task_splits.at(task))
+        if (std::find(m.columns.begin(), m.columns.end(), "success_" + split) != m.columns.end())
+          success[split] = m.column("success_" + split);
+      Evaluations e;  // the rows with a step count
+      for (size_t i = 0; i < steps.size(); ++i) {
+        if (!std::isfinite(steps[i])) continue;
+        e.steps.push_back(steps[i]);
+        for (const auto& [split, v] : success) e.success[split].push_back(v[i]);
+      }
+      if (!e.steps.empty()) done.emplace_back(&r, std::move(e));
+    }
+    if (done.empty()) continue;  // (untrained runs alone: the first table has them)
+    std::set<double> common(done.front().second.steps.begin(), done.front().second.steps.end());
+    double fewest = INFINITY;
+    for (const auto& [r, e] : done) {
+      std::set<double> both;
+      for (double x : e.steps)
+        if (common.count(x)) both.insert(x);
+      common = std::move(both);
+      fewest = std::min(fewest, *std::max_element(e.steps.begin(), e.steps.end()));
+    }
+    AtSteps& a = out[task];
+    a.exact = !common.empty();
+    if (a.exact)
+      for (const auto& [r, e] : done)
+        a.exact &= std::count_if(e.steps.begin(), e.steps.end(), [&](double x) {
+                     return x > *common.rbegin() && x <= fewest;
+                   }) <= 1;
+    a.steps = a.exact ? *common.rbegin() : fewest;
+    for (const auto& [r, e] : done) {
+      // The row at the largest env steps not past a.steps (the later of two at one step: a
+      // run evaluated again after its final.json was removed). A run whose first evaluation
+      // came after it has none and is left out of the cell.
+      std::optional<size_t> row;
+      for (size_t i = 0; i < e.steps.size(); ++i)
+        if (e.steps[i] <= a.steps && (!row || e.steps[i] >= e.steps[*row])) row = i;
+      if (!row) continue;
+      for (const auto& [split, v] : e.success)
+        if (std::isfinite(v[*row])) a.cells[r->method][split].values.push_back(v[*row]);
+    }
+    // A run that does not learn is the same at every step count: its final evaluation.
+    for (const StudyRun* r : untrained) {
+      std::ifstream in(r->dir + "/final.json");
+      const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+      for (const auto& split : task_splits.at(task))
+        if (j.is_object() && j.contains(split) && j[split].is_object() &&
+            j[split].value("success", nlohmann::json()).is_number())
+          a.cells[r->method][split].values.push_back(j[split]["success"].get<double>());
+    }
+  }
+  return out;
+}
+
 }  // namespace
 
 core::LinePlot task_curves(const std::string& task, const std::string& split,
                            const std::vector<std::string>& methods,
-                           const std::vector<StudyRun>& runs, size_t* drawn_out) {
-  core::LinePlot plot(task + ": " + split + " success, mean over seeds", "training minutes",
-                      "success");
+                           const std::vector<StudyRun>& runs, size_t* drawn_out, CurveX x_axis) {
+  const bool minutes = x_axis == CurveX::kMinutes;
+  core::LinePlot plot(task + ": " + split + " success, mean over seeds",
+                      minutes ? "training minutes" : "env steps (thousands)", "success");
   size_t k = 0, drawn = 0;
   for (const auto& method : methods) {
     std::vector<core::Curve> curves;  // one per seed
@@ -68,8 +161,8 @@ core::LinePlot task_curves(const std::string& task, const std::string& split,
           !fs::exists(r.dir + "/metrics.csv"))
         continue;
       const core::MetricsTable m = core::read_metrics_csv(r.dir + "/metrics.csv");
-      core::Curve c{m.column("elapsed_s"), m.column("success_" + split)};
-      for (double& x : c.x) x /= 60;
+      core::Curve c{m.column(minutes ? "elapsed_s" : "env_steps"), m.column("success_" + split)};
+      for (double& x : c.x) x /= minutes ? 60 : 1000;
       curves.push_back(std::move(c));
     }
     const core::Curve mean = core::mean_curve(curves);
@@ -91,8 +184,8 @@ core::LinePlot task_curves(const std::string& task, const std::string& split,
   return plot;
 }
 
-// table.md, table.csv, runs.csv, plots/<task>.png and, for a sweep of one numeric key,
-// plots/<task>_sweep.png from the finished runs.
+// table.md, table.csv, table_steps.csv, runs.csv, plots/<task>.png and, for a sweep of one numeric
+// key, plots/<task>_sweep.png from the finished runs.
 void write_results(const Study& s, const std::vector<StudyRun>& runs) {
   std::map<std::string, std::map<std::string, std::map<std::string, Cell>>> cells;  // t, m, split
   std::map<std::string, std::map<std::string, double>> parameters;  // task, method: final.json's
@@ -180,21 +273,77 @@ void write_results(const Study& s, const std::vector<StudyRun>& runs) {
       }
     md << "\n";
   }
+  // The same at equal env steps (table_steps.csv: task,method,split,env_steps,exact,mean,std,
+  // seeds; exact 0 for `at most`).
+  const std::map<std::string, AtSteps> at = at_equal_steps(s, runs, task_splits);
+  std::ostringstream steps_csv;
+  steps_csv << "task,method,split,env_steps,exact,mean,std,seeds\n";
+  if (!at.empty()) {
+    md << "\n## At equal env steps\n\nEach finished run's evaluation at the same env steps per "
+          "task, since the same minutes reach fewer on a slower machine (for BC, env steps "
+          "count its updates on SAC's schedule). `at N`: the largest step all the task's "
+          "finished runs evaluated at. `at most N`: they share none near the end, and each run "
+          "is at its last evaluation at or before the fewest env steps any of them reached. "
+          "A method that does not train (`track`) is at its final evaluation. Mean ± sample "
+          "std over seeds; (k/n): k of n seeds have an evaluation there.\n\n"
+          "| method |";
+    std::string steps_rule = "|---|";
+    for (const auto& task : s.tasks) {
+      const auto a = at.find(task);
+      if (a == at.end()) continue;
+      char at_label[48];
+      std::snprintf(at_label, sizeof at_label, "%s %.0f", a->second.exact ? "at" : "at most",
+                    a->second.steps);
+      for (const auto& split : task_splits[task]) {
+        md << " " << envs::SuiteRegistry::global().suite(task).label << " " << split << " "
+           << at_label << " |";
+        steps_rule += "---|";
+      }
+    }
+    md << "\n" << steps_rule << "\n";
+    const std::vector<double> none;
+    for (const auto& method : s.methods) {
+      md << "| " << method << " |";
+      for (const auto& task : s.tasks) {
+        const auto a = at.find(task);
+        if (a == at.end()) continue;
+        const auto m = a->second.cells.find(method);
+        for (const auto& split : task_splits[task]) {
+          const auto& v = m == a->second.cells.end() || !m->second.count(split)
+                              ? none
+                              : m->second.at(split).values;
+          md << " " << mean_std(v, seeds) << " |";
+          if (v.empty()) continue;
+          const auto [mean, sd] = mean_and_std(v);
+          char line[256];
+          std::snprintf(line, sizeof line, "%s,%s,%s,%.0f,%d,%.4f,%.4f,%zu\n", task.c_str(),
+                        method.c_str(), split.c_str(), a->second.steps, a->second.exact ? 1 : 0,
+                        mean, sd, v.size());
+          steps_csv << line;
+        }
+      }
+      md << "\n";
+    }
+  }
   core::write_file_atomic(s.out + "/table.md", md.str());
   core::write_file_atomic(s.out + "/table.csv", csv.str());
+  core::write_file_atomic(s.out + "/table_steps.csv", steps_csv.str());
 
   // One plot per task: the held-out success (new_demo; new_map for multi-map tasks) of every
   // method against training minutes (the budget every run shares; env steps per minute differ
   // by method, BC's iterations being far cheaper), the mean over seeds with each seed
-  // interpolated at the others' evaluation times (core::mean_curve).
+  // interpolated at the others' evaluation times (core::mean_curve); and the same against env
+  // steps (plots/<task>_steps.png: sample efficiency, whatever the machine's rate).
   fs::create_directories(s.out + "/plots");
-  for (const auto& task : s.tasks) {
-    size_t drawn = 0;
-    const core::LinePlot plot =
-        task_curves(task, task_splits[task].back(), s.methods, runs, &drawn);
-    if (drawn == 0) continue;
-    plot.save(s.out + "/plots/" + task_dir(task) + ".png");
-  }
+  for (const auto& task : s.tasks)
+    for (const CurveX x : {CurveX::kMinutes, CurveX::kEnvSteps}) {
+      size_t drawn = 0;
+      const core::LinePlot plot =
+          task_curves(task, task_splits[task].back(), s.methods, runs, &drawn, x);
+      if (drawn == 0) continue;
+      plot.save(s.out + "/plots/" + task_dir(task) + (x == CurveX::kMinutes ? "" : "_steps") +
+                ".png");
+    }
 
   // A sweep of one numeric key: final success against the swept value (log x when every value
   // is positive, as the paper's scaling plots), per task, a series per method and split, each

@@ -1,7 +1,7 @@
 #pragma once
 // The report of `itorl suite`: table.md and table.csv (paper Table 1 layout, a column per task and
-// split, labels and splits from the suite registry), runs.csv and plots/<task>.png, from the
-// finished runs of a study.
+// split, labels and splits from the suite registry; table.md also at equal env steps, as
+// table_steps.csv), runs.csv and plots/<task>.png, from the finished runs of a study.
 
 #include <vector>
 
@@ -10,14 +10,20 @@
 
 namespace itorl::tools {
 
-/// Writes <out>/table.md, table.csv, runs.csv and plots/ from the study's finished runs.
+/// Writes <out>/table.md, table.csv, table_steps.csv, runs.csv and plots/ from the study's
+/// finished runs.
 void write_results(const Study& s, const std::vector<StudyRun>& runs);
 
-/// The held-out success (`split`) of every method on `task` against training minutes, the
-/// mean over the finished seeds with each seed interpolated at the others' evaluation times
-/// (plots/<task>.png, itorl report --study); `*drawn` is set to the number of series.
+/// What task_curves draws success against.
+enum class CurveX { kMinutes, kEnvSteps };
+
+/// The held-out success (`split`) of every method on `task` against training minutes
+/// (plots/<task>.png, itorl report --study) or env steps in thousands (plots/<task>_steps.png),
+/// the mean over the finished seeds with each seed interpolated at the others' evaluation
+/// points; `*drawn` is set to the number of series.
 core::LinePlot task_curves(const std::string& task, const std::string& split,
                            const std::vector<std::string>& methods,
-                           const std::vector<StudyRun>& runs, size_t* drawn);
+                           const std::vector<StudyRun>& runs, size_t* drawn,
+                           CurveX x_axis = CurveX::kMinutes);
 
 }  // namespace itorl::tools

@@ -171,7 +171,8 @@ int command_suite(const std::vector<std::string>& args) {
   cxxopts::Options options(
       "itorl suite",
       "Run methods x tasks x seeds (each an `itorl train`), skipping finished runs and resuming\n"
-      "interrupted ones; then write table.md, table.csv, runs.csv and plots/<task>.png.");
+      "interrupted ones; then write table.md, table.csv, table_steps.csv, runs.csv and "
+      "plots/<task>.png.");
   options.add_options()("suite", "suite file (JSON)", cxxopts::value<std::string>())(
       "parallel", "runs at a time (default: the suite's `parallel`)", cxxopts::value<int>())(
       "out", "output folder (default: the suite's `out`, else runs/suites/<name>)",
@@ -397,9 +398,11 @@ int command_suite(const std::vector<std::string>& args) {
     std::printf("--max-runs %d: %zu started, %td left; run the same command again for them\n",
                 max_runs, to_start, left);
   }
-  std::printf("wrote %s/table.md, table.csv, runs.csv and plots/ (%td of %zu runs finished%s)\n",
-              s.out.c_str(), finished, runs.size(),
-              failed ? (", " + std::to_string(failed) + " failed").c_str() : "");
+  std::printf(
+      "wrote %s/table.md, table.csv, table_steps.csv, runs.csv and plots/ (%td of %zu runs "
+      "finished%s)\n",
+      s.out.c_str(), finished, runs.size(),
+      failed ? (", " + std::to_string(failed) + " failed").c_str() : "");
   if (stale_runs)
     std::printf("%d run(s) kept a config the suite file no longer gives (warnings above)\n",
                 stale_runs);

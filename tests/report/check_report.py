@@ -9,7 +9,9 @@
 A study's page (--study): self-contained as above, but links to the runs' pages (files that
 exist beside it) are allowed; every cell of table.csv is in the results table (data-mean
 equal, its text the mean to 2 decimals ± sample std / sqrt(seeds)), with the paper's value
-from data/paper/tables.json where it has one; every finished run (runs.csv) is linked.
+from data/paper/tables.json where it has one; every cell of table_steps.csv, where the study
+has one, is in the table at equal env steps (data-table="at_steps"), as exactly; every finished
+run (runs.csv) is linked.
 usage: check_report.py PAGE RUN [--svgs N]
        check_report.py PAGE STUDY_DIR --study [--svgs N] [--paper TABLES.json]
 """
@@ -32,6 +34,7 @@ class Page(HTMLParser):
         self._cell = None
         self.links = []
         self.cells = {}  # (task, method, split) -> (data-mean, text)
+        self.steps_cells = {}  # the same for the table at equal env steps (data-table=at_steps)
         self._study_cell = None
 
     def handle_starttag(self, tag, attrs):
@@ -59,12 +62,12 @@ class Page(HTMLParser):
             self._cell = ""
         if tag == "td" and "data-task" in a:
             self._study_cell = [(a["data-task"], a["data-method"], a["data-split"]),
-                                a["data-mean"], ""]
+                                a["data-mean"], "", a.get("data-table") == "at_steps"]
 
     def handle_endtag(self, tag):
         if tag == "td" and self._study_cell is not None:
-            key, mean, text = self._study_cell
-            self.cells[key] = (mean, text)
+            key, mean, text, at_steps = self._study_cell
+            (self.steps_cells if at_steps else self.cells)[key] = (mean, text)
             self._study_cell = None
         if tag == "td" and self._row is not None and self._cell is not None:
             self.rows[self._row].append(self._cell.strip())
@@ -79,17 +82,18 @@ class Page(HTMLParser):
             self._cell += data
 
 
-def check_study(page, args):
+def check_cells(cells, path, paper):
+    """The page's cells of one table against the CSV it was written from (mean ± std / √n)."""
     import csv
     problems = []
-    rows = list(csv.DictReader(open(os.path.join(args.run, "table.csv"))))
-    paper = json.load(open(args.paper))["success"] if args.paper else {}
+    rows = list(csv.DictReader(open(path)))
+    name = os.path.basename(path)
     for r in rows:
         key = (r["task"], r["method"], r["split"])
-        if key not in page.cells:
-            problems.append(f"no cell for {key}")
+        if key not in cells:
+            problems.append(f"no cell for {key} of {name}")
             continue
-        mean, text = page.cells[key]
+        mean, text = cells[key]
         want = f"{float(r['mean']):.2f}"
         n = int(r["seeds"])
         if n > 1:
@@ -99,9 +103,21 @@ def check_study(page, args):
             want += f" paper {p['mean']:.2f}"
         if mean != r["mean"] or " ".join(text.split()) != want:
             problems.append(f"{key}: data-mean {mean}, text '{' '.join(text.split())}'; "
-                            f"table.csv says {r['mean']} and '{want}'")
-    if len(page.cells) != len(rows):
-        problems.append(f"{len(page.cells)} cells, table.csv has {len(rows)}")
+                            f"{name} says {r['mean']} and '{want}'")
+    if len(cells) != len(rows):
+        problems.append(f"{len(cells)} cells, {name} has {len(rows)}")
+    return problems
+
+
+def check_study(page, args):
+    import csv
+    paper = json.load(open(args.paper))["success"] if args.paper else {}
+    problems = check_cells(page.cells, os.path.join(args.run, "table.csv"), paper)
+    steps = os.path.join(args.run, "table_steps.csv")
+    if os.path.exists(steps):  # the table at equal env steps, without the paper's values
+        problems += check_cells(page.steps_cells, steps, {})
+    elif page.steps_cells:
+        problems.append(f"{len(page.steps_cells)} cells at equal env steps, no table_steps.csv")
     runs = list(csv.DictReader(open(os.path.join(args.run, "runs.csv"))))
     for link in page.links:  # relative to the study's folder, where its report.html is
         if not os.path.exists(os.path.join(args.run, link)):
@@ -134,7 +150,8 @@ def main():
         if problems:
             sys.exit("check_report.py: " + args.page + ": " + "; ".join(problems))
         print(f"check_report.py: {args.page}: self-contained, {len(page.ids)} ids once each, "
-              f"{page.svgs} SVGs, {len(page.cells)} cells = table.csv, {len(page.links)} run pages")
+              f"{page.svgs} SVGs, {len(page.cells)} cells = table.csv, "
+              f"{len(page.steps_cells)} = table_steps.csv, {len(page.links)} run pages")
         return
     final = json.load(open(os.path.join(args.run, "final.json")))
     splits = [s for s in ("seen", "new_demo", "new_map") if s in final]
