@@ -681,8 +681,12 @@ TEST(Suite, ARunOfTwoRanksTakesTwoParallelSlots) {
 TEST(Suite, TheTableAtEqualEnvStepsTakesEveryRunAtTheStepsAllOfThemEvaluatedAt) {
   TempDir dir;
   const std::string out = dir.file("out"), file = dir.file("s.json");
-  itorl::core::write_file_atomic(file, suite_json(out));
-  // Four finished runs, made by hand: final.json and metrics.csv (env steps, seen success).
+  std::string json = suite_json(out);
+  json.replace(json.find("\"methods\": [\"daac\", \"trans_bc\"]"), 31,
+               "\"methods\": [\"daac\", \"trans_bc\", \"track\"]");
+  itorl::core::write_file_atomic(file, json);
+  // Six finished runs, made by hand: final.json and, but for track's (it does not train),
+  // metrics.csv (env steps, seen success).
   const auto make_run = [&](const std::string& method, int seed,
                             const std::vector<std::pair<int, double>>& rows) {
     const std::string run =
@@ -692,13 +696,15 @@ TEST(Suite, TheTableAtEqualEnvStepsTakesEveryRunAtTheStepsAllOfThemEvaluatedAt) 
     for (const auto& [steps, seen] : rows)
       csv += std::to_string(steps) + "," + std::to_string(steps) + ",1," + std::to_string(seen) +
              ",0.5\n";
-    itorl::core::write_file_atomic(run + "/metrics.csv", csv);
+    if (method != "track") itorl::core::write_file_atomic(run + "/metrics.csv", csv);
     const nlohmann::json final_json = {
         {"env_steps", rows.back().first},
         {"seen", {{"success", rows.back().second}, {"episodes", 10}}},
         {"new_demo", {{"success", 0.5}, {"episodes", 10}}}};
     itorl::core::write_file_atomic(run + "/final.json", final_json.dump());
   };
+  make_run("track", 1, {{0, 0.9}});
+  make_run("track", 2, {{0, 0.7}});
   make_run("daac", 1, {{80, 0.1}, {160, 0.2}, {240, 0.3}, {250, 0.4}});
   make_run("daac", 2, {{80, 0.2}, {160, 0.4}, {205, 0.6}});
   make_run("trans_bc", 1, {{80, 0.5}, {160, 0.6}});
@@ -719,14 +725,17 @@ TEST(Suite, TheTableAtEqualEnvStepsTakesEveryRunAtTheStepsAllOfThemEvaluatedAt) 
             "maze/single/noobs/coord,daac,seen,160,1,0.3000,0.1414,2\n"
             "maze/single/noobs/coord,daac,new_demo,160,1,0.5000,0.0000,2\n"
             "maze/single/noobs/coord,trans_bc,seen,160,1,0.7000,0.1414,2\n"
-            "maze/single/noobs/coord,trans_bc,new_demo,160,1,0.5000,0.0000,2\n");
+            "maze/single/noobs/coord,trans_bc,new_demo,160,1,0.5000,0.0000,2\n"
+            "maze/single/noobs/coord,track,seen,160,1,0.8000,0.1414,2\n"
+            "maze/single/noobs/coord,track,new_demo,160,1,0.5000,0.0000,2\n");
   EXPECT_EQ(count(md, "|---|---|---|\n"), 2) << md;  // both tables: method and two splits
   // The curves against minutes and against env steps.
   EXPECT_TRUE(fs::exists(out + "/plots/maze_single_noobs_coord.png"));
   EXPECT_TRUE(fs::exists(out + "/plots/maze_single_noobs_coord_steps.png"));
-  // A run's final evaluation after the common step counts (trans_bc seed 1 now ends at 200):
-  // the others stay at 160, one evaluation interval before it.
-  make_run("trans_bc", 1, {{80, 0.5}, {160, 0.6}, {200, 0.65}});
+  // A run's final evaluation after the common step counts (trans_bc seed 1 now ends at 200,
+  // evaluated twice there, as a run resumed after its end is): the others stay at 160, one
+  // evaluation interval before it.
+  make_run("trans_bc", 1, {{80, 0.5}, {160, 0.6}, {200, 0.65}, {200, 0.65}});
   r = run_itorl("suite " + file);
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(itorl::core::read_file(out + "/table_steps.csv")
@@ -772,13 +781,16 @@ TEST(Suite, TheTableAtEqualEnvStepsTakesEveryRunAtTheStepsAllOfThemEvaluatedAt) 
   EXPECT_NE(md.find("| trans_bc | 0.80 ± 0.14 | 0.50 ± 0.00 |"), std::string::npos) << md;
   EXPECT_NE(md.find("| trans_bc | 0.60 (n = 1) (1/2) | 0.50 (n = 1) (1/2) |"), std::string::npos)
       << md;
-  // A finished run without a metrics.csv (track: no training) counts at its final evaluation.
-  fs::remove(out + "/maze_single_noobs_coord/trans_bc/seed2/metrics.csv");
+  // track, which does not train, is at its final evaluation whatever the step; a trained run
+  // without a metrics.csv is left out.
+  fs::remove(out + "/maze_single_noobs_coord/trans_bc/seed1/metrics.csv");
   r = run_itorl("suite " + file);
   ASSERT_EQ(r.code, 0) << r.out;
-  EXPECT_NE(itorl::core::read_file(out + "/table_steps.csv")
-                .find("maze/single/noobs/coord,trans_bc,seen,200,0,0.7500,0.2121,2\n"),
-            std::string::npos);
+  csv = itorl::core::read_file(out + "/table_steps.csv");
+  EXPECT_EQ(csv.find("maze/single/noobs/coord,trans_bc,seen"), std::string::npos) << csv;
+  EXPECT_NE(csv.find("maze/single/noobs/coord,track,seen,200,0,0.8000,0.1414,2\n"),
+            std::string::npos)
+      << csv;
 }
 
 TEST(Suite, OnlyTheSelectedRunsStartAndMaxRunsStopsAfterThatMany) {

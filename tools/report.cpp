@@ -395,8 +395,8 @@ void write_study_report(const std::string& dir, const std::string& out, int epis
 
   // The same at equal env steps (table_steps.csv; a study reported before it existed has none).
   const std::string steps_path = dir + "/table_steps.csv";
-  if (fs::exists(steps_path)) {
-    const Csv at = read_csv(steps_path);
+  const Csv at = fs::exists(steps_path) ? read_csv(steps_path) : Csv();
+  if (!at.rows.empty()) {
     std::map<std::string, std::string> at_label;                    // task → "at N"
     std::map<std::string, std::map<std::string, std::string>> tds;  // task/split → method → td
     for (const auto& r : at.rows) {

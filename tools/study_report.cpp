@@ -11,6 +11,7 @@
 #include <set>
 #include <sstream>
 
+#include "algos/methods.h"
 #include "core/atomic_file.h"
 #include "core/curve.h"
 #include "core/error.h"
@@ -72,21 +73,24 @@ struct AtSteps {
 // the largest all the runs evaluated at, when no run has more than one evaluation after it up
 // to `fewest` (runs of one train.eval_every and train.envs: at most their final one); else
 // (no step in common, or cadences that meet only far below `fewest`) it is `fewest`, each run
-// at its last evaluation at or before it, `exact` false. A finished run with no metrics.csv
-// (track: it does not train) counts at its final evaluation and sets no step.
+// at its last evaluation at or before it, `exact` false. A method that does not train (track)
+// counts at its final evaluation and sets no step; a trained run with no metrics.csv, or with
+// no evaluation at or before the step, is left out of its cells.
 std::map<std::string, AtSteps> at_equal_steps(
     const Study& s, const std::vector<StudyRun>& runs,
     const std::map<std::string, std::vector<std::string>>& task_splits) {
   std::map<std::string, AtSteps> out;
   for (const auto& task : s.tasks) {
     std::vector<std::pair<const StudyRun*, Evaluations>> done;
-    std::vector<const StudyRun*> untrained;  // finished without a metrics.csv: track
+    std::vector<const StudyRun*> untrained;  // a method that does not train: track
     for (const auto& r : runs) {
       if (r.task != task || run_state(r) != RunState::kDone) continue;
-      if (!fs::exists(r.dir + "/metrics.csv")) {
+      const std::string method = r.resolved.value("method", std::string());
+      if (!method.empty() && algos::method(method).algorithm == "none") {
         untrained.push_back(&r);
         continue;
       }
+      if (!fs::exists(r.dir + "/metrics.csv")) continue;  // left out of its cells: (k/n)
       const core::MetricsTable m = core::read_metrics_csv(r.dir + "/metrics.csv");
       const std::vector<double> steps = m.column("env_steps");
       std::map<std::string, std::vector<double>> success;
@@ -114,10 +118,12 @@ std::map<std::string, AtSteps> at_equal_steps(
     AtSteps& a = out[task];
     a.exact = !common.empty();
     if (a.exact)
-      for (const auto& [r, e] : done)
-        a.exact &= std::count_if(e.steps.begin(), e.steps.end(), [&](double x) {
-                     return x > *common.rbegin() && x <= fewest;
-                   }) <= 1;
+      for (const auto& [r, e] : done) {
+        std::set<double> after;  // distinct steps: a run may have evaluated twice at its end
+        for (double x : e.steps)
+          if (x > *common.rbegin() && x <= fewest) after.insert(x);
+        a.exact &= after.size() <= 1;
+      }
     a.steps = a.exact ? *common.rbegin() : fewest;
     for (const auto& [r, e] : done) {
       // The row at the largest env steps not past a.steps (the later of two at one step: a
@@ -274,7 +280,8 @@ void write_results(const Study& s, const std::vector<StudyRun>& runs) {
     md << "\n";
   }
   // The same at equal env steps (table_steps.csv: task,method,split,env_steps,exact,mean,std,
-  // seeds; exact 0 for `at most`).
+  // seeds; exact 0 for `at most`; track's rows carry the task's step and exact with their final
+  // evaluation; a task whose finished runs are all track's has none).
   const std::map<std::string, AtSteps> at = at_equal_steps(s, runs, task_splits);
   std::ostringstream steps_csv;
   steps_csv << "task,method,split,env_steps,exact,mean,std,seeds\n";
@@ -282,10 +289,11 @@ void write_results(const Study& s, const std::vector<StudyRun>& runs) {
     md << "\n## At equal env steps\n\nEach finished run's evaluation at the same env steps per "
           "task, since the same minutes reach fewer on a slower machine (for BC, env steps "
           "count its updates on SAC's schedule). `at N`: the largest step all the task's "
-          "finished runs evaluated at. `at most N`: they share none near the end, and each run "
-          "is at its last evaluation at or before the fewest env steps any of them reached. "
-          "A method that does not train (`track`) is at its final evaluation. Mean ± sample "
-          "std over seeds; (k/n): k of n seeds have an evaluation there.\n\n"
+          "trained runs evaluated at. `at most N`: some run evaluated more than once after it, "
+          "up to the fewest env steps any run reached, and each run is at its last evaluation "
+          "at or before that fewest. A method that does not train (`track`) is at its final "
+          "evaluation. Mean ± sample std over seeds; (k/n): k of n seeds have an evaluation "
+          "there.\n\n"
           "| method |";
     std::string steps_rule = "|---|";
     for (const auto& task : s.tasks) {

@@ -10,7 +10,7 @@ A study's page (--study): self-contained as above, but links to the runs' pages 
 exist beside it) are allowed; every cell of table.csv is in the results table (data-mean
 equal, its text the mean to 2 decimals ± sample std / sqrt(seeds)), with the paper's value
 from data/paper/tables.json where it has one; every cell of table_steps.csv, where the study
-has one, is in the table at equal env steps (data-table="at_steps"), as exactly; every finished
+has one, is in the table at equal env steps (data-table="at_steps") in the same way; every finished
 run (runs.csv) is linked.
 usage: check_report.py PAGE RUN [--svgs N]
        check_report.py PAGE STUDY_DIR --study [--svgs N] [--paper TABLES.json]
