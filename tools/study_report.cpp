@@ -76,18 +76,20 @@ struct AtSteps {
 // at its last evaluation at or before it, `exact` false. A method that does not train (track)
 // counts at its final evaluation and sets no step; a trained run with no metrics.csv, or with
 // no evaluation at or before the step, is left out of its cells.
+// `finals` is the first table's cells (task, method, split: the final evaluations).
 std::map<std::string, AtSteps> at_equal_steps(
     const Study& s, const std::vector<StudyRun>& runs,
-    const std::map<std::string, std::vector<std::string>>& task_splits) {
+    const std::map<std::string, std::vector<std::string>>& task_splits,
+    const std::map<std::string, std::map<std::string, std::map<std::string, Cell>>>& finals) {
   std::map<std::string, AtSteps> out;
   for (const auto& task : s.tasks) {
     std::vector<std::pair<const StudyRun*, Evaluations>> done;
-    std::vector<const StudyRun*> untrained;  // a method that does not train: track
+    std::set<std::string> untrained;  // methods that do not train: track
     for (const auto& r : runs) {
       if (r.task != task || run_state(r) != RunState::kDone) continue;
       const std::string method = r.resolved.value("method", std::string());
       if (!method.empty() && algos::method(method).algorithm == "none") {
-        untrained.push_back(&r);
+        untrained.insert(r.method);
         continue;
       }
       if (!fs::exists(r.dir + "/metrics.csv")) continue;  // left out of its cells: (k/n)
@@ -136,14 +138,12 @@ std::map<std::string, AtSteps> at_equal_steps(
       for (const auto& [split, v] : e.success)
         if (std::isfinite(v[*row])) a.cells[r->method][split].values.push_back(v[*row]);
     }
-    // A run that does not learn is the same at every step count: its final evaluation.
-    for (const StudyRun* r : untrained) {
-      std::ifstream in(r->dir + "/final.json");
-      const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
-      for (const auto& split : task_splits.at(task))
-        if (j.is_object() && j.contains(split) && j[split].is_object() &&
-            j[split].value("success", nlohmann::json()).is_number())
-          a.cells[r->method][split].values.push_back(j[split]["success"].get<double>());
+    // A method that does not learn is the same at every step count: its final evaluations.
+    for (const std::string& method : untrained) {
+      const auto t = finals.find(task);
+      if (t == finals.end()) continue;
+      const auto m = t->second.find(method);
+      if (m != t->second.end()) a.cells[method] = m->second;
     }
   }
   return out;
@@ -282,7 +282,7 @@ void write_results(const Study& s, const std::vector<StudyRun>& runs) {
   // The same at equal env steps (table_steps.csv: task,method,split,env_steps,exact,mean,std,
   // seeds; exact 0 for `at most`; track's rows carry the task's step and exact with their final
   // evaluation; a task whose finished runs are all track's has none).
-  const std::map<std::string, AtSteps> at = at_equal_steps(s, runs, task_splits);
+  const std::map<std::string, AtSteps> at = at_equal_steps(s, runs, task_splits, cells);
   std::ostringstream steps_csv;
   steps_csv << "task,method,split,env_steps,exact,mean,std,seeds\n";
   if (!at.empty()) {
