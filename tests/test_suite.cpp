@@ -13,15 +13,18 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <tuple>
 
 #include <nlohmann/json.hpp>
 
 #include "core/atomic_file.h"
 #include "core/demo_file.h"
+#include "core/error.h"
 #include "core/file_lock.h"
 #include "core/metrics.h"
 #include "tests/test_support.h"
 #include "tools/study_file.h"
+#include "tools/study_report.h"
 
 using itorl::testing::run_itorl;
 using itorl::testing::TempDir;
@@ -464,6 +467,25 @@ TEST(Suite, ASweepOfOneNumericKeyTabulatesItsRowsAndPlotsSuccessAgainstTheValue)
   EXPECT_GT(fs::file_size(dir.file("out/plots/maze_single_noobs_coord_sweep.png")), 1000u);
   // Rows of one size: no plot against the parameter count.
   EXPECT_FALSE(fs::exists(dir.file("out/plots/maze_single_noobs_coord_sweep_parameters.png")));
+}
+
+// The sweep plot's bars: over seeds when there are several, else the one evaluation's binomial
+// error, so a one-seed scaling curve (scaling_demos) still shows how far each point can move.
+TEST(Suite, TheSweepPlotsErrorBarIsTheStandardErrorOverSeedsOrOfTheOneEvaluation) {
+  using itorl::tools::mean_and_standard_error;
+  auto [mean, se] = mean_and_standard_error({0.5}, {100});
+  EXPECT_DOUBLE_EQ(mean, 0.5);
+  EXPECT_DOUBLE_EQ(se, 0.05);  // sqrt(0.5 * 0.5 / 100)
+  std::tie(mean, se) = mean_and_standard_error({0.4, 0.6}, {100, 100});
+  EXPECT_DOUBLE_EQ(mean, 0.5);
+  EXPECT_NEAR(se, 0.1, 1e-12);  // sample std 0.1414 over sqrt(2), not the episodes' 0.035
+  std::tie(mean, se) = mean_and_standard_error({1.0}, {60});
+  EXPECT_DOUBLE_EQ(se, 0.0);  // every episode succeeded: no bar
+  std::tie(mean, se) = mean_and_standard_error({0.3}, {NAN});
+  EXPECT_DOUBLE_EQ(mean, 0.3);
+  EXPECT_TRUE(std::isnan(se)) << "no episode count: no bar, not a made-up one";
+  EXPECT_THROW(mean_and_standard_error({}, {}), itorl::core::Error);
+  EXPECT_THROW(mean_and_standard_error({0.5, 0.5}, {100}), itorl::core::Error);
 }
 
 TEST(Suite, ASweepOfANetworkWidthRecordsParameterCountsAndPlotsSuccessAgainstThem) {

@@ -151,6 +151,16 @@ std::map<std::string, AtSteps> at_equal_steps(
 
 }  // namespace
 
+std::pair<double, double> mean_and_standard_error(const std::vector<double>& success,
+                                                  const std::vector<double>& episodes) {
+  if (success.empty() || success.size() != episodes.size())
+    throw core::Error("", "", "expected one episode count per success rate, and at least one");
+  const auto [mean, std] = mean_and_std(success);
+  if (success.size() > 1) return {mean, std / std::sqrt(static_cast<double>(success.size()))};
+  const double n = episodes.front();
+  return {mean, n > 0 ? std::sqrt(mean * (1 - mean) / n) : NAN};
+}
+
 core::LinePlot task_curves(const std::string& task, const std::string& split,
                            const std::vector<std::string>& methods,
                            const std::vector<StudyRun>& runs, size_t* drawn_out, CurveX x_axis) {
@@ -194,6 +204,10 @@ core::LinePlot task_curves(const std::string& task, const std::string& split,
 // key, plots/<task>_sweep.png from the finished runs.
 void write_results(const Study& s, const std::vector<StudyRun>& runs) {
   std::map<std::string, std::map<std::string, std::map<std::string, Cell>>> cells;  // t, m, split
+  // The episodes behind each of cells' rates (NaN where final.json does not say), for the
+  // sweep plot's binomial standard errors.
+  std::map<std::string, std::map<std::string, std::map<std::string, std::vector<double>>>>
+      episodes_of;
   std::map<std::string, std::map<std::string, double>> parameters;  // task, method: final.json's
   std::map<std::string, std::vector<std::string>> task_splits;
   for (const auto& task : s.tasks)
@@ -228,6 +242,7 @@ void write_results(const Study& s, const std::vector<StudyRun>& runs) {
       success[split] = v.get<double>();
       const nlohmann::json n = j[split].value("episodes", nlohmann::json());
       if (n.is_number()) episodes[split] = n.get<double>();
+      episodes_of[r.task][r.method][split].push_back(n.is_number() ? n.get<double>() : NAN);
     }
     // Updates and training minutes from the run's last metrics row (its final evaluation).
     double updates = NAN, minutes = NAN;
@@ -355,7 +370,8 @@ void write_results(const Study& s, const std::vector<StudyRun>& runs) {
 
   // A sweep of one numeric key: final success against the swept value (log x when every value
   // is positive, as the paper's scaling plots), per task, a series per method and split, each
-  // point the mean over the finished seeds.
+  // point the mean over the finished seeds with its standard error as a bar (over seeds, or the
+  // one evaluation's binomial error).
   if (s.sweep.size() != 1) return;
   const std::string key = s.sweep.begin().key();
   bool numeric = true, positive = true;
@@ -365,8 +381,7 @@ void write_results(const Study& s, const std::vector<StudyRun>& runs) {
   }
   if (!numeric) return;
   for (const auto& task : s.tasks) {
-    core::LinePlot plot(task + ": final success against " + key + ", mean over seeds", key,
-                        "success");
+    core::LinePlot plot(task + ": final success against " + key + ", mean ± s.e.", key, "success");
     std::vector<std::string> origins;  // the methods the rows were made from, in order
     for (const auto& row : s.methods)
       if (std::find(origins.begin(), origins.end(), s.swept.at(row).from) == origins.end())
@@ -378,18 +393,19 @@ void write_results(const Study& s, const std::vector<StudyRun>& runs) {
           size_t k = 0, drawn = 0;
           for (const auto& origin : origins)
             for (const auto& split : task_splits[task]) {
-              std::vector<std::pair<double, double>> points;
+              std::vector<std::pair<double, std::pair<double, double>>> points;  // x, mean, se
               for (const auto& row : s.methods) {
                 const auto& v = cells[task][row][split].values;
                 const std::optional<double> x = x_of(row);
                 if (s.swept.at(row).from != origin || v.empty() || !x) continue;
-                points.emplace_back(*x, mean_and_std(v).first);
+                points.emplace_back(*x, mean_and_standard_error(v, episodes_of[task][row][split]));
               }
               std::sort(points.begin(), points.end());
-              std::vector<double> xs, ys;
-              for (const auto& [a, b] : points) xs.push_back(a), ys.push_back(b);
+              std::vector<double> xs, ys, se;
+              for (const auto& [a, b] : points)
+                xs.push_back(a), ys.push_back(b.first), se.push_back(b.second);
               if (!xs.empty())
-                target.add(origin + " " + split, xs, ys, core::series_color(k)), ++drawn;
+                target.add(origin + " " + split, xs, ys, core::series_color(k), se), ++drawn;
               ++k;
             }
           return drawn;
@@ -408,7 +424,7 @@ void write_results(const Study& s, const std::vector<StudyRun>& runs) {
     for (const auto& [row, n] : parameters[task]) sizes.insert(n);
     if (sizes.size() < 2) continue;
     core::LinePlot by_size(
-        task + ": final success against parameters (actor + critic), mean over seeds",
+        task + ": final success against parameters (actor + critic), mean ± s.e.",
         "parameters (millions)", "success");
     add_series(by_size, [&](const std::string& row) -> std::optional<double> {
       const auto n = parameters[task].find(row);

@@ -3,6 +3,7 @@
 // split, labels and splits from the suite registry; table.md also at equal env steps, as
 // table_steps.csv), runs.csv and plots/<task>.png, from the finished runs of a study.
 
+#include <utility>
 #include <vector>
 
 #include "core/line_plot.h"
@@ -13,6 +14,13 @@ namespace itorl::tools {
 /// Writes <out>/table.md, table.csv, table_steps.csv, runs.csv and plots/ from the study's
 /// finished runs.
 void write_results(const Study& s, const std::vector<StudyRun>& runs);
+
+/// A point of the sweep plot: the mean of `success` (one final rate per seed) and its standard
+/// error, the seeds' sample std / sqrt(n) for two or more, else the one evaluation's binomial
+/// sqrt(p (1 - p) / episodes) (`episodes`, one per rate: NaN when unknown gives NaN). An Error
+/// when `success` is empty or the two lists differ in length.
+std::pair<double, double> mean_and_standard_error(const std::vector<double>& success,
+                                                  const std::vector<double>& episodes);
 
 /// What task_curves draws success against.
 enum class CurveX { kMinutes, kEnvSteps };
