@@ -470,22 +470,23 @@ TEST(Suite, ASweepOfOneNumericKeyTabulatesItsRowsAndPlotsSuccessAgainstTheValue)
 }
 
 // The sweep plot's bars: over seeds when there are several, else the one evaluation's binomial
-// error, so a one-seed scaling curve (scaling_demos) still shows how far each point can move.
+// error (final.json's success_se), so a one-seed scaling curve (scaling_demos) still shows how far
+// each point can move.
 TEST(Suite, TheSweepPlotsErrorBarIsTheStandardErrorOverSeedsOrOfTheOneEvaluation) {
   using itorl::tools::mean_and_standard_error;
-  auto [mean, se] = mean_and_standard_error({0.5}, {100});
+  auto [mean, se] = mean_and_standard_error({0.5}, {0.05});
   EXPECT_DOUBLE_EQ(mean, 0.5);
-  EXPECT_DOUBLE_EQ(se, 0.05);  // sqrt(0.5 * 0.5 / 100)
-  std::tie(mean, se) = mean_and_standard_error({0.4, 0.6}, {100, 100});
+  EXPECT_DOUBLE_EQ(se, 0.05);  // the evaluation's own, as final.json has it
+  std::tie(mean, se) = mean_and_standard_error({0.4, 0.6}, {0.049, 0.049});
   EXPECT_DOUBLE_EQ(mean, 0.5);
-  EXPECT_NEAR(se, 0.1, 1e-12);  // sample std 0.1414 over sqrt(2), not the episodes' 0.035
-  std::tie(mean, se) = mean_and_standard_error({1.0}, {60});
+  EXPECT_NEAR(se, 0.1, 1e-12);  // sample std 0.1414 over sqrt(2), not the evaluations' 0.049
+  std::tie(mean, se) = mean_and_standard_error({1.0}, {0.0});
   EXPECT_DOUBLE_EQ(se, 0.0);  // every episode succeeded: no bar
   std::tie(mean, se) = mean_and_standard_error({0.3}, {NAN});
   EXPECT_DOUBLE_EQ(mean, 0.3);
-  EXPECT_TRUE(std::isnan(se)) << "no episode count: no bar, not a made-up one";
+  EXPECT_TRUE(std::isnan(se)) << "no success_se: no bar, not a made-up one";
   EXPECT_THROW(mean_and_standard_error({}, {}), itorl::core::Error);
-  EXPECT_THROW(mean_and_standard_error({0.5, 0.5}, {100}), itorl::core::Error);
+  EXPECT_THROW(mean_and_standard_error({0.5, 0.5}, {0.05}), itorl::core::Error);
 }
 
 TEST(Suite, ASweepOfANetworkWidthRecordsParameterCountsAndPlotsSuccessAgainstThem) {

@@ -152,13 +152,12 @@ std::map<std::string, AtSteps> at_equal_steps(
 }  // namespace
 
 std::pair<double, double> mean_and_standard_error(const std::vector<double>& success,
-                                                  const std::vector<double>& episodes) {
-  if (success.empty() || success.size() != episodes.size())
-    throw core::Error("", "", "expected one episode count per success rate, and at least one");
+                                                  const std::vector<double>& success_se) {
+  if (success.empty() || success.size() != success_se.size())
+    throw core::Error("", "", "expected one standard error per success rate, and at least one");
   const auto [mean, std] = mean_and_std(success);
   if (success.size() > 1) return {mean, std / std::sqrt(static_cast<double>(success.size()))};
-  const double n = episodes.front();
-  return {mean, n > 0 ? std::sqrt(mean * (1 - mean) / n) : NAN};
+  return {mean, success_se.front()};
 }
 
 core::LinePlot task_curves(const std::string& task, const std::string& split,
@@ -204,10 +203,9 @@ core::LinePlot task_curves(const std::string& task, const std::string& split,
 // key, plots/<task>_sweep.png from the finished runs.
 void write_results(const Study& s, const std::vector<StudyRun>& runs) {
   std::map<std::string, std::map<std::string, std::map<std::string, Cell>>> cells;  // t, m, split
-  // The episodes behind each of cells' rates (NaN where final.json does not say), for the
-  // sweep plot's binomial standard errors.
-  std::map<std::string, std::map<std::string, std::map<std::string, std::vector<double>>>>
-      episodes_of;
+  // The evaluation's standard error beside each of cells' rates (final.json's success_se, NaN
+  // where it has none or a negative one), for the sweep plot's bars when a row has one seed.
+  std::map<std::string, std::map<std::string, std::map<std::string, std::vector<double>>>> se_of;
   std::map<std::string, std::map<std::string, double>> parameters;  // task, method: final.json's
   std::map<std::string, std::vector<std::string>> task_splits;
   for (const auto& task : s.tasks)
@@ -242,7 +240,9 @@ void write_results(const Study& s, const std::vector<StudyRun>& runs) {
       success[split] = v.get<double>();
       const nlohmann::json n = j[split].value("episodes", nlohmann::json());
       if (n.is_number()) episodes[split] = n.get<double>();
-      episodes_of[r.task][r.method][split].push_back(n.is_number() ? n.get<double>() : NAN);
+      const nlohmann::json se = j[split].value("success_se", nlohmann::json());
+      se_of[r.task][r.method][split].push_back(
+          se.is_number() && se.get<double>() >= 0 ? se.get<double>() : NAN);
     }
     // Updates and training minutes from the run's last metrics row (its final evaluation).
     double updates = NAN, minutes = NAN;
@@ -398,7 +398,7 @@ void write_results(const Study& s, const std::vector<StudyRun>& runs) {
                 const auto& v = cells[task][row][split].values;
                 const std::optional<double> x = x_of(row);
                 if (s.swept.at(row).from != origin || v.empty() || !x) continue;
-                points.emplace_back(*x, mean_and_standard_error(v, episodes_of[task][row][split]));
+                points.emplace_back(*x, mean_and_standard_error(v, se_of[task][row][split]));
               }
               std::sort(points.begin(), points.end());
               std::vector<double> xs, ys, se;

@@ -16,11 +16,11 @@ namespace itorl::tools {
 void write_results(const Study& s, const std::vector<StudyRun>& runs);
 
 /// A point of the sweep plot: the mean of `success` (one final rate per seed) and its standard
-/// error, the seeds' sample std / sqrt(n) for two or more, else the one evaluation's binomial
-/// sqrt(p (1 - p) / episodes) (`episodes`, one per rate: NaN when unknown gives NaN). An Error
-/// when `success` is empty or the two lists differ in length.
+/// error, the seeds' sample std / sqrt(n) for two or more, else the one evaluation's own
+/// (`success_se`, one per rate: final.json's binomial error, NaN when unknown). An Error when
+/// `success` is empty or the two lists differ in length.
 std::pair<double, double> mean_and_standard_error(const std::vector<double>& success,
-                                                  const std::vector<double>& episodes);
+                                                  const std::vector<double>& success_se);
 
 /// What task_curves draws success against.
 enum class CurveX { kMinutes, kEnvSteps };
