@@ -448,7 +448,8 @@ int command_train(const std::vector<std::string>& args) {
     return 0;
   }
   // The mark of a finished run (itorl suite skips it): the final evaluation, and the networks'
-  // sizes (the paper's Table 5 counts the actor and one critic).
+  // sizes (the paper's model-size table, App. "Experiments on Different Model Parameters", counts
+  // the actor and one critic).
   nlohmann::json final_eval = eval;
   final_eval["parameters"] = {
       {"actor", actor_params}, {"critic", critic_params}, {"total", actor_params + critic_params}};
