@@ -51,6 +51,19 @@ std::vector<double> offset_start(const envs::Env& env, const core::Demo& demo,
 
 }  // namespace
 
+void validate(const TrackOptions& options) {
+  if (options.match != "features" && options.match != "observation")
+    throw core::Error("", "track.match",
+                      "expected \"features\" (the env's feature space, R_Itor's) or "
+                      "\"observation\" (what the policies observe), got \"" +
+                          options.match + "\"");
+}
+
+TrackPolicy::TrackPolicy(TrackOptions options) {
+  validate(options);
+  match_observation_ = options.match == "observation";
+}
+
 core::MatrixRF TrackPolicy::act(const core::MatrixRF& observations,
                                 const std::vector<const envs::Env*>& envs) {
   if (envs.size() != demos_.size() || observations.rows() != static_cast<Eigen::Index>(envs.size()))
@@ -59,14 +72,23 @@ core::MatrixRF TrackPolicy::act(const core::MatrixRF& observations,
   for (size_t i = 0; i < envs.size(); ++i) {
     const core::Demo& demo = *demos_[i];
     if (demo.length() == 0) throw core::Error("", "track", "a demo of 0 steps has no action");
+    if (i == 0) actions.resize(observations.rows(), demo.actions.cols());
+    const auto row = static_cast<Eigen::Index>(i);
+    if (match_observation_) {
+      if (observations.cols() != demo.observations.cols())
+        throw core::Error("", "track",
+                          "the env observes " + std::to_string(observations.cols()) +
+                              " values, the demo " + std::to_string(demo.observations.cols()));
+      const Eigen::VectorXf s = observations.row(row).transpose();
+      actions.row(row) = demo.actions.row(core::nearest_observation(demo, s.data()));
+      continue;
+    }
     const Eigen::VectorXf f = envs[i]->features();
     if (f.size() != demo.features.cols())
       throw core::Error("", "track",
                         "the env has " + std::to_string(f.size()) + " features, the demo " +
                             std::to_string(demo.features.cols()));
-    if (i == 0) actions.resize(observations.rows(), demo.actions.cols());
-    actions.row(static_cast<Eigen::Index>(i)) =
-        demo.actions.row(core::nearest_step(demo, f.data()));
+    actions.row(row) = demo.actions.row(core::nearest_step(demo, f.data()));
   }
   return actions;
 }

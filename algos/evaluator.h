@@ -84,19 +84,33 @@ class EvalPolicy {
                              const std::vector<const envs::Env*>& envs) = 0;
 };
 
+/// Method `track`'s options (config section `track`).
+struct TrackOptions {
+  /// What "the nearest demo step" is measured in. "features": the env's feature space, R_Itor's
+  /// (the maze: the true x, y; on the nocoord mazes a privileged reference, not a floor, since
+  /// the policies do not observe it). "observation": the observation the learned policies see,
+  /// against the demo's s_t, a floor on every task.
+  std::string match = "features";
+};
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(TrackOptions, match)
+/// Throws core::Error naming `track.match` for a value other than the two above.
+void validate(const TrackOptions& options);
+
 /// The demo-tracing floor (method `track`, no learning; paper Prop. 1): in each state it plays
 /// the action of its demo's step nearest in the env's feature space (R_Itor's nearest
-/// neighbour, core::nearest_step), closed loop, blind to ω. Started on its demo in an
-/// unchanged deterministic world it replays the demo exactly; off the demo it plays the action
-/// of the nearest demo state rather than steering back to it (it shows what following the demo
-/// blindly gives, nothing cleverer).
+/// neighbour, core::nearest_step) or in observation space (core::nearest_observation), closed
+/// loop, blind to ω. Started on its demo in an unchanged deterministic world it replays the
+/// demo exactly; off the demo it plays the action of the nearest demo state rather than
+/// steering back to it (it shows what following the demo blindly gives, nothing cleverer).
 class TrackPolicy : public EvalPolicy {
  public:
+  explicit TrackPolicy(TrackOptions options = {});
   void set_demos(const std::vector<const core::Demo*>& demos) override { demos_ = demos; }
   core::MatrixRF act(const core::MatrixRF& observations,
                      const std::vector<const envs::Env*>& envs) override;
 
  private:
+  bool match_observation_ = false;
   std::vector<const core::Demo*> demos_;
 };
 

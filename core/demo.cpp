@@ -13,14 +13,16 @@ const std::vector<std::string>& split_names() {
   return names;
 }
 
-int nearest_step(const Demo& demo, const float* feature, double* squared_distance) {
-  const Eigen::Index T = demo.actions.rows(), F = demo.features.cols();
+namespace {
+// The row t in 0 .. T-1 of `rows` nearest to `x` (rows.cols() values), the first of equals.
+int nearest_row(const MatrixRF& rows, Eigen::Index T, const float* x, double* squared_distance) {
+  const Eigen::Index F = rows.cols();
   double best = std::numeric_limits<double>::infinity();
   Eigen::Index nearest = 0;
-  for (Eigen::Index t = 0; t < T; ++t) {  // pairs (s_t, a_t): the final state has no action
+  for (Eigen::Index t = 0; t < T; ++t) {
     double d = 0;
     for (Eigen::Index f = 0; f < F; ++f) {
-      const double diff = demo.features(t, f) - feature[f];
+      const double diff = rows(t, f) - x[f];
       d += diff * diff;
     }
     if (d < best) {
@@ -30,6 +32,16 @@ int nearest_step(const Demo& demo, const float* feature, double* squared_distanc
   }
   if (squared_distance) *squared_distance = best;
   return static_cast<int>(nearest);
+}
+}  // namespace
+
+// Pairs (s_t, a_t) only: the final state has no action.
+int nearest_step(const Demo& demo, const float* feature, double* squared_distance) {
+  return nearest_row(demo.features, demo.actions.rows(), feature, squared_distance);
+}
+
+int nearest_observation(const Demo& demo, const float* observation, double* squared_distance) {
+  return nearest_row(demo.observations, demo.actions.rows(), observation, squared_distance);
 }
 
 std::vector<int> DemoSet::indices(const std::string& split) const {

@@ -58,6 +58,10 @@ struct Demo {
 /// distance in *squared_distance if given. R_Itor's nearest neighbour and the track policy's.
 /// A demo of 0 steps gives 0 with an infinite distance.
 int nearest_step(const Demo& demo, const float* feature, double* squared_distance = nullptr);
+/// The same in observation space: the step t in 0 .. T-1 whose observation s_t is nearest to
+/// `observation` (S values). What the track policy matches on with `track.match=observation`.
+int nearest_observation(const Demo& demo, const float* observation,
+                        double* squared_distance = nullptr);
 
 /// What every demo of a set shares: dimensions, names and how the env was configured.
 struct DemoSetSpec {

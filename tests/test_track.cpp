@@ -22,13 +22,12 @@ core::DemoSet tiny_demos(const std::string& suite_name, std::unique_ptr<envs::Ta
   return suite->generate(3, nullptr);
 }
 
-}  // namespace
-
-TEST(Track, StartedOnItsDemoWithoutObstaclesItRetracesTheDemoStepForStep) {
+// Started on each seen demo of maze/single/noobs/coord, `policy` plays the demo's actions one by
+// one, passes through its states and succeeds where it did.
+void expect_retraces_its_demos(algos::TrackPolicy& policy) {
   std::unique_ptr<envs::TaskSuite> suite;
   const core::DemoSet set = tiny_demos("maze/single/noobs/coord", suite);
   auto env = suite->make_env();
-  algos::TrackPolicy policy;
   int checked = 0;
   for (const int i : set.indices(core::kSplitTrain)) {
     const core::Demo& demo = set.demos[static_cast<size_t>(i)];
@@ -59,6 +58,18 @@ TEST(Track, StartedOnItsDemoWithoutObstaclesItRetracesTheDemoStepForStep) {
   EXPECT_DOUBLE_EQ(results.at("seen").success, 1.0);
 }
 
+}  // namespace
+
+TEST(Track, StartedOnItsDemoWithoutObstaclesItRetracesTheDemoStepForStep) {
+  algos::TrackPolicy policy;  // track.match=features, the default
+  expect_retraces_its_demos(policy);
+}
+
+TEST(Track, MatchingOnTheObservationItAlsoRetracesTheDemoStepForStep) {
+  algos::TrackPolicy policy(algos::TrackOptions{"observation"});
+  expect_retraces_its_demos(policy);
+}
+
 TEST(Track, OffItsDemoItPlaysTheNearestDemoStatesAction) {
   std::unique_ptr<envs::TaskSuite> suite;
   const core::DemoSet set = tiny_demos("maze/single/noobs/coord", suite);
@@ -77,6 +88,49 @@ TEST(Track, OffItsDemoItPlaysTheNearestDemoStatesAction) {
   policy.set_demos({&demo});
   EXPECT_EQ(policy.act(obs, {env.get()}), demo.actions.row(2));
   EXPECT_THROW(policy.act(obs, {}), core::Error);  // one env per demo
+}
+
+TEST(Track, EachMatchReadsOnlyItsOwnSpace) {
+  // The env at the demo's start (features: step 0) handed the observation of step 2: matching on
+  // features plays step 0's action, matching on the observation step 2's.
+  std::unique_ptr<envs::TaskSuite> suite;
+  const core::DemoSet set = tiny_demos("maze/single/noobs/coord", suite);
+  const core::Demo& demo = set.demos.front();
+  ASSERT_GE(demo.length(), 3);
+  ASSERT_NE(demo.actions.row(0), demo.actions.row(2));
+  auto env = suite->make_env();
+  envs::Task task;
+  task.info = demo.task;
+  task.demo = &demo;
+  env->reset(task, 1);
+  ASSERT_LT((env->features().transpose() - demo.features.row(0)).norm(), 1e-5);
+  const core::MatrixRF obs = demo.observations.row(2);
+  algos::TrackPolicy by_features, by_observation(algos::TrackOptions{"observation"});
+  by_features.set_demos({&demo});
+  by_observation.set_demos({&demo});
+  EXPECT_EQ(by_features.act(obs, {env.get()}), demo.actions.row(0));
+  EXPECT_EQ(by_observation.act(obs, {env.get()}), demo.actions.row(2));
+  // An observation of the wrong width is named, not read past its end.
+  EXPECT_THROW(by_observation.act(core::MatrixRF::Zero(1, obs.cols() + 1), {env.get()}),
+               core::Error);
+}
+
+TEST(Track, AnUnknownMatchIsRefusedNamingTheKey) {
+  try {
+    algos::TrackPolicy policy(algos::TrackOptions{"nearest"});
+    ADD_FAILURE() << "accepted track.match=nearest";
+  } catch (const core::Error& e) {
+    EXPECT_EQ(e.field(), "track.match") << e.what();
+  }
+  itorl::testing::TempDir dir;
+  const auto r = itorl::testing::run_itorl(
+      "train --run " + dir.file("run") +
+      " --set method=track --set suite.name=maze/single/noobs/coord --set suite.preset=tiny"
+      " --set track.match=nearest");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("track.match"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"observation\""), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(dir.file("run") + "/config.json")) << "nothing written for a bad config";
 }
 
 TEST(Track, ItorlTrainOnlyEvaluatesItAndEvalReadsTheRun) {

@@ -120,7 +120,8 @@ nlohmann::json config_defaults(const std::string& method_name,
       {"reward", algos::RewardOptions{}},
       {"replay", algos::ReplayOptions{}},
       {"train", algos::TrainOptions{}},
-      {"eval", algos::EvalOptions{}}};
+      {"eval", algos::EvalOptions{}},
+      {"track", algos::TrackOptions{}}};
   defaults["suite"]["name"] = suite;
   defaults[domain.name] = domain.defaults;  // the suite's domain section, e.g. "maze"
   return defaults;
@@ -184,6 +185,7 @@ void check_config(const core::Config& config) {
   const auto suite = envs::make_suite(v);
   algos::validate(v.at("reward").get<algos::RewardOptions>());
   algos::validate(v.at("sac").get<algos::SacOptions>());
+  algos::validate(v.at("track").get<algos::TrackOptions>());
   if (!v.at("demos").get<std::string>().empty()) return;  // dimensions from the file, at start
   const envs::EnvSpec& spec = suite->spec();
   algos::check_networks(v, spec.observation_dim, spec.action_dim, spec.task_param_dim);

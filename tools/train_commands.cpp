@@ -194,15 +194,17 @@ int evaluate_untrained(const core::Config& config, const std::string& run, bool 
     core::write_file_atomic(run + "/config.json", config.values().dump(2) + "\n");
     core::write_demo_file(run + "/demos.h5", *demos);
   }
+  const auto track = config.at("track").get<algos::TrackOptions>();
   std::printf(
       "method %s on %s: no networks, nothing learned (each step plays the action of the "
-      "demo state nearest in feature space)\n",
-      config.get<std::string>("method").c_str(), demos->spec.suite.c_str());
+      "demo state nearest in %s space: track.match=%s)\n",
+      config.get<std::string>("method").c_str(), demos->spec.suite.c_str(),
+      track.match == "observation" ? "observation" : "feature", track.match.c_str());
   std::printf("demos: %zu train, %zu new_demo, %zu new_map; run folder %s\n",
               demos->indices("train").size(), demos->indices("new_demo").size(),
               demos->indices("new_map").size(), run.c_str());
   const auto suite = envs::make_suite(demos->spec, run + "/demos.h5");
-  algos::TrackPolicy policy;
+  algos::TrackPolicy policy(track);
   const auto results =
       algos::evaluate(policy, *suite, *demos, config.at("eval").get<algos::EvalOptions>(),
                       config.get<int>("threads"));
@@ -739,7 +741,8 @@ int command_eval(const std::vector<std::string>& args) {
   int64_t step = 0;  // what was evaluated: the checkpoint's env steps (track: nothing learned)
   std::string source;
   if (algos::method(config.get<std::string>("method")).algorithm == "none") {
-    track = std::make_unique<algos::TrackPolicy>();  // nothing learned: no checkpoint
+    // Nothing learned: no checkpoint.
+    track = std::make_unique<algos::TrackPolicy>(config.at("track").get<algos::TrackOptions>());
   } else {
     if (best.empty()) {
       TrainedActor trained = load_trained_actor(run, config, own);
