@@ -79,8 +79,8 @@ core::MatrixRF TrackPolicy::act(const core::MatrixRF& observations,
         throw core::Error("", "track",
                           "the env observes " + std::to_string(observations.cols()) +
                               " values, the demo " + std::to_string(demo.observations.cols()));
-      const Eigen::VectorXf s = observations.row(row).transpose();
-      actions.row(row) = demo.actions.row(core::nearest_observation(demo, s.data()));
+      // Row-major: the row's S values are contiguous.
+      actions.row(row) = demo.actions.row(core::nearest_observation(demo, &observations(row, 0)));
       continue;
     }
     const Eigen::VectorXf f = envs[i]->features();
