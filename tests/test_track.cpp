@@ -90,6 +90,25 @@ TEST(Track, OffItsDemoItPlaysTheNearestDemoStatesAction) {
   EXPECT_THROW(policy.act(obs, {}), core::Error);  // one env per demo
 }
 
+TEST(Track, TheNearestStepIsOneWithAnActionTheFirstOfEquals) {
+  // s_0 .. s_2 at 0, 1, 2 (features the same, times 10); a_0, a_1. The final state s_2 has no
+  // action, so a query at it finds s_1.
+  core::Demo demo;
+  demo.observations = (core::MatrixRF(3, 1) << 0, 1, 2).finished();
+  demo.features = demo.observations * 10;
+  demo.actions = core::MatrixRF::Zero(2, 1);
+  double d = -1;
+  const float at_end = 2, at_half = 0.5f, near_start = 0.4f;
+  EXPECT_EQ(core::nearest_observation(demo, &at_end, &d), 1);
+  EXPECT_DOUBLE_EQ(d, 1.0);
+  EXPECT_EQ(core::nearest_observation(demo, &at_half), 0);  // equally near s_0 and s_1
+  EXPECT_EQ(core::nearest_observation(demo, &near_start, &d), 0);
+  EXPECT_NEAR(d, 0.16, 1e-6);
+  const float feature_at_end = 20;
+  EXPECT_EQ(core::nearest_step(demo, &feature_at_end, &d), 1);
+  EXPECT_DOUBLE_EQ(d, 100.0);
+}
+
 TEST(Track, EachMatchReadsOnlyItsOwnSpace) {
   // The env at the demo's start (features: step 0) handed the observation of step 2: matching on
   // features plays step 0's action, matching on the observation step 2's.
