@@ -197,9 +197,8 @@ int evaluate_untrained(const core::Config& config, const std::string& run, bool 
   const auto track = config.at("track").get<algos::TrackOptions>();
   std::printf(
       "method %s on %s: no networks, nothing learned (each step plays the action of the "
-      "demo state nearest in %s space: track.match=%s)\n",
-      config.get<std::string>("method").c_str(), demos->spec.suite.c_str(),
-      track.match == "observation" ? "observation" : "feature", track.match.c_str());
+      "demo state nearest by its %s: track.match)\n",
+      config.get<std::string>("method").c_str(), demos->spec.suite.c_str(), track.match.c_str());
   std::printf("demos: %zu train, %zu new_demo, %zu new_map; run folder %s\n",
               demos->indices("train").size(), demos->indices("new_demo").size(),
               demos->indices("new_map").size(), run.c_str());
