@@ -64,7 +64,7 @@ void export_policy(const std::string& run, const std::string& out) {
     // load_actor read the same file: only the counters are missing (recorded as -1)
   }
 
-  write_policy(*actor, config, model_spec(demos), env_steps,
+  write_policy(*actor, config, model_spec(demos, config), env_steps,
                fs::absolute(run).lexically_normal().string(), out,
                {{"demos_digest", core::demo_digest(demos)}});
 }

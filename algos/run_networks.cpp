@@ -1,5 +1,6 @@
 #include "algos/run_networks.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/error.h"
@@ -7,7 +8,14 @@
 
 namespace itorl::algos {
 
-models::ModelSpec model_spec(const core::DemoSet& demos) {
+void validate(const NormalizeOptions& o) {
+  if (!std::isfinite(o.std_floor) || o.std_floor <= 0 || o.std_floor > 1e6)
+    throw core::Error("", "normalize.std_floor",
+                      "must be in (0, 1e6], got " + core::format_number(o.std_floor));
+}
+
+models::ModelSpec model_spec(const core::DemoSet& demos, const NormalizeOptions& normalize) {
+  validate(normalize);
   models::ModelSpec spec;
   spec.observation_dim = demos.spec.observation_dim;
   spec.action_dim = demos.spec.action_dim;
@@ -24,13 +32,29 @@ models::ModelSpec model_spec(const core::DemoSet& demos) {
         sq[c] += o(r, static_cast<Eigen::Index>(c)) * o(r, static_cast<Eigen::Index>(c));
       }
   }
+  std::vector<double> std(S, 1.0);
   for (size_t c = 0; c < S; ++c) {
     const double mean = n > 0 ? sum[c] / n : 0;
     spec.observation_mean.push_back(static_cast<float>(mean));
-    spec.observation_std.push_back(
-        static_cast<float>(n > 0 ? std::sqrt(std::max(0.0, sq[c] / n - mean * mean)) : 1));
+    if (n > 0) std[c] = std::sqrt(std::max(0.0, sq[c] / n - mean * mean));
   }
+  double floor = normalize.std_floor;
+  if (normalize.relative && S > 0) {
+    std::vector<double> sorted = std;
+    std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(S / 2),
+                     sorted.end());
+    // With most dimensions constant on the demos the median is 0: the floor stays absolute.
+    if (const double median = sorted[S / 2]; median > 0) floor *= median;
+  }
+  for (size_t c = 0; c < S; ++c)
+    spec.observation_std.push_back(static_cast<float>(std::max(std[c], floor)));
   return spec;
+}
+
+models::ModelSpec model_spec(const core::DemoSet& demos, const nlohmann::json& config) {
+  return model_spec(demos, config.contains("normalize")
+                               ? config.at("normalize").get<NormalizeOptions>()
+                               : NormalizeOptions{});
 }
 
 std::string arch(const nlohmann::json& config, const char* section) {
@@ -86,7 +110,7 @@ void check_networks(const nlohmann::json& config, int observation_dim, int actio
 
 std::shared_ptr<models::Actor> make_run_actor(const nlohmann::json& config,
                                               const core::DemoSet& demos) {
-  return models::Registry::global().make_actor(arch(config, "actor"), model_spec(demos),
+  return models::Registry::global().make_actor(arch(config, "actor"), model_spec(demos, config),
                                                arch_options(config, "actor"));
 }
 

@@ -14,9 +14,28 @@
 
 namespace itorl::algos {
 
+/// How the networks' inputs are scaled (config section "normalize"): each observation dimension
+/// by its mean and std on the training demos, the std floored so that a dimension nearly constant
+/// on the demos (a maze ray that never meets a wall) does not turn small deviations into huge
+/// inputs.
+struct NormalizeOptions {
+  /// The floor: std_floor itself (relative false: in the observation's own units, 0.1 of the
+  /// maze's world units), or std_floor times the median of the dimensions' stds (relative true:
+  /// follows the domain's scale; the robot domains' presets, whose metres and radians 0.1 would
+  /// squash up to 10x).
+  double std_floor = 0.1;
+  bool relative = false;
+};
+/// JSON with every field; missing keys keep their defaults.
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(NormalizeOptions, std_floor, relative)
+/// Checks the options; an Error names the key ("normalize.std_floor").
+void validate(const NormalizeOptions& options);
+
 /// The ModelSpec of a demo set: dimensions, and observation normalisation measured on its
-/// train split once at start-up.
-models::ModelSpec model_spec(const core::DemoSet& demos);
+/// train split once at start-up, the std floored as `normalize` says.
+models::ModelSpec model_spec(const core::DemoSet& demos, const NormalizeOptions& normalize);
+/// model_spec with the normalize section of a run's resolved config.
+models::ModelSpec model_spec(const core::DemoSet& demos, const nlohmann::json& config);
 /// The architecture a config section names (`actor.arch`, `critic.arch`; "" if none).
 std::string arch(const nlohmann::json& config, const char* section);
 /// A section's options without `arch`.

@@ -254,7 +254,7 @@ Trainer::Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoS
   s.replay = std::make_unique<ReplayBuffer>(s.train_demos, config.at("replay").get<ReplayOptions>(),
                                             s.reward);
 
-  s.spec = model_spec(*s.demos);
+  s.spec = model_spec(*s.demos, config);
   const models::ModelSpec& spec = s.spec;
   const models::ActionBounds bounds = action_bounds(s.suite->spec());
   auto& registry = models::Registry::global();

@@ -333,6 +333,35 @@ ConformanceReport check_conformance(const TaskSuite& suite, const core::DemoSet&
     return "";
   });
 
+  check("noisy training starts", [&]() -> std::string {
+    // start_state(demo, k, σ) with the default σ perturbs the start (the paper's App. C.2; every
+    // evaluation start is perturbed, so a domain that ignores σ trains on easier starts than it
+    // is judged on) at some step of a demo, and is a pure function of the rng's state; noise 0
+    // draws nothing (so train.start_noise 0 keeps a run's draws as they were).
+    auto env = suite.make_env();
+    core::Rng r = rng.split(10);
+    bool moved = false;
+    for (const core::Demo* d : {&demo, &other})
+      for (int k : {0, d->length() / 2, d->length() - 1}) {
+        const core::Rng unused = r;
+        const std::vector<double> exact = env->start_state(*d, k, 0.0, r);
+        if (exact.empty()) return "";  // the env never restores states (noted above)
+        core::Rng a = r, b = unused;
+        if (a.next() != b.next())
+          return "demo step " + std::to_string(k) + ": start_state() with noise 0 drew from rng";
+        const core::Rng before = r;
+        const std::vector<double> noisy = env->start_state(*d, k, kStartNoiseUnit, r);
+        core::Rng again = before;
+        if (env->start_state(*d, k, kStartNoiseUnit, again) != noisy)
+          return "demo step " + std::to_string(k) +
+                 ": two draws from the same rng state gave different starts";
+        moved = moved || noisy != exact;
+      }
+    return moved ? ""
+                 : "start_state() with noise " + core::format_number(kStartNoiseUnit) +
+                       " returned the exact demo state at every step tried: the noise is ignored";
+  });
+
   check("drawing", [&]() -> std::string {
     auto env = suite.make_env();
     core::Rng r = rng.split(8);

@@ -36,6 +36,10 @@ void validate(const EnvSpec& spec, const std::string& what);
 /// True if two specs agree in every dimension, bound and name but `name`.
 bool same_spec(const EnvSpec& a, const EnvSpec& b);
 
+/// train.start_noise's default (paper App. C.2's 0.1): the noise at which a domain that scales
+/// its execution perturbation (envs/manip, envs/control) perturbs a training start fully.
+inline constexpr double kStartNoiseUnit = 0.1;
+
 /// One task to run: the task a demonstration defines, optionally that demonstration (envs that
 /// change the world along it, such as the maze's obstacles, need it) and another start.
 struct Task {
@@ -95,8 +99,12 @@ class Env {
   /// Draws the current state (world, agent, its view).
   virtual void render(core::Canvas& canvas) const = 0;
   /// The state to start an episode from near step `step` of `demo`, with noise of scale `noise`
-  /// drawn from `rng` (paper App. C.2: random starts on the demo's states): a value for
-  /// Task::start, in the env's own terms (the maze: a position; a physics env: its full state).
+  /// drawn from `rng` (paper App. C.2: random starts on the demo's states, 0.1·N(0, 1) added):
+  /// a value for Task::start, in the env's own terms (the maze: a position; a physics env: its
+  /// full state). The maze adds `noise` σ to its position in world units; a domain whose state is
+  /// not in such units applies its execution perturbation scaled by noise / kStartNoiseUnit, so
+  /// the default train.start_noise perturbs a training start as every evaluation start is.
+  /// noise 0: the demo's state itself (the conformance check holds every env to both).
   /// Empty when this env never restores states (the default: episodes start at the demo's first
   /// state); an env that does restores every demo's, or throws an Error for a demo it cannot
   /// read (its env_states missing or of another width).

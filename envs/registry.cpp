@@ -25,7 +25,9 @@ nlohmann::json robot_task_preset(int train, int held_out, double alpha) {
                           {"new_demos_per_map", held_out},
                           {"new_maps", 0},
                           {"new_map_demos", 0}}},
-                        {"reward", {{"alpha", alpha}}}};
+                        {"reward", {{"alpha", alpha}}},
+                        // Inputs in metres and radians: the std floor follows their scale.
+                        {"normalize", {{"relative", true}}}};
 }
 
 SuiteRegistry& SuiteRegistry::global() {

@@ -59,7 +59,8 @@ struct Domain {
 
 /// The preset overlay of a one-world robot suite (the manipulation and control domains): `train`
 /// demos to train on and `held_out` new demos, one map, no new maps, R_Itor's ending reward
-/// scaled by `alpha` (paper Table 4: 200 for the robot tasks).
+/// scaled by `alpha` (paper Table 4: 200 for the robot tasks), and the input normaliser's std
+/// floor relative to the observation's own scale (normalize.relative).
 nlohmann::json robot_task_preset(int train, int held_out, double alpha);
 
 /// Suite name → domain. The global registry holds the built-in domains; not thread-safe while

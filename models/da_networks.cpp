@@ -12,9 +12,9 @@ Normalizer::Normalizer(const ModelSpec& spec) {
   if (static_cast<int64_t>(spec.observation_mean.size()) == S)
     mean = torch::tensor(spec.observation_mean, torch::kFloat32);
   if (static_cast<int64_t>(spec.observation_std.size()) == S)
-    // A floor of 0.1 (observations are in world units): a dimension nearly constant on the
-    // demos (a ray that never meets a wall) must not turn small deviations into huge inputs.
-    std = torch::tensor(spec.observation_std, torch::kFloat32).clamp_min(0.1);
+    // The floor is the spec's (algos::model_spec, config section normalize); this one only
+    // keeps a zero std of a hand-made spec from dividing by zero.
+    std = torch::tensor(spec.observation_std, torch::kFloat32).clamp_min(1e-6);
   mean_ = register_buffer("mean", mean);
   inv_std_ = register_buffer("inv_std", 1.0 / std);
 }
@@ -23,14 +23,24 @@ torch::Tensor Normalizer::forward(const torch::Tensor& observations) const {
   return (observations - mean_) * inv_std_;
 }
 
-DaActor::DaActor(const ModelSpec& spec, const DaActorOptions& o) : action_dim_(spec.action_dim) {
+DaActor::DaActor(const ModelSpec& spec, const DaActorOptions& o)
+    : action_dim_(spec.action_dim), state_values_(o.values == "state_action") {
+  if (o.values != "action" && o.values != "state_action")
+    throw core::Error("", "values",
+                      "expected \"action\" (the demo's actions, the paper's text) or "
+                      "\"state_action\" (the demo's states and actions, the public reference), "
+                      "got \"" +
+                          o.values + "\"");
   normalizer_ = register_module("normalizer", std::make_shared<Normalizer>(spec));
   state_encoder_ = register_module(
       "state_encoder",
       TokenEncoder(spec.observation_dim, o.embed, o.feed_forward, o.encoder_layers, o.dropout));
+  // The module keeps its name with either input ("action_encoder"), so that checkpoints of
+  // runs from before the option load as they are.
   action_encoder_ = register_module(
       "action_encoder",
-      TokenEncoder(spec.action_dim, o.embed, o.feed_forward, o.encoder_layers, o.dropout));
+      TokenEncoder(state_values_ ? spec.observation_dim + spec.action_dim : spec.action_dim,
+                   o.embed, o.feed_forward, o.encoder_layers, o.dropout));
   layers_ =
       attention_layers(*this, "cross", o.cross_layers, o.embed, o.heads, o.feed_forward, o.dropout);
   head_ = register_module("head", torch::nn::Linear(o.embed, 2 * spec.action_dim));
@@ -38,8 +48,10 @@ DaActor::DaActor(const ModelSpec& spec, const DaActorOptions& o) : action_dim_(s
 
 DemoContext DaActor::encode(const DemoBatch& demos) {
   DemoContext c;
-  const torch::Tensor keys = state_encoder_(normalizer_->forward(demos.states));  // (D, T, d)
-  const torch::Tensor values = action_encoder_(demos.actions);                    // (D, T, d)
+  const torch::Tensor states = normalizer_->forward(demos.states);  // (D, T, S)
+  const torch::Tensor keys = state_encoder_(states);                // (D, T, d)
+  const torch::Tensor values = action_encoder_(                     // (D, T, d)
+      state_values_ ? torch::cat({states, demos.actions}, -1) : demos.actions);
   for (auto& layer : layers_) {
     c.keys.push_back(layer->project_keys(keys));
     c.values.push_back(layer->project_values(values));

@@ -17,10 +17,14 @@ struct DaActorOptions {
   int64_t cross_layers = 6;    ///< N: cross-attention layers
   int64_t feed_forward = 256;  ///< hidden units of every feed-forward block
   double dropout = 0.1;
+  /// What the attention's values encode per demo step: "action" (the paper's text: the demo's
+  /// actions) or "state_action" (the public reference: the normalised demo state and its action,
+  /// so the output can correct towards the matched demo state rather than recall it per task).
+  std::string values = "action";
 };
 /// JSON with every field; missing keys keep their defaults.
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(DaActorOptions, embed, heads, encoder_layers,
-                                                cross_layers, feed_forward, dropout)
+                                                cross_layers, feed_forward, dropout, values)
 
 /// DA critic sizes; defaults as the paper (4 + 4 layers, 128-d) and the reference (16 heads,
 /// task parameter embedded to 16).
@@ -49,9 +53,10 @@ class Normalizer : public torch::nn::Module {
   torch::Tensor mean_, inv_std_;
 };
 
-/// Keys: the shared state encoder on expert states; values: the action encoder on expert
-/// actions; query: the shared state encoder on the visited state, refined by N cross-attention
-/// layers (each layer's output is the next one's query); a Gaussian head with tanh squashing.
+/// Keys: the shared state encoder on expert states; values: the value encoder on expert actions
+/// (or expert states and actions, DaActorOptions::values); query: the shared state encoder on the
+/// visited state, refined by N cross-attention layers (each layer's output is the next one's
+/// query); a Gaussian head with tanh squashing.
 class DaActor : public Actor {
  public:
   DaActor(const ModelSpec& spec, const DaActorOptions& options);
@@ -66,6 +71,7 @@ class DaActor : public Actor {
   std::vector<DemoAttentionLayer> layers_;
   torch::nn::Linear head_{nullptr};
   int64_t action_dim_;
+  bool state_values_;  // values = "state_action"
 };
 
 /// Keys: expert states; values: (expert state, the actor's action on it, expert action); query:

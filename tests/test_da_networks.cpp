@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include "algos/run_networks.h"
+#include "core/error.h"
 #include "da_fixture.h"
 #include "models/da_networks.h"
 #include "models/registry.h"
@@ -131,4 +133,84 @@ TEST(SamplePolicy, LogProbMatchesTheSquashedGaussian) {
   const auto expected = -0.5 * ((u - 0.3) / 0.5).pow(2) - std::log(0.5) - 0.5 * std::log(2 * M_PI) -
                         torch::log1p(-a.pow(2));
   EXPECT_LT((s.log_prob.to(torch::kDouble) - expected).abs().max().item<double>(), 1e-2);
+}
+
+// With one demo step the attention weight is 1 whatever the keys say, so the demo's state reaches
+// the output only through the values: it does with actor.values "state_action" (the public
+// reference) and not with "action" (the paper's text).
+TEST(DaActor, StateActionValuesCarryTheDemosStateActionValuesDoNot) {
+  for (const std::string values : {"action", "state_action"}) {
+    core::Demo d = itorl::testing::random_demo(1, 0.f);
+    std::vector<const core::Demo*> demos{&d};
+    const std::vector<int64_t> index{0, 0, 0};
+    models::DaActorOptions o = small_actor();
+    o.values = values;
+    torch::manual_seed(0);
+    models::DaActor actor(spec(), o);
+    actor.eval();
+    const torch::Tensor obs = torch::randn({3, S});
+    const DemoBatch b = models::make_demo_batch(demos, index);
+    const torch::Tensor before = actor.forward(obs, actor.encode(b), b).mean;
+    d.observations.row(0).array() += 1.5f;
+    const DemoBatch moved = models::make_demo_batch(demos, index);
+    const torch::Tensor after = actor.forward(obs, actor.encode(moved), moved).mean;
+    const float change = (after - before).abs().max().item<float>();
+    if (values == "action")
+      EXPECT_LT(change, 1e-6f) << "the values read only the demo's actions";
+    else
+      EXPECT_GT(change, 1e-3f) << "the values read the demo's states";
+  }
+}
+
+TEST(DaActor, AnUnknownValuesChoiceIsRefusedNamingTheKey) {
+  models::DaActorOptions o = small_actor();
+  o.values = "state";
+  try {
+    models::DaActor actor(spec(), o);
+    FAIL() << "accepted values \"state\"";
+  } catch (const core::Error& e) {
+    EXPECT_EQ(e.field(), "values");
+    EXPECT_NE(std::string(e.what()).find("state_action"), std::string::npos) << e.what();
+  }
+}
+
+// normalize.std_floor: an absolute floor (the maze's world units) or one relative to the median
+// std of the observation's dimensions (the robot domains: metres and radians); the networks'
+// normaliser divides by the spec's std, with no floor of its own.
+TEST(Normalize, TheStdFloorIsAbsoluteOrFollowsTheMedianStd) {
+  core::DemoSet set;
+  set.spec.observation_dim = 3;
+  set.spec.action_dim = 1;
+  core::Demo d;
+  d.observations = core::MatrixRF(5, 3);
+  // Dimension stds 0.02, 0.01 and 0 (constant).
+  d.observations << 0.02f, 0.01f, 1.f, -0.02f, -0.01f, 1.f, 0.02f, 0.01f, 1.f, -0.02f, -0.01f, 1.f,
+      0.f, 0.f, 1.f;
+  d.actions = core::MatrixRF::Zero(4, 1);
+  set.demos = {d};
+  const auto stds = [&](algos::NormalizeOptions o) {
+    return algos::model_spec(set, o).observation_std;
+  };
+  const double sd0 = std::sqrt(4 * 0.0004 / 5.0), sd1 = std::sqrt(4 * 0.0001 / 5.0);
+  const auto absolute = stds({0.1, false});
+  for (float s : absolute) EXPECT_FLOAT_EQ(s, 0.1f);
+  const auto relative = stds({0.1, true});
+  EXPECT_NEAR(relative[0], sd0, 1e-6);
+  EXPECT_NEAR(relative[1], sd1, 1e-6);
+  EXPECT_NEAR(relative[2], 0.1 * sd1, 1e-7);  // the median std is dimension 1's
+  // The normaliser uses the spec's std as it is.
+  models::ModelSpec spec = algos::model_spec(set, algos::NormalizeOptions{0.1, true});
+  spec.observation_mean = {0, 0, 0};
+  models::Normalizer n(spec);
+  const torch::Tensor x = torch::tensor({0.01f, 0.01f, 0.01f});
+  const torch::Tensor y = n.forward(x);
+  EXPECT_NEAR(y[0].item<float>(), 0.01 / sd0, 1e-3);
+  EXPECT_NEAR(y[2].item<float>(), 0.01 / (0.1 * sd1), 1e-2);
+  // A floor that means nothing is refused naming its key.
+  try {
+    algos::model_spec(set, algos::NormalizeOptions{0.0, true});
+    FAIL();
+  } catch (const core::Error& e) {
+    EXPECT_EQ(e.field(), "normalize.std_floor");
+  }
 }

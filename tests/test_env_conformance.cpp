@@ -12,6 +12,7 @@
 #endif
 #include "core/canvas.h"
 #include "core/error.h"
+#include "core/rng.h"
 #include "envs/conformance.h"
 #include "envs/registry.h"
 #include "tests/test_support.h"
@@ -38,6 +39,7 @@ enum class Flaw {
   kRandomPerEnv,      // each env object draws its own noise: replay in a fresh env differs
   kNanReward,         // reward NaN at the second step
   kWrongRestore,      // start_state() lands next to the demo's state
+  kIgnoresNoise,      // start_state() returns the demo's state whatever the noise
   kDrawsNothing,      // draw() leaves the canvas blank
   kBadBounds,         // action_high below action_low
 };
@@ -84,9 +86,9 @@ class ToyEnv : public envs::Env {
   }
   std::vector<double> start_state(const core::Demo& demo, int step, double noise,
                                   core::Rng& rng) const override {
-    (void)rng;
     const double off = flaw_ == Flaw::kWrongRestore ? 0.05 : 0.0;
-    return {demo.features(step, 0) + off + noise * 0, demo.features(step, 1)};
+    const double dx = noise > 0 && flaw_ != Flaw::kIgnoresNoise ? noise * rng.normal() : 0.0;
+    return {demo.features(step, 0) + off + dx, demo.features(step, 1)};
   }
 
  private:
@@ -151,7 +153,7 @@ TEST_P(Conformance, SuiteKeepsTheEnvContract) {
   const envs::ConformanceReport report = envs::check_conformance(*suite, demos, 5, picture);
   for (const auto& f : report.failures)
     ADD_FAILURE() << name << ": " << f.check << ": " << f.message;
-  EXPECT_EQ(report.checks, 10);  // every check ran (none skipped after a failed spec)
+  EXPECT_EQ(report.checks, 11);  // every check ran (none skipped after a failed spec)
   EXPECT_TRUE(std::filesystem::exists(picture));
 }
 
@@ -176,7 +178,7 @@ TEST(Conformance, ReachersOtherFeatureLayoutKeepsTheEnvContract) {
   const envs::ConformanceReport report =
       envs::check_conformance(*suite, suite->generate(3, nullptr));
   for (const auto& f : report.failures) ADD_FAILURE() << f.check << ": " << f.message;
-  EXPECT_EQ(report.checks, 10);
+  EXPECT_EQ(report.checks, 11);
 }
 
 TEST(ConformanceCheck, AnHonestToyEnvPasses) { EXPECT_TRUE(failed_checks(Flaw::kNone).empty()); }
@@ -189,6 +191,7 @@ TEST(ConformanceCheck, EachBrokenPromiseFailsTheCheckThatNamesIt) {
       {Flaw::kRandomPerEnv, "replay"},
       {Flaw::kNanReward, "dimensions and finiteness"},
       {Flaw::kWrongRestore, "restoring demo states"},
+      {Flaw::kIgnoresNoise, "noisy training starts"},
       {Flaw::kDrawsNothing, "drawing"},
       {Flaw::kBadBounds, "spec"},
   };

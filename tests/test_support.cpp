@@ -59,6 +59,11 @@ int count_files(const std::string& dir) {
   return n;
 }
 
+std::vector<double> env_state(const core::Demo& demo, int k) {
+  const auto r = demo.env_states.row(k);
+  return std::vector<double>(r.data(), r.data() + r.size());
+}
+
 core::Demo straight_demo(int T, float x0, float y0, float ax, float ay, float step, int W) {
   core::Demo d;
   d.task.start = {x0, y0};

@@ -48,5 +48,7 @@ int count_files(const std::string& dir);
 /// A demo of T steps on a plane: it starts at (x0, y0) and each action (ax, ay) moves it by
 /// `step` · (ax, ay); observations and features are the positions; ω has W zeros; split train.
 core::Demo straight_demo(int T, float x0, float y0, float ax, float ay, float step, int W);
+/// Row k of a demo's env_states, as Env::start_state returns a state.
+std::vector<double> env_state(const core::Demo& demo, int k);
 
 }  // namespace itorl::testing

@@ -10,6 +10,7 @@
 #include "algos/imitator_reward.h"
 #include "algos/methods.h"
 #include "algos/replay.h"
+#include "algos/run_networks.h"
 #include "algos/sac.h"
 #include "algos/trainer.h"
 #include "envs/registry.h"
@@ -118,6 +119,7 @@ nlohmann::json config_defaults(const std::string& method_name,
       {"sac", algos::SacOptions{}},
       {"bc", algos::BcOptions{}},
       {"reward", algos::RewardOptions{}},
+      {"normalize", algos::NormalizeOptions{}},
       {"replay", algos::ReplayOptions{}},
       {"train", algos::TrainOptions{}},
       {"eval", algos::EvalOptions{}},
@@ -158,6 +160,7 @@ nlohmann::json config_ranges() {
         {"alpha", "[0, 1e9]"},
         {"reference_death", "[-1e6, 0]"},
         {"feature_scale", "(0, 1e6]"}}},
+      {"normalize", {{"std_floor", "(0, 1e6]"}}},
       {"replay",
        {{"size", "[1, 1e11]"},
         {"min_per_demo", "[1, 1e10]"},
@@ -186,6 +189,7 @@ void check_config(const core::Config& config) {
   algos::validate(v.at("reward").get<algos::RewardOptions>());
   algos::validate(v.at("sac").get<algos::SacOptions>());
   algos::validate(v.at("track").get<algos::TrackOptions>());
+  algos::validate(v.at("normalize").get<algos::NormalizeOptions>());
   if (!v.at("demos").get<std::string>().empty()) return;  // dimensions from the file, at start
   const envs::EnvSpec& spec = suite->spec();
   algos::check_networks(v, spec.observation_dim, spec.action_dim, spec.task_param_dim);

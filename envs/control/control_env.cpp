@@ -278,7 +278,6 @@ Eigen::VectorXf ControlEnv::features() const {
 
 std::vector<double> ControlEnv::start_state(const core::Demo& demo, int step, double noise,
                                             core::Rng& rng) const {
-  (void)noise, (void)rng;
   if (demo.env_states.cols() != sim_.state_size())
     throw core::Error("", "env_states",
                       std::string("a ") + control_kind_name(kind_) +
@@ -288,7 +287,24 @@ std::vector<double> ControlEnv::start_state(const core::Demo& demo, int step, do
   if (step < 0 || step >= demo.env_states.rows())
     throw core::Error("", "step", "demo step " + std::to_string(step) + " out of range");
   const auto row = demo.env_states.row(step);
-  return std::vector<double>(row.data(), row.data() + row.size());
+  std::vector<double> state(row.data(), row.data() + row.size());
+  if (noise > 0) {
+    // The execution perturbation (reset's), scaled: Reacher's arm angles (at the demo's first
+    // step redrawn as at execution, later moved by as much), Pusher's object (never held, so a
+    // moved object is a consistent world; contacts resolve any overlap with the arm).
+    const double scale = noise / kStartNoiseUnit;
+    const ControlPerturbation& p = options_.perturbation;
+    if (kind_ == ControlKind::kReacher) {
+      for (size_t i = 0; i < 2; ++i) {
+        const double d = rng.uniform(-p.arm_noise, p.arm_noise) * scale;
+        state[i] = step == 0 ? d : state[i] + d;
+      }
+    } else {
+      state[7] += p.object_noise * scale * rng.normal();
+      state[8] += p.object_noise * scale * rng.normal();
+    }
+  }
+  return state;
 }
 
 std::string ControlEnv::summary() const {

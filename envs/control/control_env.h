@@ -62,8 +62,10 @@ class ControlEnv : public Env {
   int steps() const override { return steps_; }
   /// A top view: the arm's links and tip, the target (Reacher) or the object and goal (Pusher).
   void render(core::Canvas& canvas) const override;
-  /// The demo's full simulation state at `step` (its env_states row), restored exactly: `noise`
-  /// is not applied.
+  /// The demo's full simulation state at `step` (its env_states row); with `noise` > 0 perturbed
+  /// as reset() perturbs an execution (ControlPerturbation, scaled by noise / kStartNoiseUnit):
+  /// Reacher's two arm angles, redrawn at step 0 and moved later; Pusher's object. noise 0:
+  /// exactly the demo's state, and no draw from `rng`.
   std::vector<double> start_state(const core::Demo& demo, int step, double noise,
                                   core::Rng& rng) const override;
   std::string summary() const override;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 
 #include "core/canvas.h"
 #include "core/error.h"
@@ -86,25 +87,27 @@ EnvSpec manip_spec(const ManipOptions& o, const std::string& name) {
 ManipEnv::ManipEnv(ManipOptions options, std::string name)
     : options_(options), spec_(manip_spec(options, name)), world_(options) {}
 
-void ManipEnv::perturb(std::vector<Eigen::Vector2d>& objects, uint64_t seed) const {
+void ManipEnv::perturb(std::vector<Eigen::Vector2d>& objects, const ManipGoal& goal, double scale,
+                       const std::function<bool(int, const Eigen::Vector2d&)>& allowed,
+                       core::Rng& rng) const {
   const ManipPerturbation& p = options_.perturbation;
-  core::Rng rng(seed);
   const double s = options_.object_size;
   const double hx = options_.table_x / 2 - s, hy = options_.table_y / 2 - s;
   for (size_t i = 0; i < objects.size(); ++i) {
     // Every draw is made, used or not, so that one object's draws never shift another's.
-    const double nx = rng.normal() * p.object_noise, ny = rng.normal() * p.object_noise;
+    const double nx = rng.normal() * p.object_noise * scale,
+                 ny = rng.normal() * p.object_noise * scale;
     const bool move = rng.uniform() < p.clutter_move;
     const double angle = rng.uniform(0, 2 * M_PI);
-    const bool clutter = goal_.kind == ManipKind::kGrasp && static_cast<int>(i) != goal_.object;
+    const bool clutter = goal.kind == ManipKind::kGrasp && static_cast<int>(i) != goal.object;
     Eigen::Vector2d to = objects[i] + Eigen::Vector2d(nx, ny);
     if (clutter && move)
-      to += p.clutter_distance * Eigen::Vector2d(std::cos(angle), std::sin(angle));
+      to += p.clutter_distance * scale * Eigen::Vector2d(std::cos(angle), std::sin(angle));
     to = {std::clamp(to.x(), -hx, hx), std::clamp(to.y(), -hy, hy)};
     bool clear = true;  // cubes may not start inside one another: such a move is dropped
     for (size_t j = 0; j < objects.size(); ++j)
       if (j != i && (objects[j] - to).lpNorm<Eigen::Infinity>() < 1.2 * s) clear = false;
-    if (clear) objects[i] = to;
+    if (clear && (!allowed || allowed(static_cast<int>(i), to))) objects[i] = to;
   }
 }
 
@@ -124,7 +127,10 @@ Eigen::VectorXf ManipEnv::reset(const Task& task, uint64_t seed) {
     for (int i = 0; i < options_.objects; ++i)
       objects.emplace_back(info.start[static_cast<size_t>(3 + 2 * i)],
                            info.start[static_cast<size_t>(4 + 2 * i)]);
-    if (task.demo) perturb(objects, seed);
+    if (task.demo) {
+      core::Rng rng(seed);
+      perturb(objects, goal_, 1.0, nullptr, rng);
+    }
     world_.reset({info.start[0], info.start[1], info.start[2]}, objects);
   } else {
     world_.set_state(task.start, "task.start");
@@ -229,7 +235,6 @@ StepResult ManipEnv::step(const Eigen::Ref<const Eigen::VectorXf>& action) {
 
 std::vector<double> ManipEnv::start_state(const core::Demo& demo, int step, double noise,
                                           core::Rng& rng) const {
-  (void)noise, (void)rng;
   if (demo.env_states.cols() != world_.state_size())
     throw core::Error("", "env_states",
                       "a manipulation demo carries its world states (" +
@@ -239,7 +244,53 @@ std::vector<double> ManipEnv::start_state(const core::Demo& demo, int step, doub
   if (step < 0 || step >= demo.env_states.rows())
     throw core::Error("", "step", "demo step " + std::to_string(step) + " out of range");
   const auto row = demo.env_states.row(step);
-  return std::vector<double>(row.data(), row.data() + row.size());
+  std::vector<double> state(row.data(), row.data() + row.size());
+  if (noise > 0) perturb_state(state, manip_goal(demo.task, options_.objects), noise, rng);
+  return state;
+}
+
+void ManipEnv::perturb_state(std::vector<double>& state, const ManipGoal& goal, double noise,
+                             core::Rng& rng) const {
+  // ManipWorld::state(): palm (3), finger 0, finger 1, then the objects, 13 values each:
+  // position (3), quaternion (4), linear velocity (3), angular velocity (3).
+  const int n = options_.objects;
+  const double s = options_.object_size;
+  const auto body = [&](int b) { return state.data() + 3 + 13 * b; };  // 0, 1: fingers
+  const auto object = [&](int i) { return Eigen::Map<const Eigen::Vector3d>(body(2 + i)); };
+  const Eigen::Vector3d palm(state[0], state[1], state[2]);
+  const double finger_bottom = std::min(body(0)[2], body(1)[2]) - ManipWorld::kFingerHeight / 2;
+  // The gripper's footprint (the palm and the open fingers), and the reach of a cube around
+  // its centre whatever its yaw, plus 5 mm.
+  const double reach = s / std::sqrt(2.0) + 0.005;
+  const auto clear_of_gripper = [&](int i, const Eigen::Vector2d& at) {
+    if (object(i).z() + s / 2 + 0.005 < finger_bottom) return true;  // the gripper is above it
+    return std::abs(at.x() - palm.x()) > ManipWorld::kPalmHalfX + reach ||
+           std::abs(at.y() - palm.y()) > ManipWorld::kGripperHalfY + reach;
+  };
+  // What the world at execution moves, where moving it is physically consistent: an object on
+  // the table (not on another, not lifted), at rest, with nothing on it and the gripper clear of
+  // it before and after the move. A held or stacked cube stays where the demo has it.
+  std::vector<bool> free(static_cast<size_t>(n));
+  std::vector<Eigen::Vector2d> objects;
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector3d o = object(i);
+    bool carries = false;
+    for (int j = 0; j < n; ++j)
+      if (j != i && (object(j) - o).head<2>().norm() < s && object(j).z() > o.z() + s / 2)
+        carries = true;
+    const double speed = Eigen::Map<const Eigen::Vector3d>(body(2 + i) + 7).norm();
+    free[static_cast<size_t>(i)] =
+        o.z() < 0.75 * s && speed < kRestSpeed && !carries && clear_of_gripper(i, o.head<2>());
+    objects.push_back(o.head<2>());
+  }
+  const auto allowed = [&](int i, const Eigen::Vector2d& to) {
+    return free[static_cast<size_t>(i)] && clear_of_gripper(i, to);
+  };
+  perturb(objects, goal, noise / kStartNoiseUnit, allowed, rng);
+  for (int i = 0; i < n; ++i) {
+    body(2 + i)[0] = objects[static_cast<size_t>(i)].x();
+    body(2 + i)[1] = objects[static_cast<size_t>(i)].y();
+  }
 }
 
 std::string ManipEnv::summary() const {

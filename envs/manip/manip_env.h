@@ -22,6 +22,7 @@
 // square centre (named object -1: all). When an episode of a demo's task starts at its beginning
 // the world differs from the recording (ManipPerturbation): objects are displaced, clutter moved.
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -72,8 +73,12 @@ class ManipEnv : public Env {
   int steps() const override { return steps_; }
   /// A top view of the table, the objects and the target.
   void render(core::Canvas& canvas) const override;
-  /// The demo's full world state at `step` (its env_states row). A state is restored exactly:
-  /// `noise` is not applied (moving a held object would break the grasp).
+  /// The demo's full world state at `step` (its env_states row); with `noise` > 0 the objects
+  /// are displaced as at execution (ManipPerturbation, scaled by noise / kStartNoiseUnit: the
+  /// default train.start_noise gives training starts the perturbation of every evaluation start),
+  /// where that is physically consistent: objects on the table, at rest, with nothing on them and
+  /// the gripper clear. A held or stacked cube stays as the demo has it. noise 0: exactly the
+  /// demo's state, and no draw from `rng`.
   std::vector<double> start_state(const core::Demo& demo, int step, double noise,
                                   core::Rng& rng) const override;
   /// "grasp object 0" and the like.
@@ -92,7 +97,14 @@ class ManipEnv : public Env {
  private:
   /// An object fell off the table, or (grasp) the gripper touched another object.
   bool failed(const ManipContacts& contacts) const;
-  void perturb(std::vector<Eigen::Vector2d>& objects, uint64_t seed) const;
+  /// Moves the objects' (x, y) as the world at execution differs from the demo (ManipPerturbation
+  /// times `scale`) for `goal`'s task; a move `allowed` refuses (if given) is dropped.
+  void perturb(std::vector<Eigen::Vector2d>& objects, const ManipGoal& goal, double scale,
+               const std::function<bool(int, const Eigen::Vector2d&)>& allowed,
+               core::Rng& rng) const;
+  /// start_state()'s perturbation of a restored world state (ManipWorld::state()'s layout).
+  void perturb_state(std::vector<double>& state, const ManipGoal& goal, double noise,
+                     core::Rng& rng) const;
 
   ManipOptions options_;
   EnvSpec spec_;

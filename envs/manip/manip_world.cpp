@@ -25,8 +25,12 @@ intptr_t part_of(dGeomID g) { return reinterpret_cast<intptr_t>(dGeomGetData(g))
 bool is_gripper(intptr_t p) { return p == kPalm || p == kFinger0 || p == kFinger1; }
 
 constexpr double kFingerMass = 0.05;
-constexpr double kFingerX = 0.02, kFingerY = 0.01, kFingerZ = 0.04;
-constexpr double kPalmX = 0.02, kPalmY = 0.10, kPalmZ = 0.02;
+constexpr double kFingerX = 2 * ManipWorld::kPalmHalfX, kFingerY = 0.01,
+                 kFingerZ = ManipWorld::kFingerHeight;
+constexpr double kPalmX = 2 * ManipWorld::kPalmHalfX, kPalmY = 2 * ManipWorld::kGripperHalfY,
+                 kPalmZ = 0.02;
+static_assert(ManipWorld::kFingerOpen + kFingerY / 2 <= ManipWorld::kGripperHalfY,
+              "the open fingers stay inside the gripper's footprint");
 constexpr double kTableThickness = 0.05;
 constexpr int kMaxContacts = 8;         // per pair (box-box gives up to 8)
 constexpr double kCentringForce = 200;  // N: the centring servo's force limit (stiff)

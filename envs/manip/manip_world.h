@@ -44,6 +44,10 @@ class ManipWorld {
   /// kFingerOpen from the palm's along y when open (an 8 cm gap between them) and kFingerClosed
   /// when closed on nothing.
   static constexpr double kFingerOpen = 0.045, kFingerClosed = 0.006, kFingerDrop = 0.03;
+  /// The fingers' height (z extent), and half the palm's and fingers' extent along x.
+  static constexpr double kFingerHeight = 0.04, kPalmHalfX = 0.01;
+  /// Half the gripper's extent along y with the fingers open (the palm's 10 cm, the same).
+  static constexpr double kGripperHalfY = 0.05;
   /// The palm's height above a grasped object's centre when the expert grasps it.
   static constexpr double kGraspHeight = 0.035;
 

@@ -223,7 +223,7 @@ std::vector<double> MazeEnv::start_state(const core::Demo& demo, int step, doubl
                           std::to_string(demo.length()) + " steps with (x, y) features");
   std::vector<double> start;
   for (Eigen::Index k = 0; k < 2; ++k)
-    start.push_back(demo.features(step, k) + noise * rng.normal());
+    start.push_back(demo.features(step, k) + (noise > 0 ? noise * rng.normal() : 0.0));
   return start;
 }
 

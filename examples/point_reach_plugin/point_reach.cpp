@@ -141,7 +141,7 @@ class Env : public envs::Env {
                             std::to_string(step));
     std::vector<double> s(4);
     for (int i = 0; i < 4; ++i)
-      s[i] = demo.env_states(step, i) + (i < 2 ? noise * rng.normal() : 0);
+      s[i] = demo.env_states(step, i) + (i < 2 && noise > 0 ? noise * rng.normal() : 0);
     return s;
   }
 

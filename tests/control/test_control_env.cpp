@@ -12,6 +12,7 @@
 #include "envs/control/control_expert.h"
 #include "envs/control/control_models.h"
 #include "envs/control/control_suite.h"
+#include "tests/test_support.h"
 
 using namespace itorl;
 using envs::ControlEnv;
@@ -359,4 +360,65 @@ TEST(ReacherEnv, AVelocityHorizonAddsWhereTheFingertipsVelocityCarriesIt) {
     EXPECT_NE(std::string(e.what()).find("control.reacher_velocity_horizon"), std::string::npos)
         << e.what();
   }
+}
+
+// train.start_noise perturbs a Reacher training start as execution does (paper App. C.2): the arm
+// angles redrawn at the demo's first step with the spread reset() gives, moved by as much later;
+// the target and everything else stay the demo's. Noise 0 is the demo's state itself.
+TEST(ControlSuite, ReacherTrainingStartsArePerturbedAsExecutionIs) {
+  envs::SuiteOptions s;
+  s.name = "control/reacher";
+  s.train_demos_per_map = 2;
+  s.new_demos_per_map = 0;
+  const ControlOptions o;
+  const envs::ControlSuite suite(s, o);
+  const core::DemoSet set = suite.generate(4, nullptr);
+  const core::Demo& demo = set.demos[0];
+  ControlEnv env(ControlKind::kReacher, o);
+  const auto row = [&](int k) { return itorl::testing::env_state(demo, k); };
+  core::Rng rng(9);
+  EXPECT_EQ(env.start_state(demo, 0, 0.0, rng), row(0));
+  envs::Task executed;
+  executed.info = demo.task;
+  executed.demo = &demo;
+  const double a = o.perturbation.arm_noise;
+  for (const int k : {0, 20}) {
+    double lo = 1e9, hi = -1e9;
+    for (int i = 0; i < 300; ++i) {
+      const auto st = env.start_state(demo, k, envs::kStartNoiseUnit, rng);
+      const double d = k == 0 ? st[0] : st[0] - row(k)[0];
+      lo = std::min(lo, d), hi = std::max(hi, d);
+      for (size_t j = 2; j < st.size(); ++j) ASSERT_EQ(st[j], row(k)[j]) << "value " << j;
+    }
+    EXPECT_GT(lo, -a - 1e-12);  // U(±arm_noise), as reset() draws an execution's angles
+    EXPECT_LT(hi, a);
+    EXPECT_LT(lo, -0.8 * a);
+    EXPECT_GT(hi, 0.8 * a);
+  }
+  // At step 0 a training start and an execution start are drawn alike: both in U(±arm_noise).
+  for (uint64_t seed = 0; seed < 20; ++seed) {
+    env.reset(executed, seed);
+    EXPECT_LE(std::abs(env.sim().qpos()[0]), a);
+  }
+}
+
+TEST(ControlSuite, PusherTrainingStartsMoveTheObjectOnly) {
+  ControlEnv env(ControlKind::kPusher, ControlOptions{});
+  // A demo of one recorded state: a Gymnasium episode's start.
+  envs::Task drawn;
+  env.reset(drawn, 12);
+  core::Demo demo;
+  const Eigen::VectorXd st = env.sim().state();
+  demo.env_states = core::MatrixRD(1, st.size());
+  demo.env_states.row(0) = st.transpose();
+  core::Rng rng(2);
+  double sq = 0;
+  const int draws = 400;
+  for (int i = 0; i < draws; ++i) {
+    const auto s = env.start_state(demo, 0, envs::kStartNoiseUnit, rng);
+    for (int j = 0; j < st.size(); ++j)
+      if (j != 7 && j != 8) ASSERT_EQ(s[static_cast<size_t>(j)], st[j]) << "value " << j;
+    sq += std::pow(s[8] - st[8], 2);
+  }
+  EXPECT_NEAR(std::sqrt(sq / draws), ControlOptions{}.perturbation.object_noise, 0.0015);
 }

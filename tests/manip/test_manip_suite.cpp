@@ -4,11 +4,14 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "core/error.h"
 #include "core/rng.h"
 #include "envs/manip/manip_expert.h"
 #include "envs/manip/manip_suite.h"
 #include "envs/registry.h"
+#include "tests/test_support.h"
 
 using namespace itorl;
 using envs::ManipKind;
@@ -130,4 +133,73 @@ TEST(ManipSuite, TheDomainIsRegisteredWithItsFourSuitesAndPresets) {
   const auto s = envs::make_preset_suite("manip/stack", "tiny");
   EXPECT_EQ(s->spec().action_dim, 4);
   EXPECT_EQ(s->spec().observation_dim, 14);
+}
+
+// train.start_noise perturbs a training start as execution perturbs every evaluation start (the
+// paper's App. C.2): at the demo's first step the objects move as reset() moves them, later only
+// where it is physically consistent, so a lifted cube stays in the fingers.
+TEST(ManipSuite, TrainingStartsArePerturbedAsExecutionIsAndAHeldCubeStaysHeld) {
+  const auto s = suite("manip/grasp");
+  const core::DemoSet set = s.generate(5, nullptr);
+  const core::Demo& demo = set.demos[0];
+  const envs::ManipOptions o;
+  envs::ManipEnv env(o, s.name());
+  const int target = envs::manip_goal(demo.task, 3).object;
+  const auto row = [&](int k) { return itorl::testing::env_state(demo, k); };
+  core::Rng rng(3);
+  EXPECT_EQ(env.start_state(demo, 0, 0.0, rng), row(0));
+
+  // Step 0: the target's displacement has the execution's spread (N(0, σ²) on x, σ = 1 cm).
+  envs::Task executed;
+  executed.info = demo.task;
+  executed.demo = &demo;
+  double train_sq = 0, exec_sq = 0;
+  const int draws = 400;
+  for (int i = 0; i < draws; ++i) {
+    envs::Task t;
+    t.info = demo.task;
+    t.demo = &demo;
+    t.start = env.start_state(demo, 0, envs::kStartNoiseUnit, rng);
+    const float x = env.reset(t, 0)[3 + 3 * target];
+    train_sq += std::pow(x - demo.observations(0, 3 + 3 * target), 2);
+    const float y = env.reset(executed, static_cast<uint64_t>(i))[3 + 3 * target];
+    exec_sq += std::pow(y - demo.observations(0, 3 + 3 * target), 2);
+    EXPECT_EQ(t.start[0], row(0)[0]) << "the palm starts where the demo's did";
+  }
+  const double train_sd = std::sqrt(train_sq / draws), exec_sd = std::sqrt(exec_sq / draws);
+  EXPECT_NEAR(train_sd, o.perturbation.object_noise, 0.0015);
+  EXPECT_NEAR(train_sd, exec_sd, 0.002);
+  // Twice the noise, twice the spread.
+  double twice_sq = 0;
+  for (int i = 0; i < draws; ++i) {
+    const auto st = env.start_state(demo, 0, 2 * envs::kStartNoiseUnit, rng);
+    twice_sq += std::pow(st[3 + 13 * (2 + target)] - row(0)[3 + 13 * (2 + target)], 2);
+  }
+  EXPECT_NEAR(std::sqrt(twice_sq / draws), 2 * o.perturbation.object_noise, 0.003);
+
+  // A step where the target is in the air: it stays exactly as the demo has it, with the palm
+  // and the fingers.
+  int lifted = -1;
+  for (int k = 0; k < demo.length() && lifted < 0; ++k)
+    if (demo.observations(k, 3 + 3 * target + 2) > 1.5 * o.object_size) lifted = k;
+  ASSERT_GE(lifted, 0) << "the grasp demo never lifts its target";
+  const std::vector<double> exact = row(lifted);
+  for (int i = 0; i < 50; ++i) {
+    const auto st = env.start_state(demo, lifted, envs::kStartNoiseUnit, rng);
+    for (int k = 0; k < 3 + 13 * 2; ++k) ASSERT_EQ(st[k], exact[k]) << "gripper value " << k;
+    const int at = 3 + 13 * (2 + target);
+    for (int k = at; k < at + 13; ++k) ASSERT_EQ(st[k], exact[k]) << "held cube value " << k;
+  }
+}
+
+TEST(ManipSuite, AStackedCubeAndTheOneUnderItStayWhereTheDemoHasThem) {
+  const auto s = suite("manip/stack");
+  const core::DemoSet set = s.generate(5, nullptr);
+  const core::Demo& demo = set.demos[0];
+  envs::ManipEnv env(envs::ManipOptions{}, s.name());
+  const int last = demo.length();  // the end: object 2 on 1 on 0, the gripper gone up
+  const std::vector<double> exact = itorl::testing::env_state(demo, last);
+  core::Rng rng(4);
+  for (int i = 0; i < 50; ++i)
+    ASSERT_EQ(env.start_state(demo, last, envs::kStartNoiseUnit, rng), exact);
 }
