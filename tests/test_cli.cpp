@@ -39,6 +39,10 @@ TEST(Cli, DemosInfoAndRenderWork) {
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("maze/multi/obs/coord"), std::string::npos);
   EXPECT_NE(r.out.find("train"), std::string::npos);
+  // Every observation dimension's mean and std on the train split (10: 8 rays, x, y).
+  EXPECT_NE(r.out.find("observations on the train split"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("s[9]"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("s[10]"), std::string::npos) << r.out;
   EXPECT_EQ(itorl::core::read_demo_file(demos).demos.size(), 3u * 4 + 2);
   r = run_itorl("render --demos " + demos + " --index 3 --obstacles 1 --replay --out " +
                 dir.file("d.png"));

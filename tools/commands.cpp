@@ -11,6 +11,7 @@
 #include "tools/cli_args.h"
 
 #include "algos/methods.h"
+#include "algos/run_networks.h"
 #include "core/atomic_file.h"
 #include "core/canvas.h"
 #include "core/demo_file.h"
@@ -70,6 +71,24 @@ void print_summary(const core::DemoSet& set, const std::string& source) {
     if (l.count == 0) continue;
     std::printf("  %-10s %6d %6d %6d %8.1f\n", split.c_str(), l.count, l.min, l.max, l.mean);
   }
+}
+
+// What the networks' input normaliser makes of the train split (algos::model_spec): each
+// observation dimension's mean and std, and where each std floor (normalize.*) binds.
+void print_normalisation(const core::DemoSet& set) {
+  if (set.indices(core::kSplitTrain).empty()) return;
+  const models::ModelSpec raw = algos::model_spec(set, algos::NormalizeOptions{1e-30, false});
+  const models::ModelSpec absolute = algos::model_spec(set, algos::NormalizeOptions{});
+  const models::ModelSpec relative = algos::model_spec(set, algos::NormalizeOptions{0.1, true});
+  std::printf(
+      "  observations on the train split (the networks' inputs: (s - mean) / max(std, "
+      "floor)); a: normalize.std_floor 0.1 binds, r: with normalize.relative it binds\n");
+  std::printf("  %-5s %11s %11s\n", "dim", "mean", "std");
+  for (size_t c = 0; c < raw.observation_std.size(); ++c)
+    std::printf("  s[%zu]%s %11.4g %11.4g %s%s\n", c, c < 10 ? " " : "", raw.observation_mean[c],
+                raw.observation_std[c],
+                absolute.observation_std[c] > raw.observation_std[c] ? "a" : " ",
+                relative.observation_std[c] > raw.observation_std[c] ? "r" : " ");
 }
 
 std::vector<std::string> plugin_paths(const cxxopts::ParseResult& r) {
@@ -165,7 +184,9 @@ int command_info(const std::vector<std::string>& args) {
   load_plugins(r);
   if (r.count("file")) {
     const auto file = r["file"].as<std::string>();
-    print_summary(core::read_demo_file(file), file);
+    const core::DemoSet set = core::read_demo_file(file);
+    print_summary(set, file);
+    print_normalisation(set);
     return 0;
   }
   print_suites();
