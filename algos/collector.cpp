@@ -40,6 +40,12 @@ Collector::Collector(const envs::TaskSuite& suite, std::vector<const core::Demo*
   restores_ = env_starts_ || !episodes_.front().start.empty();
 }
 
+Collector::RewardTally Collector::take_reward_tally() {
+  const RewardTally t = tally_;
+  tally_ = {};
+  return t;
+}
+
 void Collector::set_counts(int64_t finished, int64_t successes) {
   finished_ = finished;
   successes_ = successes;
@@ -96,9 +102,16 @@ int Collector::collect(bool warmup) {
     Episode& e = episodes_[static_cast<size_t>(i)];
     const auto& r = results[static_cast<size_t>(i)];
     const core::Demo& d = *train_demos_[static_cast<size_t>(e.demo)];
-    float rew =
-        static_cast<float>(reward_(d, features[static_cast<size_t>(i)].data(),
-                                   actions.row(i).data(), r.reward, r.terminated || r.truncated));
+    RewardTerms terms;
+    float rew = static_cast<float>(reward_(d, features[static_cast<size_t>(i)].data(),
+                                           actions.row(i).data(), r.reward,
+                                           r.terminated || r.truncated, &terms));
+    if (reward_.options().itor) {
+      tally_.state += terms.state;
+      tally_.action += terms.action;
+      tally_.clipped += terms.clipped;
+      ++tally_.steps;
+    }
     if (core::failpoint("collector.nan_reward")) rew = std::numeric_limits<float>::quiet_NaN();
     // Nothing non-finite enters the replay (a checkpoint would carry it on).
     if (!std::isfinite(rew) || !r.observation.allFinite())

@@ -38,6 +38,17 @@ class Collector {
   /// Returns the env steps taken (the number of envs).
   int collect(bool warmup);
 
+  /// R_Itor's terms summed over the steps collected since the last take_reward_tally() (the
+  /// trainer's metrics row): their means say which term the dense reward is made of.
+  struct RewardTally {
+    double state = 0, action = 0;  ///< sums of RewardTerms::state, ::action
+    int64_t clipped = 0, steps = 0;
+  };
+  /// The tally since the last call, and a new one begun.
+  RewardTally take_reward_tally();
+  const RewardTally& reward_tally() const { return tally_; }
+  void set_reward_tally(const RewardTally& tally) { tally_ = tally; }
+
   /// Episodes finished and those that reached the goal, since the run began.
   int64_t finished() const { return finished_; }
   int64_t successes() const { return successes_; }
@@ -74,6 +85,7 @@ class Collector {
   std::vector<Episode> episodes_;
   core::MatrixRF observations_;  // (N, S) the current observation of each env
   int64_t finished_ = 0, successes_ = 0;
+  RewardTally tally_;
   bool restores_ = true;
   bool env_starts_ = false;
 };

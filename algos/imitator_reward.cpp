@@ -27,7 +27,7 @@ ImitatorReward::ImitatorReward(RewardOptions options)
 }
 
 double ImitatorReward::operator()(const core::Demo& demo, const float* feature, const float* action,
-                                  double env_reward, bool ended) const {
+                                  double env_reward, bool ended, RewardTerms* terms) const {
   const double ending = reference_ ? (env_reward > 0   ? 100.0
                                       : env_reward < 0 ? options_.reference_death
                                                        : 0.0)
@@ -43,13 +43,17 @@ double ImitatorReward::operator()(const core::Demo& demo, const float* feature, 
     da += diff * diff;
   }
   if (reference_) {
-    const double ds = std::sqrt(best), penalty = ds + std::sqrt(da) / std::exp(ds);
+    const double ds = std::sqrt(best), action_term = std::sqrt(da) / std::exp(ds);
+    const double penalty = ds + action_term;
     const double clipped = options_.clip ? std::min(penalty, options_.eta) : penalty;
+    if (terms) *terms = {ds, action_term, options_.clip && penalty > options_.eta};
     const double progress =
         options_.clip && penalty > options_.eta ? 0.0 : static_cast<double>(nearest + 1) / T;
     return (1.0 - clipped + (ended ? 20.0 * progress : 0.0) + ending) / 10;
   }
-  double penalty = best + da / std::exp(best);
+  const double action_term = da / std::exp(best);
+  double penalty = best + action_term;
+  if (terms) *terms = {best, action_term, options_.clip && penalty > options_.eta};
   if (options_.clip) penalty = std::min(penalty, options_.eta);
   return 1.0 - penalty + ending;
 }

@@ -46,6 +46,16 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(RewardOptions, itor, clip, eta, 
 /// Checks the options; an Error names the key ("reward.variant").
 void validate(const RewardOptions& options);
 
+/// R_Itor's distance penalty of one step in its two terms, before the clip: variant "paper"
+/// d_s = k² d(s̄, s)² and d_a = d(ā, a)² / exp(d_s); "reference" their unsquared forms. What a
+/// training's metrics report (itor_state, itor_action, itor_clipped), to see which term R_Itor
+/// is made of and how often η binds.
+struct RewardTerms {
+  double state = 0;
+  double action = 0;
+  bool clipped = false;  ///< the penalty reached η (clip on)
+};
+
 /// Stateless and thread-safe.
 class ImitatorReward {
  public:
@@ -53,9 +63,9 @@ class ImitatorReward {
   explicit ImitatorReward(RewardOptions options);
   /// R for taking `action` (A) at the point `feature` (F) of `demo`'s task, the env returning
   /// `env_reward` (R_ω); `ended`: the step ended the episode (terminated or truncated; only
-  /// variant "reference" reads it).
+  /// variant "reference" reads it). With `terms` (and itor on) it receives the penalty's terms.
   double operator()(const core::Demo& demo, const float* feature, const float* action,
-                    double env_reward, bool ended = false) const;
+                    double env_reward, bool ended = false, RewardTerms* terms = nullptr) const;
   const RewardOptions& options() const { return options_; }
 
  private:

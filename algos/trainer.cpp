@@ -519,6 +519,7 @@ nlohmann::json Trainer::State::evaluate_now() {
 }
 
 void Trainer::State::log_row(const nlohmann::json& eval_json, const TrainStatus& t) {
+  const Collector::RewardTally tally = collector->take_reward_tally();
   if (!lead()) {
     stat_sum.clear();
     stat_count = 0;
@@ -536,6 +537,11 @@ void Trainer::State::log_row(const nlohmann::json& eval_json, const TrainStatus&
       {"elapsed_s", elapsed()}};
   for (const auto& key : algo->stat_names())
     row[key] = stat_count ? stat_sum[key] / stat_count : NAN;
+  // R_Itor's terms over this rank's steps since the last row (NaN without R_Itor's distance).
+  const double steps = static_cast<double>(tally.steps);
+  row["itor_state"] = tally.steps ? tally.state / steps : NAN;
+  row["itor_action"] = tally.steps ? tally.action / steps : NAN;
+  row["itor_clipped"] = tally.steps ? static_cast<double>(tally.clipped) / steps : NAN;
   for (const char* split : {"seen", "new_demo", "new_map"})
     row[std::string("success_") + split] =
         eval_json.contains(split) ? eval_json[split]["success"].get<double>() : NAN;
@@ -676,6 +682,11 @@ void Trainer::checkpoint() {
     std::vector<double> sums;
     for (const auto& key : s.algo->stat_names()) sums.push_back(s.stat_sum[key]);
     archive.write("trainer/stat_sum", torch::tensor(sums, torch::kDouble));
+    const Collector::RewardTally& tally = s.collector->reward_tally();
+    archive.write("trainer/reward_tally",
+                  torch::tensor({tally.state, tally.action, static_cast<double>(tally.clipped),
+                                 static_cast<double>(tally.steps)},
+                                torch::kDouble));
     archive.write("trainer/elapsed", torch::tensor({s.elapsed()}, torch::kDouble));
     archive.write("trainer/rng", rng_tensor(s.rng));
     archive.write("trainer/torch_rng", generator_state());
@@ -751,6 +762,13 @@ void Trainer::resume() {
       throw core::Error("", "trainer/stat_sum", "written by another method");
     int64_t k = 0;
     for (const auto& key : names) s.stat_sum[key] = sums[k++].item<double>();
+    torch::Tensor tally;  // absent in checkpoints from before the metric: a fresh tally
+    if (archive.try_read("trainer/reward_tally", tally)) {
+      if (tally.numel() != 4) throw core::Error("", "trainer/reward_tally", "expected 4 values");
+      s.collector->set_reward_tally({tally[0].item<double>(), tally[1].item<double>(),
+                                     static_cast<int64_t>(tally[2].item<double>()),
+                                     static_cast<int64_t>(tally[3].item<double>())});
+    }
     archive.read("trainer/elapsed", elapsed);
     s.elapsed_before = elapsed[0].item<double>();
     archive.read("trainer/rng", rng);

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -65,11 +66,11 @@ void MetricsWriter::write(const std::map<std::string, double>& row) {
       for (size_t i = 0; i < columns_.size(); ++i) text += (i ? "," : "") + columns_[i];
       text += "\n";
     }
-    for (const auto& entry : row) {
-      bool known = false;
-      for (const auto& c : columns_) known = known || c == entry.first;
-      if (!known) throw Error(path_, entry.first, "metric is not a column of this file");
-    }
+    std::vector<std::string> added;
+    for (const auto& entry : row)
+      if (std::find(columns_.begin(), columns_.end(), entry.first) == columns_.end())
+        added.push_back(entry.first);
+    if (!added.empty()) widen(added);
     for (size_t i = 0; i < columns_.size(); ++i) {
       const auto it = row.find(columns_[i]);
       text += (i ? "," : "") + (it == row.end() ? std::string() : number(it->second));
@@ -86,6 +87,42 @@ void MetricsWriter::write(const std::map<std::string, double>& row) {
     if (before >= 0 && ftruncate(fileno(file_), before) == 0) std::fseek(file_, before, SEEK_SET);
     throw Error(path_, "", "cannot write a row: " + write_error(error));
   }
+}
+
+void MetricsWriter::widen(const std::vector<std::string>& added) {
+  // A row with a metric the file has no column for (a run resumed by newer code that logs
+  // more): the file is rewritten with the columns of both, in name order as a new file's are,
+  // earlier rows empty in the new ones; written whole or not at all.
+  std::vector<std::string> columns = columns_;
+  columns.insert(columns.end(), added.begin(), added.end());
+  std::sort(columns.begin(), columns.end());
+  std::vector<size_t> from;  // new column i is old column from[i], or npos
+  for (const auto& c : columns) {
+    const auto it = std::find(columns_.begin(), columns_.end(), c);
+    from.push_back(it == columns_.end() ? std::string::npos
+                                        : static_cast<size_t>(it - columns_.begin()));
+  }
+  std::ifstream in(path_);
+  std::string line, text;
+  for (size_t i = 0; i < columns.size(); ++i) text += (i ? "," : "") + columns[i];
+  text += "\n";
+  std::getline(in, line);  // the old header
+  while (std::getline(in, line)) {
+    if (line.empty()) continue;
+    const std::vector<std::string> cells = split_csv(line);
+    for (size_t i = 0; i < columns.size(); ++i)
+      text += (i ? "," : "") +
+              (from[i] != std::string::npos && from[i] < cells.size() ? cells[from[i]] : "");
+    text += "\n";
+  }
+  in.close();
+  std::fclose(file_);
+  file_ = nullptr;
+  write_file_atomic(path_, text);
+  file_ = std::fopen(path_.c_str(), "a");
+  if (!file_) throw Error(path_, "", "cannot open for writing: " + write_error(errno));
+  std::setvbuf(file_, nullptr, _IONBF, 0);
+  columns_ = columns;
 }
 
 std::vector<double> MetricsTable::column(const std::string& name) const {

@@ -22,11 +22,14 @@ class MetricsWriter {
   MetricsWriter(const MetricsWriter&) = delete;
   MetricsWriter& operator=(const MetricsWriter&) = delete;
 
-  /// Writes one row; keys are written in the column order (CSV) or sorted (JSON lines).
+  /// Writes one row; keys are written in the column order (CSV) or sorted (JSON lines). A key
+  /// the CSV file has no column for widens the file: it is rewritten with the new column, empty
+  /// in the rows before (a run resumed by code that logs more).
   void write(const std::map<std::string, double>& row);
   const std::vector<std::string>& columns() const { return columns_; }
 
  private:
+  void widen(const std::vector<std::string>& added);
   std::string path_;
   Format format_;
   FILE* file_ = nullptr;

@@ -121,3 +121,31 @@ TEST(ImitatorReward, AFeatureScaleMeasuresTheStateDistanceInAFinerUnit) {
         core::Error);
   }
 }
+
+// The terms a training's metrics report: the state and action parts of the penalty before the
+// clip, and whether the clip bound (variant "paper" squared, "reference" unsquared).
+TEST(ImitatorReward, TermsAreThePenaltysTwoPartsAndSayWhenTheClipBinds) {
+  const core::Demo d = line();
+  const float near[2] = {1, 0.5f}, a[2] = {1, 0}, far[2] = {5, 5};
+  algos::RewardTerms t;
+  const algos::ImitatorReward paper({});
+  paper(d, near, a, 0.0, false, &t);
+  EXPECT_DOUBLE_EQ(t.state, 0.25);
+  EXPECT_NEAR(t.action, 2 / std::exp(0.25), 1e-12);
+  EXPECT_FALSE(t.clipped);
+  paper(d, far, a, 0.0, false, &t);
+  EXPECT_DOUBLE_EQ(t.state, 16 + 25);  // nearest pair (1, 0)
+  EXPECT_TRUE(t.clipped);
+  algos::RewardOptions o;
+  o.variant = "reference";
+  const algos::ImitatorReward reference(o);
+  reference(d, near, a, 0.0, false, &t);
+  EXPECT_DOUBLE_EQ(t.state, 0.5);
+  EXPECT_NEAR(t.action, std::sqrt(2.0) / std::exp(0.5), 1e-12);
+  EXPECT_FALSE(t.clipped);
+  o = {};
+  o.clip = false;
+  const algos::ImitatorReward unclipped(o);
+  unclipped(d, far, a, 0.0, false, &t);
+  EXPECT_FALSE(t.clipped) << "without the clip nothing binds";
+}

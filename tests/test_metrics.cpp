@@ -24,7 +24,6 @@ TEST(Metrics, CsvRoundTripAndAppendKeepsColumns) {
   {
     MetricsWriter w(path, MetricsWriter::Format::kCsv, true);  // a resumed run
     w.write({{"step", 3}, {"loss", 0.25}});
-    EXPECT_THROW(w.write({{"step", 4}, {"new_metric", 1}}), Error);
   }
   const MetricsTable t = read_metrics_csv(path);
   EXPECT_EQ(t.columns, (std::vector<std::string>{"loss", "step"}));
@@ -32,6 +31,33 @@ TEST(Metrics, CsvRoundTripAndAppendKeepsColumns) {
   EXPECT_EQ(t.column("step"), (std::vector<double>{1, 2, 3}));
   EXPECT_TRUE(std::isnan(t.column("loss")[1]));
   EXPECT_EQ(t.column("loss")[2], 0.25);
+}
+
+// A run resumed by code that logs a metric its file has no column for: the file gains the
+// column (name order, as a new file's), empty in the rows before, and the rows stay.
+TEST(Metrics, ANewMetricWidensTheFileAndLeavesEarlierRowsEmptyInIt) {
+  itorl::testing::TempDir dir;
+  const std::string path = dir.file("metrics.csv");
+  {
+    MetricsWriter w(path, MetricsWriter::Format::kCsv, false);
+    w.write({{"step", 1}, {"loss", 0.5}});
+    w.write({{"step", 2}, {"loss", 0.25}});
+  }
+  {
+    MetricsWriter w(path, MetricsWriter::Format::kCsv, true);
+    w.write({{"step", 3}, {"loss", 0.125}, {"new_metric", 7}});
+    w.write({{"step", 4}, {"new_metric", 8}});
+    EXPECT_EQ(w.columns(), (std::vector<std::string>{"loss", "new_metric", "step"}));
+  }
+  const MetricsTable t = read_metrics_csv(path);
+  EXPECT_EQ(t.columns, (std::vector<std::string>{"loss", "new_metric", "step"}));
+  EXPECT_EQ(t.column("step"), (std::vector<double>{1, 2, 3, 4}));
+  const auto m = t.column("new_metric");
+  EXPECT_TRUE(std::isnan(m[0]) && std::isnan(m[1]));
+  EXPECT_EQ(m[2], 7);
+  EXPECT_EQ(m[3], 8);
+  EXPECT_EQ(t.column("loss")[1], 0.25);
+  EXPECT_TRUE(std::isnan(t.column("loss")[3]));
 }
 
 TEST(Metrics, ARowThatCannotBeWrittenIsCutOffAndTheTableStaysValid) {

@@ -222,6 +222,11 @@ TEST(Trainer, WritesMetricsEvalAndParameterCounts) {
   EXPECT_EQ(m.column("env_steps")[0], 80);
   EXPECT_GT(m.column("updates")[0], 0);
   EXPECT_TRUE(std::filesystem::exists(dir.file("run/eval/80.json")));
+  // R_Itor's terms over the steps collected: a state and an action part, a clipped share.
+  EXPECT_GE(m.column("itor_state")[0], 0.0);
+  EXPECT_GT(m.column("itor_action")[0], 0.0) << "random warm-up actions differ from the demo's";
+  const double clipped = m.column("itor_clipped")[0];
+  EXPECT_TRUE(clipped >= 0 && clipped <= 1) << clipped;
 }
 
 TEST(Trainer, HooksRunAfterEveryIterationAndOnceAtTheEnd) {
