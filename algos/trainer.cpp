@@ -250,7 +250,8 @@ Trainer::Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoS
   for (int i : s.demos->indices(core::kSplitTrain))
     s.train_demos.push_back(&s.demos->demos[static_cast<size_t>(i)]);
   if (s.train_demos.empty()) throw core::Error("", "demos", "the demo set has no train split");
-  s.reward = ImitatorReward(config.at("reward").get<RewardOptions>());
+  s.reward =
+      ImitatorReward(config.at("reward").get<RewardOptions>(), s.suite->spec(), s.train_demos);
   s.replay = std::make_unique<ReplayBuffer>(s.train_demos, config.at("replay").get<ReplayOptions>(),
                                             s.reward);
 

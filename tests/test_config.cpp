@@ -129,6 +129,25 @@ TEST(ItorlConfig, SuitePresetSetsViewLengthByTask) {
   EXPECT_EQ(d.get<int>("suite.maps"), 12);
 }
 
+TEST(ItorlConfig, ManipAndPushersPresetsMeasureRItorInNormalisedUnits) {
+  for (const std::string suite : {"manip/grasp", "manip/stack", "manip/multi"}) {
+    auto c = itorl::tools::load_config("", {"suite.name=" + suite});
+    EXPECT_TRUE(c.get<bool>("reward.normalize")) << suite;
+    EXPECT_EQ(c.values().at("reward").at("sign_actions"), nlohmann::json::array({3})) << suite;
+  }
+  EXPECT_TRUE(
+      itorl::tools::load_config("", {"suite.name=control/pusher"}).get<bool>("reward.normalize"));
+  // Reacher keeps its 2 cm unit; the maze its cells; the old behaviour is one key away.
+  EXPECT_FALSE(
+      itorl::tools::load_config("", {"suite.name=control/reacher"}).get<bool>("reward.normalize"));
+  EXPECT_FALSE(itorl::tools::load_config("", {"suite.name=maze/single/obs/coord"})
+                   .get<bool>("reward.normalize"));
+  auto off = itorl::tools::load_config(
+      "", {"suite.name=manip/grasp", "reward.normalize=false", "reward.sign_actions=[]"});
+  EXPECT_FALSE(off.get<bool>("reward.normalize"));
+  EXPECT_TRUE(off.values().at("reward").at("sign_actions").empty());
+}
+
 TEST(ItorlConfig, ReachersPresetsMeasureRItorInTheSuccessToleranceWithTheFingertipsVelocity) {
   for (const std::string preset : {"paper", "small", "tiny"}) {
     auto a =
@@ -277,6 +296,9 @@ TEST(ItorlConfig, EveryNumericKeyRefusesMeaninglessValuesNamingIt) {
         }
         for (const std::string bad : {"0", "-1", "1e300", "nan"}) {
           auto sets = base;
+          // A key that means something only beside another (the weights of normalised
+          // distances) is tried where it means something.
+          if (key == "reward.action_weight") sets.push_back("reward.normalize=true");
           sets.push_back(key + "=" + bad);
           std::string error;
           try {

@@ -40,6 +40,10 @@ Domain control_domain() {
       // distances are measured in 2 cm, the success tolerance, instead of the features' dm.
       out["control"] = {{"reacher_velocity_horizon", kReacherVelocityHorizon}};
       out["reward"]["feature_scale"] = kReacherFeatureScale;
+    } else {
+      // R_Itor in normalised units (issue 45, fix 3): torques in [-2, 2] measured in their
+      // half-range, the fingertip and the object each one group.
+      out["reward"]["normalize"] = true;
     }
     return out;
   };

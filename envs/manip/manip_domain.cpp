@@ -30,7 +30,12 @@ Domain manip_domain() {
     int train = 60, held_out = 240;
     if (preset == "small") train = 30, held_out = multi ? 60 : 40;
     if (preset == "tiny") train = 3, held_out = multi ? 3 : 2;
-    return robot_task_preset(train, held_out, 200.0);  // Paper Table 4: α = 200 for manipulation
+    nlohmann::json out = robot_task_preset(train, held_out, 200.0);  // Table 4: α = 200
+    // R_Itor in normalised units (issue 45, fix 3): the palm, each cube and the fingers weigh
+    // alike, and the gripper channel (action 3: closes for a > 0) counts by what it does.
+    out["reward"]["normalize"] = true;
+    out["reward"]["sign_actions"] = {3};
+    return out;
   };
   d.make = [](const SuiteOptions& suite, const nlohmann::json& section) {
     return std::make_unique<ManipSuite>(suite, section.get<ManipOptions>());
