@@ -29,7 +29,10 @@ theirs=$(sed -n 's/.*seen *success \([0-9.]*\) .*mean length \([0-9.]*\)).*/\1 \
   --out "$tmp/unseen.h5" >/dev/null || fail "demos"
 "$deploy" "$tmp/run" "$tmp/unseen.h5" --episodes 4 | grep -q "of 4 episodes reached" ||
   fail "deploy on unseen demos"
-"$itorl" export --run "$tmp/run" --out "$tmp/policy" >/dev/null || fail "export"
+exported=$("$itorl" export --run "$tmp/run" --out "$tmp/policy") || fail "export"
+# A maze DAAC policy is not Pusher's expert: the message offers that to a sac Pusher policy only.
+grep -q "itorl::Imitator loads it" <<<"$exported" || { echo "$exported"; fail "export message"; }
+if grep -q "pusher_expert" <<<"$exported"; then fail "export offers a maze policy as Pusher's expert"; fi
 "$deploy" "$tmp/policy" "$tmp/unseen.h5" --episodes 4 | grep -q "of 4 episodes reached" ||
   fail "deploy of an exported policy"
 # A demo file of another domain is refused with a named error.

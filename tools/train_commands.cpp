@@ -857,8 +857,15 @@ int command_export(const std::vector<std::string>& args) {
   const std::string run = r["run"].as<std::string>(), out = r["out"].as<std::string>();
   algos::export_policy(run, out);
   const auto bytes = fs::file_size(out + "/policy.pt");
-  std::printf("%s: policy of %s (%.1f kB); control/pusher takes it as control.pusher_expert\n",
-              out.c_str(), run.c_str(), static_cast<double>(bytes) / 1e3);
+  // Only a `sac` policy of control/pusher can be Pusher's expert: say so to that one alone.
+  std::ifstream in(out + "/policy.json");
+  const nlohmann::json written = nlohmann::json::parse(in, nullptr, false);
+  const bool pusher_expert = written.is_object() && written.value("method", "") == "sac" &&
+                             written.contains("suite") &&
+                             written["suite"].value("name", "") == "control/pusher";
+  std::printf("%s: policy of %s (%.1f kB); itorl::Imitator loads it (README, Deploying)%s\n",
+              out.c_str(), run.c_str(), static_cast<double>(bytes) / 1e3,
+              pusher_expert ? "; control.pusher_expert takes it" : "");
   return 0;
 }
 
