@@ -1,5 +1,5 @@
 # itorl_algos [torch]: SAC, the imitator reward, replay, the trainer, the evaluator.
-add_library(itorl_algos bc.cpp checkpoint.cpp collector.cpp evaluator.cpp flat_parameters.cpp imitator_reward.cpp methods.cpp
+add_library(itorl_algos bc.cpp checkpoint.cpp collector.cpp demo_sampler.cpp evaluator.cpp flat_parameters.cpp imitator_reward.cpp methods.cpp
                         imitator.cpp policy.cpp policy_file.cpp process_group.cpp replay.cpp run_expert.cpp run_networks.cpp sac.cpp
                         trainer.cpp)
 itorl_target_settings(itorl_algos)

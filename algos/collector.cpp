@@ -9,35 +9,37 @@
 namespace itorl::algos {
 
 Collector::Collector(const envs::TaskSuite& suite, std::vector<const core::Demo*> train_demos,
-                     int envs, int threads, double start_noise, const ImitatorReward& reward,
-                     ReplayBuffer& replay, DemoPolicy& policy, core::Rng& rng, bool env_starts)
+                     const CollectorOptions& options, const ImitatorReward& reward,
+                     ReplayBuffer& replay, DemoPolicy& policy, core::Rng& rng)
     : spec_(suite.spec()),
       train_demos_(std::move(train_demos)),
-      start_noise_(start_noise),
+      options_(options),
       reward_(reward),
       replay_(replay),
       policy_(policy),
       rng_(rng),
-      env_starts_(env_starts) {
+      sampler_(static_cast<int>(train_demos_.size()), options.failure_weighted,
+               options.failure_window) {
+  const int envs = options.envs;
   if (envs < 1) throw core::Error("", "train.envs", "must be >= 1");
   if (train_demos_.empty()) throw core::Error("", "demos", "the demo set has no train split");
   std::vector<std::unique_ptr<envs::Env>> list;
   for (int i = 0; i < envs; ++i) list.push_back(suite.make_env());
-  vec_ = std::make_unique<envs::VecEnv>(std::move(list), 0, threads);
+  vec_ = std::make_unique<envs::VecEnv>(std::move(list), 0, options.threads);
   episodes_.resize(static_cast<size_t>(envs));
   observations_.resize(envs, spec_.observation_dim);
   for (int i = 0; i < envs; ++i) {
     try {
       start_episode(i);
     } catch (const core::Error& e) {
-      if (!env_starts_) throw;
+      if (!options_.env_starts) throw;
       throw core::Error(
           "", "train.starts",
           "env: the envs of suite " + spec_.name +
               " cannot draw their own episodes (they need a demo's task): " + e.what());
     }
   }
-  restores_ = env_starts_ || !episodes_.front().start.empty();
+  restores_ = options_.env_starts || !episodes_.front().start.empty();
 }
 
 Collector::RewardTally Collector::take_reward_tally() {
@@ -53,16 +55,16 @@ void Collector::set_counts(int64_t finished, int64_t successes) {
 
 void Collector::start_episode(int i) {
   Episode& e = episodes_[static_cast<size_t>(i)];
-  e.demo = static_cast<int>(rng_.below(train_demos_.size()));
+  e.demo = sampler_.draw(rng_);
   e.seed = rng_.next();
   const core::Demo& d = *train_demos_[static_cast<size_t>(e.demo)];
-  if (env_starts_) {
+  if (options_.env_starts) {
     e.start.clear();  // the env draws the episode from e.seed
   } else {
     // A random demo state with noise, restored as the env does it; an env that cannot restore
     // states starts at the demo's first one (an empty start).
     const auto t = static_cast<int>(rng_.below(static_cast<uint64_t>(d.length())));
-    e.start = vec_->env(i).start_state(d, t, start_noise_, rng_);
+    e.start = vec_->env(i).start_state(d, t, options_.start_noise, rng_);
   }
   e.actions.clear();
   reset_env(i);
@@ -72,7 +74,7 @@ void Collector::reset_env(int i) {
   const Episode& e = episodes_[static_cast<size_t>(i)];
   const core::Demo& d = *train_demos_[static_cast<size_t>(e.demo)];
   envs::Task task;  // env starts: none of it (the env draws its own episode from the seed)
-  if (!env_starts_) {
+  if (!options_.env_starts) {
     task.info = d.task;
     task.demo = &d;
     task.start = e.start;
@@ -121,12 +123,13 @@ int Collector::collect(bool warmup) {
                             std::to_string(e.demo) + ", env reward " + std::to_string(r.reward) +
                             ") is not finite: training stopped before storing it");
     replay_.add(e.demo, observations_.row(i).data(), actions.row(i).data(), rew,
-                r.observation.data(), r.terminated);
+                r.observation.data(), r.terminated || (options_.timeout_terminal && r.truncated));
     for (Eigen::Index k = 0; k < actions.cols(); ++k) e.actions.push_back(actions(i, k));
     observations_.row(i) = r.observation.transpose();
     if (r.terminated || r.truncated) {
       ++finished_;
       successes_ += r.info.success;
+      sampler_.record(e.demo, r.info.success);
       start_episode(i);
     }
   }
@@ -144,6 +147,17 @@ void Collector::save(torch::serialize::OutputArchive& archive) const {
     archive.write(p + "actions",
                   torch::tensor(e.actions.empty() ? std::vector<float>{} : e.actions));
   }
+  if (!sampler_.weighted()) return;  // uniform draws keep nothing (checkpoints as before)
+  // (demos, window) outcomes, -1 past a demo's last.
+  const int64_t D = sampler_.demos(), W = sampler_.window();
+  torch::Tensor t = torch::full({D, W}, -1, torch::kChar);
+  auto* p = t.data_ptr<int8_t>();
+  for (int64_t d = 0; d < D; ++d) {
+    const auto& o = sampler_.outcomes(static_cast<int>(d));
+    for (size_t k = 0; k < o.size(); ++k)
+      p[d * W + static_cast<int64_t>(k)] = static_cast<int8_t>(o[k]);
+  }
+  archive.write("collector/outcomes", t);
 }
 
 void Collector::load(torch::serialize::InputArchive& archive) {
@@ -171,6 +185,33 @@ void Collector::load(torch::serialize::InputArchive& archive) {
       const Eigen::Map<const Eigen::VectorXf> a(e.actions.data() + t, A);
       observations_.row(static_cast<Eigen::Index>(i)) =
           vec_->env(static_cast<int>(i)).step(a).observation.transpose();
+    }
+  }
+  if (!sampler_.weighted()) return;
+  torch::Tensor t;
+  const std::string key = "collector/outcomes";
+  try {
+    archive.read(key, t);
+  } catch (const c10::Error&) {
+    throw core::Error("", key,
+                      "missing: the checkpoint was written without train.failure_weighted (resume "
+                      "with the run's own config)");
+  }
+  const int64_t D = sampler_.demos(), W = sampler_.window();
+  if (t.scalar_type() != torch::kChar || t.dim() != 2 || t.size(0) != D || t.size(1) != W)
+    throw core::Error("", key,
+                      "expected int8 (" + std::to_string(D) + " demos, " + std::to_string(W) +
+                          " episodes of train.failure_window)");
+  t = t.contiguous();
+  const auto* p = t.data_ptr<int8_t>();
+  for (int64_t d = 0; d < D; ++d) {
+    std::vector<uint8_t> o;
+    for (int64_t k = 0; k < W && p[d * W + k] >= 0; ++k)
+      o.push_back(static_cast<uint8_t>(p[d * W + k]));
+    try {
+      sampler_.set_outcomes(static_cast<int>(d), std::move(o));
+    } catch (const core::Error& e) {
+      throw core::Error("", key, e.what());
     }
   }
 }

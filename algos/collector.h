@@ -10,6 +10,7 @@
 #include <memory>
 #include <vector>
 
+#include "algos/demo_sampler.h"
 #include "algos/imitator_reward.h"
 #include "algos/policy.h"
 #include "algos/replay.h"
@@ -20,18 +21,34 @@
 
 namespace itorl::algos {
 
-/// Not thread-safe; steps its envs on `threads` threads (envs::VecEnv).
+/// How a Collector draws and stores its episodes (the train.* keys of the same names).
+struct CollectorOptions {
+  int envs = 8;              ///< envs collecting side by side
+  int threads = 1;           ///< threads stepping them (envs::VecEnv)
+  double start_noise = 0.1;  ///< σ of a start's perturbation, as the env applies it
+  /// train.starts "env" (plain RL): every episode is one the env draws from its seed (a Task
+  /// with no start, goal or demo); a random training demo is still named for it, as the replay
+  /// buffer files transitions by demo (and R_Itor, if on, reads it).
+  bool env_starts = false;
+  /// A step that runs out of time is stored as terminal; otherwise only the env's own endings
+  /// are, and the critic bootstraps past a time-out.
+  bool timeout_terminal = false;
+  /// The share of episodes whose demo is drawn in proportion to its failure rate over its last
+  /// `failure_window` episodes (a demo not yet tried counts as failing; all succeeding: uniform);
+  /// the rest uniformly. 0: every draw uniform (the paper); the public reference's 0.9.
+  double failure_weighted = 0;
+  int failure_window = 100;
+};
+
+/// Not thread-safe; steps its envs on `options.threads` threads (envs::VecEnv).
 class Collector {
  public:
   /// `train_demos` (indexed as the replay buffer is), `reward`, `replay`, `policy` and `rng`
   /// are not owned and must outlive this. `rng` is the trainer's stream: starts, warm-up
   /// actions and batches draw from it in the order the loop runs. Starts every episode.
-  /// `env_starts` (train.starts "env", plain RL): every episode is one the env draws from its
-  /// seed (a Task with no start, goal or demo); a random training demo is still named for it, as
-  /// the replay buffer files transitions by demo (and R_Itor, if on, reads it).
-  Collector(const envs::TaskSuite& suite, std::vector<const core::Demo*> train_demos, int envs,
-            int threads, double start_noise, const ImitatorReward& reward, ReplayBuffer& replay,
-            DemoPolicy& policy, core::Rng& rng, bool env_starts = false);
+  Collector(const envs::TaskSuite& suite, std::vector<const core::Demo*> train_demos,
+            const CollectorOptions& options, const ImitatorReward& reward, ReplayBuffer& replay,
+            DemoPolicy& policy, core::Rng& rng);
 
   /// One step of every env: the policy's actions (stochastic), or uniform ones inside the
   /// bounds when `warmup`; stores the transitions and starts new episodes where they ended.
@@ -57,7 +74,11 @@ class Collector {
   /// state): its start_state() returned nothing for the first episode.
   bool starts_on_demo_states() const { return restores_; }
 
-  /// The episodes in progress (demo, seed, start, actions so far) under episode/<i>/.
+  /// Which demo each new episode follows, and (with failure-weighted draws) the outcomes so far.
+  const DemoSampler& sampler() const { return sampler_; }
+
+  /// The episodes in progress (demo, seed, start, actions so far) under episode/<i>/, and with
+  /// failure-weighted draws each demo's recent outcomes under collector/outcomes.
   void save(torch::serialize::OutputArchive& archive) const;
   /// Reads them and rebuilds each exactly: reset with its seed and start, replay its actions
   /// (the env contract of envs/env.h). An Error names the field that does not fit.
@@ -76,7 +97,7 @@ class Collector {
 
   const envs::EnvSpec spec_;
   std::vector<const core::Demo*> train_demos_;
-  double start_noise_;
+  const CollectorOptions options_;
   const ImitatorReward& reward_;
   ReplayBuffer& replay_;
   DemoPolicy& policy_;
@@ -87,7 +108,7 @@ class Collector {
   int64_t finished_ = 0, successes_ = 0;
   RewardTally tally_;
   bool restores_ = true;
-  bool env_starts_ = false;
+  DemoSampler sampler_;
 };
 
 }  // namespace itorl::algos

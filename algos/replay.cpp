@@ -18,8 +18,12 @@ ReplayBuffer::ReplayBuffer(const std::vector<const core::Demo*>& demos,
     throw core::Error("", "replay.demo_fraction", "must be in [0, 1)");
   S_ = demos[0]->observations.cols();
   A_ = demos[0]->actions.cols();
-  capacity_ =
-      std::max<int64_t>(options.min_per_demo, options.size / static_cast<int64_t>(demos.size()));
+  if (options.per_demo < 0)
+    throw core::Error("", "replay.per_demo", "must be >= 0 (0: replay.size split over the demos)");
+  capacity_ = options.per_demo > 0
+                  ? options.per_demo
+                  : std::max<int64_t>(options.min_per_demo,
+                                      options.size / static_cast<int64_t>(demos.size()));
   buffers_.resize(demos.size());
   for (const core::Demo* d : demos) {
     const int64_t T = d->length();
@@ -44,13 +48,9 @@ ReplayBuffer::ReplayBuffer(const std::vector<const core::Demo*>& demos,
 void ReplayBuffer::add(int demo, const float* observation, const float* action, float reward,
                        const float* next_observation, bool terminated) {
   Ring& ring = buffers_.at(static_cast<size_t>(demo));
-  if (ring.observations.empty()) {
-    ring.observations.resize(static_cast<size_t>(capacity_ * S_));
-    ring.next_observations.resize(static_cast<size_t>(capacity_ * S_));
-    ring.actions.resize(static_cast<size_t>(capacity_ * A_));
-    ring.rewards.resize(static_cast<size_t>(capacity_));
-    ring.terminated.resize(static_cast<size_t>(capacity_));
-  }
+  const auto rows = static_cast<int64_t>(ring.rewards.size());
+  if (ring.next >= rows)  // filling for the first time: room for twice as many (at most all)
+    ring.reserve_rows(std::min(capacity_, std::max<int64_t>(1024, 2 * rows)), S_, A_);
   const auto i = static_cast<size_t>(ring.next);
   std::copy(observation, observation + S_,
             ring.observations.begin() + static_cast<std::ptrdiff_t>(i * S_));
@@ -61,6 +61,14 @@ void ReplayBuffer::add(int demo, const float* observation, const float* action, 
   ring.terminated[i] = terminated ? 1.0f : 0.0f;
   ring.next = (ring.next + 1) % capacity_;
   ring.count = std::min(ring.count + 1, capacity_);
+}
+
+void ReplayBuffer::Ring::reserve_rows(int64_t n, int64_t S, int64_t A) {
+  observations.resize(static_cast<size_t>(n * S));
+  next_observations.resize(static_cast<size_t>(n * S));
+  actions.resize(static_cast<size_t>(n * A));
+  rewards.resize(static_cast<size_t>(n));
+  terminated.resize(static_cast<size_t>(n));
 }
 
 int64_t ReplayBuffer::size() const {
@@ -185,8 +193,7 @@ void ReplayBuffer::load(torch::serialize::InputArchive& archive) {
         return;
       }
       t = t.to(torch::kFloat).contiguous();
-      out.assign(t.data_ptr<float>(), t.data_ptr<float>() + n);
-      out.resize(static_cast<size_t>(capacity_ * width), 0.0f);
+      out.assign(t.data_ptr<float>(), t.data_ptr<float>() + n);  // add() grows it from here
     };
     read("observations", r.observations, S_);
     read("next_observations", r.next_observations, S_);

@@ -32,10 +32,14 @@ struct ReplayOptions {
   int64_t min_per_demo = 1000;  ///< but at least this many per demo
   int demos_per_batch = 5;      ///< K (paper: 5 buffers)
   double demo_fraction = 0.2;   ///< share of expert transitions in a batch (paper: 20 %)
+  /// > 0: every demo's ring holds this many, whatever `size` says (the public reference keeps
+  /// 1e5 per task, so in practice nothing is evicted); rings grow as they fill, so memory is
+  /// what was collected. 0: `size` split over the demos.
+  int64_t per_demo = 0;
 };
 /// JSON with every field; missing keys keep their defaults.
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(ReplayOptions, size, min_per_demo, demos_per_batch,
-                                                demo_fraction)
+                                                demo_fraction, per_demo)
 
 /// Not thread-safe. The demos are not owned and must outlive the buffer.
 class ReplayBuffer {
@@ -62,8 +66,10 @@ class ReplayBuffer {
   void load(torch::serialize::InputArchive& archive);
 
  private:
+  // Rows are allocated as the ring fills (doubling, up to the capacity) and kept.
   struct Ring {
     std::vector<float> observations, actions, rewards, next_observations, terminated;
+    void reserve_rows(int64_t rows, int64_t S, int64_t A);
     int64_t next = 0, count = 0;
   };
   struct Expert {

@@ -286,9 +286,16 @@ Trainer::Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoS
     if (s.rank > 0) torch::manual_seed(seed * 1000003 + static_cast<uint64_t>(s.rank));
   }
   s.policy = std::make_unique<DemoPolicy>(*s.actor, bounds);
-  s.collector = std::make_unique<Collector>(*s.suite, s.train_demos, s.local_envs, s.threads,
-                                            s.train.start_noise, s.reward, *s.replay, *s.policy,
-                                            s.rng, s.train.starts == "env");
+  CollectorOptions collection;
+  collection.envs = s.local_envs;
+  collection.threads = s.threads;
+  collection.start_noise = s.train.start_noise;
+  collection.env_starts = s.train.starts == "env";
+  collection.timeout_terminal = s.train.timeout_terminal;
+  collection.failure_weighted = s.train.failure_weighted;
+  collection.failure_window = s.train.failure_window;
+  s.collector = std::make_unique<Collector>(*s.suite, s.train_demos, collection, s.reward,
+                                            *s.replay, *s.policy, s.rng);
   if (s.lead() && !s.collector->starts_on_demo_states())
     std::fprintf(stderr,
                  "itorl: note: %s envs cannot restore demo states; every episode starts at its "

@@ -52,12 +52,22 @@ struct TrainOptions {
   /// started afresh starts it afresh, a resumed one keeps it. Choosing by a split and then
   /// reporting that split's success is optimistic: report the latest, or another split.
   std::string keep_best;
+  /// A time-out ends the episode for the critic too: the transition into it is stored as
+  /// terminal, nothing bootstrapped past it (the public reference's choice). false: bootstrapped,
+  /// as the time left is in no state (time limits for time-unaware agents, Pardo et al. 2018).
+  bool timeout_terminal = false;
+  /// The share of training episodes whose demo is drawn in proportion to its failure rate over
+  /// its last `failure_window` episodes on this rank (a demo not yet tried counts as failing);
+  /// the rest uniformly. 0: uniform (the paper); the public reference's 0.9 and 100.
+  double failure_weighted = 0;
+  int failure_window = 100;
 };
 /// JSON with every field; missing keys keep their defaults.
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(TrainOptions, env_steps, envs, updates_per_collect,
                                                 warmup_steps, eval_every, checkpoint_every,
                                                 start_noise, max_minutes, starts, tensorboard,
-                                                keep_best)
+                                                keep_best, timeout_terminal, failure_weighted,
+                                                failure_window)
 
 /// Called between an update's compute_gradients() and apply_gradients().
 using GradientHook = std::function<void(Algorithm& algorithm)>;

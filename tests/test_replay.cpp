@@ -199,3 +199,30 @@ TEST(ReplayBuffer, ACheckpointWhoseCursorLiesOutsideTheRingIsRefused) {
     }
   }
 }
+
+// replay.per_demo: each demo keeps its own count whatever replay.size says (the public
+// reference's 1e5 per task); rings grow as they fill, and a ring that grew past its first
+// allocation, saved before it wrapped and loaded, goes on growing and then wraps at its capacity.
+TEST(ReplayBuffer, PerDemoCapacityIsEachDemosOwnAndItsRingsGrowAsTheyFill) {
+  const auto ds = demos(3);
+  algos::ReplayOptions o;
+  o.size = 30;  // split, it would be 1000 (min_per_demo) each
+  o.per_demo = 3000;
+  o.demo_fraction = 0.0;
+  const std::vector<const core::Demo*> p{&ds[0], &ds[1], &ds[2]};
+  algos::ReplayBuffer a(p, o, algos::ImitatorReward({}));
+  EXPECT_EQ(a.capacity_per_demo(), 3000);
+  for (int k = 0; k < 2500; ++k) add(a, 0, k);  // past the first 1024 rows and the second 2048
+  EXPECT_EQ(a.size(), 2500);
+  algos::ReplayBuffer b(p, o, algos::ImitatorReward({}));
+  load(b, saved(a));
+  for (int k = 2500; k < 3500; ++k) add(b, 0, k);  // wraps at 3000: rows 500..3499 remain
+  EXPECT_EQ(b.size(), 3000);
+  core::Rng rng(4);
+  const auto batch = b.sample(3000, rng, false, 1);
+  EXPECT_GE(batch.observations.select(1, 0).min().item<float>(), 500.f);
+  EXPECT_GE(batch.observations.select(1, 0).max().item<float>(), 3400.f);
+
+  o.per_demo = -1;
+  EXPECT_THROW(algos::ReplayBuffer(p, o, algos::ImitatorReward({})), core::Error);
+}

@@ -32,7 +32,8 @@ Domain manip_domain() {
     if (preset == "tiny") train = 3, held_out = multi ? 3 : 2;
     nlohmann::json out = robot_task_preset(train, held_out, 200.0);  // Table 4: α = 200
     // R_Itor in normalised units (issue 45, fix 3): the palm, each cube and the fingers weigh
-    // alike, and the gripper channel (action 3: closes for a > 0) counts by what it does.
+    // alike, and the gripper channel (action 3: opens for a > 0, closes otherwise) counts by what
+    // it does.
     out["reward"]["normalize"] = true;
     out["reward"]["sign_actions"] = {3};
     return out;
