@@ -22,7 +22,7 @@ Collector::Collector(const envs::TaskSuite& suite, std::vector<const core::Demo*
                options.failure_window) {
   const int envs = options.envs;
   if (envs < 1) throw core::Error("", "train.envs", "must be >= 1");
-  if (train_demos_.empty()) throw core::Error("", "demos", "the demo set has no train split");
+  // No train demos: the sampler, made first, has refused them.
   std::vector<std::unique_ptr<envs::Env>> list;
   for (int i = 0; i < envs; ++i) list.push_back(suite.make_env());
   vec_ = std::make_unique<envs::VecEnv>(std::move(list), 0, options.threads);
@@ -190,13 +190,10 @@ void Collector::load(torch::serialize::InputArchive& archive) {
   if (!sampler_.weighted()) return;
   torch::Tensor t;
   const std::string key = "collector/outcomes";
-  try {
-    archive.read(key, t);
-  } catch (const c10::Error&) {
+  if (!archive.try_read(key, t))
     throw core::Error("", key,
                       "missing: the checkpoint was written without train.failure_weighted (resume "
                       "with the run's own config)");
-  }
   const int64_t D = sampler_.demos(), W = sampler_.window();
   if (t.scalar_type() != torch::kChar || t.dim() != 2 || t.size(0) != D || t.size(1) != W)
     throw core::Error("", key,
@@ -211,7 +208,7 @@ void Collector::load(torch::serialize::InputArchive& archive) {
     try {
       sampler_.set_outcomes(static_cast<int>(d), std::move(o));
     } catch (const core::Error& e) {
-      throw core::Error("", key, e.what());
+      throw core::Error("", key, e.message());
     }
   }
 }

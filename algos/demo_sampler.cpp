@@ -1,5 +1,6 @@
 #include "algos/demo_sampler.h"
 
+#include <algorithm>
 #include <string>
 
 #include "core/error.h"
@@ -37,12 +38,13 @@ int DemoSampler::draw(core::Rng& rng) const {
   double total = 0;
   for (int d = 0; d < demos_; ++d) cumulative[static_cast<size_t>(d)] = total += failure_rate(d);
   if (total <= 0) return static_cast<int>(rng.below(n));  // every demo succeeding: uniform
-  const double u = rng.uniform(0.0, total);
-  for (int d = 0; d < demos_; ++d)
-    if (u < cumulative[static_cast<size_t>(d)]) return d;
-  for (int d = demos_; d-- > 0;)  // u rounded up to the total: the last demo with weight
-    if (failure_rate(d) > 0) return d;
-  return demos_ - 1;
+  // The first demo whose cumulative weight exceeds u (a demo of weight 0 never is); u rounded
+  // up to the total: the last demo with weight.
+  const auto at = std::upper_bound(cumulative.begin(), cumulative.end(), rng.uniform(0.0, total));
+  if (at != cumulative.end()) return static_cast<int>(at - cumulative.begin());
+  int last = demos_ - 1;
+  while (failure_rate(last) <= 0) --last;
+  return last;
 }
 
 void DemoSampler::record(int demo, bool success) {
