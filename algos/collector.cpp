@@ -22,6 +22,11 @@ Collector::Collector(const envs::TaskSuite& suite, std::vector<const core::Demo*
                options.failure_window) {
   const int envs = options.envs;
   if (envs < 1) throw core::Error("", "train.envs", "must be >= 1");
+  if (replay.stores_features() && replay.feature_dim() != spec_.feature_dim)
+    throw core::Error("", "critic.privileged",
+                      "the demos have " + std::to_string(replay.feature_dim()) +
+                          " features, the envs of suite " + spec_.name + " " +
+                          std::to_string(spec_.feature_dim));
   // No train demos: the sampler, made first, has refused them.
   std::vector<std::unique_ptr<envs::Env>> list;
   for (int i = 0; i < envs; ++i) list.push_back(suite.make_env());
@@ -122,8 +127,12 @@ int Collector::collect(bool warmup) {
                             " of a step of env " + std::to_string(i) + " (training demo " +
                             std::to_string(e.demo) + ", env reward " + std::to_string(r.reward) +
                             ") is not finite: training stopped before storing it");
+    // A privileged critic's input: the features at s (read before the step) and at s'.
+    Eigen::VectorXf next_features;
+    if (replay_.stores_features()) next_features = vec_->env(i).features();
     replay_.add(e.demo, observations_.row(i).data(), actions.row(i).data(), rew,
-                r.observation.data(), r.terminated || (options_.timeout_terminal && r.truncated));
+                r.observation.data(), r.terminated || (options_.timeout_terminal && r.truncated),
+                features[static_cast<size_t>(i)].data(), next_features.data());
     for (Eigen::Index k = 0; k < actions.cols(); ++k) e.actions.push_back(actions(i, k));
     observations_.row(i) = r.observation.transpose();
     if (r.terminated || r.truncated) {

@@ -25,12 +25,40 @@ class ActorPolicy : public EvalPolicy {
   void set_demos(const std::vector<const core::Demo*>& demos) override { policy_.set_demos(demos); }
   core::MatrixRF act(const core::MatrixRF& observations,
                      const std::vector<const envs::Env*>&) override {
-    return policy_.act(observations, true);
+    torch::Tensor w;
+    core::MatrixRF a = policy_.act(observations, true, &w);
+    has_attention_ = w.defined();
+    if (has_attention_) {
+      w = w.to(torch::kFloat).contiguous();
+      attention_.resize(w.size(0), w.size(1));
+      std::copy(w.data_ptr<float>(), w.data_ptr<float>() + w.numel(), attention_.data());
+    }
+    return a;
+  }
+  bool last_attention(core::MatrixRF& weights) const override {
+    if (has_attention_) weights = attention_;
+    return has_attention_;
   }
 
  private:
   DemoPolicy policy_;
+  core::MatrixRF attention_;
+  bool has_attention_ = false;
 };
+
+// The attention diagnostic of one step of env i: where the last layer's attention peaks over
+// the demo's steps against the observation floor's and the feature-space pick.
+void count_attention(SplitResult& r, const core::MatrixRF& weights, int i, const core::Demo& demo,
+                     const float* observation, const Eigen::VectorXf& features) {
+  const int T = demo.length();
+  if (T < 1 || weights.cols() < T || i >= weights.rows()) return;
+  Eigen::Index peak = 0;
+  weights.row(i).head(T).maxCoeff(&peak);
+  ++r.attention_steps;
+  r.attention_at_observation += core::nearest_observation(demo, observation) == peak;
+  if (features.size() == demo.features.cols())
+    r.attention_at_features += core::nearest_step(demo, features.data()) == peak;
+}
 
 // Episode `episode`'s start `options.start_offset` away from its demo's, from a stream of its
 // own (its obstacles keep seed + episode), drawn again while the env refuses it (on a wall).
@@ -96,7 +124,15 @@ core::MatrixRF TrackPolicy::act(const core::MatrixRF& observations,
 std::map<std::string, SplitResult> evaluate(models::Actor& actor, const envs::TaskSuite& suite,
                                             const core::DemoSet& demos, const EvalOptions& options,
                                             int threads, const std::string& only_split) {
-  return means_of(evaluate_sums(actor, suite, demos, options, threads, only_split, {}));
+  return evaluate(actor, action_bounds(suite.spec()), suite, demos, options, threads, only_split);
+}
+
+std::map<std::string, SplitResult> evaluate(models::Actor& actor,
+                                            const models::ActionBounds& bounds,
+                                            const envs::TaskSuite& suite,
+                                            const core::DemoSet& demos, const EvalOptions& options,
+                                            int threads, const std::string& only_split) {
+  return means_of(evaluate_sums(actor, bounds, suite, demos, options, threads, only_split, {}));
 }
 
 std::map<std::string, SplitResult> evaluate(EvalPolicy& policy, const envs::TaskSuite& suite,
@@ -105,11 +141,13 @@ std::map<std::string, SplitResult> evaluate(EvalPolicy& policy, const envs::Task
   return means_of(evaluate_sums(policy, suite, demos, options, threads, only_split, {}));
 }
 
-std::map<std::string, SplitResult> evaluate_sums(models::Actor& actor, const envs::TaskSuite& suite,
+std::map<std::string, SplitResult> evaluate_sums(models::Actor& actor,
+                                                 const models::ActionBounds& bounds,
+                                                 const envs::TaskSuite& suite,
                                                  const core::DemoSet& demos,
                                                  const EvalOptions& options, int threads,
                                                  const std::string& only_split, EvalShard shard) {
-  ActorPolicy policy(actor, action_bounds(suite.spec()));
+  ActorPolicy policy(actor, bounds);
   return evaluate_sums(policy, suite, demos, options, threads, only_split, shard);
 }
 
@@ -202,12 +240,17 @@ std::map<std::string, SplitResult> evaluate_sums(EvalPolicy& policy, const envs:
       if (options.records)
         for (int i = 0; i < m; ++i) advance(i);
       int remaining = m;
+      core::MatrixRF attention;
       while (remaining > 0) {
         const core::MatrixRF actions = policy.act(obs, batch_envs);
         // Finished envs are not stepped: only the live ones, each on its own.
         std::vector<int> live;
         for (int i = 0; i < m; ++i)
           if (!done[static_cast<size_t>(i)]) live.push_back(i);
+        if (policy.last_attention(attention))
+          for (const int i : live)
+            count_attention(r, attention, i, *episode_demos[static_cast<size_t>(i)],
+                            obs.row(i).data(), vec.env(i).features());
         std::vector<envs::StepResult> steps(live.size());
         for (size_t k = 0; k < live.size(); ++k)
           steps[k] = vec.env(live[k]).step(actions.row(live[k]).transpose());
@@ -293,6 +336,12 @@ nlohmann::json to_json(const std::map<std::string, SplitResult>& results, int64_
     if (r.start_offset > 0) {
       j[split]["start_offset"] = r.start_offset;
       j[split]["skipped_starts"] = r.skipped_starts;
+    }
+    if (r.attention_steps > 0) {
+      const auto share = [&](int64_t k) { return static_cast<double>(k) / r.attention_steps; };
+      j[split]["attention_at_observation"] = share(r.attention_at_observation);
+      j[split]["attention_at_features"] = share(r.attention_at_features);
+      j[split]["attention_steps"] = r.attention_steps;
     }
   }
   return j;

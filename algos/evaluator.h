@@ -69,6 +69,12 @@ struct SplitResult {
   /// With a start offset: its range, and the draws skipped because they landed on a wall.
   double start_offset = 0;
   int skipped_starts = 0;
+  /// "Does it read the demo" (attention architectures): over the steps acted, how often the
+  /// last layer's attention (mean over heads) peaks at the demo step the observation floor
+  /// would pick (core::nearest_observation: `track.match=observation`), and at the step nearest
+  /// in the env's feature space (core::nearest_step: `track`). Counts; attention_steps 0 when
+  /// the policy shows no attention.
+  int64_t attention_steps = 0, attention_at_observation = 0, attention_at_features = 0;
   /// The binomial standard error of `success`, √(p (1 - p) / n) (0 without episodes).
   double success_se() const;
 };
@@ -82,6 +88,12 @@ class EvalPolicy {
   virtual void set_demos(const std::vector<const core::Demo*>& demos) = 0;
   virtual core::MatrixRF act(const core::MatrixRF& observations,
                              const std::vector<const envs::Env*>& envs) = 0;
+  /// The attention of the last act() over its demos' steps, (N, T) with T the longest demo's,
+  /// into `weights`; false (the default) for a policy without attention.
+  virtual bool last_attention(core::MatrixRF& weights) const {
+    (void)weights;
+    return false;
+  }
 };
 
 /// Method `track`'s options (config section `track`).
@@ -114,7 +126,15 @@ class TrackPolicy : public EvalPolicy {
   std::vector<const core::Demo*> demos_;
 };
 
+/// `actor` acting deterministically in `bounds` (a run's algos::policy_bounds: what it was
+/// trained in), or, without them, in the env's own action box (an actor trained with
+/// actor.action_scale 1).
 std::map<std::string, SplitResult> evaluate(models::Actor& actor, const envs::TaskSuite& suite,
+                                            const core::DemoSet& demos, const EvalOptions& options,
+                                            int threads = 1, const std::string& only_split = "");
+std::map<std::string, SplitResult> evaluate(models::Actor& actor,
+                                            const models::ActionBounds& bounds,
+                                            const envs::TaskSuite& suite,
                                             const core::DemoSet& demos, const EvalOptions& options,
                                             int threads = 1, const std::string& only_split = "");
 /// The same with any policy (`track`'s).
@@ -129,7 +149,9 @@ struct EvalShard {
 };
 /// The sums of part `shard` of evaluate(): success, ret and length summed over its episodes;
 /// every split with demos is present, with episodes 0 if the part has none of it.
-std::map<std::string, SplitResult> evaluate_sums(models::Actor& actor, const envs::TaskSuite& suite,
+std::map<std::string, SplitResult> evaluate_sums(models::Actor& actor,
+                                                 const models::ActionBounds& bounds,
+                                                 const envs::TaskSuite& suite,
                                                  const core::DemoSet& demos,
                                                  const EvalOptions& options, int threads,
                                                  const std::string& only_split, EvalShard shard);
@@ -141,7 +163,8 @@ std::map<std::string, SplitResult> evaluate_sums(EvalPolicy& policy, const envs:
 std::map<std::string, SplitResult> means_of(std::map<std::string, SplitResult> sums);
 
 /// The JSON of eval/<step>.json: per split success, success_se, return, length, episodes,
-/// dead, time_limit (with a start offset also start_offset and skipped_starts).
+/// dead, time_limit (with a start offset also start_offset and skipped_starts; with attention
+/// attention_at_observation and attention_at_features, shares of attention_steps).
 nlohmann::json to_json(const std::map<std::string, SplitResult>& results, int64_t step);
 
 /// "train" is reported as "seen".

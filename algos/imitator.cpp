@@ -6,6 +6,7 @@
 
 #include "algos/policy.h"
 #include "algos/policy_file.h"
+#include "algos/run_networks.h"
 #include "core/error.h"
 #include "envs/registry.h"
 
@@ -31,7 +32,8 @@ Imitator::Imitator(const std::string& folder, ImitatorOptions options)
   } catch (const nlohmann::json::exception&) {
     throw core::Error(m.policy.config_file, "suite.name", "missing: the suite it was trained on");
   }
-  // The action bounds are the suite's (its spec); the config describes the suite as trained.
+  // The action bounds are the suite's (its spec), widened as the run's actor.action_scale says;
+  // the config describes the suite and the policy as trained.
   m.spec = envs::make_suite(m.policy.config)->spec();
   if (m.spec.observation_dim != m.policy.observation_dim ||
       m.spec.action_dim != m.policy.action_dim)
@@ -41,7 +43,8 @@ Imitator::Imitator(const std::string& folder, ImitatorOptions options)
                           std::to_string(m.spec.action_dim) + ", the policy " +
                           std::to_string(m.policy.observation_dim) + " and " +
                           std::to_string(m.policy.action_dim));
-  m.acting = std::make_unique<algos::DemoPolicy>(*m.policy.actor, algos::action_bounds(m.spec));
+  m.acting = std::make_unique<algos::DemoPolicy>(*m.policy.actor,
+                                                 algos::policy_bounds(m.spec, m.policy.config));
 }
 
 Imitator::~Imitator() = default;

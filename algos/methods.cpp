@@ -15,6 +15,25 @@ const std::vector<Method>& methods() {
         {"daac_transformer", "transformer", "transformer", "sac", nlohmann::json::object()},
         {"daac_no_itor_reward", "da", "da", "sac", ending_reward},
         {"daac_no_clip", "da", "da", "sac", {{"reward", {{"clip", false}}}}},
+        // DAAC trained as the public reference trains it, at this config's network sizes
+        // (../shared/FACTS.md; issue 46): a critic that sees the features (maze: x, y) the
+        // actor may not, in the reference's layout (a shared state encoder, self-attention over
+        // the values, the action after the attention), (demo state, demo action) as the actor's
+        // values, actions to 1.2 times
+        // the env's box, each demo's own 1e5 replay, 90 % of episodes on the demos failed most
+        // over their last 100, time-outs terminal. Not in it: the maze's fixed 100-step limit
+        // (maze.time_limit_factor 0, maze.time_limit_margin 100), its reward
+        // (reward.variant reference), its 1788-row batches. The `da` networks only (the keys
+        // are theirs).
+        {"daac_reference",
+         "da",
+         "da",
+         "sac",
+         {{"actor", {{"values", "state_action"}, {"action_scale", 1.2}}},
+          {"critic", {{"privileged", true}, {"layout", "reference"}}},
+          {"replay", {{"per_demo", 100000}}},
+          {"train",
+           {{"failure_weighted", 0.9}, {"failure_window", 100}, {"timeout_terminal", true}}}}},
         // Plain SAC (no demo read): the env's own reward, unscaled; Gymnasium's episodes.
         {"sac",
          "mlp",

@@ -22,7 +22,8 @@ struct Method {
 };
 
 /// Every method, in the paper's table order: daac, dcrl, trans_bc, cbmrl, then the ablations
-/// daac_transformer, daac_no_itor_reward, daac_no_clip, then plain SAC (sac: mlp networks that
+/// daac_transformer, daac_no_itor_reward, daac_no_clip, daac_reference (DAAC with the public
+/// reference's training choices), then plain SAC (sac: mlp networks that
 /// never read the demo, the env's reward, episodes the env draws; for Gymnasium's own tasks and
 /// for training experts), then track (the demo-tracing floor: no networks, nothing learned).
 const std::vector<Method>& methods();
@@ -32,9 +33,9 @@ const Method& method(const std::string& name);
 /// Builds, and drops, the actor and one critic (none for BC) that a resolved run config
 /// describes for a task of these dimensions: what only building tells (`heads` not dividing
 /// `embed`, a plugin refusing its options) fails in milliseconds with an Error, not when the
-/// run starts. `itorl suite` checks each method and task this way before its first run.
-/// Defined with the trainer (it needs torch; this header does not).
+/// run starts (a privileged critic: S + F inputs). `itorl suite` checks each method and task this
+/// way before its first run. Defined with the trainer (it needs torch; this header does not).
 void check_networks(const nlohmann::json& config, int observation_dim, int action_dim,
-                    int task_param_dim);
+                    int task_param_dim, int feature_dim);
 
 }  // namespace itorl::algos

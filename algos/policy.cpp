@@ -4,9 +4,16 @@
 
 namespace itorl::algos {
 
-models::ActionBounds action_bounds(const envs::EnvSpec& spec) {
-  return {std::vector<float>(spec.action_low.begin(), spec.action_low.end()),
-          std::vector<float>(spec.action_high.begin(), spec.action_high.end())};
+models::ActionBounds action_bounds(const envs::EnvSpec& spec, double scale) {
+  std::vector<float> low(spec.action_low.size()), high(spec.action_high.size());
+  for (size_t i = 0; i < low.size() && i < high.size(); ++i) {
+    const double centre = (spec.action_high[i] + spec.action_low[i]) / 2,
+                 half = (spec.action_high[i] - spec.action_low[i]) / 2;
+    // scale 1: the bounds themselves, not centre ± half recomputed (bit for bit as before)
+    low[i] = static_cast<float>(scale == 1.0 ? spec.action_low[i] : centre - scale * half);
+    high[i] = static_cast<float>(scale == 1.0 ? spec.action_high[i] : centre + scale * half);
+  }
+  return {low, high};
 }
 
 void DemoPolicy::set_demos(const std::vector<const core::Demo*>& demos) {

@@ -13,8 +13,10 @@
 
 namespace itorl::algos {
 
-/// The env's action bounds, as the networks take them.
-models::ActionBounds action_bounds(const envs::EnvSpec& spec);
+/// The env's action bounds, as the networks take them; `scale` > 1 widens the box about its
+/// centre by that factor (`actor.action_scale`, the public reference's 1.2 on the maze: the
+/// policy reaches the env's bounds without saturating its tanh, and the env clips).
+models::ActionBounds action_bounds(const envs::EnvSpec& spec, double scale = 1.0);
 
 class DemoPolicy {
  public:

@@ -10,7 +10,8 @@
 namespace itorl::algos {
 
 ReplayBuffer::ReplayBuffer(const std::vector<const core::Demo*>& demos,
-                           const ReplayOptions& options, const ImitatorReward& reward)
+                           const ReplayOptions& options, const ImitatorReward& reward,
+                           bool store_features)
     : demos_(demos), options_(options) {
   if (demos.empty()) throw core::Error("", "replay", "no training demos");
   if (options.demos_per_batch < 1) throw core::Error("", "replay.demos_per_batch", "must be >= 1");
@@ -18,6 +19,19 @@ ReplayBuffer::ReplayBuffer(const std::vector<const core::Demo*>& demos,
     throw core::Error("", "replay.demo_fraction", "must be in [0, 1)");
   S_ = demos[0]->observations.cols();
   A_ = demos[0]->actions.cols();
+  if (store_features) {
+    F_ = demos[0]->features.cols();
+    if (F_ < 1)
+      throw core::Error("", "critic.privileged",
+                        "the demos carry no reward features for a privileged critic to see");
+    for (size_t i = 0; i < demos.size(); ++i)
+      if (demos[i]->features.cols() != F_ || demos[i]->features.rows() != demos[i]->length() + 1)
+        throw core::Error("", "replay",
+                          "training demo " + std::to_string(i) + " has features of " +
+                              std::to_string(demos[i]->features.rows()) + " x " +
+                              std::to_string(demos[i]->features.cols()) + ", expected " +
+                              std::to_string(demos[i]->length() + 1) + " x " + std::to_string(F_));
+  }
   if (options.per_demo < 0)
     throw core::Error("", "replay.per_demo", "must be >= 0 (0: replay.size split over the demos)");
   capacity_ = options.per_demo > 0
@@ -32,6 +46,11 @@ ReplayBuffer::ReplayBuffer(const std::vector<const core::Demo*>& demos,
     e.next_observations =
         torch::from_blob(const_cast<float*>(d->observations.data()) + S_, {T, S_}).clone();
     e.actions = torch::from_blob(const_cast<float*>(d->actions.data()), {T, A_}).clone();
+    if (F_ > 0) {
+      float* f = const_cast<float*>(d->features.data());
+      e.features = torch::from_blob(f, {T, F_}).clone();
+      e.next_features = torch::from_blob(f + F_, {T, F_}).clone();
+    }
     std::vector<float> r(static_cast<size_t>(T)), term(static_cast<size_t>(T));
     for (int64_t t = 0; t < T; ++t) {
       r[static_cast<size_t>(t)] =
@@ -46,12 +65,20 @@ ReplayBuffer::ReplayBuffer(const std::vector<const core::Demo*>& demos,
 }
 
 void ReplayBuffer::add(int demo, const float* observation, const float* action, float reward,
-                       const float* next_observation, bool terminated) {
+                       const float* next_observation, bool terminated, const float* features,
+                       const float* next_features) {
   Ring& ring = buffers_.at(static_cast<size_t>(demo));
+  if (F_ > 0 && (features == nullptr || next_features == nullptr))
+    throw core::Error("", "replay", "add() without the features this buffer stores");
   const auto rows = static_cast<int64_t>(ring.rewards.size());
   if (ring.next >= rows)  // filling for the first time: room for twice as many (at most all)
-    ring.reserve_rows(std::min(capacity_, std::max<int64_t>(1024, 2 * rows)), S_, A_);
+    ring.reserve_rows(std::min(capacity_, std::max<int64_t>(1024, 2 * rows)), S_, A_, F_);
   const auto i = static_cast<size_t>(ring.next);
+  if (F_ > 0) {
+    std::copy(features, features + F_, ring.features.begin() + static_cast<std::ptrdiff_t>(i * F_));
+    std::copy(next_features, next_features + F_,
+              ring.next_features.begin() + static_cast<std::ptrdiff_t>(i * F_));
+  }
   std::copy(observation, observation + S_,
             ring.observations.begin() + static_cast<std::ptrdiff_t>(i * S_));
   std::copy(next_observation, next_observation + S_,
@@ -63,7 +90,9 @@ void ReplayBuffer::add(int demo, const float* observation, const float* action, 
   ring.count = std::min(ring.count + 1, capacity_);
 }
 
-void ReplayBuffer::Ring::reserve_rows(int64_t n, int64_t S, int64_t A) {
+void ReplayBuffer::Ring::reserve_rows(int64_t n, int64_t S, int64_t A, int64_t F) {
+  features.resize(static_cast<size_t>(n * F));
+  next_features.resize(static_cast<size_t>(n * F));
   observations.resize(static_cast<size_t>(n * S));
   next_observations.resize(static_cast<size_t>(n * S));
   actions.resize(static_cast<size_t>(n * A));
@@ -104,6 +133,13 @@ Batch ReplayBuffer::sample(int batch_size, core::Rng& rng, bool expert_only,
   float *obs = b.observations.data_ptr<float>(), *next = b.next_observations.data_ptr<float>(),
         *act = b.actions.data_ptr<float>(), *rew = b.rewards.data_ptr<float>(),
         *term = b.terminated.data_ptr<float>();
+  float *feat = nullptr, *next_feat = nullptr;
+  if (F_ > 0) {
+    b.features = torch::empty({B, F_});
+    b.next_features = torch::empty({B, F_});
+    feat = b.features.data_ptr<float>();
+    next_feat = b.next_features.data_ptr<float>();
+  }
   std::vector<const core::Demo*> demos;
   std::vector<int64_t> sample_demo;
   for (int k = 0; k < K; ++k) {
@@ -123,6 +159,12 @@ Batch ReplayBuffer::sample(int batch_size, core::Rng& rng, bool expert_only,
         std::copy_n(ring.actions.begin() + static_cast<std::ptrdiff_t>(i * A_), A_, act + row * A_);
         rew[row] = ring.rewards[i];
         term[row] = ring.terminated[i];
+        if (F_ > 0) {
+          std::copy_n(ring.features.begin() + static_cast<std::ptrdiff_t>(i * F_), F_,
+                      feat + row * F_);
+          std::copy_n(ring.next_features.begin() + static_cast<std::ptrdiff_t>(i * F_), F_,
+                      next_feat + row * F_);
+        }
       } else {
         const auto t = static_cast<int64_t>(rng.below(static_cast<uint64_t>(T)));
         std::copy_n(e.observations.data_ptr<float>() + t * S_, S_, obs + row * S_);
@@ -130,6 +172,10 @@ Batch ReplayBuffer::sample(int batch_size, core::Rng& rng, bool expert_only,
         std::copy_n(e.actions.data_ptr<float>() + t * A_, A_, act + row * A_);
         rew[row] = e.rewards.data_ptr<float>()[t];
         term[row] = e.terminated.data_ptr<float>()[t];
+        if (F_ > 0) {
+          std::copy_n(e.features.data_ptr<float>() + t * F_, F_, feat + row * F_);
+          std::copy_n(e.next_features.data_ptr<float>() + t * F_, F_, next_feat + row * F_);
+        }
       }
     }
   }
@@ -156,6 +202,10 @@ void ReplayBuffer::save(torch::serialize::OutputArchive& archive) const {
     archive.write(p + "actions", rows(r.actions, A_));
     archive.write(p + "rewards", rows(r.rewards, 1));
     archive.write(p + "terminated", rows(r.terminated, 1));
+    if (F_ > 0) {  // written only when stored: checkpoints without features are as before
+      archive.write(p + "features", rows(r.features, F_));
+      archive.write(p + "next_features", rows(r.next_features, F_));
+    }
     archive.write(p + "cursor", torch::tensor({r.next, r.count}, torch::kLong));
   }
 }
@@ -200,6 +250,15 @@ void ReplayBuffer::load(torch::serialize::InputArchive& archive) {
     read("actions", r.actions, A_);
     read("rewards", r.rewards, 1);
     read("terminated", r.terminated, 1);
+    if (F_ > 0) {
+      torch::Tensor probe;
+      if (!archive.try_read(p + "features", probe))
+        throw core::Error("", p + "features",
+                          "missing: the checkpoint was written without critic.privileged (resume "
+                          "with the run's own config)");
+      read("features", r.features, F_);
+      read("next_features", r.next_features, F_);
+    }
     r.next = next;
     r.count = count;
   }

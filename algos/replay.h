@@ -21,6 +21,9 @@ struct Batch {
   torch::Tensor rewards;            // (B)
   torch::Tensor next_observations;  // (B, S)
   torch::Tensor terminated;         // (B) 1 where the episode ended inside the MDP (no bootstrap)
+  /// (B, F) the env's reward features at s and s' (maze: true x, y), for a privileged critic;
+  /// undefined unless the buffer stores them.
+  torch::Tensor features, next_features;
   /// Optional (2, B, A): the policy's Gaussian noise ε for the next action and for π(s), so an
   /// update is a function of its batch alone (tests of data-parallel equivalence split it with
   /// the samples). Undefined: SAC draws it from torch's generator.
@@ -44,12 +47,17 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(ReplayOptions, size, min_per_dem
 /// Not thread-safe. The demos are not owned and must outlive the buffer.
 class ReplayBuffer {
  public:
+  /// `store_features`: every transition also keeps the env's reward features (F) at its state
+  /// and next state, and batches carry them (a privileged critic's input, `critic.privileged`).
   ReplayBuffer(const std::vector<const core::Demo*>& demos, const ReplayOptions& options,
-               const ImitatorReward& reward);
+               const ImitatorReward& reward, bool store_features = false);
 
-  /// Stores a transition of demo `demo` (index into the demos given at construction).
+  /// Stores a transition of demo `demo` (index into the demos given at construction);
+  /// `features` and `next_features` (F values each) are required when the buffer stores them
+  /// and ignored otherwise.
   void add(int demo, const float* observation, const float* action, float reward,
-           const float* next_observation, bool terminated);
+           const float* next_observation, bool terminated, const float* features = nullptr,
+           const float* next_features = nullptr);
   /// K demos (of those with data) × n = batch / K samples, ⌈demo_fraction · n⌉ of each demo's
   /// from its expert transitions. `expert_only` (behaviour cloning): K of all the demos, every
   /// sample an expert transition.
@@ -60,6 +68,8 @@ class ReplayBuffer {
   int64_t size() const;  ///< transitions stored (all demos)
   int64_t capacity_per_demo() const { return capacity_; }
   int demos() const { return static_cast<int>(buffers_.size()); }
+  bool stores_features() const { return F_ > 0; }
+  int64_t feature_dim() const { return F_; }  ///< F of the features stored, 0 if none
 
   /// The whole content, for checkpoints.
   void save(torch::serialize::OutputArchive& archive) const;
@@ -69,17 +79,19 @@ class ReplayBuffer {
   // Rows are allocated as the ring fills (doubling, up to the capacity) and kept.
   struct Ring {
     std::vector<float> observations, actions, rewards, next_observations, terminated;
-    void reserve_rows(int64_t rows, int64_t S, int64_t A);
+    std::vector<float> features, next_features;  // empty unless stored
+    void reserve_rows(int64_t rows, int64_t S, int64_t A, int64_t F);
     int64_t next = 0, count = 0;
   };
   struct Expert {
     torch::Tensor observations, actions, rewards, next_observations, terminated;  // (T, ·)
+    torch::Tensor features, next_features;  // (T, F), undefined unless stored
   };
   std::vector<const core::Demo*> demos_;
   std::vector<Ring> buffers_;
   std::vector<Expert> expert_;
   ReplayOptions options_;
-  int64_t capacity_ = 0, S_ = 0, A_ = 0;
+  int64_t capacity_ = 0, S_ = 0, A_ = 0, F_ = 0;  // F_ 0: features not stored
 };
 
 }  // namespace itorl::algos

@@ -4,6 +4,7 @@
 
 #include "algos/policy.h"
 #include "algos/policy_file.h"
+#include "algos/run_networks.h"
 #include "core/data_files.h"
 #include "core/error.h"
 
@@ -65,9 +66,9 @@ std::unique_ptr<envs::ControlExpert> load_run_expert(envs::ControlKind kind,
                       "an expert sees the goal: the run must have control.reveal_goal true");
   envs::ControlOptions revealed;
   revealed.reveal_goal = true;
-  return std::make_unique<RunExpert>(std::move(p.actor),
-                                     action_bounds(envs::control_spec(kind, revealed, want)),
-                                     static_cast<int>(p.observation_dim));
+  return std::make_unique<RunExpert>(
+      std::move(p.actor), policy_bounds(envs::control_spec(kind, revealed, want), config),
+      static_cast<int>(p.observation_dim));
 }
 
 void install_control_expert_loader() {

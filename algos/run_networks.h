@@ -10,6 +10,7 @@
 
 #include "algos/methods.h"
 #include "core/demo.h"
+#include "envs/env.h"
 #include "models/networks.h"
 
 namespace itorl::algos {
@@ -36,9 +37,24 @@ void validate(const NormalizeOptions& options);
 models::ModelSpec model_spec(const core::DemoSet& demos, const NormalizeOptions& normalize);
 /// model_spec with the normalize section of a run's resolved config.
 models::ModelSpec model_spec(const core::DemoSet& demos, const nlohmann::json& config);
+/// The config's normalize section (the defaults if it has none).
+NormalizeOptions normalize_options(const nlohmann::json& config);
+/// `critic.privileged`: the critics see the env's reward features (maze: true x, y) beside the
+/// visited and the demo states, as the public reference's critic sees the agent's position
+/// while its actor sees rays only. False when the config has no such key.
+bool privileged_critic(const nlohmann::json& config);
+/// The critics' ModelSpec: model_spec's, and with `critic.privileged` F more inputs (the
+/// features, their mean and std measured on the training demos as the observations' are).
+models::ModelSpec critic_spec(const core::DemoSet& demos, const nlohmann::json& config);
+/// `actor.action_scale` (1 when the config has none): how much wider than the env's box the
+/// policy acts (algos::action_bounds); an Error naming the key unless in [1, 10].
+double action_scale(const nlohmann::json& config);
+/// The box the run's policy acts in: the env's, widened by action_scale(config).
+models::ActionBounds policy_bounds(const envs::EnvSpec& spec, const nlohmann::json& config);
 /// The architecture a config section names (`actor.arch`, `critic.arch`; "" if none).
 std::string arch(const nlohmann::json& config, const char* section);
-/// A section's options without `arch`.
+/// A section's options for its architecture: without `arch` and the framework's own keys
+/// (`actor.action_scale`, `critic.privileged`).
 nlohmann::json arch_options(const nlohmann::json& config, const char* section);
 /// The critic architecture of a SAC method; an Error naming `critic.arch` if it has none.
 std::string sac_critic_arch(const nlohmann::json& config, const Method& m);

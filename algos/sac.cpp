@@ -14,12 +14,13 @@ void validate(const SacOptions& options) {
 
 SAC::SAC(std::shared_ptr<models::Actor> actor, std::shared_ptr<models::CriticEnsemble> critics,
          std::shared_ptr<models::CriticEnsemble> targets, int64_t action_dim, SacOptions options,
-         models::ActionBounds bounds)
+         models::ActionBounds bounds, bool privileged_critic)
     : actor_(std::move(actor)),
       critics_(std::move(critics)),
       targets_(std::move(targets)),
       options_(options),
-      bounds_(std::move(bounds)) {
+      bounds_(std::move(bounds)),
+      privileged_(privileged_critic) {
   if (!(options.initial_alpha > 0)) throw core::Error("", "sac.initial_alpha", "must be positive");
   if (options.batch_size < 1) throw core::Error("", "sac.batch_size", "must be >= 1");
   if (!actor_ || !critics_ || !targets_) throw core::Error("", "sac", "needs an actor and critics");
@@ -81,6 +82,17 @@ std::map<std::string, double> SAC::compute_gradients(const Batch& b) {
   critics_->train();
   const models::DemoBatch& demos = b.demos;
   const torch::Tensor alpha = log_alpha_.exp().detach();
+  // What the critics see: the states, or (privileged) the states with their features beside
+  // them, the visited ones and the demo's (the actor sees the states alone).
+  if (privileged_ && !(b.features.defined() && b.next_features.defined()))
+    throw core::Error(
+        "", "critic.privileged",
+        "a privileged critic needs batches with features (a replay that stores them)");
+  const models::DemoBatch critic_demos = privileged_ ? demos.with_features() : demos;
+  const torch::Tensor critic_obs =
+      privileged_ ? torch::cat({b.observations, b.features}, 1) : b.observations;
+  const torch::Tensor critic_next =
+      privileged_ ? torch::cat({b.next_observations, b.next_features}, 1) : b.next_observations;
 
   // The actor encodes the demos once; its detached copy serves every call without gradient.
   const models::DemoContext actor_ctx = actor_->encode(demos);
@@ -103,12 +115,12 @@ std::map<std::string, double> SAC::compute_gradients(const Batch& b) {
     const models::PolicyOutput next_policy{out.mean.narrow(0, D * T, B),
                                            out.log_std.narrow(0, D * T, B)};
     policy_on_demo = models::sample_policy(on_demo, true, bounds_).action.reshape({D, T, -1});
-    const models::DemoContext target_ctx = targets_->encode(demos, policy_on_demo);
+    const models::DemoContext target_ctx = targets_->encode(critic_demos, policy_on_demo);
     const models::Sample next = b.noise.defined()
                                     ? models::sample_policy(next_policy, b.noise[0], bounds_)
                                     : models::sample_policy(next_policy, false, bounds_);
     const torch::Tensor q_next =
-        targets_->forward(b.next_observations, next.action, target_ctx, demos).amin(0);
+        targets_->forward(critic_next, next.action, target_ctx, critic_demos).amin(0);
     target = b.rewards + options_.gamma * (1 - b.terminated) * (q_next - alpha * next.log_prob);
     if (options_.target_clip > 0)
       target = target.clamp(-options_.target_clip, options_.target_clip);
@@ -119,13 +131,13 @@ std::map<std::string, double> SAC::compute_gradients(const Batch& b) {
                                               : models::sample_policy(policy, false, bounds_);
   // Q(s, a) and Q(s, π(s)) in two passes (one pass over the rows of both would save
   // operations but double the rows of both backward passes: measured slower).
-  const models::DemoContext critic_ctx = critics_->encode(demos, policy_on_demo);
+  const models::DemoContext critic_ctx = critics_->encode(critic_demos, policy_on_demo);
   const torch::Tensor q =
-      critics_->forward(b.observations, b.actions, critic_ctx, demos);  // (E, B)
+      critics_->forward(critic_obs, b.actions, critic_ctx, critic_demos);  // (E, B)
   // Every critic's loss, summed: 0.5 Σ_e mean_i (Q_e(s_i, a_i) - y_i)².
   const torch::Tensor critic_loss = 0.5 * (q - target).pow(2).mean(1).sum();
   const torch::Tensor q_pi =
-      critics_->forward(b.observations, pi.action, critic_ctx, demos).amin(0);
+      critics_->forward(critic_obs, pi.action, critic_ctx, critic_demos).amin(0);
   const torch::Tensor actor_loss = (alpha * pi.log_prob - q_pi).mean();
   const torch::Tensor alpha_loss = -(log_alpha_ * (pi.log_prob.detach() + target_entropy_)).mean();
 

@@ -46,10 +46,13 @@ class SAC : public Algorithm {
   /// `critics` (SAC's twin critics: two members, or more, the minimum taken over all) and
   /// `targets`, two ensembles of one architecture and size; the targets start as copies of the
   /// critics. The actor's actions are mapped into `bounds`, as the env's and the demos' actions
-  /// are (models::sample_policy).
+  /// are (models::sample_policy). `privileged_critic` (`critic.privileged`): the critics see
+  /// the env's reward features (maze: true x, y) beside every visited and every demo state, the
+  /// actor does not; the critics must then be built for S + F inputs (algos::critic_spec) and
+  /// every batch carry its features (ReplayBuffer's store_features).
   SAC(std::shared_ptr<models::Actor> actor, std::shared_ptr<models::CriticEnsemble> critics,
       std::shared_ptr<models::CriticEnsemble> targets, int64_t action_dim, SacOptions options,
-      models::ActionBounds bounds = {});
+      models::ActionBounds bounds = {}, bool privileged_critic = false);
 
   /// The gradients of one update on `batch`: critics, actor and temperature from the same
   /// parameters. Every network encodes the batch's demos once. Returns the losses and statistics.
@@ -74,6 +77,7 @@ class SAC : public Algorithm {
   double alpha() const { return log_alpha_.exp().item<double>(); }
   int64_t updates() const override { return updates_; }
   const SacOptions& options() const { return options_; }
+  bool privileged_critic() const { return privileged_; }
 
   /// Networks, optimisers, temperature and the update count. load() also reads checkpoints of
   /// itorl < 0.3, whose twin critics were separate modules (critic1, critic2, target1,
@@ -92,6 +96,7 @@ class SAC : public Algorithm {
   FlatOptimizer actor_opt_, critic_opt_, alpha_opt_;
   SacOptions options_;
   models::ActionBounds bounds_;
+  bool privileged_ = false;
   double target_entropy_;
   int64_t updates_ = 0;
 };

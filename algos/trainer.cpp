@@ -252,12 +252,13 @@ Trainer::Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoS
   if (s.train_demos.empty()) throw core::Error("", "demos", "the demo set has no train split");
   s.reward =
       ImitatorReward(config.at("reward").get<RewardOptions>(), s.suite->spec(), s.train_demos);
+  const bool privileged = privileged_critic(config);
   s.replay = std::make_unique<ReplayBuffer>(s.train_demos, config.at("replay").get<ReplayOptions>(),
-                                            s.reward);
+                                            s.reward, privileged);
 
   s.spec = model_spec(*s.demos, config);
   const models::ModelSpec& spec = s.spec;
-  const models::ActionBounds bounds = action_bounds(s.suite->spec());
+  const models::ActionBounds bounds = policy_bounds(s.suite->spec(), config);
   auto& registry = models::Registry::global();
   const Method& m = method(config.at("method").get<std::string>());
   if (m.algorithm == "none")
@@ -274,10 +275,11 @@ Trainer::Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoS
     const nlohmann::json options = arch_options(config, "critic");
     // One statement each: the order of construction draws the initial weights (the critics',
     // then the targets', which then start as copies of the critics).
-    s.critics = registry.make_critics(c, spec, options, 2);
-    auto targets = registry.make_critics(c, spec, options, 2);
-    s.algo =
-        std::make_unique<SAC>(s.actor, s.critics, targets, spec.action_dim, s.sac_options, bounds);
+    const models::ModelSpec cspec = critic_spec(*s.demos, config);  // S + F when privileged
+    s.critics = registry.make_critics(c, cspec, options, 2);
+    auto targets = registry.make_critics(c, cspec, options, 2);
+    s.algo = std::make_unique<SAC>(s.actor, s.critics, targets, spec.action_dim, s.sac_options,
+                                   bounds, privileged);
   }
   if (s.group) {
     // One set of networks: rank 0's (the same seed built the same ones; this makes it so).
@@ -317,6 +319,21 @@ void Trainer::limit_sitting(double minutes) {
 }
 
 bool Trainer::finished() const { return s_->run_over; }
+
+bool Trainer::finished_already(bool finished_file) {
+  State& s = *s_;
+  const bool at_end = s.env_steps >= s.train.env_steps ||
+                      (s.train.max_minutes > 0 && s.elapsed() >= 60 * s.train.max_minutes);
+  // Rank 0 decides for all (the ranks may not share a file system, and each keeps its own
+  // training time): the others follow its word.
+  bool finished = s.lead() && finished_file && at_end;
+  if (s.group) {
+    const torch::Tensor t = torch::tensor({finished ? 1.0 : 0.0}, torch::kFloat64);
+    s.group->all_reduce_sum(t);
+    finished = t.item<double>() > 0;
+  }
+  return finished;
+}
 
 double Trainer::elapsed_seconds() const { return s_->elapsed(); }
 
@@ -495,15 +512,20 @@ void Trainer::State::reduce_gradients() {
 nlohmann::json Trainer::State::evaluate_now() {
   std::map<std::string, SplitResult> results;
   if (!group) {
-    results = algos::evaluate(*actor, *suite, *demos, eval, threads);
+    results = algos::evaluate(*actor, policy_bounds(suite->spec(), config), *suite, *demos, eval,
+                              threads);
   } else {
     // This rank's episodes, then every rank's sums: every rank holds the whole evaluation.
-    auto sums = algos::evaluate_sums(*actor, *suite, *demos, eval, threads, "", {rank, ranks});
+    auto sums = algos::evaluate_sums(*actor, policy_bounds(suite->spec(), config), *suite, *demos,
+                                     eval, threads, "", {rank, ranks});
     std::vector<double> packed;
     for (const auto& [split, r] : sums)
-      packed.insert(packed.end(), {r.success, r.ret, r.length, static_cast<double>(r.episodes),
-                                   static_cast<double>(r.skipped_starts),
-                                   static_cast<double>(r.dead), static_cast<double>(r.time_limit)});
+      packed.insert(packed.end(),
+                    {r.success, r.ret, r.length, static_cast<double>(r.episodes),
+                     static_cast<double>(r.skipped_starts), static_cast<double>(r.dead),
+                     static_cast<double>(r.time_limit), static_cast<double>(r.attention_steps),
+                     static_cast<double>(r.attention_at_observation),
+                     static_cast<double>(r.attention_at_features)});
     const torch::Tensor t = torch::tensor(packed, torch::kFloat64);
     group->all_reduce_sum(t);
     int64_t k = 0;
@@ -515,6 +537,9 @@ nlohmann::json Trainer::State::evaluate_now() {
       r.skipped_starts = static_cast<int>(t[k++].item<double>());
       r.dead = static_cast<int>(t[k++].item<double>());
       r.time_limit = static_cast<int>(t[k++].item<double>());
+      r.attention_steps = static_cast<int64_t>(t[k++].item<double>());
+      r.attention_at_observation = static_cast<int64_t>(t[k++].item<double>());
+      r.attention_at_features = static_cast<int64_t>(t[k++].item<double>());
     }
     results = means_of(sums);
   }

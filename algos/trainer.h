@@ -116,6 +116,12 @@ class Trainer {
   /// True when the last run() ended the run: train.env_steps or train.max_minutes reached (not
   /// a stop request, not the sitting's limit).
   bool finished() const;
+  /// After resume(): true when rank 0's checkpoint is already at the run's end (train.env_steps
+  /// or train.max_minutes reached) and rank 0's `finished_file` says the run was finished there
+  /// (its final.json is of this checkpoint's env steps). Such a run has nothing to train or
+  /// evaluate: run() would only log its final evaluation again. Collective with ranks: every
+  /// rank calls it, and rank 0 decides.
+  bool finished_already(bool finished_file);
   /// Training seconds so far, over all sittings.
   double elapsed_seconds() const;
   /// Runs to train.env_steps (or a stop request, or max_minutes); returns the final evaluation.

@@ -73,76 +73,109 @@ PolicyOutput DaActor::forward(const torch::Tensor& observations, const DemoConte
   return {out.narrow(1, 0, action_dim_), out.narrow(1, action_dim_, action_dim_).clamp(-20.0, 2.0)};
 }
 
-DaCritic::DaCritic(const ModelSpec& spec, const DaCriticOptions& o) {
+bool reference_layout(const DaCriticOptions& o) {
+  if (o.layout != "paper" && o.layout != "reference")
+    throw core::Error("", "layout",
+                      "expected \"paper\" (Fig. 9: the query encodes the visited state and the "
+                      "action) or \"reference\" (the public reference's critic: a shared state "
+                      "encoder, self-attention over the values, the action after the attention), "
+                      "got \"" +
+                          o.layout + "\"");
+  return o.layout == "reference";
+}
+
+// Layout "reference": the value tokens' encoder is an embedding (no feed-forward blocks), then
+// `encoder_layers` self-attention blocks over the demo's steps (as the reference's transformer
+// encoder); the query is encoded by the keys' encoder, so no query encoder exists.
+DaCritic::DaCritic(const ModelSpec& spec, const DaCriticOptions& o)
+    : reference_(reference_layout(o)) {
   const int64_t S = spec.observation_dim, A = spec.action_dim;
   normalizer_ = register_module("normalizer", std::make_shared<Normalizer>(spec));
   key_encoder_ = register_module(
       "key_encoder", TokenEncoder(S, o.embed, o.feed_forward, o.encoder_layers, o.dropout));
-  value_encoder_ = register_module("value_encoder", TokenEncoder(S + 2 * A, o.embed, o.feed_forward,
-                                                                 o.encoder_layers, o.dropout));
-  query_encoder_ = register_module(
-      "query_encoder", TokenEncoder(S + A, o.embed, o.feed_forward, o.encoder_layers, o.dropout));
+  value_encoder_ =
+      register_module("value_encoder", TokenEncoder(S + 2 * A, o.embed, o.feed_forward,
+                                                    reference_ ? 0 : o.encoder_layers, o.dropout));
+  if (reference_)
+    value_attention_ = attention_layers(*this, "value_attention", o.encoder_layers, o.embed,
+                                        o.heads, o.feed_forward, o.dropout);
+  else
+    query_encoder_ = register_module(
+        "query_encoder", TokenEncoder(S + A, o.embed, o.feed_forward, o.encoder_layers, o.dropout));
   layers_ =
       attention_layers(*this, "cross", o.cross_layers, o.embed, o.heads, o.feed_forward, o.dropout);
-  head_ = register_module("head", TaskHead(spec.task_param_dim, o.embed, o.task_embed, o.hidden));
+  head_ = register_module("head", TaskHead(spec.task_param_dim, o.embed + (reference_ ? A : 0),
+                                           o.task_embed, o.hidden));
 }
 
 DemoContext DaCritic::encode(const DemoBatch& demos, const torch::Tensor& policy_actions) {
   DemoContext c;
   const torch::Tensor states = normalizer_->forward(demos.states);
   const torch::Tensor keys = key_encoder_(states);
-  const torch::Tensor values =
-      value_encoder_(torch::cat({states, policy_actions, demos.actions}, -1));
+  torch::Tensor values = value_encoder_(torch::cat({states, policy_actions, demos.actions}, -1));
+  c.bias = attention_bias(demos.padding);
+  for (auto& block : value_attention_)  // layout "reference": the values attend to each other
+    values =
+        block->forward(values, block->project_keys(values), block->project_values(values), c.bias);
   for (auto& layer : layers_) {
     c.keys.push_back(layer->project_keys(keys));
     c.values.push_back(layer->project_values(values));
   }
   c.padding = demos.padding;
-  c.bias = attention_bias(demos.padding);
   c.task = head_->embed_task(demos.task_param);  // (D, task_embed)
   return c;
 }
 
 torch::Tensor DaCritic::forward(const torch::Tensor& observations, const torch::Tensor& actions,
                                 const DemoContext& c, const DemoBatch& demos) {
-  torch::Tensor x = query_encoder_(
-      torch::cat({normalizer_->forward(demos.group(observations)), demos.group(actions)}, -1));
+  const torch::Tensor states = normalizer_->forward(demos.group(observations));
+  torch::Tensor x = reference_ ? key_encoder_(states)
+                               : query_encoder_(torch::cat({states, demos.group(actions)}, -1));
   for (size_t l = 0; l < layers_.size(); ++l)
     x = layers_[l]->forward(x, c.keys[l], c.values[l], c.bias);
+  if (reference_) x = torch::cat({x, demos.group(actions)}, -1);
   return demos.ungroup(head_(x, c.task));
 }
 
 DaCriticEnsemble::DaCriticEnsemble(const ModelSpec& spec, const DaCriticOptions& o, int64_t E)
-    : spec_(spec), options_(o), members_(E) {
+    : spec_(spec), options_(o), members_(E), reference_(reference_layout(o)) {
   if (E < 1) throw core::Error("", "critic", "an ensemble needs at least one member");
   const int64_t S = spec.observation_dim, A = spec.action_dim;
   normalizer_ = register_module("normalizer", std::make_shared<Normalizer>(spec));
   key_encoder_ = register_module("key_encoder", EnsembleTokenEncoder(E, S, o.embed, o.feed_forward,
                                                                      o.encoder_layers, o.dropout));
   value_encoder_ = register_module(
-      "value_encoder",
-      EnsembleTokenEncoder(E, S + 2 * A, o.embed, o.feed_forward, o.encoder_layers, o.dropout));
-  query_encoder_ = register_module(
-      "query_encoder",
-      EnsembleTokenEncoder(E, S + A, o.embed, o.feed_forward, o.encoder_layers, o.dropout));
+      "value_encoder", EnsembleTokenEncoder(E, S + 2 * A, o.embed, o.feed_forward,
+                                            reference_ ? 0 : o.encoder_layers, o.dropout));
+  if (reference_)
+    value_attention_ = ensemble_attention_layers(*this, "value_attention", o.encoder_layers, E,
+                                                 o.embed, o.heads, o.feed_forward, o.dropout);
+  else
+    query_encoder_ = register_module(
+        "query_encoder",
+        EnsembleTokenEncoder(E, S + A, o.embed, o.feed_forward, o.encoder_layers, o.dropout));
   layers_ = ensemble_attention_layers(*this, "cross", o.cross_layers, E, o.embed, o.heads,
                                       o.feed_forward, o.dropout);
   head_ = register_module(
-      "head", EnsembleTaskHead(E, spec.task_param_dim, o.embed, o.task_embed, o.hidden));
+      "head", EnsembleTaskHead(E, spec.task_param_dim, o.embed + (reference_ ? A : 0), o.task_embed,
+                               o.hidden));
 }
 
 DemoContext DaCriticEnsemble::encode(const DemoBatch& demos, const torch::Tensor& policy_actions) {
   DemoContext c;
   const torch::Tensor states = normalizer_->forward(demos.states);  // (D, T, S), shared
   const torch::Tensor keys = key_encoder_->forward_shared(states);  // (E, D, T, d)
-  const torch::Tensor values =
+  torch::Tensor values =
       value_encoder_->forward_shared(torch::cat({states, policy_actions, demos.actions}, -1));
+  c.bias = attention_bias(demos.padding);  // (D, 1, 1, T), broadcast over the members
+  for (auto& block : value_attention_)
+    values =
+        block->forward(values, block->project_keys(values), block->project_values(values), c.bias);
   for (auto& layer : layers_) {
     c.keys.push_back(layer->project_keys(keys));  // (E, D, h, T, hd)
     c.values.push_back(layer->project_values(values));
   }
   c.padding = demos.padding;
-  c.bias = attention_bias(demos.padding);        // (D, 1, 1, T), broadcast over the members
   c.task = head_->embed_task(demos.task_param);  // (E, D, task_embed)
   return c;
 }
@@ -150,10 +183,16 @@ DemoContext DaCriticEnsemble::encode(const DemoBatch& demos, const torch::Tensor
 torch::Tensor DaCriticEnsemble::forward(const torch::Tensor& observations,
                                         const torch::Tensor& actions, const DemoContext& c,
                                         const DemoBatch& demos) {
-  torch::Tensor x = query_encoder_->forward_shared(
-      torch::cat({normalizer_->forward(demos.group(observations)), demos.group(actions)}, -1));
+  const torch::Tensor states = normalizer_->forward(demos.group(observations));
+  torch::Tensor x =
+      reference_ ? key_encoder_->forward_shared(states)
+                 : query_encoder_->forward_shared(torch::cat({states, demos.group(actions)}, -1));
   for (size_t l = 0; l < layers_.size(); ++l)
     x = layers_[l]->forward(x, c.keys[l], c.values[l], c.bias);
+  if (reference_) {
+    const torch::Tensor a = demos.group(actions);  // (D, n, A), every member's
+    x = torch::cat({x, a.unsqueeze(0).expand({members_, a.size(0), a.size(1), a.size(2)})}, -1);
+  }
   const torch::Tensor q = head_(x, c.task);        // (E, D, n)
   return demos.ungroup(q.permute({1, 2, 0})).t();  // (B, E) → (E, B)
 }

@@ -37,11 +37,16 @@ struct DaCriticOptions {
   int64_t task_embed = 16;  ///< ω embedding joined before the output MLP
   int64_t hidden = 256;     ///< output MLP hidden units
   double dropout = 0.1;
+  /// "paper" (Fig. 9: the query encodes (visited state, action), keys and values have their own
+  /// encoders) or "reference" (the public reference's critic: query and keys through one
+  /// shared state encoder, the value tokens through `encoder_layers` self-attention blocks
+  /// over the demo's steps, the action joining after the attention, before the output MLP).
+  std::string layout = "paper";
 };
 /// JSON with every field; missing keys keep their defaults.
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(DaCriticOptions, embed, heads, encoder_layers,
                                                 cross_layers, feed_forward, task_embed, hidden,
-                                                dropout)
+                                                dropout, layout)
 
 /// Observation normalisation (x - mean) / std as module buffers (saved in checkpoints).
 class Normalizer : public torch::nn::Module {
@@ -75,7 +80,9 @@ class DaActor : public Actor {
 };
 
 /// Keys: expert states; values: (expert state, the actor's action on it, expert action); query:
-/// (visited state, action); ω embedded and joined before the output MLP.
+/// (visited state, action); ω embedded and joined before the output MLP. DaCriticOptions::layout
+/// "reference": the query is the visited state through the keys' encoder, the values attend to
+/// each other first, and the action joins ω before the output MLP.
 class DaCritic : public Critic {
  public:
   DaCritic(const ModelSpec& spec, const DaCriticOptions& options);
@@ -86,9 +93,14 @@ class DaCritic : public Critic {
  private:
   std::shared_ptr<Normalizer> normalizer_;
   TokenEncoder key_encoder_{nullptr}, value_encoder_{nullptr}, query_encoder_{nullptr};
+  std::vector<DemoAttentionLayer> value_attention_;  // layout "reference": over the value tokens
   std::vector<DemoAttentionLayer> layers_;
   TaskHead head_{nullptr};
+  bool reference_ = false;
 };
+
+/// Checks DaCriticOptions::layout; an Error naming `layout` otherwise. True for "reference".
+bool reference_layout(const DaCriticOptions& options);
 
 /// E DaCritics as one stacked module (the DA critic's registered ensemble): every layer one
 /// batched product for all members, the shared inputs (normalised expert states and actions,
@@ -111,8 +123,10 @@ class DaCriticEnsemble : public CriticEnsemble {
   int64_t members_;
   std::shared_ptr<Normalizer> normalizer_;
   EnsembleTokenEncoder key_encoder_{nullptr}, value_encoder_{nullptr}, query_encoder_{nullptr};
+  std::vector<EnsembleAttentionLayer> value_attention_;
   std::vector<EnsembleAttentionLayer> layers_;
   EnsembleTaskHead head_{nullptr};
+  bool reference_ = false;
 };
 
 }  // namespace itorl::models

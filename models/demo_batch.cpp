@@ -41,16 +41,25 @@ DemoBatch make_demo_batch(const std::vector<const core::Demo*>& demos,
   for (const auto* d : demos) T = std::max<int64_t>(T, d->length());
   const int64_t S = demos[0]->observations.cols(), A = demos[0]->actions.cols();
   const int64_t W = static_cast<int64_t>(demos[0]->task.task_param.size());
+  const int64_t F = demos[0]->features.cols();
   DemoBatch b;
   b.states = torch::zeros({D, T, S});
   b.actions = torch::zeros({D, T, A});
   b.padding = torch::ones({D, T}, torch::kBool);
   b.task_param = torch::zeros({D, W});
+  b.features = torch::zeros({D, T, F});
   for (int64_t i = 0; i < D; ++i) {
     const core::Demo& d = *demos[static_cast<size_t>(i)];
     const int64_t t = d.length();
     b.states[i].narrow(0, 0, t).copy_(from_matrix(d.observations, t));  // s_0..s_{T-1}
     b.actions[i].narrow(0, 0, t).copy_(from_matrix(d.actions, t));
+    if (d.features.cols() != F || (F > 0 && d.features.rows() < t))
+      throw core::Error("", "DemoBatch",
+                        "demo " + std::to_string(i) + " has features of " +
+                            std::to_string(d.features.rows()) + " x " +
+                            std::to_string(d.features.cols()) + ", expected at least " +
+                            std::to_string(t) + " x " + std::to_string(F) + " (as demo 0's)");
+    if (F > 0) b.features[i].narrow(0, 0, t).copy_(from_matrix(d.features, t));
     b.padding[i].narrow(0, 0, t).fill_(false);
     b.task_param[i].copy_(
         torch::from_blob(const_cast<float*>(d.task.task_param.data()), {W}, torch::kFloat32));
@@ -100,12 +109,21 @@ DemoBatch DemoBatch::with_index(const torch::Tensor& sample_demo) const {
   return b;
 }
 
+DemoBatch DemoBatch::with_features() const {
+  if (!features.defined() || features.size(0) != demos() || features.size(1) != states.size(1))
+    throw core::Error("", "DemoBatch", "no features of its demos' states to join");
+  DemoBatch b = *this;
+  b.states = torch::cat({states, features}, 2);
+  return b;
+}
+
 DemoBatch per_sample(const DemoBatch& batch) {
   DemoBatch b;
   b.states = batch.states.index_select(0, batch.index);
   b.actions = batch.actions.index_select(0, batch.index);
   b.padding = batch.padding.index_select(0, batch.index);
   b.task_param = batch.task_param.index_select(0, batch.index);
+  if (batch.features.defined()) b.features = batch.features.index_select(0, batch.index);
   b.index = torch::arange(batch.samples());
   b.slots = b.index.clone();
   b.group_size = 1;

@@ -19,6 +19,7 @@ struct DemoBatch {
   torch::Tensor actions;     // (D, T, A) expert actions, zero-padded
   torch::Tensor padding;     // (D, T) bool, true where padded
   torch::Tensor task_param;  // (D, W) ω
+  torch::Tensor features;    // (D, T, F) the demo states' reward features (maze: true x, y)
   torch::Tensor index;       // (B) long: the demo (0..D-1) of each sample
   torch::Tensor slots;       // (B) long: the sample's place in the grouped layout, d·n + j
   int64_t group_size = 0;    // n: samples per demo in the grouped layout (the largest group)
@@ -37,6 +38,9 @@ struct DemoBatch {
   /// [0, D)), grouped anew. One pass over several sample sets at once: a network's forward on
   /// the rows of each, concatenated, under this batch's demo encoding.
   DemoBatch with_index(const torch::Tensor& index) const;
+  /// The same demos and samples, every demo state with its features as F more columns
+  /// (D, T, S + F): what a privileged critic sees of the demos.
+  DemoBatch with_features() const;
 };
 
 /// Builds a batch over `demos` (the unique demos, D) for samples whose demo is `sample_demo`

@@ -8,6 +8,7 @@
 #include <cmath>
 
 #include "algos/policy.h"
+#include "algos/run_networks.h"
 #include "algos/trainer.h"
 #include "core/canvas.h"
 #include "core/error.h"
@@ -217,6 +218,35 @@ TEST(ActionBounds, PolicyActionsLieInsideTheBounds) {
       EXPECT_LE(a(i, 0), 2.0f);
       EXPECT_GE(a(i, 1), 0.0f);
       EXPECT_LE(a(i, 1), 1.0f);
+    }
+  }
+}
+
+// actor.action_scale (the public reference's 1.2 on the maze): the policy's box is the env's
+// widened about its centre, so the policy reaches the env's bounds before its tanh saturates;
+// the env clips. 1 (the default) is the env's box itself.
+TEST(ActionBounds, AnActionScaleWidensThePolicysBoxAboutItsCentre) {
+  const auto plain = tools::load_config("", {"suite.name=bounds_test/line"}).values();
+  const auto wide =
+      tools::load_config("", {"suite.name=bounds_test/line", "actor.action_scale=1.5"}).values();
+  const auto suite = envs::make_suite(plain);
+  EXPECT_EQ(algos::action_scale(plain), 1.0);
+  EXPECT_EQ(algos::action_scale(wide), 1.5);
+  EXPECT_EQ(algos::arch_options(wide, "actor").count("action_scale"), 0u);
+  const torch::Tensor u = torch::tensor({{-30.0f, -30.0f}, {30.0f, 30.0f}});
+  const torch::Tensor a = models::squash(u, algos::policy_bounds(suite->spec(), wide));
+  EXPECT_FLOAT_EQ(a[0][0].item<float>(), -3.0f);  // [-2, 2] → [-3, 3]
+  EXPECT_FLOAT_EQ(a[1][0].item<float>(), 3.0f);
+  EXPECT_FLOAT_EQ(a[0][1].item<float>(), -0.25f);  // [0, 1] → [-0.25, 1.25]
+  EXPECT_FLOAT_EQ(a[1][1].item<float>(), 1.25f);
+  EXPECT_TRUE(torch::equal(models::squash(u, algos::policy_bounds(suite->spec(), plain)),
+                           models::squash(u, algos::action_bounds(suite->spec()))));
+  for (const char* bad : {"actor.action_scale=0.5", "actor.action_scale=11"}) {
+    try {
+      tools::check_config(tools::load_config("", {"suite.name=bounds_test/line", bad}));
+      FAIL() << bad << " was accepted";
+    } catch (const core::Error& e) {
+      EXPECT_EQ(e.field(), "actor.action_scale") << bad;
     }
   }
 }

@@ -315,6 +315,15 @@ TEST(Cli, TrainEvalRenderPlotAndResume) {
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("resumed at 80 env steps"), std::string::npos) << r.out;
   EXPECT_TRUE(std::filesystem::exists(run + "/eval/160.json"));
+  // The run is finished: resumed with the same budget it says so and writes nothing.
+  const std::string metrics = itorl::core::read_file(run + "/metrics.csv"),
+                    final_json = itorl::core::read_file(run + "/final.json");
+  r = run_itorl("train --run " + run + " --resume --set train.env_steps=160");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("this run finished at 160 env steps"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("seen"), std::string::npos) << r.out;  // its final evaluation
+  EXPECT_EQ(itorl::core::read_file(run + "/metrics.csv"), metrics);
+  EXPECT_EQ(itorl::core::read_file(run + "/final.json"), final_json);
   r = run_itorl("eval --run " + run + " --split new_demo --out " + dir.file("e.json"));
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("new_demo  success"), std::string::npos) << r.out;

@@ -163,6 +163,24 @@ TEST(ItorlConfig, ReachersPresetsMeasureRItorInTheSuccessToleranceWithTheFingert
   EXPECT_EQ(set.get<double>("control.reacher_velocity_horizon"), 0.0);
 }
 
+// The maze evaluates as the public reference does (episodes start U(±0.1) per axis from the
+// demo's start); the robot domains keep 0 (they perturb their own starts); a user's 0 wins.
+TEST(ItorlConfig, TheMazesPresetsEvaluateWithTheReferencesStartNoise) {
+  for (const char* preset : {"paper", "medium", "small", "tiny"})
+    EXPECT_EQ(itorl::tools::load_config(
+                  "", {"suite.name=maze/multi/obs/nocoord", std::string("suite.preset=") + preset})
+                  .get<double>("eval.start_offset"),
+              0.1)
+        << preset;
+  EXPECT_EQ(
+      itorl::tools::load_config("", {"suite.name=manip/grasp"}).get<double>("eval.start_offset"),
+      0.0);
+  EXPECT_EQ(
+      itorl::tools::load_config("", {"suite.name=maze/single/noobs/coord", "eval.start_offset=0"})
+          .get<double>("eval.start_offset"),
+      0.0);
+}
+
 TEST(ItorlConfig, ARunsOwnConfigTakesTheDefaultsNotTheNewerPresetsForKeysItPredates) {
   // A Reacher run's config.json written before control/reacher's presets set these two keys.
   json written = itorl::tools::load_config("", {"suite.name=control/reacher"}).values();

@@ -42,48 +42,81 @@ float max_diff(const torch::Tensor& a, const torch::Tensor& b) {
 
 }  // namespace
 
+// In both critic layouts (critic.layout: the paper's, the public reference's).
 TEST(CriticEnsemble, StackedDaComputesWhatSeparateCriticsComputeWithTheirGradients) {
-  torch::manual_seed(0);
-  Fixture f;
-  const DemoBatch b = f.batch();
-  std::vector<std::shared_ptr<models::DaCritic>> singles{
-      std::make_shared<models::DaCritic>(spec(), small_critic()),
-      std::make_shared<models::DaCritic>(spec(), small_critic())};
-  models::DaCriticEnsemble ensemble(spec(), small_critic(), 2);
-  for (int64_t i = 0; i < 2; ++i) ensemble.load_member(i, *singles[static_cast<size_t>(i)]);
+  for (const std::string layout : {"paper", "reference"}) {
+    SCOPED_TRACE(layout);
+    models::DaCriticOptions o = small_critic();
+    o.layout = layout;
+    torch::manual_seed(0);
+    Fixture f;
+    const DemoBatch b = f.batch();
+    std::vector<std::shared_ptr<models::DaCritic>> singles{
+        std::make_shared<models::DaCritic>(spec(), o),
+        std::make_shared<models::DaCritic>(spec(), o)};
+    models::DaCriticEnsemble ensemble(spec(), o, 2);
+    for (int64_t i = 0; i < 2; ++i) ensemble.load_member(i, *singles[static_cast<size_t>(i)]);
 
-  // Actions that need a gradient: the actor-loss path Q(s, π(s)).
-  const torch::Tensor base = torch::rand({7, A}) * 2 - 1;
-  const torch::Tensor act_e = base.clone().requires_grad_(true);
-  const torch::Tensor act_s = base.clone().requires_grad_(true);
-  const torch::Tensor weights = torch::randn({2, 7});  // a different loss weight per output
+    // Actions that need a gradient: the actor-loss path Q(s, π(s)).
+    const torch::Tensor base = torch::rand({7, A}) * 2 - 1;
+    const torch::Tensor act_e = base.clone().requires_grad_(true);
+    const torch::Tensor act_s = base.clone().requires_grad_(true);
+    const torch::Tensor weights = torch::randn({2, 7});  // a different loss weight per output
 
-  const torch::Tensor q = ensemble.forward(f.obs, act_e, ensemble.encode(b, f.policy_on_demo), b);
-  ASSERT_EQ(q.sizes(), (std::vector<int64_t>{2, 7}));
-  (q * weights).sum().backward();
-  torch::Tensor loss_s = torch::zeros({});
-  for (int64_t i = 0; i < 2; ++i) {
-    auto& c = *singles[static_cast<size_t>(i)];
-    const torch::Tensor qi = c.forward(f.obs, act_s, c.encode(b, f.policy_on_demo), b);
-    EXPECT_LT(max_diff(q[i], qi), 1e-5) << "member " << i;
-    loss_s = loss_s + (qi * weights[i]).sum();
-  }
-  loss_s.backward();
-  EXPECT_LT(max_diff(act_e.grad(), act_s.grad()), 1e-5);
-
-  const auto stacked = ensemble.named_parameters(true);
-  int compared = 0;
-  for (int64_t i = 0; i < 2; ++i)
-    for (const auto& p : singles[static_cast<size_t>(i)]->named_parameters(true)) {
-      const torch::Tensor* s = stacked.find(p.key());
-      ASSERT_NE(s, nullptr) << p.key();
-      ASSERT_TRUE(s->grad().defined()) << p.key();
-      EXPECT_GT(p.value().grad().abs().sum().item<float>(), 0.f) << p.key();
-      EXPECT_LT(max_diff(s->grad()[i], p.value().grad()), 1e-5) << "member " << i << " " << p.key();
-      ++compared;
+    const torch::Tensor q = ensemble.forward(f.obs, act_e, ensemble.encode(b, f.policy_on_demo), b);
+    ASSERT_EQ(q.sizes(), (std::vector<int64_t>{2, 7}));
+    (q * weights).sum().backward();
+    torch::Tensor loss_s = torch::zeros({});
+    for (int64_t i = 0; i < 2; ++i) {
+      auto& c = *singles[static_cast<size_t>(i)];
+      const torch::Tensor qi = c.forward(f.obs, act_s, c.encode(b, f.policy_on_demo), b);
+      EXPECT_LT(max_diff(q[i], qi), 1e-5) << "member " << i;
+      loss_s = loss_s + (qi * weights[i]).sum();
     }
-  EXPECT_EQ(compared, 2 * static_cast<int>(singles[0]->parameters().size()));
-  EXPECT_EQ(ensemble.parameters().size(), singles[0]->parameters().size());
+    loss_s.backward();
+    EXPECT_LT(max_diff(act_e.grad(), act_s.grad()), 1e-5);
+
+    const auto stacked = ensemble.named_parameters(true);
+    int compared = 0;
+    for (int64_t i = 0; i < 2; ++i)
+      for (const auto& p : singles[static_cast<size_t>(i)]->named_parameters(true)) {
+        const torch::Tensor* s = stacked.find(p.key());
+        ASSERT_NE(s, nullptr) << p.key();
+        ASSERT_TRUE(s->grad().defined()) << p.key();
+        EXPECT_GT(p.value().grad().abs().sum().item<float>(), 0.f) << p.key();
+        EXPECT_LT(max_diff(s->grad()[i], p.value().grad()), 1e-5)
+            << "member " << i << " " << p.key();
+        ++compared;
+      }
+    EXPECT_EQ(compared, 2 * static_cast<int>(singles[0]->parameters().size()));
+    EXPECT_EQ(ensemble.parameters().size(), singles[0]->parameters().size());
+  }
+}
+
+// The reference's layout: no query encoder (the keys' encoder serves the visited state),
+// self-attention blocks over the value tokens; another name is refused naming the key.
+TEST(CriticEnsemble, TheReferenceLayoutSharesTheStateEncoderAndAttendsOverTheValues) {
+  models::DaCriticOptions o = small_critic();
+  o.layout = "reference";
+  const models::DaCritic reference(spec(), o);
+  const models::DaCritic paper(spec(), small_critic());
+  const auto has = [](const models::DaCritic& c, const std::string& prefix) {
+    for (const auto& p : c.named_parameters(true))
+      if (p.key().rfind(prefix, 0) == 0) return true;
+    return false;
+  };
+  EXPECT_TRUE(has(paper, "query_encoder."));
+  EXPECT_FALSE(has(paper, "value_attention"));
+  EXPECT_FALSE(has(reference, "query_encoder."));
+  EXPECT_TRUE(has(reference, "value_attention0."));
+  o.layout = "sideways";
+  try {
+    models::DaCritic bad(spec(), o);
+    FAIL() << "an unknown layout was accepted";
+  } catch (const core::Error& e) {
+    EXPECT_EQ(e.field(), "layout");
+  }
+  EXPECT_THROW(models::DaCriticEnsemble(spec(), o, 2), core::Error);
 }
 
 TEST(CriticEnsemble, MembersStoreAndLoadBackExactly) {

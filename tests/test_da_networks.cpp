@@ -37,6 +37,25 @@ TEST(DemoBatch, PadsDemosAndGroupsSamples) {
   EXPECT_TRUE(torch::equal(b.ungroup(g), x));
 }
 
+TEST(DemoBatch, WithFeaturesJoinsEachDemoStatesFeaturesAsMoreColumns) {
+  Fixture f;
+  for (size_t i = 0; i < f.demos.size(); ++i) {
+    auto& d = f.demos[i];
+    d.features = core::MatrixRF::Random(d.observations.rows(), 2);
+  }
+  const DemoBatch b = f.batch();
+  ASSERT_EQ(b.features.sizes(), (std::vector<int64_t>{3, 9, 2}));
+  const DemoBatch p = b.with_features();
+  ASSERT_EQ(p.states.sizes(), (std::vector<int64_t>{3, 9, S + 2}));
+  EXPECT_TRUE(torch::equal(p.states.narrow(2, 0, S), b.states));
+  EXPECT_EQ(p.states[1][3][S + 1].item<float>(), f.demos[1].features(3, 1));
+  EXPECT_EQ(p.states[1][4][S].item<float>(), 0.f);  // padded
+  EXPECT_TRUE(torch::equal(p.index, b.index));
+  // A demo whose features are not as wide as the first demo's is refused.
+  f.demos[2].features = core::MatrixRF::Zero(f.demos[2].observations.rows(), 3);
+  EXPECT_THROW(f.batch(), core::Error);
+}
+
 TEST(DaActor, OutputShapesAndLogStdClamp) {
   Fixture f;
   torch::manual_seed(0);

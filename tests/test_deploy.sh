@@ -19,7 +19,9 @@ deploy=$plugin
 out=$("$deploy" "$tmp/run" "$tmp/run/demos.h5" --split seen 2>&1) || { echo "$out"; fail "deploy"; }
 echo "$out"
 mine=$(sed -n 's/.*success \([0-9.]*\), mean length \([0-9.]*\).*/\1 \2/p' <<<"$out")
-ev=$("$itorl" eval --run "$tmp/run" --split seen 2>&1) || { echo "$ev"; fail "eval"; }
+# The program starts each episode at its demo's start: itorl eval likewise (the maze's
+# evaluation default offsets the starts, eval.start_offset 0.1).
+ev=$("$itorl" eval --run "$tmp/run" --split seen --start-offset 0 2>&1) || { echo "$ev"; fail "eval"; }
 theirs=$(sed -n 's/.*seen *success \([0-9.]*\) .*mean length \([0-9.]*\)).*/\1 \2/p' <<<"$ev")
 [ -n "$mine" ] && [ "$mine" = "$theirs" ] ||
   { echo "$ev"; fail "deploy gives '$mine', itorl eval '$theirs' (success, mean length)"; }

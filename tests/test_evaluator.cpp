@@ -253,3 +253,64 @@ TEST(Evaluator, AnEnvWithoutAPositionToOffsetRefusesAStartOffsetNamingTheKey) {
 }
 
 }  // namespace
+
+namespace {
+// Plays the action of its demo's step nearest the observation and shows an attention that peaks
+// exactly there (or, `at_first`, always at step 0): the diagnostic must count it as reading
+// where the observation floor reads (or as reading step 0 only).
+class NearestAttentionActor : public models::Actor {
+ public:
+  explicit NearestAttentionActor(bool at_first) : at_first_(at_first) {}
+  models::DemoContext encode(const models::DemoBatch&) override { return {}; }
+  models::PolicyOutput forward(const torch::Tensor& observations, const models::DemoContext&,
+                               const models::DemoBatch& demos,
+                               std::vector<torch::Tensor>* attention) override {
+    const torch::Tensor states = demos.states.index_select(0, demos.index);  // (B, T, S)
+    const torch::Tensor d = (states - observations.unsqueeze(1))
+                                .pow(2)
+                                .sum(2)
+                                .masked_fill(demos.padding.index_select(0, demos.index),
+                                             std::numeric_limits<float>::infinity());
+    const torch::Tensor nearest = d.argmin(1, /*keepdim=*/true);  // (B, 1)
+    const torch::Tensor peak = at_first_ ? torch::zeros_like(nearest) : nearest;
+    if (attention) attention->push_back(torch::zeros_like(d).scatter_(1, peak, 1.0));
+    const torch::Tensor actions = demos.actions.index_select(0, demos.index);  // (B, T, A)
+    const torch::Tensor a =
+        actions.gather(1, nearest.unsqueeze(2).expand({-1, 1, actions.size(2)})).squeeze(1);
+    return {torch::atanh(a.clamp(-0.999, 0.999)), torch::zeros_like(a)};
+  }
+
+ private:
+  bool at_first_;
+};
+}  // namespace
+
+TEST(Evaluator, CountsHowOftenTheAttentionPeaksWhereTheObservationFloorReads) {
+  const auto suite = envs::make_preset_suite("maze/single/noobs/coord", "tiny");
+  const core::DemoSet demos = suite->generate(2, nullptr);
+  algos::EvalOptions options;
+  options.episodes = 6;
+  options.envs = 3;
+  for (const bool at_first : {false, true}) {
+    NearestAttentionActor actor(at_first);
+    const auto r = algos::evaluate(actor, *suite, demos, options, 1, "seen").at("seen");
+    ASSERT_GT(r.episodes, 0);
+    // Every step acted counts once: the episodes' lengths.
+    EXPECT_EQ(r.attention_steps, static_cast<int64_t>(std::lround(r.length * r.episodes)));
+    const double share = static_cast<double>(r.attention_at_observation) / r.attention_steps;
+    if (at_first) {
+      EXPECT_LT(share, 0.5) << "step 0 is the nearest only near the start";
+    } else {
+      EXPECT_GE(share, 0.99);
+      // On the coordinate maze the observation holds x, y: the feature pick agrees nearly always.
+      EXPECT_GT(static_cast<double>(r.attention_at_features) / r.attention_steps, 0.5);
+    }
+    const nlohmann::json j = algos::to_json({{"seen", r}}, 0);
+    EXPECT_TRUE(j["seen"].contains("attention_at_observation")) << j.dump();
+  }
+  // A policy without attention (track) reports none.
+  algos::TrackPolicy track;
+  const auto t = algos::evaluate(track, *suite, demos, options, 1, "seen").at("seen");
+  EXPECT_EQ(t.attention_steps, 0);
+  EXPECT_FALSE(algos::to_json({{"seen", t}}, 0)["seen"].contains("attention_at_observation"));
+}

@@ -78,6 +78,13 @@ TEST_P(Method, TrainsAFewUpdatesThroughItorlTrain) {
   if (method == "daac_no_clip") {
     EXPECT_NE(config.find("\"clip\": false"), std::string::npos) << config;
   }
+  if (method == "daac_reference") {  // the reference's training choices, all at once
+    for (const char* key :
+         {"\"privileged\": true", "\"values\": \"state_action\"", "\"action_scale\": 1.2",
+          "\"per_demo\": 100000", "\"failure_weighted\": 0.9", "\"timeout_terminal\": true",
+          "\"layout\": \"reference\""})
+      EXPECT_NE(config.find(key), std::string::npos) << key << " in " << config;
+  }
   if (method == "sac") {  // its settings beat the domain's preset (α = 200 for robot tasks)
     EXPECT_NE(config.find("\"starts\": \"env\""), std::string::npos) << config;
     EXPECT_NE(config.find("\"alpha\": 1.0"), std::string::npos) << config;
@@ -93,7 +100,7 @@ INSTANTIATE_TEST_SUITE_P(
                       Case{"trans_bc", "transformer", ""}, Case{"cbmrl", "gru", "gru"},
                       Case{"daac_transformer", "transformer", "transformer"},
                       Case{"daac_no_itor_reward", "da", "da"}, Case{"daac_no_clip", "da", "da"},
-                      Case{"sac", "mlp", "mlp"}),
+                      Case{"daac_reference", "da", "da"}, Case{"sac", "mlp", "mlp"}),
     [](const ::testing::TestParamInfo<Case>& param) { return std::string(param.param.method); });
 
 TEST(Methods, PlainSacOnASuiteWhoseEnvCannotDrawItsOwnEpisodesIsRefusedNamingTheKey) {

@@ -113,12 +113,38 @@ TEST(Progress, LineShowsCountRateAndEta) {
   EXPECT_EQ(format_duration(83), "1:23");
 }
 
+// A training's warm-up (random actions, no updates) runs 10x faster than what follows: the ETA
+// must come from the recent rate, not climb from a low start as the slower phase goes on.
+TEST(Progress, TheEtaFollowsTheRecentRateNotAFastFirstPhase) {
+  double now = 0;
+  Progress p("train", 100000, "steps", 0.0, nullptr);
+  p.set_clock([&] { return now; });
+  for (int t = 0; t < 10; ++t) {  // 1000 steps/s
+    now = t;
+    p.update(1000 * t);
+  }
+  for (int t = 10; t <= 100; ++t) {  // then 100 steps/s
+    now = t;
+    p.update(10000 + 100 * (t - 9));
+  }
+  // At 100 s: 19,100 done, 80,900 left at 100/s, 809 s; the average since the start (191/s)
+  // would say 424 s and climb from there.
+  EXPECT_NEAR(p.rate(), 100.0, 1e-9);
+  const std::string line = p.line();
+  EXPECT_NE(line.find("ETA 13m29s"), std::string::npos) << line;
+  EXPECT_EQ(format_eta(42), "42s");
+  EXPECT_EQ(format_eta(2584), "43m04s");
+  EXPECT_EQ(format_eta(6480), "1h48m");
+  EXPECT_EQ(format_eta(7190), "2h00m");  // 1h59m50s to the nearest minute
+  EXPECT_EQ(format_eta(NAN), "?");
+}
+
 TEST(Progress, ATimeBudgetShortensTheEtaWhenItEndsTheJobFirst) {
   Progress p("train", 1000000000000000, "steps", 0.0, nullptr);
   p.set_time_limit(600);  // a 10-minute budget, far less than 1e15 steps will take
   p.update(1);
   const std::string line = p.line();
-  EXPECT_NE(line.find("ETA 10:00 (time budget)"), std::string::npos) << line;
+  EXPECT_NE(line.find("ETA 10m00s (time budget)"), std::string::npos) << line;
   Progress quick("train", 10, "steps", 0.0, nullptr);
   quick.set_time_limit(3600);
   quick.update(9);  // at this rate the count ends long before the hour

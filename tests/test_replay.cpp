@@ -132,6 +132,64 @@ TEST(ReplayBuffer, SaveLoadRoundTrip) {
   EXPECT_TRUE(torch::equal(x.terminated, y.terminated));
 }
 
+// A privileged critic (critic.privileged) needs the env's features at s and s' of every
+// transition: own rows keep what add() was given, expert rows the demo's, and a checkpoint
+// carries them; one written without them is refused by a buffer that needs them.
+TEST(ReplayBuffer, StoresTheFeaturesOfStateAndNextStateWhenAskedAndCheckpointsThem) {
+  auto ds = demos(2);
+  for (auto& d : ds)
+    for (Eigen::Index t = 0; t < d.features.rows(); ++t) d.features.row(t) << 500.f + t, -1.f;
+  algos::ReplayOptions o;
+  o.min_per_demo = 8;
+  o.size = 16;
+  const std::vector<const core::Demo*> p{&ds[0], &ds[1]};
+  algos::ReplayBuffer a(p, o, algos::ImitatorReward({}), /*store_features=*/true),
+      b(p, o, algos::ImitatorReward({}), true), plain(p, o, algos::ImitatorReward({}));
+  EXPECT_TRUE(a.stores_features());
+  EXPECT_FALSE(plain.stores_features());
+  const float act[2] = {0, 0};
+  for (int k = 0; k < 6; ++k) {
+    const float obs[3] = {static_cast<float>(k), 0, 0}, f[2] = {static_cast<float>(k), 7.f},
+                g[2] = {static_cast<float>(k) + 0.5f, 8.f};
+    a.add(k % 2, obs, act, 0.f, obs, false, f, g);
+    EXPECT_THROW(a.add(k % 2, obs, act, 0.f, obs, false), core::Error) << "no features given";
+    plain.add(k % 2, obs, act, 0.f, obs, false);
+  }
+  core::Rng rng(2);
+  const algos::Batch x = a.sample(40, rng);
+  ASSERT_EQ(x.features.sizes(), (std::vector<int64_t>{40, 2}));
+  int own = 0, expert = 0;
+  for (int64_t r = 0; r < 40; ++r) {
+    const float obs = x.observations[r][0].item<float>(), f0 = x.features[r][0].item<float>(),
+                g0 = x.next_features[r][0].item<float>();
+    if (obs >= 100) {  // an expert row: the demo's own features, step t and t + 1
+      ++expert;
+      EXPECT_EQ(x.features[r][1].item<float>(), -1.f);
+      EXPECT_EQ(g0, f0 + 1) << r;
+    } else {
+      ++own;
+      EXPECT_EQ(f0, obs) << r;
+      EXPECT_EQ(x.features[r][1].item<float>(), 7.f);
+      EXPECT_EQ(g0, obs + 0.5f);
+      EXPECT_EQ(x.next_features[r][1].item<float>(), 8.f);
+    }
+  }
+  EXPECT_GT(own, 0);
+  EXPECT_GT(expert, 0);
+  EXPECT_FALSE(plain.sample(40, rng).features.defined());
+
+  load(b, saved(a));
+  core::Rng r1(3), r2(3);
+  EXPECT_TRUE(torch::equal(a.sample(32, r1).features, b.sample(32, r2).features));
+  algos::ReplayBuffer c(p, o, algos::ImitatorReward({}), true);
+  try {
+    load(c, saved(plain));
+    FAIL() << "a checkpoint without features loaded";
+  } catch (const core::Error& e) {
+    EXPECT_EQ(e.field(), "replay/0/features");
+  }
+}
+
 // A ring that has not wrapped is written as the rows it holds, not its whole capacity: a run on
 // 240 maps has 1200 rings of 1000 rows, a few hundred of each filled, and its checkpoints were
 // five times the size of what they held. After a load the ring goes on as if never saved.

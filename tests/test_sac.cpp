@@ -1,8 +1,11 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <numeric>
 
 #include "algos/sac.h"
+#include "core/error.h"
+#include "da_fixture.h"
 #include "models/da_networks.h"
 
 using namespace itorl;
@@ -85,4 +88,66 @@ TEST(SAC, LearnsToCopyTheDemoActionQuickly) {
   EXPECT_LT(after, 0.05) << "before " << before;
   EXPECT_LT(after, before / 4);
   EXPECT_EQ(sac.updates(), 300);
+}
+
+// critic.privileged: the critics see the features beside the visited and the demo states, the
+// actor does not. Two batches alike but for their features give the critics different losses
+// and the actor the same output; without the flag the features change nothing.
+TEST(SAC, APrivilegedCriticSeesTheFeaturesAndTheActorDoesNot) {
+  constexpr int64_t S = 3, A = 2, F = 2, B = 8;
+  std::vector<core::Demo> demos(2);
+  core::Rng rng(5);
+  for (auto& d : demos) {
+    d.observations = core::MatrixRF::Random(4, S);
+    d.actions = core::MatrixRF::Random(3, A) * 0.5f;
+    d.features = core::MatrixRF::Random(4, F);
+    d.task.task_param = {0.f};
+  }
+  const std::vector<const core::Demo*> p{&demos[0], &demos[1]};
+  auto batch = [&](float shift) {
+    algos::Batch b;
+    b.demos = models::make_demo_batch(p, {0, 0, 0, 0, 1, 1, 1, 1});
+    torch::manual_seed(9);
+    b.observations = torch::randn({B, S});
+    b.next_observations = torch::randn({B, S});
+    b.actions = torch::rand({B, A}) - 0.5;
+    b.rewards = torch::randn({B});
+    b.terminated = torch::zeros({B});
+    b.features = torch::randn({B, F}) + shift;
+    b.next_features = torch::randn({B, F}) + shift;
+    b.noise = torch::randn({2, B, A});
+    return b;
+  };
+  models::DaActorOptions ao = itorl::testing::small_actor();
+  models::DaCriticOptions co = itorl::testing::small_critic();
+  ao.dropout = co.dropout = 0;  // the two passes alike but for what they see
+  for (const bool privileged : {false, true}) {
+    models::ModelSpec spec;
+    spec.observation_dim = S;
+    spec.action_dim = A;
+    spec.task_param_dim = 1;
+    models::ModelSpec cspec = spec;
+    if (privileged) cspec.observation_dim += F;
+    torch::manual_seed(1);
+    auto actor = std::make_shared<models::DaActor>(spec, ao);
+    auto c = std::make_shared<models::DaCriticEnsemble>(cspec, co, 2);
+    auto t = std::make_shared<models::DaCriticEnsemble>(cspec, co, 2);
+    algos::SAC sac(actor, c, t, A, {}, {}, privileged);
+    EXPECT_EQ(sac.privileged_critic(), privileged);
+    const auto x = sac.compute_gradients(batch(0.f));
+    const auto y = sac.compute_gradients(batch(3.f));
+    if (privileged) {
+      EXPECT_GT(std::abs(x.at("critic_loss") - y.at("critic_loss")), 1e-6) << "features unseen";
+      // The demos' features enter too: the same batch with the demo features moved.
+      auto moved = batch(0.f);
+      moved.demos.features = moved.demos.features + 2;
+      EXPECT_NE(sac.compute_gradients(moved).at("critic_loss"), x.at("critic_loss"));
+      auto missing = batch(0.f);
+      missing.features = torch::Tensor();
+      EXPECT_THROW(sac.compute_gradients(missing), core::Error);
+    } else {
+      EXPECT_EQ(x.at("critic_loss"), y.at("critic_loss"));
+    }
+    EXPECT_EQ(x.at("entropy"), y.at("entropy")) << "the actor never sees the features";
+  }
 }

@@ -332,6 +332,42 @@ TEST(Suite, AKeptPolicyEvaluatesACommittedRunWithoutItsCheckpointsOrDemos) {
   EXPECT_NE(r.out.find("no kept policy (" + run + "/policy"), std::string::npos) << r.out;
 }
 
+// task_config: a task's own overrides, over the study's config and under the method's, so one
+// study holds tasks of different sizes; a task it does not list is refused.
+TEST(Suite, TaskConfigGivesEachTaskItsOwnSizesUnderTheMethodsOverrides) {
+  TempDir dir;
+  std::string json = suite_json(dir.file("out"));
+  json.replace(json.find("\"tasks\": [\"maze/single/noobs/coord\"]"), 36,
+               "\"tasks\": [\"maze/single/noobs/coord\", \"maze/multi/noobs/coord\"]");
+  json.replace(json.find("\"method_config\""), 15,
+               "\"task_config\": {\"maze/multi/noobs/coord\": {\"suite\": {\"maps\": 5}, "
+               "\"actor\": {\"embed\": 32}}},\n  \"method_config\"");
+  const std::string file = dir.file("t.json");
+  itorl::core::write_file_atomic(file, json);
+  const auto study = itorl::tools::read_study(file);
+  const auto runs = itorl::tools::expand(study, file);
+  int checked = 0;
+  for (const auto& r : runs) {
+    if (r.method != "daac") continue;
+    const bool multi = r.task == "maze/multi/noobs/coord";
+    EXPECT_EQ(r.resolved["suite"]["maps"].get<int>(), multi ? 5 : 1) << r.task;
+    EXPECT_EQ(r.resolved["suite"]["preset"], "tiny") << r.task;  // the study's config still
+    EXPECT_EQ(r.resolved["actor"]["embed"], 16) << "the method's overrides come last";
+    ++checked;
+  }
+  EXPECT_EQ(checked, 4);  // 2 tasks x 2 seeds
+  std::string unknown = json;
+  unknown.replace(unknown.find("\"task_config\": {\"maze/multi/noobs/coord\""), 40,
+                  "\"task_config\": {\"maze/multi/obs/coord\"");
+  itorl::core::write_file_atomic(file, unknown);
+  try {
+    itorl::tools::read_study(file);
+    FAIL() << "a task_config for an unlisted task was accepted";
+  } catch (const itorl::core::Error& e) {
+    EXPECT_EQ(e.field(), "task_config.maze/multi/obs/coord") << e.what();
+  }
+}
+
 // A variant is a method with one factor changed: its runs get the study's config, its method's
 // method_config and then its own overrides, in a folder and a table row of its own.
 TEST(Suite, AVariantRunsItsMethodWithItsOverridesInARowOfItsOwn) {

@@ -158,7 +158,7 @@ TEST(Track, ItorlTrainOnlyEvaluatesItAndEvalReadsTheRun) {
   const auto r = itorl::testing::run_itorl(
       "train --run " + run +
       " --set method=track --set suite.name=maze/single/noobs/coord --set suite.preset=tiny"
-      " --set eval.episodes=20");
+      " --set eval.episodes=20 --set eval.start_offset=0");  // on its demos' exact starts
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("nothing learned"), std::string::npos) << r.out;
   EXPECT_FALSE(fs::exists(run + "/checkpoints")) << "track trains nothing";

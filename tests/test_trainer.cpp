@@ -3,6 +3,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include "algos/run_networks.h"
 #include "algos/trainer.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
@@ -64,6 +65,40 @@ TEST(Trainer, ResumedRunReproducesTheUninterruptedRunExactly) {
   expect_same_metrics(dir.file("whole/metrics.csv"), dir.file("split/metrics.csv"));
   EXPECT_EQ(core::read_file(dir.file("whole/eval/240.json")),
             core::read_file(dir.file("split/eval/240.json")));
+}
+
+// critic.privileged keeps features in the replay and its checkpoints: a run split by a
+// checkpoint still equals the run taken whole, and its critics take S + F inputs.
+TEST(Trainer, APrivilegedCriticRunResumesToTheUninterruptedRun) {
+  itorl::testing::TempDir dir;
+  const std::vector<std::string> privileged{"critic.privileged=true"};
+  const auto set = demos(config(160, privileged));
+  ASSERT_GT(set->spec.feature_dim, 0);
+  {
+    algos::Trainer whole(config(160, privileged), set, dir.file("whole"));
+    whole.run();
+  }
+  {
+    algos::Trainer first(config(80, privileged), set, dir.file("split"));
+    first.run();
+  }
+  {
+    algos::Trainer second(config(160, privileged), set, dir.file("split"));
+    second.resume();
+    second.run();
+  }
+  expect_same_metrics(dir.file("whole/metrics.csv"), dir.file("split/metrics.csv"));
+  // The critics take the features as inputs: wider first layers than without them.
+  {
+    algos::Trainer plain(config(160), set, dir.file("plain"));
+    algos::Trainer seeing(config(160, privileged), set, dir.file("seeing"));
+    EXPECT_GT(seeing.parameter_counts().second, plain.parameter_counts().second);
+    EXPECT_EQ(seeing.parameter_counts().first, plain.parameter_counts().first);
+  }
+  // The critic section's framework key is not handed to the architecture, which would refuse it.
+  EXPECT_EQ(algos::arch_options(config(160, privileged), "critic").count("privileged"), 0u);
+  EXPECT_TRUE(algos::privileged_critic(config(160, privileged)));
+  EXPECT_FALSE(algos::privileged_critic(config(160)));
 }
 
 namespace {

@@ -80,6 +80,20 @@ nlohmann::json section(const std::string& arch, const nlohmann::json& defaults) 
   return out;
 }
 
+// The actor section: its architecture's options and the framework's own (any architecture).
+nlohmann::json actor_section(const std::string& arch, const nlohmann::json& defaults) {
+  nlohmann::json out = section(arch, defaults);
+  if (!arch.empty()) out["action_scale"] = 1.0;  // algos::action_scale
+  return out;
+}
+
+// The critic section: its architecture's options and the framework's own (any architecture).
+nlohmann::json critic_section(const std::string& arch, const nlohmann::json& defaults) {
+  nlohmann::json out = section(arch, defaults);
+  if (!arch.empty()) out["privileged"] = false;  // algos::privileged_critic
+  return out;
+}
+
 }  // namespace
 
 nlohmann::json config_defaults(const std::string& method_name,
@@ -114,8 +128,8 @@ nlohmann::json config_defaults(const std::string& method_name,
       {"plugins", nlohmann::json::array()},  // shared libraries of architectures
       {"demos", ""},  // a demo file to train on; "": generate the suite's demos from seed
       {"suite", envs::SuiteOptions{}},
-      {"actor", section(actor, actor_defaults)},
-      {"critic", section(critic, critic_defaults)},
+      {"actor", actor_section(actor, actor_defaults)},
+      {"critic", critic_section(critic, critic_defaults)},
       {"sac", algos::SacOptions{}},
       {"bc", algos::BcOptions{}},
       {"reward", algos::RewardOptions{}},
@@ -196,7 +210,8 @@ void check_config(const core::Config& config) {
   algos::validate(v.at("normalize").get<algos::NormalizeOptions>());
   if (!v.at("demos").get<std::string>().empty()) return;  // dimensions from the file, at start
   const envs::EnvSpec& spec = suite->spec();
-  algos::check_networks(v, spec.observation_dim, spec.action_dim, spec.task_param_dim);
+  algos::check_networks(v, spec.observation_dim, spec.action_dim, spec.task_param_dim,
+                        spec.feature_dim);
 }
 
 namespace {

@@ -66,17 +66,17 @@ void draw_attention(const core::MatrixRF& values, const std::string& title,
   c.save(out);
 }
 
-EpisodeDrawing draw_episode(models::Actor& actor, const envs::TaskSuite& suite,
-                            const core::Demo& demo, uint64_t seed, const std::string& title,
-                            const std::string& attention_title, int size, const std::string& out,
-                            const std::string& attention_out,
+EpisodeDrawing draw_episode(models::Actor& actor, const models::ActionBounds& bounds,
+                            const envs::TaskSuite& suite, const core::Demo& demo, uint64_t seed,
+                            const std::string& title, const std::string& attention_title, int size,
+                            const std::string& out, const std::string& attention_out,
                             const std::string& attention_required) {
   auto env = suite.make_env();
   envs::Task task;
   task.info = demo.task;
   task.demo = &demo;
   core::MatrixRF obs = env->reset(task, seed).transpose();
-  algos::DemoPolicy policy(actor, algos::action_bounds(suite.spec()));
+  algos::DemoPolicy policy(actor, bounds);
   policy.set_demos({&demo});
   core::MatrixRF path;
   append_features(*env, path);

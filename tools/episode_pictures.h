@@ -10,7 +10,8 @@
 
 namespace itorl::models {
 class Actor;
-}
+class ActionBounds;
+}  // namespace itorl::models
 
 namespace itorl::tools {
 
@@ -23,14 +24,14 @@ struct EpisodeDrawing {
   Eigen::Index attention_rows = 0, attention_cols = 0;
 };
 
-/// Runs `actor` (deterministic) on `demo`'s task from `seed` and saves the picture of its path
-/// against the demo (`title` + its outcome) to `out`, and with `attention_out` the attention
-/// map (rows agent steps, columns demo steps). An actor without attention: an Error naming
-/// `attention_required` if that is not empty, else no map.
-EpisodeDrawing draw_episode(models::Actor& actor, const envs::TaskSuite& suite,
-                            const core::Demo& demo, uint64_t seed, const std::string& title,
-                            const std::string& attention_title, int size, const std::string& out,
-                            const std::string& attention_out = "",
+/// Runs `actor` (deterministic, in `bounds`: algos::policy_bounds) on `demo`'s task from `seed` and
+/// saves the picture of its path against the demo (`title` + its outcome) to `out`, and with
+/// `attention_out` the attention map (rows agent steps, columns demo steps). An actor without
+/// attention: an Error naming `attention_required` if that is not empty, else no map.
+EpisodeDrawing draw_episode(models::Actor& actor, const models::ActionBounds& bounds,
+                            const envs::TaskSuite& suite, const core::Demo& demo, uint64_t seed,
+                            const std::string& title, const std::string& attention_title, int size,
+                            const std::string& out, const std::string& attention_out = "",
                             const std::string& attention_required = "");
 
 /// The attention map of `values` (rows agent steps, columns demo steps) with ticks and its

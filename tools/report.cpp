@@ -17,6 +17,7 @@
 #include "algos/evaluator.h"
 #include "algos/methods.h"
 #include "algos/policy_file.h"
+#include "algos/run_networks.h"
 #include "core/atomic_file.h"
 #include "core/data_files.h"
 #include "core/demo_file.h"
@@ -217,10 +218,10 @@ void add_episodes(Page& page, const std::string& run, const nlohmann::json& conf
       const std::string title = split + " demo " + std::to_string(i);
       // Episode i of the split in `itorl eval` starts from eval.seed + i when every demo is
       // evaluated; the pictures use that world.
-      const EpisodeDrawing drawn =
-          draw_episode(*policy.actor, *suite, demos.demos[static_cast<size_t>(in[i])],
-                       seed + static_cast<uint64_t>(i), title, demos.spec.suite + ", " + title, 480,
-                       picture, attention);
+      const EpisodeDrawing drawn = draw_episode(
+          *policy.actor, algos::policy_bounds(suite->spec(), run_config.values()), *suite,
+          demos.demos[static_cast<size_t>(in[i])], seed + static_cast<uint64_t>(i), title,
+          demos.spec.suite + ", " + title, 480, picture, attention);
       page.add_svg(picture, title + ": the agent " + drawn.outcome + " in " +
                                 std::to_string(drawn.steps) + " steps.");
       if (drawn.attention)

@@ -150,14 +150,16 @@ Study read_study(const std::string& file) {
     throw core::Error(file, "", std::string("not valid JSON: ") + e.what());
   }
   if (!j.is_object()) throw core::Error(file, "", "expected a JSON object");
-  static const std::set<std::string> known = {"name",  "out",      "methods",       "tasks",
-                                              "seeds", "config",   "method_config", "variants",
-                                              "sweep", "parallel", "description",   "keep_policy"};
+  static const std::set<std::string> known = {
+      "name",     "out",         "methods",       "tasks",    "seeds",
+      "config",   "task_config", "method_config", "variants", "sweep",
+      "parallel", "description", "keep_policy"};
   for (const auto& [key, value] : j.items())
     if (!known.count(key))
       throw core::Error(file, key,
                         "unknown key (known: name, description, out, methods, tasks, seeds, "
-                        "config, method_config, variants, sweep, parallel, keep_policy)");
+                        "config, task_config, method_config, variants, sweep, parallel, "
+                        "keep_policy)");
   if (j.contains("keep_policy") && !j["keep_policy"].is_boolean())
     throw core::Error(file, "keep_policy",
                       "expected true or false, got " + j["keep_policy"].dump());
@@ -180,6 +182,7 @@ Study read_study(const std::string& file) {
                       "expected an integer from 1 to 256, got " + j["parallel"].dump());
   s.seeds = field<std::vector<uint64_t>>(j, file, "seeds", {});
   s.config = field<nlohmann::json>(j, file, "config", nlohmann::json::object());
+  s.task_config = field<nlohmann::json>(j, file, "task_config", nlohmann::json::object());
   s.method_config = field<nlohmann::json>(j, file, "method_config", nlohmann::json::object());
   s.variants = field<nlohmann::json>(j, file, "variants", nlohmann::json::object());
   s.parallel = field<int>(j, file, "parallel", 1);
@@ -188,6 +191,12 @@ Study read_study(const std::string& file) {
   if (s.tasks.empty()) throw core::Error(file, "tasks", "needs at least one task");
   if (s.seeds.empty()) throw core::Error(file, "seeds", "needs at least one seed");
   if (!s.config.is_object()) throw core::Error(file, "config", "expected an object");
+  if (!s.task_config.is_object())
+    throw core::Error(file, "task_config", "expected an object: task → config overrides");
+  for (const auto& [t, overrides] : s.task_config.items())
+    if (std::find(s.tasks.begin(), s.tasks.end(), t) == s.tasks.end() || !overrides.is_object())
+      throw core::Error(file, "task_config." + t,
+                        "expected an object of config overrides for one of the study's tasks");
   if (!s.method_config.is_object())
     throw core::Error(file, "method_config", "expected an object: method → config overrides");
   if (!s.variants.is_object())
@@ -262,6 +271,8 @@ Study read_study(const std::string& file) {
       c["demos"] = (base / c["demos"].get<std::string>()).lexically_normal().string();
   };
   check_run_config(s.config, "config");
+  for (auto it = s.task_config.begin(); it != s.task_config.end(); ++it)
+    check_run_config(it.value(), "task_config." + it.key());
   for (auto it = s.method_config.begin(); it != s.method_config.end(); ++it)
     check_run_config(it.value(), "method_config." + it.key());
   for (auto it = s.variants.begin(); it != s.variants.end(); ++it) {
@@ -281,6 +292,8 @@ Study read_study(const std::string& file) {
       }
   };
   load_plugins(s.config, "config");
+  for (auto it = s.task_config.begin(); it != s.task_config.end(); ++it)
+    load_plugins(it.value(), "task_config." + it.key());
   for (auto it = s.method_config.begin(); it != s.method_config.end(); ++it)
     load_plugins(it.value(), "method_config." + it.key());
   for (auto it = s.variants.begin(); it != s.variants.end(); ++it)
@@ -308,6 +321,7 @@ std::vector<StudyRun> expand(const Study& s, const std::string& file) {
         const bool variant = s.variants.contains(method);
         const std::string base = variant ? s.variants[method]["method"].get<std::string>() : method;
         r.config = s.config;
+        if (s.task_config.contains(task)) r.config.merge_patch(s.task_config[task]);
         if (s.method_config.contains(base)) r.config.merge_patch(s.method_config[base]);
         if (variant) r.config.merge_patch(s.variants[method]);
         r.config["method"] = base;

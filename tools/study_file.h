@@ -19,6 +19,9 @@ struct Study {
   std::vector<std::string> methods, tasks;  ///< tasks: registered suite names
   std::vector<uint64_t> seeds;
   nlohmann::json config = nlohmann::json::object();         ///< every run
+  /// task → overrides, over `config` and under the method's: a task's own sizes (240 maps on
+  /// one task, 12 on another) in one study.
+  nlohmann::json task_config = nlohmann::json::object();
   nlohmann::json method_config = nlohmann::json::object();  ///< method → overrides
   /// Named variants of a method, listed in `methods` like methods: name → {"method": a
   /// registered method, ...config overrides}. A variant's runs get the study's config, its

@@ -158,6 +158,12 @@ void print_eval(const nlohmann::json& eval) {
       std::printf("  %-9s success %.3f ± %.3f  (%d episodes, mean length %.1f)%s\n", split,
                   e["success"].get<double>(), e.value("success_se", 0.0), e["episodes"].get<int>(),
                   e["length"].get<double>(), failures.c_str());
+      if (e.contains("attention_at_observation"))
+        std::printf(
+            "  %-9s attention peaks at the observation floor's demo step %.0f %% of steps, at "
+            "the nearest in features %.0f %%\n",
+            "", 100 * e["attention_at_observation"].get<double>(),
+            100 * e["attention_at_features"].get<double>());
     }
 }
 
@@ -239,6 +245,7 @@ algos::EvaluationHook tensorboard_pictures(const core::Config& config,
   if (index < 0) return {};
   std::shared_ptr<const envs::TaskSuite> suite = envs::make_suite(demos->spec, run + "/demos.h5");
   const uint64_t seed = config.at("eval").get<algos::EvalOptions>().seed;
+  const models::ActionBounds bounds = algos::policy_bounds(suite->spec(), config.values());
   const std::string demo_name = split + " demo 0";
   const std::string title = fs::path(run).lexically_normal().filename().string() + ": " +
                             config.get<std::string>("method") + " on " + demos->spec.suite + ", " +
@@ -251,7 +258,7 @@ algos::EvaluationHook tensorboard_pictures(const core::Config& config,
     try {
       const std::string at = " at " + std::to_string(view.env_steps) + " env steps";
       const EpisodeDrawing drawn = draw_episode(
-          view.actor, *suite, demos->demos[static_cast<size_t>(index)], seed, title + at,
+          view.actor, bounds, *suite, demos->demos[static_cast<size_t>(index)], seed, title + at,
           demos->spec.suite + ", " + demo_name + at, 480, picture, attention);
       view.events->image("episode/" + split + "_0", view.env_steps, core::read_file(picture));
       if (drawn.attention)
@@ -355,7 +362,8 @@ int command_train(const std::vector<std::string>& args) {
     take_from_demo_file(config, *from_file, file, show);
     // The networks for the file's dimensions (check_config could not know them).
     algos::check_networks(config.values(), from_file->spec.observation_dim,
-                          from_file->spec.action_dim, from_file->spec.task_param_dim);
+                          from_file->spec.action_dim, from_file->spec.task_param_dim,
+                          from_file->spec.feature_dim);
   }
   // One process per run folder: a second `itorl train` on it is refused. The launcher of ranks
   // started here holds it for its ranks; a rank 0 started otherwise (torchrun) holds it itself.
@@ -400,7 +408,10 @@ int command_train(const std::vector<std::string>& args) {
   if (!lead) {
     // A rank > 0: trains in step with the others and writes its checkpoint files; rank 0
     // reports and writes everything else.
-    if (resume) trainer.resume();
+    if (resume) {
+      trainer.resume();
+      if (trainer.finished_already(false)) return 0;  // rank 0 says why
+    }
     if (r.count("minutes")) trainer.limit_sitting(r["minutes"].as<double>());
     trainer.run();
     return 0;
@@ -427,6 +438,25 @@ int command_train(const std::vector<std::string>& args) {
                 config.get<int>("replay.demos_per_batch"));
   if (resume) {
     trainer.resume();
+    // A finished run resumed with its own budget: nothing to do, and nothing written (another
+    // metrics row and final.json would only repeat its final evaluation).
+    // final.json is of this checkpoint (not of an earlier end the run was trained past).
+    bool final_here = false;
+    if (fs::exists(run + "/final.json")) try {
+        final_here = nlohmann::json::parse(core::read_file(run + "/final.json"))
+                         .value("env_steps", int64_t{-1}) == trainer.env_steps();
+      } catch (const nlohmann::json::exception&) {
+        final_here = false;  // damaged: evaluated and written again, as before
+      }
+    if (trainer.finished_already(final_here)) {
+      std::printf(
+          "this run finished at %lld env steps (%.1f minutes trained; final.json): nothing to "
+          "train, nothing written. To train on, raise its budget: --set train.env_steps=N or "
+          "--set train.max_minutes=M\n",
+          static_cast<long long>(trainer.env_steps()), trainer.elapsed_seconds() / 60.0);
+      print_eval(nlohmann::json::parse(core::read_file(run + "/final.json")));
+      return 0;
+    }
     std::printf("resumed at %lld env steps, %.1f minutes trained\n",
                 static_cast<long long>(trainer.env_steps()), trainer.elapsed_seconds() / 60.0);
   }
@@ -757,10 +787,11 @@ int command_eval(const std::vector<std::string>& args) {
   }
   const auto evaluate = [&](double offset) {
     eval_options.start_offset = offset;
-    auto results = track ? algos::evaluate(*track, *suite, demos, eval_options,
-                                           config.get<int>("threads"), split)
-                         : algos::evaluate(*actor, *suite, demos, eval_options,
-                                           config.get<int>("threads"), split);
+    auto results =
+        track ? algos::evaluate(*track, *suite, demos, eval_options, config.get<int>("threads"),
+                                split)
+              : algos::evaluate(*actor, algos::policy_bounds(suite->spec(), config.values()),
+                                *suite, demos, eval_options, config.get<int>("threads"), split);
     if (results.empty()) throw core::Error(demo_file, "split", "no demos in split '" + split + "'");
     return results;
   };
@@ -943,9 +974,10 @@ int render_run(const std::string& run, const std::string& split, int index, cons
   const std::string prefix = fs::path(run).lexically_normal().filename().string() + ": " +
                              config.get<std::string>("method") + " on " + demos.spec.suite + ", " +
                              demo_name;
-  const EpisodeDrawing drawn = draw_episode(
-      *actor, *suite, demo, seed, prefix, demos.spec.suite + ", " + demo_name, size, out,
-      attention_out, "architecture '" + config.get<std::string>("actor.arch") + "' of " + run);
+  const EpisodeDrawing drawn =
+      draw_episode(*actor, algos::policy_bounds(suite->spec(), config.values()), *suite, demo, seed,
+                   prefix, demos.spec.suite + ", " + demo_name, size, out, attention_out,
+                   "architecture '" + config.get<std::string>("actor.arch") + "' of " + run);
   std::printf("wrote %s: agent %s in %d steps%s (episode seed %llu%s)\n", out.c_str(),
               drawn.outcome.c_str(), drawn.steps,
               drawn.summary.empty() ? "" : (", " + drawn.summary).c_str(),

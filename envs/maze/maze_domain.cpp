@@ -50,7 +50,10 @@ Domain maze_domain() {
           {"new_maps", sizes[3]},
           {"new_map_demos", sizes[4]}}},
         // Paper App. D.1: view length 1.5 for the coordinate task without obstacles, else 5.
-        {"maze", {{"view_length", (coordinates && !obstacles) ? 1.5 : 5.0}}}};
+        {"maze", {{"view_length", (coordinates && !obstacles) ? 1.5 : 5.0}}},
+        // The public reference's evaluation protocol: every episode starts U(±0.1) per axis
+        // from its demo's start, off the lattice the demo was recorded on (0: exactly there).
+        {"eval", {{"start_offset", 0.1}}}};
   };
   d.make = [](const SuiteOptions& suite, const nlohmann::json& section) {
     return std::make_unique<MazeSuite>(suite, section.get<MazeOptions>());
