@@ -124,7 +124,7 @@ int command_demos(const std::vector<std::string>& args) {
   options.add_options()("suite", "suite name, e.g. maze/single/obs/coord",
                         cxxopts::value<std::string>())("out", "output demo file (HDF5)",
                                                        cxxopts::value<std::string>())(
-      "preset", "one of the suite's presets (maze: paper, small or tiny; itorl demos --list)",
+      "preset", "one of the suite's presets (maze: paper, medium, small or tiny; itorl demos --list)",
       cxxopts::value<std::string>())("config", "JSON config file", cxxopts::value<std::string>())(
       "set", "override a config key: key=value (repeatable)",
       cxxopts::value<std::vector<std::string>>())(

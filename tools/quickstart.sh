@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Sets up, builds, and runs the main job: generate a small single-map demo-navigation suite,
-# train DAAC on it for a bounded time (15 minutes on 2 cores by default), evaluate on seen and
-# new demos, draw the agent on a demo it never saw with its attention map, plot the curves.
+# train DAAC on it for a bounded time (15 minutes on one core by default: the config's threads 1,
+# one process), evaluate on seen and new demos, draw the agent on a demo it never saw with its
+# attention map, plot the curves.
 #   ITORL_QUICKSTART_MINUTES=3 tools/quickstart.sh    # a shorter run
 set -euo pipefail
 cd "$(dirname "$0")/.."
