@@ -372,7 +372,7 @@ ConformanceReport check_conformance(const TaskSuite& suite, const core::DemoSet&
     path.row(0) = demo.features.row(0);
     path.row(1) = env->features().transpose();
     core::Canvas canvas(320, 320, world), blank(320, 320, world);
-    suite.draw(canvas, *env, demo, path, "conformance");
+    suite.draw(canvas, *env, demo, path, suite.name() + ": conformance check, a random episode");
     blank.clear();
     // Compared as PNG files: a draw() that draws nothing saves the blank canvas.
     static std::atomic<int> count{0};

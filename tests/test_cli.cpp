@@ -394,6 +394,8 @@ TEST(Cli, TrainEvalRenderPlotAndResume) {
     const nlohmann::json ja = nlohmann::json::parse(a), jb = nlohmann::json::parse(b);
     EXPECT_EQ(ja["new_demo"], jb["new_demo"]) << ja.dump() << "\n" << jb.dump();
     EXPECT_EQ(jb["demos"].get<std::string>(), run + "/demos.h5");
+    // Its own file's splits are what they say they are.
+    EXPECT_EQ(jb["splits_for_run"]["new_demo"], "new_demo") << jb.dump();
   }
   // Demos it never saw: the same suite from another seed (new maps of the task), evaluated and
   // drawn; a file of another domain is refused with both files named.
@@ -405,6 +407,9 @@ TEST(Cli, TrainEvalRenderPlotAndResume) {
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("on the demos of " + dir.file("unseen.h5")), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("seen      success"), std::string::npos) << r.out;
+  // Another seed's single map: the file's "seen" demos are, for this run, of a new map.
+  EXPECT_NE(r.out.find("unseen.h5's seen demos are, for this run, new_map"), std::string::npos)
+      << r.out;
   r = run_itorl("render --run " + run + " --demos " + dir.file("unseen.h5") + " --index 1 --out " +
                 dir.file("unseen.png"));
   ASSERT_EQ(r.code, 0) << r.out;

@@ -89,8 +89,18 @@ TEST_P(Method, TrainsAFewUpdatesThroughItorlTrain) {
     EXPECT_NE(config.find("\"starts\": \"env\""), std::string::npos) << config;
     EXPECT_NE(config.find("\"alpha\": 1.0"), std::string::npos) << config;
   }
-  // A trained run of any method evaluates and plots.
+  // A trained run of any method evaluates and plots, and draws its episode: with the attention
+  // map where the actor has attention, else the path alone and a warning that says so.
   EXPECT_EQ(run_itorl("eval --run " + run + " --episodes 2").code, 0);
+  const auto drawn = run_itorl("render --run " + run + " --out " + dir.file("e.png") +
+                               " --attention " + dir.file("a.png"));
+  EXPECT_EQ(drawn.code, 0) << drawn.out;
+  EXPECT_TRUE(std::filesystem::exists(dir.file("e.png"))) << drawn.out;
+  const bool attends = std::string(c.actor) != "gru" && std::string(c.actor) != "mlp";
+  EXPECT_EQ(std::filesystem::exists(dir.file("a.png")), attends) << drawn.out;
+  if (!attends) {
+    EXPECT_NE(drawn.out.find("no attention to draw"), std::string::npos) << drawn.out;
+  }
   EXPECT_EQ(run_itorl("plot --run " + run).code, 0);
 }
 

@@ -171,3 +171,31 @@ TEST_F(PolicyFile, AControlExpertLoadsFromAPolicyOfItsOwnSuiteOnly) {
     EXPECT_NE(std::string(e.what()).find("policy.json"), std::string::npos) << e.what();
   }
 }
+
+// `itorl eval --run` and `render --run` take an exported policy folder as they take its run:
+// the config from policy.json, the demos made again from it (checked against its digest) and
+// not written into the folder, which stays its two files.
+TEST_F(PolicyFile, EvalAndRenderTakeAnExportedPolicyFolderAndWriteNothingIntoIt) {
+  TempDir out;
+  const std::string policy = out.file("policy");
+  ASSERT_EQ(run_itorl("export --run " + run() + " --out " + policy).code, 0);
+  const auto from_run = run_itorl("eval --run " + run() + " --episodes 2");
+  ASSERT_EQ(from_run.code, 0) << from_run.out;
+  const auto from_policy = run_itorl("eval --run " + policy + " --episodes 2");
+  ASSERT_EQ(from_policy.code, 0) << from_policy.out;
+  EXPECT_NE(from_policy.out.find("exported policy from 120 env steps"), std::string::npos)
+      << from_policy.out;
+  EXPECT_NE(from_policy.out.find("as the kept policy records"), std::string::npos)
+      << from_policy.out;  // the digest checked
+  const auto success = [](const std::string& text) {
+    const size_t at = text.find("seen      success");
+    return at == std::string::npos ? std::string("none")
+                                   : text.substr(at, text.find('\n', at) - at);
+  };
+  EXPECT_EQ(success(from_policy.out), success(from_run.out));
+  const auto drawn =
+      run_itorl("render --run " + policy + " --split seen --demo 0 --out " + out.file("e.png"));
+  EXPECT_EQ(drawn.code, 0) << drawn.out;
+  EXPECT_TRUE(std::filesystem::exists(out.file("e.png")));
+  EXPECT_EQ(itorl::testing::count_files(policy), 2) << "nothing written into the policy folder";
+}

@@ -86,10 +86,12 @@ EpisodeDrawing draw_episode(models::Actor& actor, const models::ActionBounds& bo
   do {
     torch::Tensor w;
     const core::MatrixRF a = policy.act(obs, true, attention ? &w : nullptr);
-    if (attention && !w.defined()) {  // an architecture without attention
+    if (attention && !w.defined()) {  // an architecture without attention: the path only
       if (!attention_required.empty())
-        throw core::Error("", "actor.arch",
-                          attention_required + " has no attention to draw (leave out --attention)");
+        std::fprintf(stderr,
+                     "itorl: warning: %s has no attention to draw: the episode's path only, no "
+                     "attention map\n",
+                     attention_required.c_str());
       attention = false;
     }
     if (attention) rows.push_back(w.squeeze(0).narrow(0, 0, demo.length()));

@@ -27,7 +27,8 @@ struct EpisodeDrawing {
 /// Runs `actor` (deterministic, in `bounds`: algos::policy_bounds) on `demo`'s task from `seed` and
 /// saves the picture of its path against the demo (`title` + its outcome) to `out`, and with
 /// `attention_out` the attention map (rows agent steps, columns demo steps). An actor without
-/// attention: an Error naming `attention_required` if that is not empty, else no map.
+/// attention: the path alone, no map (a warning on stderr naming `attention_required`, if that
+/// is not empty).
 EpisodeDrawing draw_episode(models::Actor& actor, const models::ActionBounds& bounds,
                             const envs::TaskSuite& suite, const core::Demo& demo, uint64_t seed,
                             const std::string& title, const std::string& attention_title, int size,

@@ -1,6 +1,7 @@
 // itorl train / eval: the torch side of the command line.
 
 #include <signal.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -492,6 +493,89 @@ int command_train(const std::vector<std::string>& args) {
 
 namespace {
 
+// An exported policy folder (itorl export: policy.json, policy.pt) given where a run folder is
+// expected: no config.json of its own.
+bool is_policy_only(const std::string& folder) {
+  return !fs::exists(folder + "/config.json") && algos::is_policy_folder(folder);
+}
+
+// A run folder's config.json, or an exported policy folder's policy.json, which records the
+// run's resolved config beside its "policy" section: itorl eval and render take either.
+core::Config load_run_or_policy_config(const std::string& folder,
+                                       const std::vector<std::string>& sets) {
+  if (!is_policy_only(folder)) return load_run_config(folder + "/config.json", sets);
+  const std::string file = folder + "/policy.json";
+  nlohmann::json config;
+  try {
+    config = nlohmann::json::parse(core::read_file(file));
+  } catch (const nlohmann::json::exception& e) {
+    throw core::Error(file, "", std::string("not valid JSON: ") + e.what());
+  }
+  if (!config.is_object() || !config.contains("policy"))
+    throw core::Error(file, "policy", "missing: not a policy folder written by itorl export");
+  config.erase("policy");
+  // The config as a file of its own (load_run_config reads files), this process's, removed
+  // however the load ends.
+  const std::string tmp =
+      (fs::temp_directory_path() / ("itorl-policy-config-" + std::to_string(getpid()) + ".json"))
+          .string();
+  struct Remove {
+    const std::string& path;
+    ~Remove() {
+      std::error_code ignored;
+      fs::remove(path, ignored);
+    }
+  } remove{tmp};
+  core::write_file_atomic(tmp, config.dump(2) + "\n");
+  try {
+    return load_run_config(tmp, sets);
+  } catch (const core::Error& e) {
+    throw core::Error(e.file().empty() || e.file() == tmp ? file : e.file(), e.field(),
+                      e.message());
+  }
+}
+
+// What each split of another demo file (eval --demos) is for a run: per split name, "seen"
+// when every demo is one the run trained on, "new_demo" when none is but every map is one it
+// trained on, "new_map" when no map is, else the counts ("mixed: 3 seen, 5 new_demo").
+std::map<std::string, std::string> splits_for_run(const core::DemoSet& own,
+                                                  const core::DemoSet& other) {
+  std::set<uint64_t> maps;
+  std::vector<const core::Demo*> trained;
+  for (const int i : own.indices(core::kSplitTrain)) {
+    const core::Demo& d = own.demos[static_cast<size_t>(i)];
+    maps.insert(d.task.map_seed);
+    trained.push_back(&d);
+  }
+  const auto same = [](const core::Demo& a, const core::Demo& b) {
+    return a.task.map_seed == b.task.map_seed && a.length() == b.length() &&
+           a.observations == b.observations && a.actions == b.actions;
+  };
+  std::map<std::string, std::string> out;
+  for (const auto& split : core::split_names()) {
+    const auto in = other.indices(split);
+    if (in.empty()) continue;
+    std::map<std::string, int> count;
+    for (const int i : in) {
+      const core::Demo& d = other.demos[static_cast<size_t>(i)];
+      const bool seen = std::any_of(trained.begin(), trained.end(),
+                                    [&](const core::Demo* t) { return same(*t, d); });
+      ++count[seen ? "seen" : maps.count(d.task.map_seed) ? "new_demo" : "new_map"];
+    }
+    std::string label;
+    if (count.size() == 1) {
+      label = count.begin()->first;
+    } else {
+      label = "mixed:";
+      for (const char* kind : {"seen", "new_demo", "new_map"})
+        if (count.count(kind))
+          label += (label.back() == ':' ? " " : ", ") + std::to_string(count[kind]) + " " + kind;
+    }
+    out[algos::report_name(split)] = label;
+  }
+  return out;
+}
+
 // The offsets of --offset-sweep FROM:TO:STEP, TO included (within rounding).
 std::vector<double> sweep_ranges(const std::string& text) {
   const auto fail = [&](const std::string& why) -> std::vector<double> {
@@ -544,7 +628,7 @@ int64_t load_run_actor(const std::string& run, const core::Config& config, model
 TrainedActor load_trained_actor(const std::string& run, const core::Config& config,
                                 const core::DemoSet& own) {
   TrainedActor t;
-  const std::string kept = algos::kept_policy_folder(run);
+  const std::string kept = is_policy_only(run) ? run : algos::kept_policy_folder(run);
   if (!fs::exists(run + "/checkpoints/latest.pt") && algos::is_policy_folder(kept)) {
     algos::LoadedPolicy policy = algos::load_policy(kept);
     if (policy.observation_dim != own.spec.observation_dim ||
@@ -557,7 +641,9 @@ TrainedActor load_trained_actor(const std::string& run, const core::Config& conf
                             std::to_string(own.spec.action_dim) + ")");
     t.actor = policy.actor;
     t.env_steps = policy.env_steps;
-    t.source = "kept policy (policy/) from " + std::to_string(t.env_steps) + " env steps";
+    t.source =
+        (kept == run ? std::string("exported policy") : std::string("kept policy (policy/)")) +
+        " from " + std::to_string(t.env_steps) + " env steps";
     return t;
   }
   t.actor = algos::make_run_actor(config.values(), own);
@@ -574,8 +660,14 @@ TrainedActor load_trained_actor(const std::string& run, const core::Config& conf
 core::DemoSet run_demo_set(const std::string& run, const core::Config& config) {
   const std::string file = run + "/demos.h5";
   if (fs::exists(file)) return core::read_demo_file(file);
-  if (!fs::exists(run + "/config.json"))
-    throw core::Error(file, "", "missing, and " + run + " has no config.json: not a run folder");
+  // An exported policy folder: its demos are made again from the config it records, checked
+  // against its digest, and not written into the folder (it stays two small files).
+  const bool policy_only = is_policy_only(run);
+  if (!fs::exists(run + "/config.json") && !policy_only)
+    throw core::Error(file, "",
+                      "missing, and " + run +
+                          " has no config.json: neither a run folder nor a policy folder "
+                          "(policy.json, policy.pt)");
   const std::string named = config.get<std::string>("demos");
   std::shared_ptr<core::DemoSet> from_file;
   if (!named.empty()) {
@@ -589,16 +681,20 @@ core::DemoSet run_demo_set(const std::string& run, const core::Config& config) {
     from_file = std::make_shared<core::DemoSet>(core::read_demo_file(named));
   } else {
     std::printf(
-        "%s has no demos.h5 (a suite's committed runs keep none): generating them again from "
-        "its config.json (suite %s, preset %s, seed %llu)\n",
-        run.c_str(), config.get<std::string>("suite.name").c_str(),
+        "%s has no demos.h5 (%s): generating them again from its %s (suite %s, preset %s, "
+        "seed %llu)\n",
+        run.c_str(),
+        policy_only ? "a policy folder keeps none" : "a suite's committed runs keep none",
+        policy_only ? "policy.json's config" : "config.json",
+        config.get<std::string>("suite.name").c_str(),
         config.get<std::string>("suite.preset").c_str(),
         static_cast<unsigned long long>(config.get<uint64_t>("seed")));
   }
   std::fflush(stdout);
   const auto set = run_demos(config, true, from_file);
   const std::string digest = core::demo_digest(*set);
-  const std::string policy_file = algos::kept_policy_folder(run) + "/policy.json";
+  const std::string policy_file =
+      (policy_only ? run : algos::kept_policy_folder(run)) + "/policy.json";
   std::string checked = "no kept policy to check them against";
   if (fs::exists(policy_file)) {
     nlohmann::json policy;
@@ -614,16 +710,16 @@ core::DemoSet run_demo_set(const std::string& run, const core::Config& config) {
       throw core::Error(
           policy_file, "policy.demos_digest",
           "the run trained on demos of digest " + recorded.get<std::string>() +
-              ", but those made again from " + run + "/config.json have digest " + digest +
+              ", but those made again from its config have digest " + digest +
               ": this build does not make the same demos (a changed expert, env or preset?). "
               "Evaluate the run where it was trained, or train it again");
     if (recorded.is_string()) checked = "as the kept policy records";
   }
-  try {
-    core::write_demo_file(file, *set);
-  } catch (const core::Error& e) {
-    std::printf("note: not kept (%s)\n", e.what());
-  }
+  if (!policy_only) try {
+      core::write_demo_file(file, *set);
+    } catch (const core::Error& e) {
+      std::printf("note: not kept (%s)\n", e.what());
+    }
   std::printf("demos: %zu, digest %s (%s)\n", set->demos.size(), digest.c_str(), checked.c_str());
   return *set;
 }
@@ -740,7 +836,7 @@ int command_eval(const std::vector<std::string>& args) {
   if (r.count("episodes"))
     sets.push_back("eval.episodes=" + std::to_string(r["episodes"].as<int>()));
   if (r.count("threads")) sets.push_back("threads=" + std::to_string(r["threads"].as<int>()));
-  const core::Config config = load_run_config(run + "/config.json", sets);
+  const core::Config config = load_run_or_policy_config(run, sets);
   // Before the demos are read: a run without best/ is refused at once.
   const std::string best = r.count("best") ? best_policy_folder(run, config) : std::string();
   std::string split;
@@ -799,6 +895,16 @@ int command_eval(const std::vector<std::string>& args) {
       (track ? std::string("nothing learned (method ") + config.get<std::string>("method") + ")"
              : source) +
       (r.count("demos") ? ", on the demos of " + demo_file : std::string());
+  // Another file's splits are named as that file names them; say what they are for this run
+  // (a file of another seed: its "seen" demos are new ones here).
+  std::map<std::string, std::string> for_run;
+  if (r.count("demos")) {
+    for_run = splits_for_run(own, demos);
+    for (const auto& [name, label] : for_run)
+      if (label != name)
+        std::printf("note: %s's %s demos are, for this run, %s (rows keep the file's names)\n",
+                    demo_file.c_str(), name.c_str(), label.c_str());
+  }
   if (!r.count("offset-sweep")) {
     std::vector<algos::EpisodeRecord> records;
     if (r.count("episodes-out")) eval_options.records = &records;
@@ -818,6 +924,7 @@ int command_eval(const std::vector<std::string>& args) {
     if (r.count("out")) {
       eval["run"] = run;
       eval["demos"] = demo_file;
+      if (!for_run.empty()) eval["splits_for_run"] = for_run;
       if (eval_options.demo_shift != 0) eval["demo_shift"] = eval_options.demo_shift;
       core::write_file_atomic(r["out"].as<std::string>(), eval.dump(2) + "\n");
       std::printf("wrote %s\n", r["out"].as<std::string>().c_str());
@@ -919,7 +1026,7 @@ std::string keep_run_policy(const std::string& run) {
 int render_run(const std::string& run, const std::string& split, int index, const std::string& out,
                const std::string& attention_out, const uint64_t* obstacle_seed, int size,
                const std::string& other_demos) {
-  const core::Config config = load_run_config(run + "/config.json", {});
+  const core::Config config = load_run_or_policy_config(run, {});
   torch::set_num_threads(config.get<int>("threads"));
   if (algos::method(config.get<std::string>("method")).algorithm == "none")
     throw core::Error(run, "method",
