@@ -7,6 +7,7 @@
 #include "algos/run_networks.h"
 #include "core/data_files.h"
 #include "core/error.h"
+#include "envs/control/control_suite.h"
 
 namespace itorl::algos {
 namespace {

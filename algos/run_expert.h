@@ -7,7 +7,12 @@
 #include <memory>
 #include <string>
 
-#include "envs/control/control_suite.h"
+// Declared only: the framework's headers name no concrete domain's (ARCHITECTURE.md); the
+// definitions are envs/control/control_env.h's and control_expert.h's.
+namespace itorl::envs {
+enum class ControlKind;
+class ControlExpert;
+}  // namespace itorl::envs
 
 namespace itorl::algos {
 

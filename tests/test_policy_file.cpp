@@ -12,6 +12,7 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "envs/control/control_env.h"
+#include "envs/control/control_expert.h"
 #include "tests/test_support.h"
 
 using namespace itorl;
