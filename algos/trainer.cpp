@@ -25,6 +25,7 @@
 #include "core/rng.h"
 #include "core/tfevents.h"
 #include "envs/registry.h"
+#include "models/flop_counter.h"
 #include "models/registry.h"
 
 namespace itorl::algos {
@@ -119,6 +120,9 @@ struct Trainer::State {
   int64_t generation = 0;     // checkpoint sets written by ranks (ranks > 1)
   double reduce_seconds = 0;  // this sitting's time in the gradients' all-reduce
   int64_t reduces = 0;
+  double update_seconds = 0;  // this sitting's time in updates (gradients, all-reduce, steps)
+  int64_t sitting_updates = 0;
+  std::optional<models::FlopCount> update_work;  // one update of this sitting, counted
   int64_t env_steps = 0;
   int64_t last_checkpoint = -1;  // env steps of the newest checkpoint on disk (-1: none)
   std::map<std::string, double> stat_sum;
@@ -380,11 +384,23 @@ void Trainer::State::iterate() {
 void Trainer::State::update() {
   for (int u = 0; u < train.updates_per_collect; ++u) {
     const Batch batch = replay->sample(local_batch, rng, !algo->interacts(), local_demos);
+    const auto t0 = std::chrono::steady_clock::now();
+    // The sitting's summary reports an update's work: the third one's (past the first
+    // allocations), counted operator by operator (which slows that one update down).
+    std::optional<models::FlopCounter> counter;
+    if (++sitting_updates == 3) counter.emplace();
     const std::map<std::string, double> stats = algo->compute_gradients(batch);
     if (group) reduce_gradients();
     if (gradient_hook) gradient_hook(*algo);
     check_finite(stats, batch, false);  // nothing non-finite reaches the parameters
     algo->apply_gradients();
+    if (counter) {
+      update_work = counter->count();
+      counter.reset();
+    } else {
+      update_seconds +=
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    }
     check_finite(stats, batch, true);
     for (const auto& [k, v] : stats) stat_sum[k] += v;
     ++stat_count;
@@ -934,6 +950,24 @@ nlohmann::json Trainer::run() {
         1000 * s.reduce_seconds / s.reduces, 100 * s.reduce_seconds / seconds(),
         static_cast<long long>(s.algo->gradient_buffer().numel()),
         4e-6 * static_cast<double>(s.algo->gradient_buffer().numel()));
+  if (s.lead() && s.update_work && s.sitting_updates > 3 && s.update_seconds > 0) {
+    // The timed updates exclude the counted one: the rate is the updates' own.
+    const double rate =
+        s.update_work->total() * static_cast<double>(s.sitting_updates - 1) / s.update_seconds;
+    // Measured once per process and thread count (a quarter of a second), after training.
+    static std::map<int, double> peaks;
+    double& peak = peaks[torch::get_num_threads()];
+    if (peak == 0) peak = models::sgemm_peak_gflops() * 1e9;
+    std::printf(
+        "compute: %s per update; the updates took %.0f %% of this sitting at %.2f GFLOP/s per "
+        "rank, %.0f %% of this machine's sgemm peak (%.1f GFLOP/s on %d thread(s), measured "
+        "after training)\n",
+        s.update_work->describe().c_str(), 100 * s.update_seconds / seconds(), rate / 1e9,
+        100 * rate / peak, peak / 1e9, torch::get_num_threads());
+  }
+  s.update_seconds = 0;
+  s.sitting_updates = 0;
+  s.update_work.reset();
   s.reduce_seconds = 0;
   s.reduces = 0;
   s.elapsed_before = s.elapsed();

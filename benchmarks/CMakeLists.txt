@@ -1,7 +1,7 @@
 # itorl_bench: Google Benchmark micro-benchmarks (names scripts rely on: MazeStep, ManipStep,
 # ReacherStep, PusherStep, SacUpdate,
 # SacUpdatePaperBatch, Inference). torch runs on ITORL_THREADS threads (default 1).
-add_executable(itorl_bench bench_attention.cpp bench_control.cpp bench_manip.cpp bench_maze.cpp
+add_executable(itorl_bench bench_attention.cpp bench_control.cpp bench_fused.cpp bench_manip.cpp bench_maze.cpp
                            bench_sac.cpp)
 itorl_target_settings(itorl_bench)
 target_link_libraries(itorl_bench PRIVATE itorl_algos itorl_envs benchmark::benchmark_main)

@@ -6,13 +6,19 @@
 //                        (256 transitions + 42 demo transitions each, 1788 rows), one update.
 //   SacUpdatePaperBatch: the paper's batch: 256 over 5 demos (20 % of them demo transitions).
 //   SacUpdateReduced:    the paper's batch with the acceptance run's reduced networks.
+//   ...Fused:            the same with the networks' fused layers (models/fused_layers.h).
 //   Inference:           one action for one state, the demo already encoded.
+//
+// The update benchmarks report the update's work (GFLOP, one update counted by
+// models::FlopCounter), the rate it ran at (GFLOP/s) and that as a share of this machine's 1024²
+// sgemm rate at the same thread count, measured once per process (peak_share, 1 = the peak).
 
 #include <benchmark/benchmark.h>
 
 #include <cstdlib>
 
 #include "algos/policy.h"
+#include "models/flop_counter.h"
 #include "sac_fixture.h"
 
 namespace {
@@ -28,7 +34,19 @@ void run_updates(benchmark::State& state, int demos, int64_t per_demo,
   const auto batch = random_batch(d, per_demo);
   auto sac = make_sac(actor_options, critic_options);
   sac->update(batch);  // warm-up: allocations, OpenBLAS buffers
+  double flops = 0;
+  {
+    itorl::models::FlopCounter counter;
+    sac->update(batch);
+    flops = counter.count().total();
+  }
+  static const double peak = itorl::models::sgemm_peak_gflops() * 1e9;  // threads set above
   for (auto _ : state) benchmark::DoNotOptimize(sac->update(batch));
+  state.counters["GFLOP"] = flops / 1e9;
+  state.counters["GFLOP/s"] =
+      benchmark::Counter(flops / 1e9, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["peak_share"] =
+      benchmark::Counter(flops / peak, benchmark::Counter::kIsIterationInvariantRate);
   state.SetItemsProcessed(state.iterations());
   state.counters["rows"] = static_cast<double>(batch.observations.size(0));
   state.counters["threads"] = torch::get_num_threads();
@@ -45,6 +63,24 @@ void BM_SacUpdateReduced(benchmark::State& state) {
   run_updates(state, 5, 51, reduced_actor(), reduced_critic());
 }
 BENCHMARK(BM_SacUpdateReduced)->Unit(benchmark::kMillisecond)->MinTime(5.0);
+
+// The same with the networks' fused layers (actor.fused, critic.fused).
+models::DaActorOptions fused(models::DaActorOptions o) {
+  o.fused = true;
+  return o;
+}
+models::DaCriticOptions fused(models::DaCriticOptions o) {
+  o.fused = true;
+  return o;
+}
+void BM_SacUpdateReducedFused(benchmark::State& state) {
+  run_updates(state, 5, 51, fused(reduced_actor()), fused(reduced_critic()));
+}
+BENCHMARK(BM_SacUpdateReducedFused)->Unit(benchmark::kMillisecond)->MinTime(5.0);
+void BM_SacUpdateFused(benchmark::State& state) {
+  run_updates(state, 6, 298, fused(models::DaActorOptions{}), fused(models::DaCriticOptions{}));
+}
+BENCHMARK(BM_SacUpdateFused)->Unit(benchmark::kMillisecond)->MinTime(5.0);
 
 void BM_Inference(benchmark::State& state) {
   set_threads();

@@ -3,10 +3,14 @@
 // --reference) a few times unprofiled, then K times profiled, and prints per operator: calls
 // per update, total time per update (inclusive of the operators it calls) and the share of the
 // update's wall time, the largest first; then the operator count and wall time per update, split
-// into computing the gradients and applying them (optimisers, target update).
+// into computing the gradients and applying them (optimisers, target update); then the update's
+// floating-point work by layer kind (models::FlopCounter), the rate it ran at, and that as a
+// share of this machine's 1024² sgemm rate measured in the same run on 1 and 2 threads.
 //
-//   build/benchmarks/itorl_profile [--reference] [--updates K] [--dropout P] [--top N]
+//   build/benchmarks/itorl_profile [--reference] [--fused] [--updates K] [--dropout P] [--top N]
 //                                  [--callers OP]   (who calls OP, e.g. aten::select)
+//
+// --fused: the networks' fused layers (actor.fused, critic.fused; models/fused_layers.h).
 
 #include <torch/csrc/autograd/profiler_legacy.h>
 
@@ -17,6 +21,7 @@
 #include <map>
 #include <string>
 
+#include "models/flop_counter.h"
 #include "sac_fixture.h"
 
 using namespace itorl;
@@ -24,7 +29,7 @@ using namespace itorl::bench;
 namespace profiler = torch::autograd::profiler;
 
 int main(int argc, char** argv) {
-  bool reference = false;
+  bool reference = false, fused = false;
   int updates = 20, top = 30;
   double dropout = -1;
   std::string callers_of;
@@ -32,6 +37,8 @@ int main(int argc, char** argv) {
     const std::string a = argv[i];
     if (a == "--reference")
       reference = true;
+    else if (a == "--fused")
+      fused = true;
     else if (a == "--updates" && i + 1 < argc)
       updates = std::max(1, std::atoi(argv[++i]));
     else if (a == "--top" && i + 1 < argc)
@@ -41,9 +48,10 @@ int main(int argc, char** argv) {
     else if (a == "--callers" && i + 1 < argc)
       callers_of = argv[++i];
     else {
-      std::fprintf(stderr,
-                   "usage: itorl_profile [--reference] [--updates K] [--dropout P] [--top N] "
-                   "[--callers OP]\n");
+      std::fprintf(
+          stderr,
+          "usage: itorl_profile [--reference] [--fused] [--updates K] [--dropout P] [--top N] "
+          "[--callers OP]\n");
       return 2;
     }
   }
@@ -52,6 +60,7 @@ int main(int argc, char** argv) {
   auto actor = reference ? models::DaActorOptions{} : reduced_actor();
   auto critic = reference ? models::DaCriticOptions{} : reduced_critic();
   if (dropout >= 0) actor.dropout = critic.dropout = dropout;
+  actor.fused = critic.fused = fused;
   const auto demos = random_demos(reference ? 6 : 5);
   const auto batch = random_batch(demos, reference ? 298 : 51);
   auto sac = make_sac(actor, critic);
@@ -68,6 +77,12 @@ int main(int argc, char** argv) {
     const auto c = std::chrono::steady_clock::now();
     compute_ms += std::chrono::duration<double, std::milli>(b - a).count();
     apply_ms += std::chrono::duration<double, std::milli>(c - b).count();
+  }
+  models::FlopCount work;
+  {
+    models::FlopCounter counter;
+    sac->update(batch);
+    work = counter.count();
   }
   compute_ms /= updates;
   apply_ms /= updates;
@@ -105,8 +120,8 @@ int main(int argc, char** argv) {
   std::vector<std::pair<std::string, Stat>> sorted(stats.begin(), stats.end());
   std::sort(sorted.begin(), sorted.end(),
             [](const auto& a, const auto& b) { return a.second.us > b.second.us; });
-  std::printf("%s update (%s), %d updates, torch threads %d, dropout %.2f\n",
-              reference ? "BM_SacUpdate" : "BM_SacUpdateReduced",
+  std::printf("%s%s update (%s), %d updates, torch threads %d, dropout %.2f\n",
+              reference ? "BM_SacUpdate" : "BM_SacUpdateReduced", fused ? "Fused" : "",
               reference ? "6 demos x 298 rows, paper sizes" : "5 demos x 51 rows, reduced sizes",
               updates, torch::get_num_threads(), actor.dropout);
   std::printf("%-44s %10s %12s %8s\n", "operator", "calls/upd", "ms/upd", "share");
@@ -126,5 +141,23 @@ int main(int argc, char** argv) {
   std::printf(
       "wall time per update: %.2f ms unprofiled (gradients %.2f ms, applying them %.2f ms)\n",
       plain_ms, compute_ms, apply_ms);
+  const int threads = torch::get_num_threads();
+  double peak[2];
+  for (int t = 1; t <= 2; ++t) {
+    torch::set_num_threads(t);
+    peak[t - 1] = models::sgemm_peak_gflops();
+  }
+  torch::set_num_threads(threads);
+  const double rate = work.total() / (plain_ms / 1000) / 1e9;
+  std::printf("work per update: %s, %.0f operator calls counted\n", work.describe().c_str(),
+              static_cast<double>(work.operators));
+  for (int k = 0; k < models::kFlopKinds; ++k)
+    std::printf("  %-11s %5.1f %% of the work\n",
+                models::flop_kind_name(static_cast<models::FlopKind>(k)),
+                100 * work.flops[static_cast<size_t>(k)] / work.total());
+  std::printf(
+      "rate: %.2f GFLOP/s on %d thread(s); sgemm 1024^2 peak %.1f GFLOP/s on 1 thread, %.1f on 2: "
+      "%.1f %% of the %d-thread peak\n",
+      rate, threads, peak[0], peak[1], 100 * rate / peak[std::min(threads, 2) - 1], threads);
   return 0;
 }

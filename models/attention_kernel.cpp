@@ -1,5 +1,8 @@
 #include "models/attention_kernel.h"
 
+#include "models/blas.h"
+#include "models/flop_counter.h"
+
 #include <ATen/Parallel.h>
 
 #include <algorithm>
@@ -10,13 +13,6 @@
 #include <stdexcept>
 #include <utility>
 #include <vector>
-
-// The Fortran BLAS that libtorch itself calls (OpenBLAS through Debian's alternatives); the two
-// trailing arguments are gfortran's hidden lengths of the character arguments.
-extern "C" void sgemm_(const char* transa, const char* transb, const int* m, const int* n,
-                       const int* k, const float* alpha, const float* a, const int* lda,
-                       const float* b, const int* ldb, const float* beta, float* c, const int* ldc,
-                       size_t, size_t);
 
 namespace itorl::models {
 namespace {
@@ -56,11 +52,7 @@ void gemm(bool trans_a, bool trans_b, int64_t M, int64_t N, int64_t K, const flo
     }
     return;
   }
-  const char ta = trans_b ? 'T' : 'N', tb = trans_a ? 'T' : 'N';
-  const int m = static_cast<int>(N), n = static_cast<int>(M), k = static_cast<int>(K);
-  const int la = static_cast<int>(ldb), lb = static_cast<int>(lda), lc = static_cast<int>(ldc);
-  const float one = 1.0f, zero = 0.0f;
-  sgemm_(&ta, &tb, &m, &n, &k, &one, B, &la, A, &lb, &zero, C, &lc, 1, 1);
+  blas::gemm(trans_a, trans_b, M, N, K, 1.0f, A, lda, B, ldb, 0.0f, C, ldc);
 }
 
 /// Where each group's (rows × d) matrix starts in a tensor whose last dimension is dense, in the
@@ -202,6 +194,7 @@ std::pair<torch::Tensor, torch::Tensor> attend_forward(const torch::Tensor& q,
   torch::Tensor out = torch::empty_like(q), w = torch::empty(w_shape, q.options());
   const Groups gq = groups_of(q), gk = groups_of(k), gv = groups_of(v), go = groups_of(out);
   const int64_t G = static_cast<int64_t>(gq.offset.size());
+  add_flops(FlopKind::kAttention, 4.0 * static_cast<double>(G * n * T * d));  // q kᵀ, w v
   const float *qp = q.data_ptr<float>(), *kp = k.data_ptr<float>(), *vp = v.data_ptr<float>();
   const float* bp = bias.data_ptr<float>();
   float *op = out.data_ptr<float>(), *wp = w.data_ptr<float>();
@@ -227,6 +220,9 @@ class Attend : public torch::autograd::Function<Attend> {
     auto [out, w] = attend_forward(q, k, v, bias);
     ctx->save_for_backward({q, k, v, w});
     ctx->mark_non_differentiable({w});
+    // No zero gradient materialised for the weights (no gradient flows through them): at the
+    // paper's sizes that was a 19-40 MB fill per layer, a third of an update.
+    ctx->set_materialize_grads(false);
     return {out, w};
   }
 
@@ -234,6 +230,8 @@ class Attend : public torch::autograd::Function<Attend> {
     const auto saved = ctx->get_saved_variables();
     const torch::Tensor &q = saved[0], &k = saved[1], &v = saved[2], &w = saved[3];
     const int64_t n = q.size(-2), d = q.size(-1), T = k.size(-2);
+    if (!grads[0].defined())
+      return {torch::Tensor(), torch::Tensor(), torch::Tensor(), torch::Tensor()};
     const torch::Tensor dout = dense_rows(grads[0]);
     // Gradients of the (possibly broadcast) key and value views: one dense block per group; the
     // expand's own backward sums the groups that shared a tensor.
@@ -243,6 +241,7 @@ class Attend : public torch::autograd::Function<Attend> {
     const Groups gq = groups_of(q), gk = groups_of(k), gv = groups_of(v), gdo = groups_of(dout),
                  gdq = groups_of(dq);
     const int64_t G = static_cast<int64_t>(gq.offset.size());
+    add_flops(FlopKind::kAttention, 8.0 * static_cast<double>(G * n * T * d));  // 4 products
     const float *qp = q.data_ptr<float>(), *kp = k.data_ptr<float>(), *vp = v.data_ptr<float>(),
                 *wp = w.data_ptr<float>(), *dop = dout.data_ptr<float>();
     float *dqp = dq.data_ptr<float>(), *dkp = dk.data_ptr<float>(), *dvp = dv.data_ptr<float>();

@@ -1,6 +1,7 @@
 #include "models/da_networks.h"
 
 #include "core/error.h"
+#include "models/fused_layers.h"
 #include "models/registry.h"
 
 namespace itorl::models {
@@ -24,7 +25,7 @@ torch::Tensor Normalizer::forward(const torch::Tensor& observations) const {
 }
 
 DaActor::DaActor(const ModelSpec& spec, const DaActorOptions& o)
-    : action_dim_(spec.action_dim), state_values_(o.values == "state_action") {
+    : action_dim_(spec.action_dim), state_values_(o.values == "state_action"), fused_(o.fused) {
   if (o.values != "action" && o.values != "state_action")
     throw core::Error("", "values",
                       "expected \"action\" (the demo's actions, the paper's text) or "
@@ -44,6 +45,7 @@ DaActor::DaActor(const ModelSpec& spec, const DaActorOptions& o)
   layers_ =
       attention_layers(*this, "cross", o.cross_layers, o.embed, o.heads, o.feed_forward, o.dropout);
   head_ = register_module("head", torch::nn::Linear(o.embed, 2 * spec.action_dim));
+  use_fused_layers(*this, o.fused);
 }
 
 DemoContext DaActor::encode(const DemoBatch& demos) {
@@ -69,7 +71,8 @@ PolicyOutput DaActor::forward(const torch::Tensor& observations, const DemoConte
     x = layers_[l]->forward(x, c.keys[l], c.values[l], c.bias, attention ? &w : nullptr);
     if (attention) attention->push_back(demos.ungroup(w.mean(1)));  // (B, T)
   }
-  const torch::Tensor out = demos.ungroup(head_(x));  // (B, 2A)
+  const torch::Tensor out = demos.ungroup(
+      fused_ ? fused::linear(x, head_->weight, head_->bias, false) : head_(x));  // (B, 2A)
   return {out.narrow(1, 0, action_dim_), out.narrow(1, action_dim_, action_dim_).clamp(-20.0, 2.0)};
 }
 
@@ -106,6 +109,7 @@ DaCritic::DaCritic(const ModelSpec& spec, const DaCriticOptions& o)
       attention_layers(*this, "cross", o.cross_layers, o.embed, o.heads, o.feed_forward, o.dropout);
   head_ = register_module("head", TaskHead(spec.task_param_dim, o.embed + (reference_ ? A : 0),
                                            o.task_embed, o.hidden));
+  use_fused_layers(*this, o.fused);
 }
 
 DemoContext DaCritic::encode(const DemoBatch& demos, const torch::Tensor& policy_actions) {
@@ -159,6 +163,7 @@ DaCriticEnsemble::DaCriticEnsemble(const ModelSpec& spec, const DaCriticOptions&
   head_ = register_module(
       "head", EnsembleTaskHead(E, spec.task_param_dim, o.embed + (reference_ ? A : 0), o.task_embed,
                                o.hidden));
+  use_fused_layers(*this, o.fused);
 }
 
 DemoContext DaCriticEnsemble::encode(const DemoBatch& demos, const torch::Tensor& policy_actions) {

@@ -21,10 +21,14 @@ struct DaActorOptions {
   /// actions) or "state_action" (the public reference: the normalised demo state and its action,
   /// so the output can correct towards the matched demo state rather than recall it per task).
   std::string values = "action";
+  /// The layers' fused path (models/fused_layers.h: a linear layer with its bias and activation,
+  /// an add & norm with its product and dropout, each one BLAS pass and one autograd node) instead
+  /// of torch's operator-by-operator path. The same function and parameters either way.
+  bool fused = false;
 };
 /// JSON with every field; missing keys keep their defaults.
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(DaActorOptions, embed, heads, encoder_layers,
-                                                cross_layers, feed_forward, dropout, values)
+                                                cross_layers, feed_forward, dropout, values, fused)
 
 /// DA critic sizes; defaults as the paper (4 + 4 layers, 128-d) and the reference (16 heads,
 /// task parameter embedded to 16).
@@ -42,11 +46,12 @@ struct DaCriticOptions {
   /// shared state encoder, the value tokens through `encoder_layers` self-attention blocks
   /// over the demo's steps, the action joining after the attention, before the output MLP).
   std::string layout = "paper";
+  bool fused = false;  ///< as DaActorOptions::fused
 };
 /// JSON with every field; missing keys keep their defaults.
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(DaCriticOptions, embed, heads, encoder_layers,
                                                 cross_layers, feed_forward, task_embed, hidden,
-                                                dropout, layout)
+                                                dropout, layout, fused)
 
 /// Observation normalisation (x - mean) / std as module buffers (saved in checkpoints).
 class Normalizer : public torch::nn::Module {
@@ -77,6 +82,7 @@ class DaActor : public Actor {
   torch::nn::Linear head_{nullptr};
   int64_t action_dim_;
   bool state_values_;  // values = "state_action"
+  bool fused_;
 };
 
 /// Keys: expert states; values: (expert state, the actor's action on it, expert action); query:

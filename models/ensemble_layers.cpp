@@ -4,6 +4,7 @@
 
 #include "core/error.h"
 #include "models/attention_kernel.h"
+#include "models/fused_layers.h"
 #include "models/layers.h"
 
 namespace itorl::models {
@@ -27,7 +28,23 @@ EnsembleLinearImpl::EnsembleLinearImpl(int64_t members, int64_t in, int64_t out)
   bias_ = register_parameter("bias", torch::empty({members, out}).uniform_(-bound, bound));
 }
 
+torch::Tensor EnsembleLinearImpl::forward_act(const torch::Tensor& x, bool leaky, bool shared) {
+  if (fused_)
+    return shared ? fused::linear_shared(x, weight_, bias_, leaky)
+                  : fused::linear(x, weight_, bias_, leaky);
+  torch::Tensor y;
+  if (shared) {
+    auto shape = x.sizes().vec();
+    shape.insert(shape.begin(), weight_.size(0));
+    y = forward(x.unsqueeze(0).expand(shape));
+  } else {
+    y = forward(x);
+  }
+  return leaky ? F::leaky_relu(y) : y;
+}
+
 torch::Tensor EnsembleLinearImpl::forward(const torch::Tensor& x) {
+  if (fused_) return fused::linear(x, weight_, bias_, false);
   const int64_t E = weight_.size(0), out = weight_.size(1), in = weight_.size(2);
   // One baddbmm for all members; x may be a broadcast (stride-0) view of a shared input.
   const torch::Tensor y =
@@ -54,6 +71,10 @@ EnsembleFeedForwardImpl::EnsembleFeedForwardImpl(int64_t members, int64_t dim, i
       dropout_(register_module("dropout", torch::nn::Dropout(dropout))) {}
 
 torch::Tensor EnsembleFeedForwardImpl::forward(const torch::Tensor& x) {
+  if (fused_)
+    return fused::residual_norm(x, fc1_->forward_act(x, true), fc2_->weight(), fc2_->bias(),
+                                norm_->weight(), norm_->bias(), dropout_->options.p(),
+                                is_training());
   return norm_(x + dropout_(fc2_(F::leaky_relu(fc1_(x)))));
 }
 
@@ -66,15 +87,15 @@ EnsembleTokenEncoderImpl::EnsembleTokenEncoderImpl(int64_t members, int64_t in, 
 }
 
 torch::Tensor EnsembleTokenEncoderImpl::forward(const torch::Tensor& x) {
-  torch::Tensor h = F::leaky_relu(embed_(x));
+  torch::Tensor h = embed_->forward_act(x, true);
   for (const auto& block : *blocks_) h = block->as<EnsembleFeedForward>()->forward(h);
   return h;
 }
 
 torch::Tensor EnsembleTokenEncoderImpl::forward_shared(const torch::Tensor& x) {
-  auto shape = x.sizes().vec();
-  shape.insert(shape.begin(), members_);
-  return forward(x.unsqueeze(0).expand(shape));
+  torch::Tensor h = embed_->forward_act(x, true, /*shared=*/true);
+  for (const auto& block : *blocks_) h = block->as<EnsembleFeedForward>()->forward(h);
+  return h;
 }
 
 EnsembleAttentionLayerImpl::EnsembleAttentionLayerImpl(int64_t members, int64_t dim, int64_t heads,
@@ -112,11 +133,16 @@ torch::Tensor EnsembleAttentionLayerImpl::forward(const torch::Tensor& query,
                                                   const torch::Tensor& bias) {
   const int64_t E = query.size(0), D = query.size(1), n = query.size(2);
   // As DemoAttentionLayer: the scale on the query, one additive padding bias per demo.
-  const torch::Tensor q =
-      split_heads(wq_(query) * (1.0 / std::sqrt(static_cast<double>(head_dim_))));
+  const double scale = 1.0 / std::sqrt(static_cast<double>(head_dim_));
+  const torch::Tensor q = split_heads(
+      fused_ ? fused::linear(query, wq_->weight(), wq_->bias(), false, scale) : wq_(query) * scale);
   const torch::Tensor attended = attend(q, keys, values, bias)  // (E, D, h, n, hd)
                                      .transpose(2, 3)
                                      .reshape({E, D, n, heads_ * head_dim_});
+  if (fused_)
+    return feed_forward_(fused::residual_norm(query, attended, wo_->weight(), wo_->bias(),
+                                              norm_->weight(), norm_->bias(), dropout_->options.p(),
+                                              is_training()));
   return feed_forward_(norm_(query + dropout_(wo_(attended))));
 }
 
@@ -129,13 +155,12 @@ EnsembleTaskHeadImpl::EnsembleTaskHeadImpl(int64_t members, int64_t task_dim, in
       out2_(register_module("out2", EnsembleLinear(members, hidden, 1))) {}
 
 torch::Tensor EnsembleTaskHeadImpl::embed_task(const torch::Tensor& task_param) {
-  const torch::Tensor t = task_input(task_param);
-  return F::leaky_relu(task_embed_(t.unsqueeze(0).expand({members_, t.size(0), t.size(1)})));
+  return task_embed_->forward_act(task_input(task_param), true, /*shared=*/true);
 }
 
 torch::Tensor EnsembleTaskHeadImpl::forward(const torch::Tensor& x, const torch::Tensor& task) {
   const torch::Tensor t = task.unsqueeze(2).expand({x.size(0), x.size(1), x.size(2), task.size(2)});
-  return out2_(F::leaky_relu(out1_(torch::cat({x, t}, -1)))).squeeze(-1);
+  return out2_->forward_act(out1_->forward_act(torch::cat({x, t}, -1), true), false).squeeze(-1);
 }
 
 std::vector<EnsembleAttentionLayer> ensemble_attention_layers(torch::nn::Module& owner,

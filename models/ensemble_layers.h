@@ -11,14 +11,20 @@
 #include <string>
 #include <vector>
 
+#include "models/layers.h"
+
 namespace itorl::models {
 
 /// E linear layers: (E, ..., in) → (E, ..., out). weight (E, out, in), bias (E, out), drawn as
 /// torch::nn::Linear draws them (uniform in ±1/√in).
-class EnsembleLinearImpl : public torch::nn::Module {
+class EnsembleLinearImpl : public torch::nn::Module, public Fusable {
  public:
   EnsembleLinearImpl(int64_t members, int64_t in, int64_t out);
   torch::Tensor forward(const torch::Tensor& x);
+  /// forward(x), then LeakyReLU if `leaky`; `shared`: x (..., in) is every member's input.
+  torch::Tensor forward_act(const torch::Tensor& x, bool leaky, bool shared = false);
+  const torch::Tensor& weight() const { return weight_; }
+  const torch::Tensor& bias() const { return bias_; }
 
  private:
   torch::Tensor weight_, bias_;
@@ -31,6 +37,8 @@ class EnsembleLayerNormImpl : public torch::nn::Module {
  public:
   EnsembleLayerNormImpl(int64_t members, int64_t dim);
   torch::Tensor forward(const torch::Tensor& x);
+  const torch::Tensor& weight() const { return weight_; }
+  const torch::Tensor& bias() const { return bias_; }
 
  private:
   int64_t dim_;
@@ -39,7 +47,7 @@ class EnsembleLayerNormImpl : public torch::nn::Module {
 TORCH_MODULE(EnsembleLayerNorm);
 
 /// FeedForwardBlock ×E: x = LN(x + Dropout(FF(x))).
-class EnsembleFeedForwardImpl : public torch::nn::Module {
+class EnsembleFeedForwardImpl : public torch::nn::Module, public Fusable {
  public:
   EnsembleFeedForwardImpl(int64_t members, int64_t dim, int64_t hidden, double dropout);
   torch::Tensor forward(const torch::Tensor& x);
@@ -53,7 +61,7 @@ TORCH_MODULE(EnsembleFeedForward);
 
 /// TokenEncoder ×E. Its input may be shared by every member: (..., in) without the leading E is
 /// broadcast (never copied) to all of them.
-class EnsembleTokenEncoderImpl : public torch::nn::Module {
+class EnsembleTokenEncoderImpl : public torch::nn::Module, public Fusable {
  public:
   EnsembleTokenEncoderImpl(int64_t members, int64_t in, int64_t dim, int64_t hidden, int64_t layers,
                            double dropout);
@@ -71,7 +79,7 @@ TORCH_MODULE(EnsembleTokenEncoder);
 
 /// DemoAttentionLayer ×E. Keys and values are (E, D, h, T, hd); the padding bias of
 /// attention_bias(), (D, 1, 1, T), broadcasts over the members.
-class EnsembleAttentionLayerImpl : public torch::nn::Module {
+class EnsembleAttentionLayerImpl : public torch::nn::Module, public Fusable {
  public:
   EnsembleAttentionLayerImpl(int64_t members, int64_t dim, int64_t heads, int64_t hidden,
                              double dropout);
@@ -93,7 +101,7 @@ class EnsembleAttentionLayerImpl : public torch::nn::Module {
 TORCH_MODULE(EnsembleAttentionLayer);
 
 /// TaskHead ×E: ω (D, W) embedded by every member, joined to its features, an MLP to one value.
-class EnsembleTaskHeadImpl : public torch::nn::Module {
+class EnsembleTaskHeadImpl : public torch::nn::Module, public Fusable {
  public:
   EnsembleTaskHeadImpl(int64_t members, int64_t task_dim, int64_t features, int64_t task_embed,
                        int64_t hidden);

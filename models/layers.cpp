@@ -4,9 +4,25 @@
 
 #include "core/error.h"
 #include "models/attention_kernel.h"
+#include "models/fused_layers.h"
 
 namespace itorl::models {
 namespace F = torch::nn::functional;
+
+int use_fused_layers(torch::nn::Module& root, bool on) {
+  // Not modules(include_self = true): the networks call this from their constructors, before
+  // any shared_ptr owns them.
+  int n = 0;
+  const auto set = [&](torch::nn::Module* m) {
+    if (auto* f = dynamic_cast<Fusable*>(m)) {
+      f->set_fused(on);
+      ++n;
+    }
+  };
+  set(&root);
+  for (const auto& m : root.modules(/*include_self=*/false)) set(m.get());
+  return n;
+}
 
 torch::Tensor attention_bias(const torch::Tensor& padding) {
   const int64_t D = padding.size(0), T = padding.size(1);
@@ -24,12 +40,19 @@ torch::Tensor task_input(const torch::Tensor& task_param) {
 }
 
 torch::Tensor TaskHeadImpl::embed_task(const torch::Tensor& task_param) {
+  if (fused_)
+    return fused::linear(task_input(task_param), task_embed_->weight, task_embed_->bias, true);
   return F::leaky_relu(task_embed_(task_input(task_param)));
 }
 
 torch::Tensor TaskHeadImpl::forward(const torch::Tensor& x, const torch::Tensor& task) {
   const torch::Tensor t = task.unsqueeze(1).expand({x.size(0), x.size(1), task.size(1)});
-  return out2_(F::leaky_relu(out1_(torch::cat({x, t}, -1)))).squeeze(-1);
+  const torch::Tensor joined = torch::cat({x, t}, -1);
+  if (fused_)
+    return fused::linear(fused::linear(joined, out1_->weight, out1_->bias, true), out2_->weight,
+                         out2_->bias, false)
+        .squeeze(-1);
+  return out2_(F::leaky_relu(out1_(joined))).squeeze(-1);
 }
 
 FeedForwardBlockImpl::FeedForwardBlockImpl(int64_t dim, int64_t hidden, double dropout)
@@ -39,6 +62,10 @@ FeedForwardBlockImpl::FeedForwardBlockImpl(int64_t dim, int64_t hidden, double d
       dropout_(register_module("dropout", torch::nn::Dropout(dropout))) {}
 
 torch::Tensor FeedForwardBlockImpl::forward(const torch::Tensor& x) {
+  if (fused_)
+    return fused::residual_norm(x, fused::linear(x, fc1_->weight, fc1_->bias, true), fc2_->weight,
+                                fc2_->bias, norm_->weight, norm_->bias, dropout_->options.p(),
+                                is_training());
   return norm_(x + dropout_(fc2_(F::leaky_relu(fc1_(x)))));
 }
 
@@ -50,7 +77,8 @@ TokenEncoderImpl::TokenEncoderImpl(int64_t in, int64_t dim, int64_t hidden, int6
 }
 
 torch::Tensor TokenEncoderImpl::forward(const torch::Tensor& x) {
-  torch::Tensor h = F::leaky_relu(embed_(x));
+  torch::Tensor h =
+      fused_ ? fused::linear(x, embed_->weight, embed_->bias, true) : F::leaky_relu(embed_(x));
   for (const auto& block : *blocks_) h = block->as<FeedForwardBlock>()->forward(h);
   return h;
 }
@@ -76,11 +104,11 @@ torch::Tensor DemoAttentionLayerImpl::split_heads(const torch::Tensor& x) const 
 }
 
 torch::Tensor DemoAttentionLayerImpl::project_keys(const torch::Tensor& keys) {
-  return split_heads(wk_(keys));
+  return split_heads(fused_ ? fused::linear(keys, wk_->weight, wk_->bias, false) : wk_(keys));
 }
 
 torch::Tensor DemoAttentionLayerImpl::project_values(const torch::Tensor& values) {
-  return split_heads(wv_(values));
+  return split_heads(fused_ ? fused::linear(values, wv_->weight, wv_->bias, false) : wv_(values));
 }
 
 torch::Tensor DemoAttentionLayerImpl::forward(const torch::Tensor& query, const torch::Tensor& keys,
@@ -90,11 +118,16 @@ torch::Tensor DemoAttentionLayerImpl::forward(const torch::Tensor& query, const 
   // The 1/√hd scale goes on the query (n·d values) and the padding is one additive bias per
   // demo (attention_bias); attend() runs the products and the softmax group by group, and writes
   // its output in q's (D, n, h, hd) layout, so the transpose and reshape below are views.
-  const torch::Tensor q =
-      split_heads(wq_(query) * (1.0 / std::sqrt(static_cast<double>(head_dim_))));
+  const double scale = 1.0 / std::sqrt(static_cast<double>(head_dim_));
+  const torch::Tensor q = split_heads(
+      fused_ ? fused::linear(query, wq_->weight, wq_->bias, false, scale) : wq_(query) * scale);
   const torch::Tensor attended = attend(q, keys, values, bias, weights)  // (D, h, n, hd)
                                      .transpose(1, 2)
                                      .reshape({D, n, heads_ * head_dim_});
+  if (fused_)
+    return feed_forward_(fused::residual_norm(query, attended, wo_->weight, wo_->bias,
+                                              norm_->weight, norm_->bias, dropout_->options.p(),
+                                              is_training()));
   return feed_forward_(norm_(query + dropout_(wo_(attended))));
 }
 

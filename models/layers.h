@@ -8,10 +8,26 @@
 
 namespace itorl::models {
 
+/// A layer with a fused path (models/fused_layers.h: a few BLAS passes, one autograd node each)
+/// beside torch's operator-by-operator path. Off by default; both compute the same function.
+class Fusable {
+ public:
+  virtual ~Fusable() = default;
+  void set_fused(bool on) { fused_ = on; }
+  bool fused() const { return fused_; }
+
+ protected:
+  bool fused_ = false;
+};
+
+/// Turns the fused path of every Fusable layer under `root` (itself included) on or off; the
+/// DA networks call it with their options' `fused`. Returns how many layers it set.
+int use_fused_layers(torch::nn::Module& root, bool on);
+
 /// The encoder block of paper Fig. 10, applied token by token: x = LN(x + Dropout(FF(x))).
 /// Token-wise (no self-attention), so an expert state and a visited state pass through the same
 /// function and stay comparable by dot product.
-class FeedForwardBlockImpl : public torch::nn::Module {
+class FeedForwardBlockImpl : public torch::nn::Module, public Fusable {
  public:
   FeedForwardBlockImpl(int64_t dim, int64_t hidden, double dropout);
   torch::Tensor forward(const torch::Tensor& x);  // (..., dim) → (..., dim)
@@ -24,7 +40,7 @@ class FeedForwardBlockImpl : public torch::nn::Module {
 TORCH_MODULE(FeedForwardBlock);
 
 /// A stack of `layers` FeedForwardBlocks after a linear embedding with LeakyReLU.
-class TokenEncoderImpl : public torch::nn::Module {
+class TokenEncoderImpl : public torch::nn::Module, public Fusable {
  public:
   TokenEncoderImpl(int64_t in, int64_t dim, int64_t hidden, int64_t layers, double dropout);
   torch::Tensor forward(const torch::Tensor& x);  // (..., in) → (..., dim)
@@ -37,7 +53,7 @@ TORCH_MODULE(TokenEncoder);
 
 /// A critic's output: ω (D, W) embedded with LeakyReLU (W = 0: a constant input), joined to every
 /// sample's features, then an MLP to one value. Paper Fig. 9: ω joins before the output MLP.
-class TaskHeadImpl : public torch::nn::Module {
+class TaskHeadImpl : public torch::nn::Module, public Fusable {
  public:
   TaskHeadImpl(int64_t task_dim, int64_t features, int64_t task_embed, int64_t hidden);
   /// (D, W) → (D, task_embed), once per demo.
@@ -59,7 +75,7 @@ torch::Tensor attention_bias(const torch::Tensor& padding);
 /// One cross-attention layer: the query (grouped samples) attends to a demo's keys and values,
 /// then add & norm and a feed-forward block. Keys and values are projected once per demo
 /// (project_keys / project_values), the query once per sample.
-class DemoAttentionLayerImpl : public torch::nn::Module {
+class DemoAttentionLayerImpl : public torch::nn::Module, public Fusable {
  public:
   DemoAttentionLayerImpl(int64_t dim, int64_t heads, int64_t hidden, double dropout);
   /// (D, T, dim) → (D, h, T, hd)
