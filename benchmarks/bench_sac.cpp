@@ -7,6 +7,7 @@
 //   SacUpdatePaperBatch: the paper's batch: 256 over 5 demos (20 % of them demo transitions).
 //   SacUpdateReduced:    the paper's batch with the acceptance run's reduced networks.
 //   ...Fused:            the same with the networks' fused layers (models/fused_layers.h).
+//   SacUpdateRecipe:     the reduced sizes without dropout (the maze studies' networks).
 //   Inference:           one action for one state, the demo already encoded.
 //
 // The update benchmarks report the update's work (GFLOP, one update counted by
@@ -77,6 +78,24 @@ void BM_SacUpdateReducedFused(benchmark::State& state) {
   run_updates(state, 5, 51, fused(reduced_actor()), fused(reduced_critic()));
 }
 BENCHMARK(BM_SacUpdateReducedFused)->Unit(benchmark::kMillisecond)->MinTime(5.0);
+// The studies' networks (dn_small_60's: the reduced sizes without dropout), one process's batch.
+models::DaActorOptions no_dropout(models::DaActorOptions o) {
+  o.dropout = 0;
+  return o;
+}
+models::DaCriticOptions no_dropout(models::DaCriticOptions o) {
+  o.dropout = 0;
+  return o;
+}
+void BM_SacUpdateRecipe(benchmark::State& state) {
+  run_updates(state, 5, 51, no_dropout(reduced_actor()), no_dropout(reduced_critic()));
+}
+BENCHMARK(BM_SacUpdateRecipe)->Unit(benchmark::kMillisecond)->MinTime(5.0);
+void BM_SacUpdateRecipeFused(benchmark::State& state) {
+  run_updates(state, 5, 51, fused(no_dropout(reduced_actor())),
+              fused(no_dropout(reduced_critic())));
+}
+BENCHMARK(BM_SacUpdateRecipeFused)->Unit(benchmark::kMillisecond)->MinTime(5.0);
 void BM_SacUpdateFused(benchmark::State& state) {
   run_updates(state, 6, 298, fused(models::DaActorOptions{}), fused(models::DaCriticOptions{}));
 }

@@ -54,11 +54,19 @@ Shape shape_of(const torch::Tensor& x, const torch::Tensor& w, bool shared) {
 
 constexpr int64_t kLanes = 8;
 
-// Every row of y (rows × n, dense) set to scale · b (n).
-ITORL_VECTOR void fill_rows(float* __restrict y, const float* __restrict b, int64_t rows, int64_t n,
-                            float scale) {
-  for (int64_t r = 0; r < rows; ++r)
-    for (int64_t j = 0; j < n; ++j) y[r * n + j] = scale * b[j];
+// The product's epilogue, one pass: every row of y (rows × n, dense) ← act(y + scale · b).
+ITORL_VECTOR void bias_act_rows(float* __restrict y, const float* __restrict b, int64_t rows,
+                                int64_t n, float scale, bool leaky) {
+  if (leaky) {
+    for (int64_t r = 0; r < rows; ++r)
+      for (int64_t j = 0; j < n; ++j) {
+        const float v = y[r * n + j] + scale * b[j];
+        y[r * n + j] = v > 0 ? v : kSlope * v;
+      }
+  } else {
+    for (int64_t r = 0; r < rows; ++r)
+      for (int64_t j = 0; j < n; ++j) y[r * n + j] += scale * b[j];
+  }
 }
 
 // db (n) = scale · Σ_r dz[r] (rows × n).
@@ -68,10 +76,6 @@ ITORL_VECTOR void sum_rows(const float* __restrict dz, float* __restrict db, int
   for (int64_t r = 0; r < rows; ++r)
     for (int64_t j = 0; j < n; ++j) db[j] += dz[r * n + j];
   for (int64_t j = 0; j < n; ++j) db[j] *= scale;
-}
-
-ITORL_VECTOR void leaky_inplace(float* __restrict y, int64_t n) {
-  for (int64_t i = 0; i < n; ++i) y[i] = y[i] > 0 ? y[i] : kSlope * y[i];
 }
 
 // out = d · LeakyReLU'(the pre-activation), read from the output's sign (slope > 0 keeps it).
@@ -97,12 +101,13 @@ inline float row_sum(const float* __restrict v, int64_t n) {
   return total;
 }
 
-// Row by row: u ← x + u · mask (mask null: none), then u ← x̂ = (u − mean) · rstd (in place),
-// y = x̂ · γ + β; rstd per row.
+// Row by row: u ← x + (u + b) · mask (mask null: none), then u ← x̂ = (u − mean) · rstd (in
+// place), y = x̂ · γ + β; rstd per row.
 ITORL_VECTOR void add_norm_rows(float* __restrict u, const float* __restrict x,
-                                const float* __restrict mask, const float* __restrict gamma,
-                                const float* __restrict beta, float* __restrict y,
-                                float* __restrict rstd, int64_t rows, int64_t dim) {
+                                const float* __restrict b, const float* __restrict mask,
+                                const float* __restrict gamma, const float* __restrict beta,
+                                float* __restrict y, float* __restrict rstd, int64_t rows,
+                                int64_t dim) {
   std::vector<float> centred(static_cast<size_t>(dim));
   float* __restrict c = centred.data();
   for (int64_t r = 0; r < rows; ++r) {
@@ -110,9 +115,9 @@ ITORL_VECTOR void add_norm_rows(float* __restrict u, const float* __restrict x,
     const float* __restrict xr = x + r * dim;
     if (mask) {
       const float* __restrict mr = mask + r * dim;
-      for (int64_t j = 0; j < dim; ++j) row[j] = xr[j] + row[j] * mr[j];
+      for (int64_t j = 0; j < dim; ++j) row[j] = xr[j] + (row[j] + b[j]) * mr[j];
     } else {
-      for (int64_t j = 0; j < dim; ++j) row[j] = xr[j] + row[j];
+      for (int64_t j = 0; j < dim; ++j) row[j] = xr[j] + (row[j] + b[j]);
     }
     const float mean = row_sum(row, dim) / static_cast<float>(dim);
     for (int64_t j = 0; j < dim; ++j) {
@@ -178,11 +183,10 @@ class LinearFn : public torch::autograd::Function<LinearFn> {
     const int64_t x_member = w.dim() == 3 && !shared ? s.R * s.in : 0;
     for (int64_t e = 0; e < s.E; ++e) {
       float* ye = yp + e * s.R * s.out;
-      fill_rows(ye, bp + e * s.out, s.R, s.out, a);
       blas::gemm(false, true, s.R, s.out, s.in, a, xp + e * x_member, s.in, wp + e * s.out * s.in,
-                 s.in, 1.0f, ye, s.out);
+                 s.in, 0.0f, ye, s.out);
+      bias_act_rows(ye, bp + e * s.out, s.R, s.out, a, leaky);
     }
-    if (leaky) leaky_inplace(yp, y.numel());
     add_flops(FlopKind::kLinear, 2.0 * static_cast<double>(s.E * s.R * s.in * s.out));
     ctx->saved_data["leaky"] = leaky;
     ctx->saved_data["scale"] = scale;
@@ -266,11 +270,10 @@ class ResidualNormFn : public torch::autograd::Function<ResidualNormFn> {
     float *yp = y.data_ptr<float>(), *xh = xhat.data_ptr<float>(), *rp = rstd.data_ptr<float>();
     for (int64_t e = 0; e < s.E; ++e) {
       float* u = xh + e * s.R * dim;  // the product, then the residual, then x̂, in place
-      fill_rows(u, bp + e * dim, s.R, dim, 1.0f);
       blas::gemm(false, true, s.R, dim, s.in, 1.0f, hp + e * s.R * s.in, s.in, wp + e * dim * s.in,
-                 s.in, 1.0f, u, dim);
-      add_norm_rows(u, xp + e * s.R * dim, mp ? mp + e * s.R * dim : nullptr, gp + e * dim,
-                    betap + e * dim, yp + e * s.R * dim, rp + e * s.R, s.R, dim);
+                 s.in, 0.0f, u, dim);
+      add_norm_rows(u, xp + e * s.R * dim, bp + e * dim, mp ? mp + e * s.R * dim : nullptr,
+                    gp + e * dim, betap + e * dim, yp + e * s.R * dim, rp + e * s.R, s.R, dim);
     }
     add_flops(FlopKind::kLinear, 2.0 * static_cast<double>(s.E * s.R * s.in * dim));
     add_flops(FlopKind::kLayerNorm, 5.0 * static_cast<double>(s.E * s.R * dim));

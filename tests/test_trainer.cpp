@@ -67,6 +67,26 @@ TEST(Trainer, ResumedRunReproducesTheUninterruptedRunExactly) {
             core::read_file(dir.file("split/eval/240.json")));
 }
 
+// The fused layers (the default) and torch's path (actor.fused, critic.fused false) each train
+// the same run twice with the same seed to the same metrics and evaluation, on one thread (the
+// two paths compute the same function within 1e-5: tests/test_fused_layers.cpp).
+TEST(Trainer, EitherLayerPathReproducesItsOwnRunExactly) {
+  itorl::testing::TempDir dir;
+  const auto set = demos(config(160));
+  for (const std::string fused : {"true", "false"}) {
+    SCOPED_TRACE("fused " + fused);
+    const auto c = config(160, {"actor.fused=" + fused, "critic.fused=" + fused});
+    for (const char* name : {"a", "b"}) {
+      algos::Trainer t(c, set, dir.file(fused + name));
+      t.run();
+    }
+    expect_same_metrics(dir.file(fused + "a/metrics.csv"), dir.file(fused + "b/metrics.csv"));
+    EXPECT_EQ(core::read_file(dir.file(fused + "a/eval/160.json")),
+              core::read_file(dir.file(fused + "b/eval/160.json")));
+  }
+  ASSERT_EQ(comparable(dir.file("truea/metrics.csv")).size(), 2u);  // evaluations at 80, 160
+}
+
 // critic.privileged keeps features in the replay and its checkpoints: a run split by a
 // checkpoint still equals the run taken whole, and its critics take S + F inputs.
 TEST(Trainer, APrivilegedCriticRunResumesToTheUninterruptedRun) {
