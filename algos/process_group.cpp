@@ -5,8 +5,18 @@
 #include <torch/csrc/distributed/c10d/ProcessGroupGloo.hpp>
 #include <torch/csrc/distributed/c10d/TCPStore.hpp>
 
+#include <fcntl.h>
+#include <sched.h>
+#include <signal.h>
+#include <sys/mman.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cstdlib>
+#include <cstring>
+#include <map>
 
 #include "core/error.h"
 
@@ -50,10 +60,98 @@ std::optional<ProcessGroupSpec> ProcessGroupSpec::from_environment() {
   return s;
 }
 
+// A shared-memory segment for sums of one size among the ranks of one host: a header of one
+// arrival counter per rank (each on its own cache line), then two sets (alternate calls) of one
+// slot of n floats per rank. Call k writes set k % 2: a rank that arrives at call k has finished
+// reading the set of call k - 2 (it returned from call k - 1, which waited for everyone's
+// arrival), so one wait per call suffices.
+class SharedSum {
+ public:
+  SharedSum(int rank, int world, int64_t n, void* base, size_t bytes)
+      : rank_(rank), world_(world), n_(n), base_(base), bytes_(bytes) {
+    pid(rank_).store(static_cast<int32_t>(getpid()), std::memory_order_release);
+  }
+  ~SharedSum() { munmap(base_, bytes_); }
+  SharedSum(const SharedSum&) = delete;
+  SharedSum& operator=(const SharedSum&) = delete;
+
+  static size_t header_bytes(int world) { return static_cast<size_t>(world) * kLine; }
+  static size_t bytes_for(int world, int64_t n) {
+    return header_bytes(world) + 2 * static_cast<size_t>(world) * slot_bytes(n);
+  }
+
+  void sum(float* t, double timeout_seconds) {
+    ++calls_;
+    const int set = static_cast<int>(calls_ % 2);
+    std::memcpy(slot(set, rank_), t, static_cast<size_t>(n_) * sizeof(float));
+    counter(rank_).store(calls_, std::memory_order_release);
+    const auto start = std::chrono::steady_clock::now();
+    for (int r = 0; r < world_; ++r) {
+      for (uint64_t spins = 0; counter(r).load(std::memory_order_acquire) < calls_; ++spins) {
+        if (spins < 2000) continue;
+        sched_yield();
+        if (spins % 1024 != 0) continue;
+        // A peer that died never arrives: its process is gone (one host, one pid space).
+        const int32_t peer = pid(r).load(std::memory_order_acquire);
+        if (peer > 0 && kill(peer, 0) != 0 && errno == ESRCH)
+          throw std::runtime_error("rank " + std::to_string(r) + " (process " +
+                                   std::to_string(peer) + ") has stopped");
+        if (std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() >
+            timeout_seconds)
+          throw std::runtime_error("rank " + std::to_string(r) + " did not arrive within " +
+                                   std::to_string(timeout_seconds) + " s");
+      }
+    }
+    const float* first = slot(set, 0);
+    std::memcpy(t, first, static_cast<size_t>(n_) * sizeof(float));
+    for (int r = 1; r < world_; ++r) {
+      const float* other = slot(set, r);
+      for (int64_t i = 0; i < n_; ++i) t[i] += other[i];
+    }
+  }
+
+ private:
+  static constexpr size_t kLine = 64;
+  static size_t slot_bytes(int64_t n) {
+    return (static_cast<size_t>(n) * sizeof(float) + kLine - 1) / kLine * kLine;
+  }
+  // Rank r's line: its arrival counter, then its process id.
+  std::atomic<uint64_t>& counter(int r) {
+    return *reinterpret_cast<std::atomic<uint64_t>*>(static_cast<char*>(base_) +
+                                                     static_cast<size_t>(r) * kLine);
+  }
+  std::atomic<int32_t>& pid(int r) {
+    return *reinterpret_cast<std::atomic<int32_t>*>(static_cast<char*>(base_) +
+                                                    static_cast<size_t>(r) * kLine + 8);
+  }
+  float* slot(int set, int r) {
+    return reinterpret_cast<float*>(static_cast<char*>(base_) + header_bytes(world_) +
+                                    (static_cast<size_t>(set) * world_ + r) * slot_bytes(n_));
+  }
+  int rank_, world_;
+  int64_t n_;
+  void* base_;
+  size_t bytes_;
+  uint64_t calls_ = 0;
+};
+
 struct ProcessGroup::Impl {
   c10::intrusive_ptr<c10d::Store> store;
   c10::intrusive_ptr<c10d::ProcessGroupGloo> group;
+  bool one_host = false;  // every rank on this host, and ITORL_SHM not 0
+  std::map<int64_t, std::unique_ptr<SharedSum>> sums;  // by size
+  int64_t shared_reduces = 0;
 };
+
+namespace {
+
+std::string host_name() {
+  char name[256] = {};
+  gethostname(name, sizeof name - 1);
+  return name;
+}
+
+}  // namespace
 
 ProcessGroup::ProcessGroup(const ProcessGroupSpec& spec) : spec_(spec), impl_(new Impl) {
   const auto timeout = std::chrono::milliseconds(static_cast<int64_t>(spec.timeout_seconds * 1000));
@@ -75,6 +173,17 @@ ProcessGroup::ProcessGroup(const ProcessGroupSpec& spec) : spec_(spec), impl_(ne
     options->threads = 1;
     impl_->group = c10::make_intrusive<c10d::ProcessGroupGloo>(impl_->store, spec.rank,
                                                                spec.world_size, options);
+    // Shared memory for the sums when every rank is on this host.
+    const std::string host = host_name();
+    impl_->store->set("itorl/host/" + std::to_string(spec.rank),
+                      std::vector<uint8_t>(host.begin(), host.end()));
+    bool same = true;
+    for (int r = 0; r < spec.world_size; ++r) {
+      const std::vector<uint8_t> other = impl_->store->get("itorl/host/" + std::to_string(r));
+      same = same && std::string(other.begin(), other.end()) == host;
+    }
+    const char* shm = std::getenv("ITORL_SHM");
+    impl_->one_host = same && !(shm && std::string(shm) == "0");
   } catch (const std::exception& e) {
     throw core::Error("", "ranks",
                       "rank " + std::to_string(spec.rank) + " of " +
@@ -100,11 +209,52 @@ void ProcessGroup::collective(const char* what, const F& f) {
 
 void ProcessGroup::all_reduce_sum(const torch::Tensor& t) {
   if (size() == 1) return;
+  if (impl_->one_host && t.scalar_type() == torch::kFloat && t.is_contiguous() && t.numel() > 0) {
+    collective("all-reduce", [&] {
+      auto& shared = impl_->sums[t.numel()];
+      if (!shared) {
+        // Rank 0 makes the segment and names it in the store; every rank maps it; after a
+        // barrier rank 0 unlinks the name, so nothing is left behind whatever happens next.
+        const std::string key = "itorl/shm/" + std::to_string(t.numel());
+        const size_t bytes = SharedSum::bytes_for(size(), t.numel());
+        std::string name;
+        int fd = -1;
+        if (rank() == 0) {
+          name = "/itorl-" + std::to_string(getpid()) + "-" + std::to_string(t.numel());
+          fd = shm_open(name.c_str(), O_CREAT | O_EXCL | O_RDWR, 0600);
+          if (fd < 0 || ftruncate(fd, static_cast<off_t>(bytes)) != 0)
+            throw std::runtime_error("cannot make the shared-memory segment " + name + ": " +
+                                     std::strerror(errno));
+          impl_->store->set(key, std::vector<uint8_t>(name.begin(), name.end()));
+        } else {
+          const std::vector<uint8_t> v = impl_->store->get(key);
+          name.assign(v.begin(), v.end());
+          fd = shm_open(name.c_str(), O_RDWR, 0600);
+          if (fd < 0)
+            throw std::runtime_error("cannot open the shared-memory segment " + name + ": " +
+                                     std::strerror(errno));
+        }
+        void* base = mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+        close(fd);
+        if (base == MAP_FAILED)
+          throw std::runtime_error("cannot map the shared-memory segment " + name + ": " +
+                                   std::strerror(errno));
+        shared = std::make_unique<SharedSum>(rank(), size(), t.numel(), base, bytes);
+        impl_->group->barrier()->wait();
+        if (rank() == 0) shm_unlink(name.c_str());
+      }
+      shared->sum(t.data_ptr<float>(), spec_.timeout_seconds);
+    });
+    ++impl_->shared_reduces;
+    return;
+  }
   collective("all-reduce", [&] {
     std::vector<at::Tensor> v{t};
     impl_->group->allreduce(v)->wait();
   });
 }
+
+int64_t ProcessGroup::shared_memory_reduces() const { return impl_->shared_reduces; }
 
 void ProcessGroup::broadcast(const torch::Tensor& t, int root) {
   if (size() == 1) return;

@@ -41,8 +41,14 @@ class ProcessGroup {
   int size() const { return spec_.world_size; }
   const ProcessGroupSpec& spec() const { return spec_; }
 
-  /// In place, over every rank: the sum. `t` contiguous, float32 or float64.
+  /// In place, over every rank: the sum. `t` contiguous, float32 or float64. When every rank
+  /// runs on this host (and ITORL_SHM is not 0), float32 sums go through a shared-memory
+  /// segment instead of Gloo's sockets: each rank copies its values in, waits for the others,
+  /// and sums every rank's values in rank order (the same result on every rank; for 2 ranks the
+  /// same as Gloo's, since a + b = b + a). A segment is made per tensor size at its first sum.
   void all_reduce_sum(const torch::Tensor& t);
+  /// How many sums went through shared memory (the rest: Gloo).
+  int64_t shared_memory_reduces() const;
   /// In place: rank `root`'s values on every rank.
   void broadcast(const torch::Tensor& t, int root = 0);
   /// Several tensors broadcast as one buffer (one collective).

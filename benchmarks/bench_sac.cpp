@@ -6,7 +6,8 @@
 //                        (256 transitions + 42 demo transitions each, 1788 rows), one update.
 //   SacUpdatePaperBatch: the paper's batch: 256 over 5 demos (20 % of them demo transitions).
 //   SacUpdateReduced:    the paper's batch with the acceptance run's reduced networks.
-//   ...Fused:            the same with the networks' fused layers (models/fused_layers.h).
+//   ...Autograd:         the same with torch's operator-by-operator layers (actor.fused and
+//                        critic.fused false); the others run the default, the fused layers.
 //   SacUpdateRecipe:     the reduced sizes without dropout (the maze studies' networks).
 //   Inference:           one action for one state, the demo already encoded.
 //
@@ -65,19 +66,20 @@ void BM_SacUpdateReduced(benchmark::State& state) {
 }
 BENCHMARK(BM_SacUpdateReduced)->Unit(benchmark::kMillisecond)->MinTime(5.0);
 
-// The same with the networks' fused layers (actor.fused, critic.fused).
-models::DaActorOptions fused(models::DaActorOptions o) {
-  o.fused = true;
+// The same with torch's operator-by-operator layers (actor.fused, critic.fused false; the
+// benchmarks without the suffix run the default, the fused layers).
+models::DaActorOptions autograd(models::DaActorOptions o) {
+  o.fused = false;
   return o;
 }
-models::DaCriticOptions fused(models::DaCriticOptions o) {
-  o.fused = true;
+models::DaCriticOptions autograd(models::DaCriticOptions o) {
+  o.fused = false;
   return o;
 }
-void BM_SacUpdateReducedFused(benchmark::State& state) {
-  run_updates(state, 5, 51, fused(reduced_actor()), fused(reduced_critic()));
+void BM_SacUpdateReducedAutograd(benchmark::State& state) {
+  run_updates(state, 5, 51, autograd(reduced_actor()), autograd(reduced_critic()));
 }
-BENCHMARK(BM_SacUpdateReducedFused)->Unit(benchmark::kMillisecond)->MinTime(5.0);
+BENCHMARK(BM_SacUpdateReducedAutograd)->Unit(benchmark::kMillisecond)->MinTime(5.0);
 // The studies' networks (dn_small_60's: the reduced sizes without dropout), one process's batch.
 models::DaActorOptions no_dropout(models::DaActorOptions o) {
   o.dropout = 0;
@@ -91,15 +93,16 @@ void BM_SacUpdateRecipe(benchmark::State& state) {
   run_updates(state, 5, 51, no_dropout(reduced_actor()), no_dropout(reduced_critic()));
 }
 BENCHMARK(BM_SacUpdateRecipe)->Unit(benchmark::kMillisecond)->MinTime(5.0);
-void BM_SacUpdateRecipeFused(benchmark::State& state) {
-  run_updates(state, 5, 51, fused(no_dropout(reduced_actor())),
-              fused(no_dropout(reduced_critic())));
+void BM_SacUpdateRecipeAutograd(benchmark::State& state) {
+  run_updates(state, 5, 51, autograd(no_dropout(reduced_actor())),
+              autograd(no_dropout(reduced_critic())));
 }
-BENCHMARK(BM_SacUpdateRecipeFused)->Unit(benchmark::kMillisecond)->MinTime(5.0);
-void BM_SacUpdateFused(benchmark::State& state) {
-  run_updates(state, 6, 298, fused(models::DaActorOptions{}), fused(models::DaCriticOptions{}));
+BENCHMARK(BM_SacUpdateRecipeAutograd)->Unit(benchmark::kMillisecond)->MinTime(5.0);
+void BM_SacUpdateAutograd(benchmark::State& state) {
+  run_updates(state, 6, 298, autograd(models::DaActorOptions{}),
+              autograd(models::DaCriticOptions{}));
 }
-BENCHMARK(BM_SacUpdateFused)->Unit(benchmark::kMillisecond)->MinTime(5.0);
+BENCHMARK(BM_SacUpdateAutograd)->Unit(benchmark::kMillisecond)->MinTime(5.0);
 
 void BM_Inference(benchmark::State& state) {
   set_threads();
@@ -114,5 +117,19 @@ void BM_Inference(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
 }
 BENCHMARK(BM_Inference)->Unit(benchmark::kMicrosecond);
+
+void BM_InferenceAutograd(benchmark::State& state) {
+  set_threads();
+  torch::manual_seed(0);
+  const auto demos = random_demos(1);
+  models::DaActor actor(spec(), autograd(models::DaActorOptions{}));
+  algos::DemoPolicy policy(actor);
+  policy.set_demos({&demos[0]});
+  core::MatrixRF obs = core::MatrixRF::Random(1, kS);
+  policy.act(obs, true);
+  for (auto _ : state) benchmark::DoNotOptimize(policy.act(obs, true));
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_InferenceAutograd)->Unit(benchmark::kMicrosecond);
 
 }  // namespace

@@ -7,10 +7,11 @@
 // floating-point work by layer kind (models::FlopCounter), the rate it ran at, and that as a
 // share of this machine's 1024² sgemm rate measured in the same run on 1 and 2 threads.
 //
-//   build/benchmarks/itorl_profile [--reference] [--fused] [--updates K] [--dropout P] [--top N]
+//   build/benchmarks/itorl_profile [--reference] [--autograd] [--updates K] [--dropout P] [--top N]
 //                                  [--callers OP]   (who calls OP, e.g. aten::select)
 //
-// --fused: the networks' fused layers (actor.fused, critic.fused; models/fused_layers.h).
+// --autograd: torch's operator-by-operator layers (actor.fused, critic.fused false) instead of
+// the default fused layers (models/fused_layers.h).
 
 #include <torch/csrc/autograd/profiler_legacy.h>
 
@@ -29,7 +30,7 @@ using namespace itorl::bench;
 namespace profiler = torch::autograd::profiler;
 
 int main(int argc, char** argv) {
-  bool reference = false, fused = false;
+  bool reference = false, fused = true;
   int updates = 20, top = 30;
   double dropout = -1;
   std::string callers_of;
@@ -37,8 +38,8 @@ int main(int argc, char** argv) {
     const std::string a = argv[i];
     if (a == "--reference")
       reference = true;
-    else if (a == "--fused")
-      fused = true;
+    else if (a == "--autograd")
+      fused = false;
     else if (a == "--updates" && i + 1 < argc)
       updates = std::max(1, std::atoi(argv[++i]));
     else if (a == "--top" && i + 1 < argc)
@@ -50,7 +51,7 @@ int main(int argc, char** argv) {
     else {
       std::fprintf(
           stderr,
-          "usage: itorl_profile [--reference] [--fused] [--updates K] [--dropout P] [--top N] "
+          "usage: itorl_profile [--reference] [--autograd] [--updates K] [--dropout P] [--top N] "
           "[--callers OP]\n");
       return 2;
     }
@@ -121,7 +122,7 @@ int main(int argc, char** argv) {
   std::sort(sorted.begin(), sorted.end(),
             [](const auto& a, const auto& b) { return a.second.us > b.second.us; });
   std::printf("%s%s update (%s), %d updates, torch threads %d, dropout %.2f\n",
-              reference ? "BM_SacUpdate" : "BM_SacUpdateReduced", fused ? "Fused" : "",
+              reference ? "BM_SacUpdate" : "BM_SacUpdateReduced", fused ? "" : "Autograd",
               reference ? "6 demos x 298 rows, paper sizes" : "5 demos x 51 rows, reduced sizes",
               updates, torch::get_num_threads(), actor.dropout);
   std::printf("%-44s %10s %12s %8s\n", "operator", "calls/upd", "ms/upd", "share");

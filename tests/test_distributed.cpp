@@ -187,6 +187,35 @@ TEST(Distributed, TwoRanksOnHalfBatchesEqualOneRankOnTheWholeBatch) {
   }
 }
 
+// Ranks on one host sum float32 tensors through shared memory: exact sums over many calls in a
+// row (the two alternating slot sets), two sizes (a segment each), float64 through Gloo, every
+// rank with the same result, and no segment left in /dev/shm.
+TEST(Distributed, SumsOnOneHostGoThroughSharedMemoryAndEqualTheExactSum) {
+  TestRanks ranks(2);
+  algos::ProcessGroup group(ranks.spec());
+  const float r = static_cast<float>(ranks.rank());
+  for (int call = 0; call < 5; ++call) {
+    for (const int64_t n : {int64_t{1000}, int64_t{7}}) {
+      const torch::Tensor t = torch::arange(n, torch::kFloat) * (r + 1) + call;
+      group.all_reduce_sum(t);
+      // Rank 0 gives i + call, rank 1 gives 2i + call.
+      EXPECT_TRUE(torch::equal(t, torch::arange(n, torch::kFloat) * 3 + 2 * call))
+          << "call " << call << " size " << n;
+    }
+  }
+  EXPECT_EQ(group.shared_memory_reduces(), 10);
+  const torch::Tensor d = torch::full({3}, 0.25 + r, torch::kFloat64);
+  group.all_reduce_sum(d);
+  EXPECT_TRUE(torch::equal(d, torch::full({3}, 1.5, torch::kFloat64)));
+  EXPECT_EQ(group.shared_memory_reduces(), 10);  // float64 went through Gloo
+  group.barrier();
+  if (ranks.rank() == 0) {  // rank 0 names the segments after its process id
+    const std::string mine = "itorl-" + std::to_string(getpid()) + "-";
+    for (const auto& e : std::filesystem::directory_iterator("/dev/shm"))
+      EXPECT_NE(e.path().filename().string().rfind(mine, 0), 0u) << e.path();
+  }
+}
+
 namespace {
 
 // A hook that asks for a stop at its rank once the run passes `step` (as a signal would).
