@@ -67,8 +67,8 @@ std::optional<ProcessGroupSpec> ProcessGroupSpec::from_environment() {
 // arrival), so one wait per call suffices.
 class SharedSum {
  public:
-  SharedSum(int rank, int world, int64_t n, void* base, size_t bytes)
-      : rank_(rank), world_(world), n_(n), base_(base), bytes_(bytes) {
+  SharedSum(int rank, int world, int64_t n, void* base, size_t bytes, bool check_pids)
+      : rank_(rank), world_(world), n_(n), base_(base), bytes_(bytes), check_pids_(check_pids) {
     pid(rank_).store(static_cast<int32_t>(getpid()), std::memory_order_release);
   }
   ~SharedSum() { munmap(base_, bytes_); }
@@ -88,12 +88,19 @@ class SharedSum {
     const auto start = std::chrono::steady_clock::now();
     for (int r = 0; r < world_; ++r) {
       for (uint64_t spins = 0; counter(r).load(std::memory_order_acquire) < calls_; ++spins) {
+        // Spin briefly, then yield, then sleep: a rank that waits long (for a peer's checkpoint,
+        // say) leaves its core to the others.
         if (spins < 2000) continue;
-        sched_yield();
+        if (spins < 20000) {
+          sched_yield();
+        } else {
+          const timespec pause{0, 50000};  // 50 µs
+          nanosleep(&pause, nullptr);
+        }
         if (spins % 1024 != 0) continue;
         // A peer that died never arrives: its process is gone (one host, one pid space).
         const int32_t peer = pid(r).load(std::memory_order_acquire);
-        if (peer > 0 && kill(peer, 0) != 0 && errno == ESRCH)
+        if (check_pids_ && peer > 0 && kill(peer, 0) != 0 && errno == ESRCH)
           throw std::runtime_error("rank " + std::to_string(r) + " (process " +
                                    std::to_string(peer) + ") has stopped");
         if (std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() >
@@ -132,14 +139,16 @@ class SharedSum {
   int64_t n_;
   void* base_;
   size_t bytes_;
+  bool check_pids_;
   uint64_t calls_ = 0;
 };
 
 struct ProcessGroup::Impl {
   c10::intrusive_ptr<c10d::Store> store;
   c10::intrusive_ptr<c10d::ProcessGroupGloo> group;
-  bool one_host = false;  // every rank on this host, and ITORL_SHM not 0
-  std::map<int64_t, std::unique_ptr<SharedSum>> sums;  // by size
+  bool one_host = false;    // every rank on this host, and ITORL_SHM not 0 on any
+  bool check_pids = false;  // every rank in one pid namespace: a dead peer's pid is gone
+  std::map<int64_t, std::unique_ptr<SharedSum>> sums;  // by size; null: Gloo for that size
   int64_t shared_reduces = 0;
 };
 
@@ -149,6 +158,14 @@ std::string host_name() {
   char name[256] = {};
   gethostname(name, sizeof name - 1);
   return name;
+}
+
+// The id of this process's namespace of a kind ("pid", "ipc"), or "" if it cannot be read.
+std::string namespace_of(const char* kind) {
+  char link[128] = {};
+  const std::string path = std::string("/proc/self/ns/") + kind;
+  const ssize_t n = readlink(path.c_str(), link, sizeof link - 1);
+  return n > 0 ? std::string(link, static_cast<size_t>(n)) : std::string();
 }
 
 }  // namespace
@@ -173,17 +190,25 @@ ProcessGroup::ProcessGroup(const ProcessGroupSpec& spec) : spec_(spec), impl_(ne
     options->threads = 1;
     impl_->group = c10::make_intrusive<c10d::ProcessGroupGloo>(impl_->store, spec.rank,
                                                                spec.world_size, options);
-    // Shared memory for the sums when every rank is on this host.
-    const std::string host = host_name();
-    impl_->store->set("itorl/host/" + std::to_string(spec.rank),
-                      std::vector<uint8_t>(host.begin(), host.end()));
-    bool same = true;
-    for (int r = 0; r < spec.world_size; ++r) {
-      const std::vector<uint8_t> other = impl_->store->get("itorl/host/" + std::to_string(r));
-      same = same && std::string(other.begin(), other.end()) == host;
-    }
+    // Shared memory for the sums when every rank is on this host and wants it (ITORL_SHM not
+    // 0 on any of them); dead peers are found by pid when they share a pid namespace. Every
+    // rank reads every rank's record, so all decide alike.
     const char* shm = std::getenv("ITORL_SHM");
-    impl_->one_host = same && !(shm && std::string(shm) == "0");
+    const std::string record = host_name() + "|" + (shm && std::string(shm) == "0" ? "0" : "1") +
+                               "|" + namespace_of("pid");
+    impl_->store->set("itorl/host/" + std::to_string(spec.rank),
+                      std::vector<uint8_t>(record.begin(), record.end()));
+    bool same_host = true, wanted = true, same_pids = true;
+    for (int r = 0; r < spec.world_size; ++r) {
+      const std::vector<uint8_t> v = impl_->store->get("itorl/host/" + std::to_string(r));
+      const std::string other(v.begin(), v.end());
+      const size_t a = other.find('|'), b = other.rfind('|');
+      same_host = same_host && other.substr(0, a) == record.substr(0, record.find('|'));
+      wanted = wanted && a != std::string::npos && other.substr(a + 1, 1) == "1";
+      same_pids = same_pids && other.substr(b + 1) == record.substr(record.rfind('|') + 1);
+    }
+    impl_->one_host = same_host && wanted;
+    impl_->check_pids = same_pids;
   } catch (const std::exception& e) {
     throw core::Error("", "ranks",
                       "rank " + std::to_string(spec.rank) + " of " +
@@ -207,46 +232,71 @@ void ProcessGroup::collective(const char* what, const F& f) {
   }
 }
 
+// Collective, at a size's first sum: rank 0 makes a segment (its pages allocated now, so that a
+// full /dev/shm is an error here and not a SIGBUS later) and names it in the store; every rank
+// maps it and says in the store whether it could; rank 0 unlinks the name once all have said,
+// so nothing is left behind. If any rank could not (no space, another IPC namespace), every
+// rank gets null: the sums of this size go through Gloo.
+std::unique_ptr<SharedSum> ProcessGroup::make_shared_sum(int64_t n) {
+  const std::string key = "itorl/shm/" + std::to_string(n);
+  const size_t bytes = SharedSum::bytes_for(size(), n);
+  std::string name;
+  int fd = -1;
+  if (rank() == 0) {
+    name = "/itorl-" + std::to_string(getpid()) + "-" + std::to_string(n);
+    fd = shm_open(name.c_str(), O_CREAT | O_EXCL | O_RDWR, 0600);
+    if (fd >= 0 && posix_fallocate(fd, 0, static_cast<off_t>(bytes)) != 0) {
+      close(fd);
+      shm_unlink(name.c_str());
+      fd = -1;
+    }
+    const std::string published = fd >= 0 ? name : std::string();  // "": no segment
+    impl_->store->set(key, std::vector<uint8_t>(published.begin(), published.end()));
+  } else {
+    const std::vector<uint8_t> v = impl_->store->get(key);
+    name.assign(v.begin(), v.end());
+    if (!name.empty()) fd = shm_open(name.c_str(), O_RDWR, 0600);
+  }
+  void* base = MAP_FAILED;
+  if (fd >= 0) {
+    base = mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+    close(fd);
+  }
+  std::unique_ptr<SharedSum> shared;
+  if (base != MAP_FAILED)
+    shared = std::make_unique<SharedSum>(rank(), size(), n, base, bytes, impl_->check_pids);
+  const std::string ok = shared ? "1" : "0";
+  impl_->store->set(key + "/ok/" + std::to_string(rank()),
+                    std::vector<uint8_t>(ok.begin(), ok.end()));
+  bool all = true;
+  for (int r = 0; r < size(); ++r) {
+    const std::vector<uint8_t> v = impl_->store->get(key + "/ok/" + std::to_string(r));
+    all = all && v.size() == 1 && v[0] == '1';
+  }
+  if (rank() == 0 && !name.empty()) shm_unlink(name.c_str());
+  if (!all) shared.reset();
+  return shared;
+}
+
 void ProcessGroup::all_reduce_sum(const torch::Tensor& t) {
   if (size() == 1) return;
   if (impl_->one_host && t.scalar_type() == torch::kFloat && t.is_contiguous() && t.numel() > 0) {
+    bool shared_used = false;
     collective("all-reduce", [&] {
-      auto& shared = impl_->sums[t.numel()];
-      if (!shared) {
-        // Rank 0 makes the segment and names it in the store; every rank maps it; after a
-        // barrier rank 0 unlinks the name, so nothing is left behind whatever happens next.
-        const std::string key = "itorl/shm/" + std::to_string(t.numel());
-        const size_t bytes = SharedSum::bytes_for(size(), t.numel());
-        std::string name;
-        int fd = -1;
-        if (rank() == 0) {
-          name = "/itorl-" + std::to_string(getpid()) + "-" + std::to_string(t.numel());
-          fd = shm_open(name.c_str(), O_CREAT | O_EXCL | O_RDWR, 0600);
-          if (fd < 0 || ftruncate(fd, static_cast<off_t>(bytes)) != 0)
-            throw std::runtime_error("cannot make the shared-memory segment " + name + ": " +
-                                     std::strerror(errno));
-          impl_->store->set(key, std::vector<uint8_t>(name.begin(), name.end()));
-        } else {
-          const std::vector<uint8_t> v = impl_->store->get(key);
-          name.assign(v.begin(), v.end());
-          fd = shm_open(name.c_str(), O_RDWR, 0600);
-          if (fd < 0)
-            throw std::runtime_error("cannot open the shared-memory segment " + name + ": " +
-                                     std::strerror(errno));
-        }
-        void* base = mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
-        close(fd);
-        if (base == MAP_FAILED)
-          throw std::runtime_error("cannot map the shared-memory segment " + name + ": " +
-                                   std::strerror(errno));
-        shared = std::make_unique<SharedSum>(rank(), size(), t.numel(), base, bytes);
-        impl_->group->barrier()->wait();
-        if (rank() == 0) shm_unlink(name.c_str());
+      const auto found = impl_->sums.find(t.numel());
+      SharedSum* shared = found == impl_->sums.end() ? nullptr : found->second.get();
+      if (found == impl_->sums.end()) {
+        impl_->sums[t.numel()] = make_shared_sum(t.numel());  // null: Gloo for this size
+        shared = impl_->sums[t.numel()].get();
       }
+      if (!shared) return;
       shared->sum(t.data_ptr<float>(), spec_.timeout_seconds);
+      shared_used = true;
     });
-    ++impl_->shared_reduces;
-    return;
+    if (shared_used) {
+      ++impl_->shared_reduces;
+      return;
+    }
   }
   collective("all-reduce", [&] {
     std::vector<at::Tensor> v{t};

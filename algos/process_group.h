@@ -28,6 +28,8 @@ struct ProcessGroupSpec {
   static std::optional<ProcessGroupSpec> from_environment();
 };
 
+class SharedSum;  // process_group.cpp: the sums of ranks on one host, in shared memory
+
 class ProcessGroup {
  public:
   /// Joins the group: blocks until every rank has joined, or the timeout (an Error naming the
@@ -58,6 +60,7 @@ class ProcessGroup {
  private:
   template <class F>
   void collective(const char* what, const F& f);
+  std::unique_ptr<SharedSum> make_shared_sum(int64_t n);
   ProcessGroupSpec spec_;
   struct Impl;
   std::unique_ptr<Impl> impl_;

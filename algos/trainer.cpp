@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <optional>
+#include <thread>
 #include <vector>
 
 #include "algos/bc.h"
@@ -928,6 +929,12 @@ nlohmann::json Trainer::run() {
     }
     if (decision == 3) break;
     const int64_t before = s.env_steps;
+    if (core::failpoint("trainer.hang")) {  // a rank that hangs and ignores the stop signal
+      std::signal(SIGTERM, SIG_IGN);
+      std::fprintf(stderr, "itorl: failpoint trainer.hang: rank %d hangs, ignoring SIGTERM\n",
+                   s.rank);
+      for (;;) std::this_thread::sleep_for(std::chrono::hours(1));
+    }
     s.iterate();
     const TrainStatus t = status(before);
     for (const auto& hook : hooks) hook->after_iteration(t);

@@ -5,7 +5,8 @@
 //
 // Failpoints (grep for them): collector.nan_reward (a step's reward is NaN before it is stored),
 // replay.nan_reward (a sampled batch's first reward is NaN), trainer.kill_after_evaluation (the
-// process kills itself with SIGKILL right after an evaluation's metrics row and events).
+// process kills itself with SIGKILL right after an evaluation's metrics row and events),
+// trainer.hang (before an iteration the process ignores SIGTERM and sleeps for ever).
 
 namespace itorl::core {
 

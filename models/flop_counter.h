@@ -39,7 +39,9 @@ struct FlopCount {
 
 /// Counts on the constructing thread (torch's CPU autograd runs a backward on the thread that
 /// calls it) until destroyed. Counters nest: an inner one's counts are added to the outer's when
-/// it ends. Costs a callback per operator while alive: for measuring, not for every update.
+/// it ends; they must end in the reverse order of their start (scoped objects do). Costs a
+/// callback per operator while alive: for measuring, not for every update. Not counted: 1-D
+/// products (mv, dot), and attend's path for a single query row counts as linear.
 class FlopCounter {
  public:
   FlopCounter();

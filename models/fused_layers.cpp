@@ -18,8 +18,17 @@ constexpr float kSlope = 0.01f;  // F::leaky_relu's default
 constexpr float kEps = 1e-5f;    // torch::nn::LayerNorm's default
 
 void check_float(const torch::Tensor& t, const char* what) {
-  if (t.scalar_type() != torch::kFloat || !t.device().is_cpu())
+  if (!t.defined() || t.scalar_type() != torch::kFloat || !t.device().is_cpu())
     throw std::invalid_argument(std::string("fused: ") + what + " must be a float32 CPU tensor");
+}
+
+// A per-member vector (a bias, a layer norm's γ or β): n values for each of the E members.
+void check_vector(const torch::Tensor& t, int64_t E, int64_t n, const char* what) {
+  check_float(t, what);
+  if (t.numel() != E * n)
+    throw std::invalid_argument(std::string("fused: ") + what + " has " +
+                                std::to_string(t.numel()) + " values, expected " +
+                                std::to_string(E) + " × " + std::to_string(n));
 }
 
 // Members, rows and features of one call: weight (out, in) is one member, (E, out, in) E.
@@ -243,7 +252,8 @@ torch::Tensor run_linear(const torch::Tensor& x, const torch::Tensor& w, const t
                          bool leaky, double scale, bool shared) {
   check_float(x, "the input");
   check_float(w, "the weight");
-  shape_of(x, w, shared);  // refuses what does not fit before autograd records anything
+  const Shape s = shape_of(x, w, shared);  // refuses what does not fit before autograd records
+  check_vector(b, s.E, s.out, "the bias");
   return LinearFn::apply(x.contiguous(), w.contiguous(), b.contiguous(), leaky, scale, shared)[0];
 }
 
@@ -343,7 +353,8 @@ class ResidualNormFn : public torch::autograd::Function<ResidualNormFn> {
 torch::Tensor linear(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias,
                      bool leaky, double scale) {
   // An ensemble's input broadcast over the members: read once per member.
-  if (weight.dim() == 3 && x.dim() >= 2 && x.size(0) > 1 && x.stride(0) == 0)
+  if (weight.dim() == 3 && x.dim() >= 2 && x.size(0) == weight.size(0) && x.size(0) > 1 &&
+      x.stride(0) == 0)
     return run_linear(x.select(0, 0), weight, bias, leaky, scale, true);
   return run_linear(x, weight, bias, leaky, scale, false);
 }
@@ -365,11 +376,15 @@ torch::Tensor residual_norm(const torch::Tensor& x, const torch::Tensor& h,
   const Shape s = shape_of(h, weight, false);
   if (x.size(-1) != s.out || x.numel() != s.E * s.R * s.out)
     throw std::invalid_argument("fused::residual_norm: the residual's shape does not fit");
+  check_vector(bias, s.E, s.out, "the bias");
+  check_vector(gamma, s.E, s.out, "the layer norm's weight");
+  check_vector(beta, s.E, s.out, "the layer norm's bias");
   torch::Tensor mask = torch::empty({0});
-  if (training && dropout > 0) {
+  if (training && dropout >= 1) {
+    mask = torch::zeros({s.E * s.R * s.out});  // as at::dropout: every unit dropped, no draw
+  } else if (training && dropout > 0) {
     // As at::dropout: noise = bernoulli_(1 - p) / (1 - p), of the product's shape.
     mask = torch::empty({s.E * s.R * s.out}).bernoulli_(1 - dropout).div_(1 - dropout);
-    if (dropout >= 1) mask.zero_();
   }
   return ResidualNormFn::apply(x.contiguous(), h.contiguous(), weight.contiguous(),
                                bias.contiguous(), gamma.contiguous(), beta.contiguous(), mask)[0];

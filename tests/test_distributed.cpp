@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <thread>
 
 #include "algos/process_group.h"
 #include "algos/run_networks.h"
@@ -432,6 +433,47 @@ TEST(Distributed, AKilledRankStopsTheLauncherNamingItAndTheCheckpointResumes) {
   const auto r = it::run_itorl("train --run " + run + " --resume --set train.env_steps=10");
   EXPECT_EQ(r.code, 0) << r.out;
   EXPECT_TRUE(std::filesystem::exists(run + "/final.json")) << r.out;
+}
+
+// After a rank fails, a survivor that ignores the launcher's SIGTERM is killed once the timeout
+// + 10 s have passed, and the launcher exits naming it (failpoint trainer.hang: both ranks stop
+// iterating and ignore SIGTERM; rank 1 is then killed).
+TEST(Distributed, ASurvivorThatIgnoresTheStopIsKilledAfterTheTimeout) {
+  it::TempDir dir;
+  const std::string run = dir.file("run");
+  setenv("ITORL_RANK_TIMEOUT", "3", 1);
+  setenv("ITORL_FAILPOINTS", "trainer.hang=30", 1);
+  const pid_t launcher = start(std::string(ITORL_EXE) + " train --ranks 2 --run " + run + kTiny +
+                                   " --set train.env_steps=100000000",
+                               dir.file("log"));
+  unsetenv("ITORL_FAILPOINTS");
+  unsetenv("ITORL_RANK_TIMEOUT");
+  const auto hanging = [&] {
+    if (!std::filesystem::exists(dir.file("log"))) return size_t{0};
+    const std::string log = core::read_file(dir.file("log"));
+    size_t n = 0;
+    for (size_t at = log.find("trainer.hang"); at != std::string::npos;
+         at = log.find("trainer.hang", at + 1))
+      ++n;
+    return n;
+  };
+  for (int i = 0; i < 600 && hanging() < 2; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ASSERT_EQ(hanging(), 2u) << core::read_file(dir.file("log"));
+  const auto ranks = children_of(launcher);
+  ASSERT_EQ(ranks.size(), 2u);
+  for (pid_t p : ranks)
+    if (has_env(p, "RANK=1")) kill(p, SIGKILL);
+  const int status = wait_for(launcher, 3 + 10 + 20);
+  const std::string log = core::read_file(dir.file("log"));
+  if (status == -1) {
+    for (pid_t p : ranks) kill(p, SIGKILL);
+    kill(launcher, SIGKILL);
+  }
+  ASSERT_NE(status, -1) << "the launcher waited on a rank that ignores SIGTERM\n" << log;
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) != 0) << log;
+  EXPECT_NE(log.find("rank 0 did not stop: killed"), std::string::npos) << log;
+  for (pid_t p : ranks) EXPECT_FALSE(alive(p)) << "rank process " << p << " left behind";
 }
 
 TEST(Distributed, TorchrunVariablesJoinTwoProcessesIntoOneRun) {

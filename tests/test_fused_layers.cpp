@@ -166,6 +166,30 @@ TEST(FusedLayers, RefusesInputsThatDoNotFitTheLayer) {
   EXPECT_THROW(
       fused::linear(torch::randn({3, 2, 4}), torch::randn({2, 3, 4}), torch::randn({2, 3}), false),
       std::invalid_argument);  // 3 members' inputs for a 2-member ensemble
+  // The same as a broadcast view of one input, and per-member vectors of the wrong size.
+  EXPECT_THROW(fused::linear(torch::randn({2, 4}).unsqueeze(0).expand({3, 2, 4}),
+                             torch::randn({2, 3, 4}), torch::randn({2, 3}), false),
+               std::invalid_argument);
+  EXPECT_THROW(
+      fused::linear(torch::randn({2, 2, 4}), torch::randn({2, 3, 4}), torch::randn({3}), false),
+      std::invalid_argument);  // one member's bias for two
+  EXPECT_THROW(fused::residual_norm(torch::randn({2, 5, 3}), torch::randn({2, 5, 4}),
+                                    torch::randn({2, 3, 4}), torch::randn({2, 3}), torch::ones({3}),
+                                    torch::zeros({2, 3}), 0.0, false),
+               std::invalid_argument);  // γ of one member
+}
+
+// Dropout 1 drops every unit without drawing from the generator, as torch's does.
+TEST(FusedLayers, DropoutOneDropsEverythingAndDrawsNothing) {
+  const torch::Tensor x = torch::randn({4, 6}), h = torch::randn({4, 5});
+  const torch::Tensor w = torch::randn({6, 5}), b = torch::randn({6});
+  torch::manual_seed(21);
+  const torch::Tensor y =
+      fused::residual_norm(x, h, w, b, torch::ones({6}), torch::zeros({6}), 1.0, true);
+  const torch::Tensor after = torch::rand({8});
+  torch::manual_seed(21);
+  EXPECT_TRUE(torch::equal(after, torch::rand({8})));
+  EXPECT_LT(max_diff(y, F::layer_norm(x, F::LayerNormFuncOptions({6}))), 1e-5);
 }
 
 namespace {

@@ -123,6 +123,7 @@ int launch_ranks(int ranks, const std::vector<std::string>& train_args, double t
             kill_at =
                 std::chrono::steady_clock::now() +
                 std::chrono::milliseconds(static_cast<int64_t>(1000 * (timeout_seconds + 10)));
+            killing = true;
           }
         }
       continue;
