@@ -347,4 +347,20 @@ nlohmann::json to_json(const std::map<std::string, SplitResult>& results, int64_
   return j;
 }
 
+std::vector<double> episode_start(const envs::Env& env, const core::Demo& demo,
+                                  const EvalOptions& options, uint64_t episode) {
+  if (!(options.start_offset > 0)) return {};
+  int skipped = 0;
+  return offset_start(env, demo, options, episode, skipped);
+}
+
+std::vector<int> evaluated_places(int split_size, int episodes) {
+  const int n = std::max(0, std::min(episodes, split_size));
+  std::vector<int> places(static_cast<size_t>(n));
+  for (int j = 0; j < n; ++j)  // as evaluate()'s spread
+    places[static_cast<size_t>(j)] = static_cast<int>(
+        static_cast<size_t>(j) * static_cast<size_t>(split_size) / static_cast<size_t>(n));
+  return places;
+}
+
 }  // namespace itorl::algos

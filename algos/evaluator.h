@@ -170,4 +170,15 @@ nlohmann::json to_json(const std::map<std::string, SplitResult>& results, int64_
 /// "train" is reported as "seen".
 std::string report_name(const std::string& split);
 
+/// Where episode `episode` of a split starts in evaluate(): `options.start_offset` away from
+/// `demo`'s start (from a stream of the episode's own), or {} (the demo's start) at offset 0.
+/// Its world is drawn from options.seed + episode. For pictures of exactly the episodes
+/// evaluate() ran.
+std::vector<double> episode_start(const envs::Env& env, const core::Demo& demo,
+                                  const EvalOptions& options, uint64_t episode);
+
+/// The demos evaluate() runs on a split of `split_size`: min(episodes, split_size) of them,
+/// spread evenly; entry j is episode j's demo's place in the split.
+std::vector<int> evaluated_places(int split_size, int episodes);
+
 }  // namespace itorl::algos

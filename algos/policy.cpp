@@ -42,12 +42,17 @@ core::MatrixRF DemoPolicy::act(const core::MatrixRF& observations, bool determin
     context_ = actor_.encode(batch_);
     valid_ = true;
   }
+  // Read only, within this call: no copy.
   const torch::Tensor obs = torch::from_blob(const_cast<float*>(observations.data()),
-                                             {observations.rows(), observations.cols()})
-                                .clone();
-  std::vector<torch::Tensor> weights;
-  const auto out = actor_.forward(obs, context_, batch_, attention ? &weights : nullptr);
-  if (attention && !weights.empty()) *attention = weights.back();
+                                             {observations.rows(), observations.cols()});
+  models::PolicyOutput out;
+  if (attention) {  // the weights come from torch's path
+    std::vector<torch::Tensor> weights;
+    out = actor_.forward(obs, context_, batch_, &weights);
+    if (!weights.empty()) *attention = weights.back();
+  } else {
+    out = actor_.infer(obs, context_, batch_);
+  }
   const torch::Tensor a = (deterministic ? models::squash(out.mean, bounds_)
                                          : models::sample_policy(out, false, bounds_).action)
                               .contiguous();

@@ -9,7 +9,10 @@
 //   ...Autograd:         the same with torch's operator-by-operator layers (actor.fused and
 //                        critic.fused false); the others run the default, the fused layers.
 //   SacUpdateRecipe:     the reduced sizes without dropout (the maze studies' networks).
-//   Inference:           one action for one state, the demo already encoded.
+//   Inference:           one action for one state, the demo already encoded (the raw rows of
+//                        DaActor::infer; ...Autograd: torch's layers).
+//   InferenceRecipe:     collection's shape: 8 envs under 5 demos, the recipe's networks,
+//                        sampled actions.
 //
 // The update benchmarks report the update's work (GFLOP, one update counted by
 // models::FlopCounter), the rate it ran at (GFLOP/s) and that as a share of this machine's 1024²
@@ -131,5 +134,28 @@ void BM_InferenceAutograd(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
 }
 BENCHMARK(BM_InferenceAutograd)->Unit(benchmark::kMicrosecond);
+
+// Collection's shape in the maze studies: 8 envs under 5 demos, the recipe's networks.
+void run_inference_recipe(benchmark::State& state, const models::DaActorOptions& options) {
+  set_threads();
+  torch::manual_seed(0);
+  const auto demos = random_demos(5);
+  models::DaActor actor(spec(), options);
+  algos::DemoPolicy policy(actor);
+  policy.set_demos(
+      {&demos[0], &demos[1], &demos[2], &demos[3], &demos[4], &demos[0], &demos[1], &demos[2]});
+  core::MatrixRF obs = core::MatrixRF::Random(8, kS);
+  policy.act(obs, false);
+  for (auto _ : state) benchmark::DoNotOptimize(policy.act(obs, false));
+  state.SetItemsProcessed(state.iterations());
+}
+void BM_InferenceRecipe(benchmark::State& state) {
+  run_inference_recipe(state, no_dropout(reduced_actor()));
+}
+BENCHMARK(BM_InferenceRecipe)->Unit(benchmark::kMicrosecond);
+void BM_InferenceRecipeAutograd(benchmark::State& state) {
+  run_inference_recipe(state, autograd(no_dropout(reduced_actor())));
+}
+BENCHMARK(BM_InferenceRecipeAutograd)->Unit(benchmark::kMicrosecond);
 
 }  // namespace

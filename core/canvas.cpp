@@ -155,6 +155,43 @@ void Canvas::heatmap(const MatrixRF& values, Box box) {
     }
 }
 
+namespace {
+// The picture in a PNG file, or an Error naming it; the caller destroys it.
+cairo_surface_t* read_png(const std::string& png) {
+  cairo_surface_t* picture = cairo_image_surface_create_from_png(png.c_str());
+  if (cairo_surface_status(picture) != CAIRO_STATUS_SUCCESS) {
+    const std::string why = cairo_status_to_string(cairo_surface_status(picture));
+    cairo_surface_destroy(picture);
+    throw Error(png, "", "cannot read the picture: " + why);
+  }
+  return picture;
+}
+}  // namespace
+
+Point png_size(const std::string& png) {
+  cairo_surface_t* picture = read_png(png);
+  const Point size{static_cast<double>(cairo_image_surface_get_width(picture)),
+                   static_cast<double>(cairo_image_surface_get_height(picture))};
+  cairo_surface_destroy(picture);
+  return size;
+}
+
+void Canvas::image(const std::string& png, Box box) {
+  cairo_surface_t* picture = read_png(png);
+  const Point a = to_pixels({box.x0, box.y1}),
+              b = to_pixels({box.x1, box.y0});  // top left, bottom right
+  const double w = cairo_image_surface_get_width(picture),
+               h = cairo_image_surface_get_height(picture);
+  const double fit = std::min((b.x - a.x) / w, (b.y - a.y) / h);
+  cairo_save(cr_);
+  cairo_translate(cr_, a.x + ((b.x - a.x) - fit * w) / 2, a.y + ((b.y - a.y) - fit * h) / 2);
+  cairo_scale(cr_, fit, fit);
+  cairo_set_source_surface(cr_, picture, 0, 0);  // the recording keeps its own reference
+  cairo_paint(cr_);
+  cairo_restore(cr_);
+  cairo_surface_destroy(picture);
+}
+
 void Canvas::save(const std::string& path) const {
   const auto dot = path.rfind('.');
   std::string ext = dot == std::string::npos ? "" : path.substr(dot + 1);

@@ -75,6 +75,9 @@ class Canvas {
   /// Draws `values` (rows × cols) over `box`, row 0 at the top, colours from the viridis map
   /// scaled between the matrix's min and max.
   void heatmap(const MatrixRF& values, Box box);
+  /// The PNG picture in file `png` drawn into `box` (its aspect kept, centred in the box); an
+  /// Error naming the file if it cannot be read.
+  void image(const std::string& png, Box box);
 
   /// Writes the drawing atomically: PNG for ".png", SVG for ".svg"; an Error otherwise.
   void save(const std::string& path) const;
@@ -89,6 +92,10 @@ class Canvas {
   cairo_surface_t* recording_ = nullptr;
   cairo_t* cr_ = nullptr;
 };
+
+/// The width (x) and height (y) in pixels of the PNG picture in file `png`; an Error naming the
+/// file if it cannot be read.
+Point png_size(const std::string& png);
 
 /// The viridis colour for t in [0, 1] (clamped).
 Color viridis(double t);

@@ -72,6 +72,9 @@ struct DemoSetSpec {
   int feature_dim = 0;                                    ///< F
   int task_param_dim = 0;                                 ///< W
   std::vector<std::string> feature_names;                 ///< F names, e.g. {"x", "y"}
+  /// How the set was made, when itorl made it: {"seed": the config's seed, "suite": its suite
+  /// section (name, preset and sizes)}; {} for a file written elsewhere or before the field.
+  nlohmann::json provenance = nlohmann::json::object();
 };
 
 /// A set of demos with a shared spec.

@@ -302,6 +302,9 @@ void write_demo_file(const std::string& path, const DemoSet& demos) {
     w.attr_scalar<int>(root, "feature_dim", H5T_STD_I32LE, H5T_NATIVE_INT, s.feature_dim, "");
     w.attr_scalar<int>(root, "task_param_dim", H5T_STD_I32LE, H5T_NATIVE_INT, s.task_param_dim, "");
     w.attr_string(root, "feature_names", join(s.feature_names), "");
+    if (!s.provenance.is_object())
+      throw Error(path, "provenance", "expected a JSON object, got " + s.provenance.dump());
+    if (!s.provenance.empty()) w.attr_string(root, "provenance", s.provenance.dump(), "");
     int64_t steps = 0;
     for (const auto& d : demos.demos) steps += d.length();
     w.attr_scalar<int64_t>(root, "total_episodes", H5T_STD_I64LE, H5T_NATIVE_INT64,
@@ -385,6 +388,14 @@ DemoSet read_demo_file(const std::string& path) {
     std::stringstream names(r.attr_string(root, "feature_names", ""));
     std::string name;
     while (std::getline(names, name, ',')) s.feature_names.push_back(name);
+  }
+  if (H5Aexists(root, "provenance") > 0) {  // optional: files before it, or made elsewhere
+    try {
+      s.provenance = nlohmann::json::parse(r.attr_string(root, "provenance", ""));
+    } catch (const nlohmann::json::exception& e) {
+      r.fail("provenance", std::string("not valid JSON: ") + e.what());
+    }
+    if (!s.provenance.is_object()) r.fail("provenance", "expected a JSON object");
   }
   const int64_t episodes = r.attr_scalar<int64_t>(root, "total_episodes", H5T_NATIVE_INT64, "");
   const int64_t total_steps = r.attr_scalar<int64_t>(root, "total_steps", H5T_NATIVE_INT64, "");

@@ -4,7 +4,9 @@
 //
 //   /                          attributes: itorl_format (1), suite, env_options (JSON text),
 //                              observation_dim, action_dim, feature_dim, task_param_dim,
-//                              feature_names (comma-separated), total_episodes, total_steps
+//                              feature_names (comma-separated), total_episodes, total_steps,
+//                              provenance (JSON text, optional: the seed and suite section that
+//                              made the set)
 //   /episode_<i>/              attributes: id, split, map_id, map_seed, start, goal, task_param
 //       observations           float32 (T+1, S)   s_0 ... s_T, the final observation included
 //       actions                float32 (T, A)

@@ -184,8 +184,10 @@ void LinePlot::draw(Canvas& c, Box area, const std::string& path) const {
   double label_px = 0;
   for (const auto& s : series_) label_px = std::max(label_px, c.text_width(s.label, 12));
   const double legend = std::max(150.0, std::min(label_px + 50, 0.4 * (area.x1 - area.x0)));
+  // Above the frame: the title's line, then the y axis's label on a line of its own (on one
+  // line, a long label ran into the title).
   const double left = area.x0 + 70, right = area.x1 - legend, bottom = area.y0 + 50,
-               top = area.y1 - 40.0;
+               top = area.y1 - 52.0;
   auto px = [&](double x, double y) {
     return Point{left + (ux(x) - u0) / (u1 - u0) * (right - left),
                  bottom + (y - y0) / (y1 - y0) * (top - bottom)};
@@ -208,9 +210,9 @@ void LinePlot::draw(Canvas& c, Box area, const std::string& path) const {
   }
   c.rect({left, bottom, right, top}, {0, 0, 0, 0}, colors::kBlack);
   // Fitted to the picture: a title as long as a run path is drawn smaller, not cut at the edge.
-  c.text_fitted({left, top + 15}, title_, 14, area.x1 - left - 10);
+  c.text_fitted({area.x0 + 6, top + 32}, title_, 14, area.x1 - area.x0 - 16);
   c.text({(left + right) / 2 - 30, area.y0 + 12}, x_label_, 12);
-  c.text({area.x0 + 6, top + 15}, y_label_, 12);
+  c.text_fitted({area.x0 + 6, top + 8}, y_label_, 12, right - area.x0 - 10);
   for (size_t k = 0; k < series_.size(); ++k) {
     const auto& s = series_[k];
     std::vector<Point> points;
@@ -232,6 +234,24 @@ void LinePlot::draw(Canvas& c, Box area, const std::string& path) const {
     c.line({right + 12, ly}, {right + 36, ly}, s.color, 3.0, dashed);
     c.text_fitted({right + 42, ly - 4}, s.label, 12, area.x1 - right - 46);
   }
+}
+
+std::vector<std::string> LinePlot::labels() const {
+  std::vector<std::string> out;
+  for (const auto& s : series_) out.push_back(s.label);
+  return out;
+}
+
+std::vector<double> LinePlot::xs(const std::string& label) const {
+  for (const auto& s : series_)
+    if (s.label == label) return s.x;
+  return {};
+}
+
+std::vector<double> LinePlot::values(const std::string& label) const {
+  for (const auto& s : series_)
+    if (s.label == label) return s.y;
+  return {};
 }
 
 }  // namespace itorl::core

@@ -18,6 +18,12 @@ class LinePlot {
   /// error beside each rate).
   void add(const std::string& label, const std::vector<double>& x, const std::vector<double>& y,
            Color color, std::vector<double> error = {});
+  /// The series' labels, in the order added (the legend's).
+  std::vector<std::string> labels() const;
+  /// The y values of the series labelled `label` (empty if none is).
+  std::vector<double> values(const std::string& label) const;
+  /// The x values of the series labelled `label` (empty if none is).
+  std::vector<double> xs(const std::string& label) const;
   /// Fixes the y range (default: the data's); an Error unless finite with lo < hi.
   void set_y_range(double lo, double hi);
   /// A logarithmic x-axis (ticks at 1, 2, 5 × 10^k, or at the data's x values when fewer than

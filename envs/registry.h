@@ -36,7 +36,9 @@ struct Domain {
   std::string name;         ///< e.g. "maze": also the name of its config section
   std::string description;  ///< one line for `itorl info`
   std::vector<SuiteEntry> suites;
-  std::vector<std::string> presets = {"paper", "small", "tiny"};  ///< suite.preset's values
+  /// suite.preset's values; the first is the default (the built-in domains: "paper"), the last
+  /// the smallest (the conformance check's, if there is no "tiny").
+  std::vector<std::string> presets = {"paper", "small", "tiny"};
   /// The config section's defaults: every key the section accepts (the config schema), so
   /// `--set maze.view_length=2` is checked and an unknown key names the nearest one.
   nlohmann::json defaults = nlohmann::json::object();

@@ -175,6 +175,33 @@ __attribute__((target_clones("avx2", "default"))) void softmax_backward_rows(flo
   }
 }
 
+/// One query row against one demo, every head at once, on the (T, h · hd) layout of the layers'
+/// projections (row stride `ld`): the products q_c k_tc run along the row (vector code over
+/// c = head · hd + j), the scores are the sums over each head's hd lanes, and the weighted sum of
+/// the values runs along the row again. s: T · dim, w: h · T scratch.
+__attribute__((target_clones("avx2", "default"))) void attend_row(
+    const float* __restrict q, const float* __restrict k, const float* __restrict v, int64_t ld,
+    const float* __restrict bias, int64_t T, int64_t heads, int64_t hd, float* __restrict s,
+    float* __restrict w, float* __restrict out) {
+  const int64_t dim = heads * hd;
+  for (int64_t t = 0; t < T; ++t)
+    for (int64_t c = 0; c < dim; ++c) s[t * dim + c] = q[c] * k[t * ld + c];
+  for (int64_t h = 0; h < heads; ++h)
+    for (int64_t t = 0; t < T; ++t) {
+      float sum = 0;
+      for (int64_t j = 0; j < hd; ++j) sum += s[t * dim + h * hd + j];
+      w[h * T + t] = sum;
+    }
+  softmax_rows(w, bias, heads, T);
+  for (int64_t c = 0; c < dim; ++c) out[c] = 0;
+  for (int64_t t = 0; t < T; ++t) {
+    float* __restrict e = s;  // the weights spread over their heads' lanes: e_c = w[c / hd][t]
+    for (int64_t h = 0; h < heads; ++h)
+      for (int64_t j = 0; j < hd; ++j) e[h * hd + j] = w[h * T + t];
+    for (int64_t c = 0; c < dim; ++c) out[c] += e[c] * v[t * ld + c];
+  }
+}
+
 #pragma GCC pop_options
 
 // Groups per parallel task: enough work per task that the pool's overhead stays small.
@@ -313,6 +340,34 @@ torch::Tensor attend(const torch::Tensor& q, const torch::Tensor& keys, const to
   variable_list out = Attend::apply(qs, ks, vs, bias_rows);
   if (weights) *weights = out[1];
   return out[0];
+}
+
+void attend_rows(const float* q, int64_t rows, const int64_t* demo, const torch::Tensor& keys,
+                 const torch::Tensor& values, const torch::Tensor& bias, float* out) {
+  if (keys.dim() != 4 || values.sizes() != keys.sizes() || keys.scalar_type() != torch::kFloat ||
+      values.scalar_type() != torch::kFloat || bias.scalar_type() != torch::kFloat ||
+      bias.numel() != keys.size(0) * keys.size(2))
+    throw std::invalid_argument(
+        "attend_rows: keys and values (D, h, T, hd) float32 and bias (D, 1, 1, T) do not fit");
+  const int64_t D = keys.size(0), heads = keys.size(1), T = keys.size(2), hd = keys.size(3);
+  const int64_t dim = heads * hd;
+  // The projections' layout, (D, T, h, hd) in memory seen as (D, h, T, hd); else a copy in it.
+  const auto laid_out = [&](const torch::Tensor& t) {
+    const bool projected =
+        t.stride(3) == 1 && t.stride(1) == hd && t.stride(2) == dim && t.stride(0) == T * dim;
+    return projected ? t : t.transpose(1, 2).contiguous().transpose(1, 2);
+  };
+  const torch::Tensor k = laid_out(keys), v = laid_out(values), b = bias.contiguous();
+  const float *kp = k.data_ptr<float>(), *vp = v.data_ptr<float>(), *bp = b.data_ptr<float>();
+  std::vector<float> s(static_cast<size_t>(std::max<int64_t>(1, T * dim))),
+      w(static_cast<size_t>(std::max<int64_t>(1, heads * T)));
+  for (int64_t i = 0; i < rows; ++i) {
+    const int64_t d = demo[i];
+    if (d < 0 || d >= D) throw std::invalid_argument("attend_rows: a row's demo is out of range");
+    attend_row(q + i * dim, kp + d * T * dim, vp + d * T * dim, dim, bp + d * T, T, heads, hd,
+               s.data(), w.data(), out + i * dim);
+  }
+  add_flops(FlopKind::kAttention, 4.0 * static_cast<double>(rows * T * dim));
 }
 
 }  // namespace itorl::models

@@ -21,4 +21,12 @@ namespace itorl::models {
 torch::Tensor attend(const torch::Tensor& q, const torch::Tensor& keys, const torch::Tensor& values,
                      const torch::Tensor& bias, torch::Tensor* weights = nullptr);
 
+/// Acting (no gradient, raw rows): for every row i, head by head, softmax(q_i kᵀ + bias) v under
+/// the keys and values of demo demo[i]. q and out are (rows, h · hd) in the heads' order (a
+/// layer's query before split_heads); keys and values (D, h, T, hd), fastest when they are the
+/// layers' projections (a dense (D, T, h · hd) buffer seen per head; anything else is copied into
+/// that layout first); bias (D, 1, 1, T) from attention_bias. out must not alias q.
+void attend_rows(const float* q, int64_t rows, const int64_t* demo, const torch::Tensor& keys,
+                 const torch::Tensor& values, const torch::Tensor& bias, float* out);
+
 }  // namespace itorl::models

@@ -24,6 +24,13 @@ torch::Tensor Normalizer::forward(const torch::Tensor& observations) const {
   return (observations - mean_) * inv_std_;
 }
 
+void Normalizer::forward_rows(const float* x, int64_t rows, float* y) const {
+  const int64_t S = mean_.numel();
+  const float *mean = mean_.data_ptr<float>(), *inv = inv_std_.data_ptr<float>();
+  for (int64_t r = 0; r < rows; ++r)
+    for (int64_t j = 0; j < S; ++j) y[r * S + j] = (x[r * S + j] - mean[j]) * inv[j];
+}
+
 DaActor::DaActor(const ModelSpec& spec, const DaActorOptions& o)
     : action_dim_(spec.action_dim), state_values_(o.values == "state_action"), fused_(o.fused) {
   if (o.values != "action" && o.values != "state_action")
@@ -73,6 +80,31 @@ PolicyOutput DaActor::forward(const torch::Tensor& observations, const DemoConte
   }
   const torch::Tensor out = demos.ungroup(
       fused_ ? fused::linear(x, head_->weight, head_->bias, false) : head_(x));  // (B, 2A)
+  return {out.narrow(1, 0, action_dim_), out.narrow(1, action_dim_, action_dim_).clamp(-20.0, 2.0)};
+}
+
+PolicyOutput DaActor::infer(const torch::Tensor& observations, const DemoContext& c,
+                            const DemoBatch& demos) {
+  if (!fused_ || is_training() || torch::GradMode::is_enabled())
+    return forward(observations, c, demos);
+  const torch::Tensor obs = observations.contiguous(), index = demos.index.contiguous();
+  // Anything but (B, S) float rows, one demo index each: forward() says what is wrong.
+  if (obs.scalar_type() != torch::kFloat || index.scalar_type() != torch::kLong || obs.dim() != 2 ||
+      obs.size(1) != normalizer_->dims() || index.numel() != obs.size(0) ||
+      c.keys.size() != layers_.size())
+    return forward(observations, c, demos);
+  const int64_t B = obs.size(0), S = obs.size(1), dim = state_encoder_->dim();
+  std::vector<float> normalised(static_cast<size_t>(B * S));
+  normalizer_->forward_rows(obs.data_ptr<float>(), B, normalised.data());
+  std::vector<float> x(static_cast<size_t>(B * dim)), y(x.size());
+  state_encoder_->forward_rows(normalised.data(), B, x.data());
+  const int64_t* demo = index.data_ptr<int64_t>();
+  for (size_t l = 0; l < layers_.size(); ++l) {
+    layers_[l]->forward_rows(x.data(), B, demo, c.keys[l], c.values[l], c.bias, y.data());
+    x.swap(y);
+  }
+  torch::Tensor out = torch::empty({B, 2 * action_dim_});
+  fused::rows::linear(x.data(), B, head_->weight, head_->bias, false, 1.0f, out.data_ptr<float>());
   return {out.narrow(1, 0, action_dim_), out.narrow(1, action_dim_, action_dim_).clamp(-20.0, 2.0)};
 }
 

@@ -59,6 +59,9 @@ class Normalizer : public torch::nn::Module {
  public:
   explicit Normalizer(const ModelSpec& spec);
   torch::Tensor forward(const torch::Tensor& observations) const;  // (..., S)
+  /// The same on raw rows: x (rows, S) → y (rows, S), as forward() rounds it.
+  void forward_rows(const float* x, int64_t rows, float* y) const;
+  int64_t dims() const { return mean_.numel(); }  ///< S
 
  private:
   torch::Tensor mean_, inv_std_;
@@ -75,6 +78,10 @@ class DaActor : public Actor {
   PolicyOutput forward(const torch::Tensor& observations, const DemoContext& context,
                        const DemoBatch& demos,
                        std::vector<torch::Tensor>* attention = nullptr) override;
+  /// With `fused` and in evaluation mode: the query path on raw rows (fused::rows, attend_rows),
+  /// no tensor per layer; otherwise forward().
+  PolicyOutput infer(const torch::Tensor& observations, const DemoContext& context,
+                     const DemoBatch& demos) override;
 
  private:
   std::shared_ptr<Normalizer> normalizer_;

@@ -390,4 +390,58 @@ torch::Tensor residual_norm(const torch::Tensor& x, const torch::Tensor& h,
                                bias.contiguous(), gamma.contiguous(), beta.contiguous(), mask)[0];
 }
 
+namespace rows {
+namespace {
+
+// One network's parameter as a raw pointer: the layers' own tensors, float32 and dense.
+const float* dense(const torch::Tensor& t, int64_t numel, const char* what) {
+  check_float(t, what);
+  if (!t.is_contiguous() || t.numel() != numel)
+    throw std::invalid_argument(std::string("fused::rows: ") + what + " has " +
+                                std::to_string(t.numel()) + " values, expected " +
+                                std::to_string(numel) + ", dense");
+  return t.data_ptr<float>();
+}
+
+// y (rows, out) = x (rows, in) Wᵀ, scaled by a.
+void product(const float* x, int64_t rows, int64_t in, int64_t out, const float* w, float a,
+             float* y) {
+  if (rows == 1)
+    blas::matvec(out, in, a, w, x, y);
+  else
+    blas::gemm(false, true, rows, out, in, a, x, in, w, in, 0.0f, y, out);
+}
+
+}  // namespace
+
+void linear(const float* x, int64_t rows, const torch::Tensor& weight, const torch::Tensor& bias,
+            bool leaky, float scale, float* y) {
+  if (weight.dim() != 2) throw std::invalid_argument("fused::rows::linear: one network only");
+  const int64_t out = weight.size(0), in = weight.size(1);
+  const float* w = dense(weight, out * in, "the weight");
+  const float* b = dense(bias, out, "the bias");
+  product(x, rows, in, out, w, scale, y);
+  bias_act_rows(y, b, rows, out, scale, leaky);
+  add_flops(FlopKind::kLinear, 2.0 * static_cast<double>(rows * in * out));
+}
+
+void residual_norm(const float* x, const float* h, int64_t rows, const torch::Tensor& weight,
+                   const torch::Tensor& bias, const torch::Tensor& gamma, const torch::Tensor& beta,
+                   float* scratch, float* y) {
+  if (weight.dim() != 2)
+    throw std::invalid_argument("fused::rows::residual_norm: one network only");
+  const int64_t dim = weight.size(0), in = weight.size(1);
+  const float* w = dense(weight, dim * in, "the weight");
+  const float* b = dense(bias, dim, "the bias");
+  const float* g = dense(gamma, dim, "the layer norm's weight");
+  const float* be = dense(beta, dim, "the layer norm's bias");
+  std::vector<float> rstd(static_cast<size_t>(rows));
+  product(h, rows, in, dim, w, 1.0f, scratch);
+  add_norm_rows(scratch, x, b, nullptr, g, be, y, rstd.data(), rows, dim);
+  add_flops(FlopKind::kLinear, 2.0 * static_cast<double>(rows * in * dim));
+  add_flops(FlopKind::kLayerNorm, 5.0 * static_cast<double>(rows * dim));
+}
+
+}  // namespace rows
+
 }  // namespace itorl::models::fused

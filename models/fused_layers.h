@@ -41,4 +41,26 @@ torch::Tensor residual_norm(const torch::Tensor& x, const torch::Tensor& h,
                             const torch::Tensor& gamma, const torch::Tensor& beta, double dropout,
                             bool training);
 
+// ---- acting: no gradient, raw rows ------------------------------------------------------------
+//
+// One action for a few observations under a cached demo encoding is about a hundred small
+// operator calls on torch's path (each a tensor allocation and a dispatch) around very little
+// arithmetic. These kernels run one network's layer (2-D weight, contiguous) on raw row-major
+// buffers the caller owns: no tensor is made, no graph recorded, one row goes through sgemv (no
+// packing of the weight). The same arithmetic as linear() and residual_norm() in evaluation
+// (no dropout); they record their work with add_flops as those do.
+namespace rows {
+
+/// y (rows, out) ← act(scale · (x Wᵀ + b)), x (rows, in). y must not alias x.
+void linear(const float* x, int64_t rows, const torch::Tensor& weight, const torch::Tensor& bias,
+            bool leaky, float scale, float* y);
+
+/// y (rows, dim) ← LayerNorm(x + h Wᵀ + b) · γ + β, x (rows, dim), h (rows, in); `scratch` holds
+/// rows · dim floats. y must alias none of x, h and scratch.
+void residual_norm(const float* x, const float* h, int64_t rows, const torch::Tensor& weight,
+                   const torch::Tensor& bias, const torch::Tensor& gamma, const torch::Tensor& beta,
+                   float* scratch, float* y);
+
+}  // namespace rows
+
 }  // namespace itorl::models::fused

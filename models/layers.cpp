@@ -1,6 +1,8 @@
 #include "models/layers.h"
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "core/error.h"
 #include "models/attention_kernel.h"
@@ -69,6 +71,15 @@ torch::Tensor FeedForwardBlockImpl::forward(const torch::Tensor& x) {
   return norm_(x + dropout_(fc2_(F::leaky_relu(fc1_(x)))));
 }
 
+void FeedForwardBlockImpl::forward_rows(const float* x, int64_t rows, float* y) {
+  const int64_t dim = fc2_->weight.size(0), hidden = fc1_->weight.size(0);
+  std::vector<float> h(static_cast<size_t>(rows * hidden)),
+      scratch(static_cast<size_t>(rows * dim));
+  fused::rows::linear(x, rows, fc1_->weight, fc1_->bias, true, 1.0f, h.data());
+  fused::rows::residual_norm(x, h.data(), rows, fc2_->weight, fc2_->bias, norm_->weight,
+                             norm_->bias, scratch.data(), y);
+}
+
 TokenEncoderImpl::TokenEncoderImpl(int64_t in, int64_t dim, int64_t hidden, int64_t layers,
                                    double dropout)
     : embed_(register_module("embed", torch::nn::Linear(in, dim))) {
@@ -81,6 +92,17 @@ torch::Tensor TokenEncoderImpl::forward(const torch::Tensor& x) {
       fused_ ? fused::linear(x, embed_->weight, embed_->bias, true) : F::leaky_relu(embed_(x));
   for (const auto& block : *blocks_) h = block->as<FeedForwardBlock>()->forward(h);
   return h;
+}
+
+void TokenEncoderImpl::forward_rows(const float* x, int64_t rows, float* y) {
+  const size_t n = static_cast<size_t>(rows * dim());
+  std::vector<float> a(n), b(n);
+  fused::rows::linear(x, rows, embed_->weight, embed_->bias, true, 1.0f, a.data());
+  for (const auto& block : *blocks_) {
+    block->as<FeedForwardBlock>()->forward_rows(a.data(), rows, b.data());
+    a.swap(b);
+  }
+  std::copy(a.begin(), a.end(), y);
 }
 
 DemoAttentionLayerImpl::DemoAttentionLayerImpl(int64_t dim, int64_t heads, int64_t hidden,
@@ -129,6 +151,21 @@ torch::Tensor DemoAttentionLayerImpl::forward(const torch::Tensor& query, const 
                                               norm_->weight, norm_->bias, dropout_->options.p(),
                                               is_training()));
   return feed_forward_(norm_(query + dropout_(wo_(attended))));
+}
+
+void DemoAttentionLayerImpl::forward_rows(const float* x, int64_t rows, const int64_t* demo,
+                                          const torch::Tensor& keys, const torch::Tensor& values,
+                                          const torch::Tensor& bias, float* y) {
+  const int64_t dim = heads_ * head_dim_;
+  const size_t n = static_cast<size_t>(rows * dim);
+  std::vector<float> q(n), attended(n), mid(n);
+  const float scale = static_cast<float>(1.0 / std::sqrt(static_cast<double>(head_dim_)));
+  fused::rows::linear(x, rows, wq_->weight, wq_->bias, false, scale, q.data());
+  attend_rows(q.data(), rows, demo, keys, values, bias, attended.data());
+  // q is spent: it is the add & norm's scratch
+  fused::rows::residual_norm(x, attended.data(), rows, wo_->weight, wo_->bias, norm_->weight,
+                             norm_->bias, q.data(), mid.data());
+  feed_forward_->forward_rows(mid.data(), rows, y);
 }
 
 std::vector<DemoAttentionLayer> attention_layers(torch::nn::Module& owner, const std::string& name,

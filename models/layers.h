@@ -31,6 +31,8 @@ class FeedForwardBlockImpl : public torch::nn::Module, public Fusable {
  public:
   FeedForwardBlockImpl(int64_t dim, int64_t hidden, double dropout);
   torch::Tensor forward(const torch::Tensor& x);  // (..., dim) → (..., dim)
+  /// Acting (fused::rows, evaluation): x (rows, dim) → y (rows, dim), y not aliasing x.
+  void forward_rows(const float* x, int64_t rows, float* y);
 
  private:
   torch::nn::Linear fc1_{nullptr}, fc2_{nullptr};
@@ -44,6 +46,9 @@ class TokenEncoderImpl : public torch::nn::Module, public Fusable {
  public:
   TokenEncoderImpl(int64_t in, int64_t dim, int64_t hidden, int64_t layers, double dropout);
   torch::Tensor forward(const torch::Tensor& x);  // (..., in) → (..., dim)
+  /// Acting (fused::rows, evaluation): x (rows, in) → y (rows, dim), y not aliasing x.
+  void forward_rows(const float* x, int64_t rows, float* y);
+  int64_t dim() const { return embed_->weight.size(0); }
 
  private:
   torch::nn::Linear embed_{nullptr};
@@ -86,6 +91,10 @@ class DemoAttentionLayerImpl : public torch::nn::Module, public Fusable {
   torch::Tensor forward(const torch::Tensor& query, const torch::Tensor& keys,
                         const torch::Tensor& values, const torch::Tensor& bias,
                         torch::Tensor* weights = nullptr);
+  /// Acting (fused::rows, evaluation): query rows x (rows, dim), row i under demo demo[i] of the
+  /// projected keys and values → y (rows, dim), y not aliasing x.
+  void forward_rows(const float* x, int64_t rows, const int64_t* demo, const torch::Tensor& keys,
+                    const torch::Tensor& values, const torch::Tensor& bias, float* y);
   int64_t heads() const { return heads_; }
 
  private:

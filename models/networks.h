@@ -65,11 +65,20 @@ class Actor : public torch::nn::Module {
  public:
   /// Encodes the batch's demos (D of them).
   virtual DemoContext encode(const DemoBatch& demos) = 0;
-  /// The policy on observations (B, S), sample i acting under demo demos.index[i]. If
+  /// The policy on observations (B, S), sample i acting under demo demos.index[i]. The
+  /// observations may be a view of the caller's memory, valid during the call only: an actor
+  /// that keeps them (a history) copies them. If
   /// `attention` is given it receives per layer the attention weights (B, T), averaged over heads.
   virtual PolicyOutput forward(const torch::Tensor& observations, const DemoContext& context,
                                const DemoBatch& demos,
                                std::vector<torch::Tensor>* attention = nullptr) = 0;
+  /// Acting, without gradient (under c10::InferenceMode or torch::NoGradGuard): what forward()
+  /// computes, within float rounding. An architecture may override it with a faster path for a
+  /// few rows at a time (DaActor's raw rows); the default is forward().
+  virtual PolicyOutput infer(const torch::Tensor& observations, const DemoContext& context,
+                             const DemoBatch& demos) {
+    return forward(observations, context, demos);
+  }
 };
 
 class Critic : public torch::nn::Module {

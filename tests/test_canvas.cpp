@@ -63,3 +63,26 @@ TEST(Canvas, HeatmapSpansViridisFromMinToMax) {
   EXPECT_GT(hi[0], 200);    // yellow
   EXPECT_GT(hi[1], 200);
 }
+
+// A PNG picture drawn into a box keeps its aspect, centred: a 40 × 20 red panel in a 100 × 100
+// box fills 100 × 50 of it, the band between rows 25 and 75; png_size reads a picture's size.
+TEST(Canvas, AnImageFitsItsBoxKeepingItsAspectAndPngSizeReadsIt) {
+  itorl::testing::TempDir dir;
+  Canvas panel(40, 20, {0, 0, 40, 20});
+  panel.clear({1, 0, 0, 1});
+  const std::string small = dir.file("panel.png");
+  panel.save(small);
+  EXPECT_EQ(png_size(small).x, 40);
+  EXPECT_EQ(png_size(small).y, 20);
+  Canvas c(100, 100, {0, 0, 100, 100});
+  c.clear(colors::kWhite);
+  c.image(small, {0, 0, 100, 100});
+  const std::string png = dir.file("grid.png");
+  c.save(png);
+  EXPECT_EQ(pixel(png, 50, 50), (std::array<int, 3>{255, 0, 0}));
+  EXPECT_EQ(pixel(png, 50, 30), (std::array<int, 3>{255, 0, 0}));
+  EXPECT_EQ(pixel(png, 50, 10), (std::array<int, 3>{255, 255, 255}));  // above the band
+  EXPECT_EQ(pixel(png, 50, 90), (std::array<int, 3>{255, 255, 255}));  // below it
+  EXPECT_THROW(c.image(dir.file("missing.png"), {0, 0, 1, 1}), Error);
+  EXPECT_THROW(png_size(dir.file("missing.png")), Error);
+}

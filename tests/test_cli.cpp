@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/atomic_file.h"
+#include "core/canvas.h"
 #include "core/demo_file.h"
 #include "tests/test_support.h"
 
@@ -38,7 +39,12 @@ TEST(Cli, DemosInfoAndRenderWork) {
   r = run_itorl("info " + demos);
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("maze/multi/obs/coord"), std::string::npos);
-  EXPECT_NE(r.out.find("train"), std::string::npos);
+  EXPECT_NE(r.out.find("train (seen)"), std::string::npos) << r.out;  // the file's name, eval's
+  // The file says how to make it again.
+  EXPECT_NE(r.out.find("made by          itorl demos --suite maze/multi/obs/coord --preset tiny "
+                       "--set seed=3 --set suite.maps=3"),
+            std::string::npos)
+      << r.out;
   // Every observation dimension's mean and std on the train split (10: 8 rays, x, y).
   EXPECT_NE(r.out.find("observations on the train split"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("s[9]"), std::string::npos) << r.out;
@@ -432,6 +438,18 @@ TEST(Cli, TrainEvalRenderPlotAndResume) {
                 " --attention " + dir.file("a.png"));
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_TRUE(std::filesystem::exists(dir.file("a.png")));
+  // --grid: itorl eval's episodes on the split spread over it, in one picture of their outcomes
+  // (the split's 2 new demos: both episodes, side by side, 320 px each with 8 px between).
+  r = run_itorl("render --run " + run + " --split new_demo --grid 2 --out " + dir.file("g.png"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("of 2 new_demo episodes reached the goal (episodes 0 1 of itorl eval's 2)"),
+            std::string::npos)
+      << r.out;
+  EXPECT_EQ(itorl::core::png_size(dir.file("g.png")).x, 2 * 320 + 3 * 8);
+  r = run_itorl("render --run " + run + " --grid 2 --demo 1 --out " + dir.file("g2.png"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("--demo"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("g2.png")));
   r = run_itorl("plot --run " + run);
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_TRUE(std::filesystem::exists(run + "/plots/success.png"));

@@ -149,7 +149,7 @@ TEST(ItorlConfig, ManipAndPushersPresetsMeasureRItorInNormalisedUnits) {
 }
 
 TEST(ItorlConfig, ReachersPresetsMeasureRItorInTheSuccessToleranceWithTheFingertipsVelocity) {
-  for (const std::string preset : {"paper", "small", "tiny"}) {
+  for (const std::string preset : {"paper", "medium", "small", "tiny"}) {
     auto a =
         itorl::tools::load_config("", {"suite.name=control/reacher", "suite.preset=" + preset});
     EXPECT_EQ(a.get<double>("control.reacher_velocity_horizon"), 0.1) << preset;
@@ -161,6 +161,21 @@ TEST(ItorlConfig, ReachersPresetsMeasureRItorInTheSuccessToleranceWithTheFingert
                                             "control.reacher_velocity_horizon=0"});
   EXPECT_EQ(set.get<double>("reward.feature_scale"), 2.0);
   EXPECT_EQ(set.get<double>("control.reacher_velocity_horizon"), 0.0);
+}
+
+// The robot domains' "medium": the training-demo count at which the imitator read new demos
+// within the hour (issue 45, item 6), 400 held out; "paper" keeps the paper's 60 / 240.
+TEST(ItorlConfig, TheRobotDomainsMediumPresetTrainsOn960DemosAndHoldsOut400) {
+  for (const char* suite : {"manip/grasp", "manip/stack", "manip/collect", "manip/multi",
+                            "control/reacher", "control/pusher"}) {
+    const auto medium =
+        itorl::tools::load_config("", {std::string("suite.name=") + suite, "suite.preset=medium"});
+    EXPECT_EQ(medium.get<int>("suite.train_demos_per_map"), 960) << suite;
+    EXPECT_EQ(medium.get<int>("suite.new_demos_per_map"), 400) << suite;
+    const auto paper = itorl::tools::load_config("", {std::string("suite.name=") + suite});
+    EXPECT_EQ(paper.get<std::string>("suite.preset"), "paper") << suite;
+    EXPECT_EQ(paper.get<int>("suite.train_demos_per_map"), 60) << suite;
+  }
 }
 
 // The maze evaluates as the public reference does (episodes start U(±0.1) per axis from the

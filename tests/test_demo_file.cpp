@@ -381,3 +381,36 @@ TEST(DemoFile, EnvStatesOfAnotherWidthOrNotFiniteAreRefusedWithTheirPlace) {
   EXPECT_FALSE(std::filesystem::exists(dir.file("a.h5")));
   EXPECT_FALSE(std::filesystem::exists(dir.file("b.h5")));
 }
+
+// A set records how it was made (the seed and suite section): written, read back, optional (a
+// file without it reads as {}), and refused with its field when it is not a JSON object.
+TEST(DemoFile, ProvenanceRoundTripsIsOptionalAndMustBeAJsonObject) {
+  TempDir dir;
+  const std::string path = dir.file("demos.h5");
+  DemoSet set = make_set();
+  write_demo_file(path, set);
+  EXPECT_TRUE(read_demo_file(path).spec.provenance.empty());  // none given: none written
+  set.spec.provenance = {{"seed", 7}, {"suite", {{"preset", "small"}, {"maps", 12}}}};
+  write_demo_file(path, set);
+  EXPECT_EQ(read_demo_file(path).spec.provenance, set.spec.provenance);
+  DemoSet plain = set;
+  plain.spec.provenance = nlohmann::json::object();
+  EXPECT_EQ(demo_digest(read_demo_file(path)), demo_digest(plain));  // not in the digest
+  for (const std::string text : {"{not json", "[1, 2]"}) {
+    {
+      Editor e(path);
+      H5Adelete(e.file, "provenance");
+      hid_t type = H5Tcopy(H5T_C_S1);
+      H5Tset_size(type, text.size());
+      hid_t space = H5Screate(H5S_SCALAR);
+      hid_t attr = H5Acreate2(e.file, "provenance", type, space, H5P_DEFAULT, H5P_DEFAULT);
+      H5Awrite(attr, type, text.data());
+      H5Aclose(attr);
+      H5Sclose(space);
+      H5Tclose(type);
+    }
+    const std::string error = error_of(path);
+    expect_contains(error, "provenance");
+    expect_contains(error, text[0] == '{' ? "not valid JSON" : "expected a JSON object");
+  }
+}

@@ -3,8 +3,10 @@
 #include <functional>
 #include <vector>
 
+#include "algos/policy.h"
 #include "algos/sac.h"
 #include "da_fixture.h"
+#include "models/attention_kernel.h"
 #include "models/da_networks.h"
 #include "models/flop_counter.h"
 #include "models/fused_layers.h"
@@ -360,4 +362,109 @@ TEST(FusedNetworks, ASacUpdateWithFusedNetworksHasTheLossesAndGradientsOfTorchsP
     EXPECT_LT(relative_diff(fast->gradient_buffer(), slow->gradient_buffer()), 1e-5);
     EXPECT_GT(slow->gradient_buffer().abs().sum().item<float>(), 0.0f);
   }
+}
+
+// Acting: the DA actor's raw rows (DaActor::infer with `fused`, evaluation mode) compute what its
+// forward computes, on many rows (gemm) and on one (gemv), under padded demos, for both kinds of
+// values and for the paper's head width (hd 2) as well as a wider one.
+TEST(FusedRows, TheDaActorsRawRowsEqualItsForwardOnManyRowsAndOnOne) {
+  for (const std::string values : {"action", "state_action"})
+    for (const int64_t heads : {int64_t{4}, int64_t{8}}) {
+      SCOPED_TRACE(values + " heads " + std::to_string(heads));
+      torch::manual_seed(5);
+      DemoFixture f;
+      const models::DemoBatch b = f.batch();
+      models::DaActorOptions o = itorl::testing::small_actor();
+      o.values = values;
+      o.heads = heads;
+      o.dropout = 0.1;  // evaluation mode: no dropout on either path
+      models::DaActor actor(normalised_spec(), o);
+      actor.eval();
+      c10::InferenceMode inference;
+      const models::DemoContext c = actor.encode(b);
+      int64_t forward_calls = 0, infer_calls = 0;
+      models::PolicyOutput slow, fast;
+      {
+        models::FlopCounter counter;
+        slow = actor.forward(f.obs, c, b);
+        forward_calls = counter.count().operators;
+      }
+      {
+        models::FlopCounter counter;
+        fast = actor.infer(f.obs, c, b);
+        infer_calls = counter.count().operators;
+        EXPECT_GT(counter.count().total(), 0.0);
+      }
+      EXPECT_LT(infer_calls, 10) << "the raw path ran no layer through torch's operators";
+      EXPECT_GT(forward_calls, 5 * infer_calls);
+      EXPECT_LT(relative_diff(fast.mean, slow.mean), 1e-5);
+      EXPECT_LT(relative_diff(fast.log_std, slow.log_std), 1e-5);
+      for (int64_t i = 0; i < f.obs.size(0); ++i) {  // one row at a time, each under its demo
+        const models::DemoBatch one = b.with_index(b.index.narrow(0, i, 1));
+        const models::PolicyOutput row = actor.infer(f.obs.narrow(0, i, 1), c, one);
+        EXPECT_LT(relative_diff(row.mean, slow.mean.narrow(0, i, 1)), 1e-5) << "row " << i;
+        EXPECT_LT(relative_diff(row.log_std, slow.log_std.narrow(0, i, 1)), 1e-5) << "row " << i;
+      }
+    }
+}
+
+TEST(FusedRows, AttendRowsEqualsAttendOnProjectedAndOnDenseKeys) {
+  torch::manual_seed(9);
+  const int64_t D = 3, h = 4, T = 7, hd = 3, rows = 5;
+  const torch::Tensor padding = torch::zeros({D, T}, torch::kBool);
+  padding[1].narrow(0, 4, 3).fill_(true);
+  const torch::Tensor bias = models::attention_bias(padding);
+  const torch::Tensor index = torch::tensor({2, 0, 1, 1, 0}, torch::kLong);
+  const torch::Tensor q = torch::randn({rows, h * hd});
+  // the layers' projections: (D, T, h·hd) seen per head; and the same values made dense
+  const torch::Tensor k = torch::randn({D, T, h * hd}).view({D, T, h, hd}).transpose(1, 2);
+  const torch::Tensor v = torch::randn({D, T, h * hd}).view({D, T, h, hd}).transpose(1, 2);
+  // the reference: each row its own group under its demo's keys
+  const torch::Tensor qg = q.view({rows, 1, h, hd}).transpose(1, 2);  // (rows, h, 1, hd)
+  const torch::Tensor expected =
+      torch::softmax(torch::matmul(qg, k.index_select(0, index).transpose(-2, -1)) +
+                         bias.index_select(0, index),
+                     -1)
+          .matmul(v.index_select(0, index))
+          .transpose(1, 2)
+          .reshape({rows, h * hd});
+  for (const bool dense : {false, true}) {
+    SCOPED_TRACE(dense ? "dense keys" : "projected keys");
+    torch::Tensor out = torch::empty({rows, h * hd});
+    models::attend_rows(q.data_ptr<float>(), rows, index.data_ptr<int64_t>(),
+                        dense ? k.contiguous() : k, dense ? v.contiguous() : v, bias,
+                        out.data_ptr<float>());
+    EXPECT_LT(max_diff(out, expected), 1e-5);
+  }
+  // padded steps get no weight: changing their values changes nothing
+  torch::Tensor v2 = v.clone();
+  v2[1].narrow(1, 4, 3).fill_(1e6);
+  torch::Tensor a = torch::empty({rows, h * hd}), c = torch::empty({rows, h * hd});
+  models::attend_rows(q.data_ptr<float>(), rows, index.data_ptr<int64_t>(), k, v, bias,
+                      a.data_ptr<float>());
+  models::attend_rows(q.data_ptr<float>(), rows, index.data_ptr<int64_t>(), k.contiguous(), v2,
+                      bias, c.data_ptr<float>());
+  EXPECT_LT(max_diff(a, c), 1e-5);
+  const int64_t bad[] = {3};
+  EXPECT_THROW(models::attend_rows(q.data_ptr<float>(), 1, bad, k, v, bias, a.data_ptr<float>()),
+               std::invalid_argument);
+}
+
+// DemoPolicy acts through infer(): the actions equal the squashed forward, one env or several.
+TEST(FusedRows, ADemoPolicyActsWithTheRawRowsAsForwardWould) {
+  torch::manual_seed(4);
+  DemoFixture f;
+  models::DaActor actor(normalised_spec(), itorl::testing::small_actor());
+  itorl::algos::DemoPolicy policy(actor);
+  policy.set_demos({&f.demos[2], &f.demos[0], &f.demos[2]});
+  // One observation for all three envs: only the demo tells them apart.
+  itorl::core::MatrixRF obs(3, itorl::testing::kS);
+  obs.rowwise() = itorl::core::MatrixRF::Random(1, itorl::testing::kS).row(0);
+  const itorl::core::MatrixRF fast = policy.act(obs, true);
+  torch::Tensor attention;
+  const itorl::core::MatrixRF slow = policy.act(obs, true, &attention);  // torch's path
+  ASSERT_TRUE(attention.defined());
+  EXPECT_LT((fast - slow).cwiseAbs().maxCoeff(), 1e-5f);
+  EXPECT_LT((fast.row(0) - fast.row(2)).cwiseAbs().maxCoeff(), 1e-6f);  // the same demo
+  EXPECT_GT((fast.row(0) - fast.row(1)).cwiseAbs().maxCoeff(), 1e-4f);  // another demo
 }

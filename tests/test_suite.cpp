@@ -106,6 +106,11 @@ TEST(Suite, RunsTabulatesAndResumesWithoutRerunningFinishedRuns) {
   std::snprintf(expected, sizeof expected, "maze/single/noobs/coord,daac,seen,%.4f,%.4f,2",
                 (v[0] + v[1]) / 2, std::fabs(v[0] - v[1]) / std::sqrt(2.0));
   EXPECT_NE(csv.find(expected), std::string::npos) << expected << "\n" << csv;
+  // table.md shows the standard error over the seeds (std / √2), as the study page does.
+  std::snprintf(expected, sizeof expected, "%.2f ± %.2f", (v[0] + v[1]) / 2,
+                std::fabs(v[0] - v[1]) / 2);
+  EXPECT_NE(table.find(expected), std::string::npos) << expected << "\n" << table;
+  EXPECT_NE(table.find("mean ± standard error over 2 seeds"), std::string::npos) << table;
   EXPECT_TRUE(fs::exists(out + "/plots/maze_single_noobs_coord.png"));
   // runs.csv: one row per finished run, its final evaluation beside its budget.
   const std::string runs = itorl::core::read_file(out + "/runs.csv");
@@ -685,7 +690,19 @@ TEST(Suite, ABareNameIsLookedUpInBenchmarksSuitesAndAMissingOneListsWhatIsThere)
   r = run_itorl_in(dir.path(), "suite mien --list");
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("benchmarks/suites/mien.json"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("has: mine"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("the study files known:"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(" mine"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(" dn_small"), std::string::npos) << r.out;  // the source tree's too
+}
+
+// From a folder with no benchmarks/suites of its own, a bare name is the source tree's study file
+// (its runs go under the working folder, or --out).
+TEST(Suite, ABareNameIsFoundInTheSourceTreeFromAnyFolder) {
+  TempDir dir;
+  const auto r = run_itorl_in(dir.path(), "suite dn_small --list --out " + dir.file("out"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("suite dn_small"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(dir.file("out")));  // --list writes nothing
 }
 
 // The suite files shipped in benchmarks/suites/ are what users run for hours: every run's
@@ -774,11 +791,11 @@ TEST(Suite, TheTableAtEqualEnvStepsTakesEveryRunAtTheStepsAllOfThemEvaluatedAt) 
   // 160 is the largest step all four evaluated at; the final table has the last rows instead.
   std::string md = itorl::core::read_file(out + "/table.md"),
               csv = itorl::core::read_file(out + "/table_steps.csv");
-  EXPECT_NE(md.find("| daac | 0.50 ± 0.14 | 0.50 ± 0.00 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| daac | 0.50 ± 0.10 | 0.50 ± 0.00 |"), std::string::npos) << md;
   EXPECT_NE(md.find("## At equal env steps"), std::string::npos) << md;
   EXPECT_NE(md.find("single/noobs/coord seen at 160 |"), std::string::npos) << md;
-  EXPECT_NE(md.find("| daac | 0.30 ± 0.14 | 0.50 ± 0.00 |"), std::string::npos) << md;
-  EXPECT_NE(md.find("| trans_bc | 0.70 ± 0.14 | 0.50 ± 0.00 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| daac | 0.30 ± 0.10 | 0.50 ± 0.00 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| trans_bc | 0.70 ± 0.10 | 0.50 ± 0.00 |"), std::string::npos) << md;
   EXPECT_EQ(csv,
             "task,method,split,env_steps,exact,mean,std,seeds\n"
             "maze/single/noobs/coord,daac,seen,160,1,0.3000,0.1414,2\n"
@@ -837,7 +854,7 @@ TEST(Suite, TheTableAtEqualEnvStepsTakesEveryRunAtTheStepsAllOfThemEvaluatedAt) 
   r = run_itorl("suite " + file);
   ASSERT_EQ(r.code, 0) << r.out;
   md = itorl::core::read_file(out + "/table.md");
-  EXPECT_NE(md.find("| trans_bc | 0.80 ± 0.14 | 0.50 ± 0.00 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| trans_bc | 0.80 ± 0.10 | 0.50 ± 0.00 |"), std::string::npos) << md;
   EXPECT_NE(md.find("| trans_bc | 0.60 (n = 1) (1/2) | 0.50 (n = 1) (1/2) |"), std::string::npos)
       << md;
   // track, which does not train, is at its final evaluation whatever the step; a trained run
@@ -936,4 +953,44 @@ TEST(Suite, SeedTableGivesOneTasksRowsOverSeedsWithTheLargerOfTheTwoErrors) {
       << a;
   // Without task, the method's three runs on both tasks pool into one row.
   EXPECT_NE(table("").find("| daac | 3 |"), std::string::npos);
+}
+
+// The study's curves show the floor: a method that does not train (track) is drawn as a level
+// line at its mean final success over seeds, across the trained methods' curves.
+TEST(Suite, TheCurvesDrawTheUntrainedFloorAsALevelLineAcrossTheTrainedOnes) {
+  TempDir dir;
+  std::vector<itorl::tools::StudyRun> runs;
+  const auto add = [&](const std::string& method, const std::string& base, uint64_t seed,
+                       double success, bool metrics) {
+    itorl::tools::StudyRun r;
+    r.method = method;
+    r.task = "maze/single/noobs/coord";
+    r.seed = seed;
+    r.dir = dir.file(method + std::to_string(seed));
+    r.resolved = {{"method", base}};
+    fs::create_directories(r.dir);
+    itorl::core::write_file_atomic(r.dir + "/final.json",
+                                   nlohmann::json{{"seen", {{"success", success}}}}.dump());
+    if (metrics)
+      itorl::core::write_file_atomic(r.dir + "/metrics.csv",
+                                     "env_steps,elapsed_s,success_seen\n10000,60,0.2\n20000,120," +
+                                         std::to_string(success) + "\n");
+    runs.push_back(r);
+  };
+  add("daac", "daac", 1, 0.6, true);
+  add("track", "track", 1, 0.3, false);
+  add("track", "track", 2, 0.5, false);
+  size_t drawn = 0;
+  const itorl::core::LinePlot plot =
+      itorl::tools::task_curves("maze/single/noobs/coord", "seen", {"daac", "track"}, runs, &drawn,
+                                itorl::tools::CurveX::kEnvSteps);
+  EXPECT_EQ(drawn, 1u);  // the trained curve
+  const auto labels = plot.labels();
+  ASSERT_EQ(labels.size(), 2u);
+  EXPECT_EQ(labels[1], "track (no training)");
+  const auto floor = plot.values("track (no training)");
+  ASSERT_EQ(floor.size(), 2u);
+  EXPECT_NEAR(floor[0], 0.4, 1e-12);  // the mean of its two seeds
+  EXPECT_NEAR(floor[1], 0.4, 1e-12);
+  EXPECT_EQ(plot.xs("track (no training)"), (std::vector<double>{10, 20}));  // daac's span
 }

@@ -65,11 +65,32 @@ void print_summary(const core::DemoSet& set, const std::string& source) {
     std::printf("%s%s", i ? ", " : "", s.feature_names[i].c_str());
   std::printf(")\n  task_param_dim   %d\n  maps             %d\n  demos            %zu\n",
               s.task_param_dim, maps, set.demos.size());
-  std::printf("  %-10s %6s %6s %6s %8s\n", "split", "demos", "min T", "max T", "mean T");
+  if (s.provenance.contains("suite") && s.provenance["suite"].is_object()) {
+    // How to make the same file again: the seed, the preset and the sizes it was made with.
+    const auto& suite = s.provenance["suite"];
+    std::string command = "itorl demos --suite " + s.suite;
+    if (const auto preset = suite.value("preset", std::string()); !preset.empty())
+      command += " --preset " + preset;
+    if (s.provenance.contains("seed")) command += " --set seed=" + s.provenance["seed"].dump();
+    for (const char* key :
+         {"maps", "train_demos_per_map", "new_demos_per_map", "new_maps", "new_map_demos"})
+      if (suite.contains(key))
+        command += std::string(" --set suite.") + key + "=" + suite[key].dump();
+    command += " --out FILE.h5";
+    std::printf("  made by          %s\n", command.c_str());
+    if (s.env_options.is_object() && !s.env_options.empty())
+      std::printf("                   with the env options the file records (env_options: %s)\n",
+                  s.env_options.dump().c_str());
+  } else {
+    std::printf("  made by          not recorded (made elsewhere, or before itorl recorded it)\n");
+  }
+  std::printf("  %-13s %6s %6s %6s %8s\n", "split", "demos", "min T", "max T", "mean T");
   for (const auto& split : core::split_names()) {
     const Lengths l = lengths(set, set.indices(split));
     if (l.count == 0) continue;
-    std::printf("  %-10s %6d %6d %6d %8.1f\n", split.c_str(), l.count, l.min, l.max, l.mean);
+    // The file's split "train" is what evaluations report as "seen".
+    const std::string label = split == core::kSplitTrain ? split + " (seen)" : split;
+    std::printf("  %-13s %6d %6d %6d %8.1f\n", label.c_str(), l.count, l.min, l.max, l.mean);
   }
 }
 
@@ -119,6 +140,10 @@ void print_suites() {
 
 }  // namespace
 
+void record_provenance(core::DemoSet& set, const core::Config& config) {
+  set.spec.provenance = {{"seed", config.get<uint64_t>("seed")}, {"suite", config.at("suite")}};
+}
+
 int command_demos(const std::vector<std::string>& args) {
   cxxopts::Options options("itorl demos", "Generate the expert demonstrations of a task suite.");
   options.add_options()("suite", "suite name, e.g. maze/single/obs/coord",
@@ -159,8 +184,9 @@ int command_demos(const std::vector<std::string>& args) {
       (suite_options.maps * (suite_options.train_demos_per_map + suite_options.new_demos_per_map)) +
       suite_options.new_maps * suite_options.new_map_demos;
   core::Progress progress("demos " + suite->name(), total, "demos");
-  const core::DemoSet set = suite->generate(config.get<uint64_t>("seed"), &progress);
+  core::DemoSet set = suite->generate(config.get<uint64_t>("seed"), &progress);
   progress.finish();
+  record_provenance(set, config);
   write_demo_file(out, set);
   for (const std::string& note : set.notes) std::printf("%s\n", note.c_str());
   print_summary(set, out);
@@ -211,8 +237,12 @@ int command_render(const std::vector<std::string>& args) {
       cxxopts::value<int>()->default_value("0"))("split", "with --run: seen, new_demo or new_map",
                                                  cxxopts::value<std::string>())(
       "attention", "with --run: also draw the attention map (agent steps x demo steps) here",
-      cxxopts::value<std::string>())("index", "episode index in the file",
-                                     cxxopts::value<int>()->default_value("0"))(
+      cxxopts::value<std::string>())(
+      "grid",
+      "with --run: N of itorl eval's episodes on --split (default new_demo) spread evenly over "
+      "the evaluation, in one picture with each one's outcome",
+      cxxopts::value<int>())("index", "episode index in the file",
+                             cxxopts::value<int>()->default_value("0"))(
       "out", "output picture (.png or .svg)", cxxopts::value<std::string>())(
       "obstacles",
       "draw the episode with this seed, the world changed as in training (maze: its obstacles)",
@@ -227,6 +257,19 @@ int command_render(const std::vector<std::string>& args) {
     return 0;
   }
   load_plugins(r);
+  if (r.count("run") && r.count("grid")) {
+    for (const char* other : {"demo", "index", "attention", "obstacles", "demos", "replay"})
+      if (r.count(other))
+        throw core::Error(
+            "", std::string("--") + other,
+            "--grid draws itorl eval's own episodes: leave out --" + std::string(other));
+    return render_run_grid(r["run"].as<std::string>(),
+                           r.count("split") ? r["split"].as<std::string>() : "new_demo",
+                           r["grid"].as<int>(), required<std::string>(r, "out", "render"),
+                           r.count("size") ? r["size"].as<int>() : 320);
+  }
+  if (r.count("grid"))
+    throw core::Error("", "--grid", "draws a trained run's episodes: give --run");
   if (r.count("run")) {
     const auto out = required<std::string>(r, "out", "render");
     const uint64_t seed = r.count("obstacles") ? r["obstacles"].as<uint64_t>() : 0;

@@ -36,6 +36,9 @@ int command_export(const std::vector<std::string>& args);
 /// not at all; nothing if it is there already or the run has no checkpoint. Returns the folder
 /// and the policy's size, or "" if it did nothing.
 std::string keep_run_policy(const std::string& run);
+/// Records in `set` how it was made (core::DemoSetSpec::provenance): the config's seed and its
+/// suite section (name, preset, sizes), so `itorl info FILE` can say.
+void record_provenance(core::DemoSet& set, const core::Config& config);
 /// A trained run's demos: its demos.h5, or (a committed run keeps none) the demos made again
 /// from its config.json, checked against its kept policy's demo digest and written to
 /// <run>/demos.h5 for the next command. Prints what it did.
@@ -59,6 +62,11 @@ int command_report(const std::vector<std::string>& args);
 int render_run(const std::string& run, const std::string& split, int index, const std::string& out,
                const std::string& attention_out, const uint64_t* obstacle_seed, int size,
                const std::string& other_demos = "");
+/// `count` of itorl eval's episodes on `split` of a trained run (their demos, worlds and starts),
+/// spread evenly over the evaluation, as one grid picture with each episode's outcome: what
+/// `--grid N` draws, a fair picture of the success rate.
+int render_run_grid(const std::string& run, const std::string& split, int count,
+                    const std::string& out, int size);
 /// itorl suite FILE.json [--parallel N] [--out DIR] [--list] [--table]
 int command_suite(const std::vector<std::string>& args);
 /// itorl check [--suite NAME]... [--preset P] [--plugin LIB]: the env conformance check.

@@ -70,11 +70,13 @@ EpisodeDrawing draw_episode(models::Actor& actor, const models::ActionBounds& bo
                             const envs::TaskSuite& suite, const core::Demo& demo, uint64_t seed,
                             const std::string& title, const std::string& attention_title, int size,
                             const std::string& out, const std::string& attention_out,
-                            const std::string& attention_required) {
+                            const std::string& attention_required,
+                            const std::vector<double>& start) {
   auto env = suite.make_env();
   envs::Task task;
   task.info = demo.task;
   task.demo = &demo;
+  task.start = start;
   core::MatrixRF obs = env->reset(task, seed).transpose();
   algos::DemoPolicy policy(actor, bounds);
   policy.set_demos({&demo});
@@ -84,8 +86,10 @@ EpisodeDrawing draw_episode(models::Actor& actor, const models::ActionBounds& bo
   envs::StepResult last;
   bool attention = !attention_out.empty();
   do {
+    // Attention asked for always: the path itorl eval acts on (its attention diagnostic), so a
+    // picture's outcome is its episode's there.
     torch::Tensor w;
-    const core::MatrixRF a = policy.act(obs, true, attention ? &w : nullptr);
+    const core::MatrixRF a = policy.act(obs, true, &w);
     if (attention && !w.defined()) {  // an architecture without attention: the path only
       if (!attention_required.empty())
         std::fprintf(stderr,
@@ -120,6 +124,45 @@ EpisodeDrawing draw_episode(models::Actor& actor, const models::ActionBounds& bo
     drawn.attention_cols = values.cols();
   }
   return drawn;
+}
+
+void save_grid(const std::vector<std::string>& panels, const std::vector<std::string>& captions,
+               const std::vector<core::Color>& colors, int columns, const std::string& title,
+               const std::string& out) {
+  if (panels.empty() || columns < 1) throw core::Error(out, "", "a grid needs panels");
+  // Every panel in a cell of the first panel's size (one suite's pictures: all alike).
+  const core::Point first = core::png_size(panels[0]);
+  const double cell_w = first.x, cell_h = first.y;
+  const int n = static_cast<int>(panels.size());
+  const int cols = std::min(columns, n), rows = (n + cols - 1) / cols;
+  const double pad = 8, caption = 22, head = 34;
+  const double W = cols * cell_w + (cols + 1) * pad;
+  const double H = head + rows * (cell_h + caption + pad) + pad;
+  // World = pixels with y up: row r's cell spans [top - cell_h, top].
+  core::Canvas c(static_cast<int>(std::lround(W)), static_cast<int>(std::lround(H)), {0, 0, W, H});
+  c.clear();
+  c.text_fitted({pad, H - 24}, title, 15, W - 2 * pad);
+  for (int i = 0; i < n; ++i) {
+    const int r = i / cols, col = i % cols;
+    const double x0 = pad + col * (cell_w + pad);
+    const double top = H - head - r * (cell_h + caption + pad);
+    c.image(panels[static_cast<size_t>(i)], {x0, top - cell_h, x0 + cell_w, top});
+    const core::Color color =
+        i < static_cast<int>(colors.size()) ? colors[static_cast<size_t>(i)] : core::colors::kBlack;
+    if (i < static_cast<int>(captions.size()))
+      c.text_fitted({x0 + 2, top - cell_h - 16}, captions[static_cast<size_t>(i)], 13, cell_w - 4,
+                    color);
+  }
+  c.save(out);
+}
+
+std::vector<int> spread_episodes(int split_size, int eval_episodes, int count) {
+  const int evaluated = std::max(0, std::min(split_size, eval_episodes));
+  const int k = std::max(0, std::min(count, evaluated));
+  std::vector<int> out(static_cast<size_t>(k));
+  for (int i = 0; i < k; ++i)
+    out[static_cast<size_t>(i)] = static_cast<int>(static_cast<int64_t>(i) * evaluated / k);
+  return out;
 }
 
 }  // namespace itorl::tools

@@ -4,6 +4,9 @@
 // Fig. 6(b)), as PNG or SVG.
 
 #include <string>
+#include <vector>
+
+#include "core/canvas.h"
 
 #include "core/demo.h"
 #include "envs/task_suite.h"
@@ -28,15 +31,29 @@ struct EpisodeDrawing {
 /// saves the picture of its path against the demo (`title` + its outcome) to `out`, and with
 /// `attention_out` the attention map (rows agent steps, columns demo steps). An actor without
 /// attention: the path alone, no map (a warning on stderr naming `attention_required`, if that
-/// is not empty).
+/// is not empty). `start`: where the episode starts (algos::episode_start; empty: the demo's
+/// start).
 EpisodeDrawing draw_episode(models::Actor& actor, const models::ActionBounds& bounds,
                             const envs::TaskSuite& suite, const core::Demo& demo, uint64_t seed,
                             const std::string& title, const std::string& attention_title, int size,
                             const std::string& out, const std::string& attention_out = "",
-                            const std::string& attention_required = "");
+                            const std::string& attention_required = "",
+                            const std::vector<double>& start = {});
 
 /// The attention map of `values` (rows agent steps, columns demo steps) with ticks and its
 /// colour scale, saved as PNG or SVG.
 void draw_attention(const core::MatrixRF& values, const std::string& title, const std::string& out);
+
+/// A picture grid of episodes: `panels` (PNG files) in rows of `columns`, each with its caption
+/// below it in its colour, `title` above them all; saved as PNG or SVG.
+void save_grid(const std::vector<std::string>& panels, const std::vector<std::string>& captions,
+               const std::vector<core::Color>& colors, int columns, const std::string& title,
+               const std::string& out);
+
+/// `count` of the episodes `itorl eval` runs on a split of `split_size` demos (at most
+/// `eval_episodes` of them), spread evenly over them: their episode numbers j (world from
+/// eval.seed + j, start from algos::episode_start). The same every time, and a fair sample of
+/// the evaluation rather than its first few.
+std::vector<int> spread_episodes(int split_size, int eval_episodes, int count);
 
 }  // namespace itorl::tools

@@ -186,7 +186,9 @@ void add_curves(Page& page, const std::string& run, const std::string& name) {
   page.add_svg(path, "Losses and temperature, means since the previous evaluation.");
 }
 
-// The first `count` demos of new_demo, new_map, else seen, as `itorl render --run` draws them.
+// `count` of itorl eval's episodes on new_demo, new_map, else seen (their demos, worlds and
+// starts), spread evenly over the evaluation, as `itorl render --run --grid` picks them: the
+// pictures show the success rate, not the first few demos; a line says how many succeeded.
 void add_episodes(Page& page, const std::string& run, const nlohmann::json& config, int count) {
   if (count <= 0) return;
   if (algos::method(config.at("method").get<std::string>()).algorithm == "none") {
@@ -207,26 +209,40 @@ void add_episodes(Page& page, const std::string& run, const nlohmann::json& conf
   const core::DemoSet demos = run_demo_set(run, run_config);
   const TrainedActor policy = load_trained_actor(run, run_config, demos);
   const auto suite = envs::make_suite(demos.spec, run + "/demos.h5");
-  const uint64_t seed = config.at("eval").value("seed", uint64_t{0});
+  const auto eval = run_config.at("eval").get<algos::EvalOptions>();
+  auto env = suite->make_env();
   for (const char* name : {"new_demo", "new_map", core::kSplitTrain}) {
     const auto in = demos.indices(name);
     if (in.empty()) continue;
     const std::string split = algos::report_name(name);
+    const std::vector<int> places =
+        algos::evaluated_places(static_cast<int>(in.size()), eval.episodes);
+    const std::vector<int> shown =
+        spread_episodes(static_cast<int>(in.size()), eval.episodes, count);
     page.body += "<h2>Episodes on " + split + " demos (" + escape(policy.source) + ")</h2>\n";
-    for (int i = 0; i < count && i < static_cast<int>(in.size()); ++i) {
+    const size_t summary = page.body.size();  // the count goes here once the episodes have run
+    int reached = 0;
+    for (const int j : shown) {
+      const int place = places[static_cast<size_t>(j)];
+      const core::Demo& demo = demos.demos[static_cast<size_t>(in[static_cast<size_t>(place)])];
       const std::string picture = page.next_svg(), attention = page.next_svg();
-      const std::string title = split + " demo " + std::to_string(i);
-      // Episode i of the split in `itorl eval` starts from eval.seed + i when every demo is
-      // evaluated; the pictures use that world.
+      const std::string title = split + " demo " + std::to_string(place);
       const EpisodeDrawing drawn = draw_episode(
-          *policy.actor, algos::policy_bounds(suite->spec(), run_config.values()), *suite,
-          demos.demos[static_cast<size_t>(in[i])], seed + static_cast<uint64_t>(i), title,
-          demos.spec.suite + ", " + title, 480, picture, attention);
-      page.add_svg(picture, title + ": the agent " + drawn.outcome + " in " +
+          *policy.actor, algos::policy_bounds(suite->spec(), run_config.values()), *suite, demo,
+          eval.seed + static_cast<uint64_t>(j), title, demos.spec.suite + ", " + title, 480,
+          picture, attention, "", algos::episode_start(*env, demo, eval, static_cast<uint64_t>(j)));
+      reached += drawn.outcome == "reached the goal";
+      page.add_svg(picture, title + " (itorl eval's episode " + std::to_string(j) +
+                                "): the agent " + drawn.outcome + " in " +
                                 std::to_string(drawn.steps) + " steps.");
       if (drawn.attention)
         page.add_svg(attention, title + ": attention of the actor's last layer, mean over heads.");
     }
+    page.body.insert(summary, "<p>" + std::to_string(reached) + " of these " +
+                                  std::to_string(shown.size()) +
+                                  " episodes reached the goal: itorl eval's episodes " +
+                                  "spread evenly over its " + std::to_string(places.size()) +
+                                  " on this split, each in its own world and start.</p>\n");
     return;
   }
 }
@@ -477,8 +493,10 @@ int command_report(const std::vector<std::string>& args) {
       "study", "a study's folder (itorl suite's out: table.csv, runs.csv, the run folders)",
       cxxopts::value<std::string>())("out", "the page (default: <run or study>/report.html)",
                                      cxxopts::value<std::string>())(
-      "episodes", "episode pictures (with attention maps) of the first held-out demos",
-      cxxopts::value<int>()->default_value("3"))("h,help", "show this help");
+      "episodes",
+      "episode pictures (with attention maps): this many of itorl eval's held-out episodes, spread "
+      "evenly",
+      cxxopts::value<int>()->default_value("6"))("h,help", "show this help");
   const auto r = parse_args(options, "report", args);
   if (r.count("help")) {
     std::cout << options.help() << "\n";

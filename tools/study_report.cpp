@@ -37,7 +37,9 @@ std::pair<double, double> mean_and_std(const std::vector<double>& v) {
   return {mean, v.size() > 1 ? std::sqrt(var / static_cast<double>(v.size() - 1)) : 0.0};
 }
 
-std::string mean_std(const std::vector<double>& v, int seeds) {
+// "mean ± standard error over seeds" (sample std / √n), as the study page shows it; table.csv
+// keeps the sample std itself.
+std::string mean_se(const std::vector<double>& v, int seeds) {
   if (v.empty()) return "–";
   const auto [mean, sd] = mean_and_std(v);
   char buf[64];
@@ -45,7 +47,8 @@ std::string mean_std(const std::vector<double>& v, int seeds) {
   if (v.size() == 1)
     std::snprintf(buf, sizeof buf, "%.2f (n = 1)", mean);
   else
-    std::snprintf(buf, sizeof buf, "%.2f ± %.2f", mean, sd);
+    std::snprintf(buf, sizeof buf, "%.2f ± %.2f", mean,
+                  sd / std::sqrt(static_cast<double>(v.size())));
   std::string out = buf;
   if (static_cast<int>(v.size()) < seeds)
     out += " (" + std::to_string(v.size()) + "/" + std::to_string(seeds) + ")";
@@ -167,7 +170,46 @@ core::LinePlot task_curves(const std::string& task, const std::string& split,
   core::LinePlot plot(task + ": " + split + " success, mean over seeds",
                       minutes ? "training minutes" : "env steps (thousands)", "success");
   size_t k = 0, drawn = 0;
+  double x_lo = INFINITY, x_hi = -INFINITY;  // what the trained curves span
+  const auto spans = [&](const std::vector<double>& x) {
+    for (double v : x)
+      if (std::isfinite(v)) x_lo = std::min(x_lo, v), x_hi = std::max(x_hi, v);
+  };
+  // A method that does not train (track) has one evaluation per run: its mean over seeds is
+  // drawn as a level line across the trained curves, the floor they are read against.
+  std::vector<std::pair<std::string, double>> floors;
+  std::vector<size_t> floor_colors;
   for (const auto& method : methods) {
+    std::vector<double> finals;
+    bool untrained = false;
+    for (const auto& r : runs) {
+      if (r.task != task || r.method != method || run_state(r) != RunState::kDone) continue;
+      // The registered method: the study's resolution, else the run's own config.json (the
+      // study page reads runs.csv, which names the row, a variant's name for a variant).
+      std::string base = r.resolved.is_object() ? r.resolved.value("method", std::string()) : "";
+      if (base.empty() && fs::exists(r.dir + "/config.json"))
+        base = nlohmann::json::parse(core::read_file(r.dir + "/config.json"))
+                   .value("method", std::string());
+      if (base.empty()) base = r.method;
+      const auto& all = algos::methods();
+      const auto it = std::find_if(all.begin(), all.end(),
+                                   [&](const algos::Method& m) { return m.name == base; });
+      if (it == all.end() || it->algorithm != "none") continue;
+      untrained = true;
+      const nlohmann::json f = nlohmann::json::parse(core::read_file(r.dir + "/final.json"));
+      if (f.contains(split) && f[split].contains("success"))
+        finals.push_back(f[split]["success"].get<double>());
+    }
+    if (untrained && !finals.empty()) {
+      double mean = 0;
+      for (double v : finals) mean += v;
+      floors.emplace_back(method, mean / static_cast<double>(finals.size()));
+      floor_colors.push_back(k);
+    }
+    if (untrained) {
+      ++k;
+      continue;
+    }
     std::vector<core::Curve> curves;  // one per seed
     for (const auto& r : runs) {
       // The runs the table has: an unfinished seed would cut every seed's curve short
@@ -180,6 +222,7 @@ core::LinePlot task_curves(const std::string& task, const std::string& split,
       for (double& x : c.x) x /= minutes ? 60 : 1000;
       curves.push_back(std::move(c));
     }
+    for (const auto& c : curves) spans(c.x);
     const core::Curve mean = core::mean_curve(curves);
     if (!mean.x.empty()) {
       plot.add(method, mean.x, mean.y, core::series_color(k)), ++drawn;
@@ -194,6 +237,10 @@ core::LinePlot task_curves(const std::string& task, const std::string& split,
     }
     ++k;
   }
+  if (drawn > 0)  // the floors need the trained curves' x range
+    for (size_t i = 0; i < floors.size(); ++i)
+      plot.add(floors[i].first + " (no training)", {x_lo, x_hi},
+               {floors[i].second, floors[i].second}, core::series_color(floor_colors[i]));
   plot.set_y_range(0, 1);
   if (drawn_out) *drawn_out = drawn;
   return plot;
@@ -267,9 +314,9 @@ void write_results(const Study& s, const std::vector<StudyRun>& runs) {
   core::write_file_atomic(s.out + "/runs.csv", per_run.str());
   const int seeds = static_cast<int>(s.seeds.size());
   std::ostringstream md, csv;
-  md << "# " << s.name << "\n\nSuccess rate, mean ± sample std over " << seeds
-     << " seeds (final evaluation of each run; (k/n): only k of n seeds finished; n = 1: one "
-        "seed, no spread). "
+  md << "# " << s.name << "\n\nSuccess rate, mean ± standard error over " << seeds
+     << " seeds (sample std / √n, as the study page; table.csv has the std; final evaluation of "
+        "each run; (k/n): only k of n seeds finished; n = 1: one seed, no spread). "
      << finished << " of " << runs.size() << " runs finished.\n\n| method |";
   std::string rule = "|---|";
   for (const auto& task : s.tasks)
@@ -284,7 +331,7 @@ void write_results(const Study& s, const std::vector<StudyRun>& runs) {
     for (const auto& task : s.tasks)
       for (const auto& split : task_splits[task]) {
         const auto& v = cells[task][method][split].values;
-        md << " " << mean_std(v, seeds) << " |";
+        md << " " << mean_se(v, seeds) << " |";
         if (v.empty()) continue;
         const auto [mean, sd] = mean_and_std(v);
         char line[256];
@@ -307,7 +354,8 @@ void write_results(const Study& s, const std::vector<StudyRun>& runs) {
           "trained runs evaluated at. `at most N`: some run evaluated more than once after it, "
           "up to the fewest env steps any run reached, and each run is at its last evaluation "
           "at or before that fewest. A method that does not train (`track`) is at its final "
-          "evaluation. Mean ± sample std over seeds; (k/n): k of n seeds have an evaluation "
+          "evaluation. Mean ± standard error over seeds (sample std / √n); (k/n): k of n seeds "
+          "have an evaluation "
           "there.\n\n"
           "| method |";
     std::string steps_rule = "|---|";
@@ -335,7 +383,7 @@ void write_results(const Study& s, const std::vector<StudyRun>& runs) {
           const auto& v = m == a->second.cells.end() || !m->second.count(split)
                               ? none
                               : m->second.at(split).values;
-          md << " " << mean_std(v, seeds) << " |";
+          md << " " << mean_se(v, seeds) << " |";
           if (v.empty()) continue;
           const auto [mean, sd] = mean_and_std(v);
           char line[256];

@@ -28,7 +28,9 @@ enum class CurveX { kMinutes, kEnvSteps };
 /// The held-out success (`split`) of every method on `task` against training minutes
 /// (plots/<task>.png, itorl report --study) or env steps in thousands (plots/<task>_steps.png),
 /// the mean over the finished seeds with each seed interpolated at the others' evaluation
-/// points; `*drawn` is set to the number of series.
+/// points; a method that does not train (track) as a level line at its mean final success over
+/// seeds, "<method> (no training)", across the trained curves. `*drawn` is set to the number of
+/// trained series (the level lines are drawn only beside at least one).
 core::LinePlot task_curves(const std::string& task, const std::string& split,
                            const std::vector<std::string>& methods,
                            const std::vector<StudyRun>& runs, size_t* drawn,

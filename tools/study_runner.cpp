@@ -25,6 +25,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/atomic_file.h"
+#include "core/data_files.h"
 #include "core/error.h"
 #include "core/file_lock.h"
 #include "tools/cli_args.h"
@@ -98,30 +99,37 @@ pid_t launch(const StudyRun& r, RunState state) {
 
 namespace {
 
-// The study file `name` names: the path itself, or for a bare name (dn_small) the file
-// benchmarks/suites/<name>.json under the working folder. An Error lists what was tried and
-// the study files found there.
+// The study file `name` names: the path itself, or for a bare name (dn_small) <name>.json,
+// benchmarks/suites/<name>.json under the working folder, then in the source tree itorl was
+// built from. An Error lists what was tried and the study files found there.
 std::string find_study_file(const std::string& name) {
   if (fs::exists(name)) return name;
   std::vector<std::string> tried = {name};
+  std::vector<fs::path> folders = {"benchmarks/suites"};
+  std::error_code ignored;
+  const fs::path source = core::source_suites_folder();
+  if (!fs::equivalent(source, folders[0], ignored)) folders.push_back(source);
   if (name.find('/') == std::string::npos) {
     const std::string json =
         name.size() > 5 && name.substr(name.size() - 5) == ".json" ? name : name + ".json";
-    for (const std::string& candidate : {json, "benchmarks/suites/" + json}) {
+    std::vector<std::string> candidates = {json};
+    for (const auto& f : folders) candidates.push_back((f / json).string());
+    for (const std::string& candidate : candidates) {
       if (fs::exists(candidate)) return candidate;
       if (candidate != name) tried.push_back(candidate);
     }
   }
   std::vector<std::string> known;
-  std::error_code ignored;
-  for (const auto& e : fs::directory_iterator("benchmarks/suites", ignored))
-    if (e.path().extension() == ".json") known.push_back(e.path().stem().string());
+  for (const auto& f : folders)
+    for (const auto& e : fs::directory_iterator(f, ignored))
+      if (e.path().extension() == ".json") known.push_back(e.path().stem().string());
   std::sort(known.begin(), known.end());
+  known.erase(std::unique(known.begin(), known.end()), known.end());
   std::string message = "no such suite file (tried ";
   for (size_t i = 0; i < tried.size(); ++i) message += (i ? ", " : "") + tried[i];
   message += ")";
   if (!known.empty()) {
-    message += "; benchmarks/suites/ has:";
+    message += "; the study files known:";
     for (const auto& k : known) message += " " + k;
   }
   throw core::Error(name, "", message);

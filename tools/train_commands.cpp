@@ -124,12 +124,15 @@ std::shared_ptr<core::DemoSet> run_demos(const core::Config& config, bool show_p
                                          std::shared_ptr<core::DemoSet> from_file) {
   if (from_file) return from_file;
   const auto suite = envs::make_suite(config.values());
-  if (!show_progress)
-    return std::make_shared<core::DemoSet>(suite->generate(config.get<uint64_t>("seed"), nullptr));
-  core::Progress progress("demos " + suite->name(), 0, "demos", 2.0);
-  auto set =
-      std::make_shared<core::DemoSet>(suite->generate(config.get<uint64_t>("seed"), &progress));
-  progress.finish();
+  std::shared_ptr<core::DemoSet> set;
+  if (!show_progress) {
+    set = std::make_shared<core::DemoSet>(suite->generate(config.get<uint64_t>("seed"), nullptr));
+  } else {
+    core::Progress progress("demos " + suite->name(), 0, "demos", 2.0);
+    set = std::make_shared<core::DemoSet>(suite->generate(config.get<uint64_t>("seed"), &progress));
+    progress.finish();
+  }
+  record_provenance(*set, config);
   return set;
 }
 
@@ -1066,6 +1069,7 @@ int render_run(const std::string& run, const std::string& split, int index, cons
   const auto eval = config.at("eval").get<algos::EvalOptions>();
   uint64_t seed = 0;
   std::string seed_note;
+  std::vector<double> start;  // the demo's, unless itorl eval moved it (eval.start_offset)
   if (obstacle_seed) {
     seed = *obstacle_seed;
   } else {
@@ -1075,8 +1079,10 @@ int render_run(const std::string& run, const std::string& split, int index, cons
     for (size_t j = 0; j < n && !evaluated; ++j)
       if (j * in_split.size() / n == place) episode = j, evaluated = true;
     seed = eval.seed + episode;
-    seed_note = evaluated ? "the world of its episode " + std::to_string(episode) + " in itorl eval"
+    seed_note = evaluated ? "the world and start of its episode " + std::to_string(episode) +
+                                " in itorl eval"
                           : "not among itorl eval's episodes";
+    if (evaluated) start = algos::episode_start(*env, demo, eval, episode);
   }
   const std::string prefix = fs::path(run).lexically_normal().filename().string() + ": " +
                              config.get<std::string>("method") + " on " + demos.spec.suite + ", " +
@@ -1084,7 +1090,7 @@ int render_run(const std::string& run, const std::string& split, int index, cons
   const EpisodeDrawing drawn =
       draw_episode(*actor, algos::policy_bounds(suite->spec(), config.values()), *suite, demo, seed,
                    prefix, demos.spec.suite + ", " + demo_name, size, out, attention_out,
-                   "architecture '" + config.get<std::string>("actor.arch") + "' of " + run);
+                   "architecture '" + config.get<std::string>("actor.arch") + "' of " + run, start);
   std::printf("wrote %s: agent %s in %d steps%s (episode seed %llu%s)\n", out.c_str(),
               drawn.outcome.c_str(), drawn.steps,
               drawn.summary.empty() ? "" : (", " + drawn.summary).c_str(),
@@ -1094,6 +1100,82 @@ int render_run(const std::string& run, const std::string& split, int index, cons
     std::printf("wrote %s (%lld x %lld)\n", attention_out.c_str(),
                 static_cast<long long>(drawn.attention_rows),
                 static_cast<long long>(drawn.attention_cols));
+  return 0;
+}
+
+namespace {
+// A scratch folder beside `out` for a picture's panels, removed with this object.
+struct PanelFolder {
+  std::string dir;
+  explicit PanelFolder(const std::string& out)
+      : dir((fs::absolute(out).parent_path() / (".grid.tmp." + std::to_string(getpid())))
+                .string()) {
+    fs::create_directories(dir);
+  }
+  ~PanelFolder() {
+    std::error_code ec;
+    fs::remove_all(dir, ec);
+  }
+  std::string file(const std::string& name) const { return dir + "/" + name; }
+};
+}  // namespace
+
+int render_run_grid(const std::string& run, const std::string& split, int count,
+                    const std::string& out, int size) {
+  if (count < 1 || count > 64) throw core::Error("", "--grid", "expected 1..64 episodes");
+  const core::Config config = load_run_or_policy_config(run, {});
+  torch::set_num_threads(config.get<int>("threads"));
+  if (algos::method(config.get<std::string>("method")).algorithm == "none")
+    throw core::Error(run, "method",
+                      "'" + config.get<std::string>("method") +
+                          "' has no networks to draw: `itorl eval --run` gives its success");
+  const core::DemoSet demos = run_demo_set(run, config);
+  const std::string name = split.empty() || split == "seen" ? core::kSplitTrain : split;
+  const auto in_split = demos.indices(name);
+  if (in_split.empty())
+    throw core::Error(run + "/demos.h5", "--split", "the run has no " + split + " demos");
+  const auto suite = envs::make_suite(demos.spec, run + "/demos.h5");
+  const std::shared_ptr<models::Actor> actor = load_trained_actor(run, config, demos).actor;
+  const auto eval = config.at("eval").get<algos::EvalOptions>();
+  const auto bounds = algos::policy_bounds(suite->spec(), config.values());
+  // Episodes of itorl eval (their demos, worlds and starts), spread over the evaluation.
+  const std::vector<int> places =
+      algos::evaluated_places(static_cast<int>(in_split.size()), eval.episodes);
+  const std::vector<int> shown =
+      spread_episodes(static_cast<int>(in_split.size()), eval.episodes, count);
+  const std::string report = algos::report_name(name);
+  const PanelFolder scratch(out);
+  auto env = suite->make_env();
+  std::vector<std::string> panels, captions;
+  std::vector<core::Color> colors;
+  int reached = 0;
+  for (const int j : shown) {
+    const core::Demo& demo = demos.demos[static_cast<size_t>(
+        in_split[static_cast<size_t>(places[static_cast<size_t>(j)])])];
+    const std::string panel = scratch.file("panel" + std::to_string(panels.size()) + ".png");
+    const std::string label = report + " demo " + std::to_string(places[static_cast<size_t>(j)]);
+    const EpisodeDrawing drawn = draw_episode(
+        *actor, bounds, *suite, demo, eval.seed + static_cast<uint64_t>(j), label, label, size,
+        panel, "", "", algos::episode_start(*env, demo, eval, static_cast<uint64_t>(j)));
+    const bool success = drawn.outcome == "reached the goal";
+    reached += success;
+    panels.push_back(panel);
+    captions.push_back(label + " (episode " + std::to_string(j) + "): " + drawn.outcome + " in " +
+                       std::to_string(drawn.steps) + " steps");
+    colors.push_back(success ? core::Color{0.05, 0.5, 0.15, 1} : core::colors::kRed);
+  }
+  const int n = static_cast<int>(shown.size());
+  const std::string title =
+      fs::path(run).lexically_normal().filename().string() + ": " +
+      config.get<std::string>("method") + " on " + demos.spec.suite + ", " + report + ": " +
+      std::to_string(reached) + " of " + std::to_string(n) + " episodes reached the goal (" +
+      std::to_string(n) + " of itorl eval's " + std::to_string(places.size()) + ", spread evenly)";
+  const int columns = n <= 4 ? n : (n <= 9 ? 3 : 4);
+  save_grid(panels, captions, colors, columns, title, out);
+  std::printf("wrote %s: %d of %d %s episodes reached the goal (episodes", out.c_str(), reached, n,
+              report.c_str());
+  for (const int j : shown) std::printf(" %d", j);
+  std::printf(" of itorl eval's %zu)\n", places.size());
   return 0;
 }
 

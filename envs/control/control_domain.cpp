@@ -27,10 +27,15 @@ Domain control_domain() {
     d.suites.push_back(s);
   }
   d.defaults = ControlOptions{};
+  d.presets = {"paper", "medium", "small", "tiny"};
   d.preset = [](const std::string& name, const std::string& preset) {
-    // The paper's robot tasks' sizes (Table 2): 60 demos to train on, 240 held out. "small" fits
-    // this machine's hour, "tiny" the tests.
+    // The paper's robot tasks' sizes (Table 2): 60 demos to train on, 240 held out. "medium":
+    // the count at which the imitator reads new demos within this machine's hour
+    // (benchmarks/RESULTS.md, issue 45 item 6: Reacher's held-out success 0.68 / 0.945 / 0.968
+    // at 60 / 240 / 960 training targets), with 400 held out. "small" a quick look, "tiny" the
+    // tests.
     int train = 60, held_out = 240;
+    if (preset == "medium") train = 960, held_out = 400;
     if (preset == "small") train = 30, held_out = 40;
     if (preset == "tiny") train = 3, held_out = 2;
     nlohmann::json out = robot_task_preset(train, held_out, 200.0);  // Table 4: α = 200

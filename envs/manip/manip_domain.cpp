@@ -23,11 +23,16 @@ Domain manip_domain() {
     d.suites.push_back(s);
   }
   d.defaults = ManipOptions{};
+  d.presets = {"paper", "medium", "small", "tiny"};
   d.preset = [](const std::string& name, const std::string& preset) {
     const bool multi = name == "manip/multi";
     // Paper App. D.2 / Table 2: 300 demos per task, 60 to train on and 240 held out; multi 100
-    // per task, 20 of each to train on. "small" fits this machine's hour, "tiny" the tests.
+    // per task, 20 of each to train on. "medium": the count at which the imitator reads new
+    // demos within this machine's hour (benchmarks/RESULTS.md, issue 45 item 6: grasp's held-out
+    // success 0.14 / 0.40 / 0.50 at 60 / 240 / 960 training demos), with 400 held out. "small"
+    // a quick look, "tiny" the tests.
     int train = 60, held_out = 240;
+    if (preset == "medium") train = 960, held_out = 400;
     if (preset == "small") train = 30, held_out = multi ? 60 : 40;
     if (preset == "tiny") train = 3, held_out = multi ? 3 : 2;
     nlohmann::json out = robot_task_preset(train, held_out, 200.0);  // Table 4: α = 200
