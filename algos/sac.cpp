@@ -108,7 +108,8 @@ std::map<std::string, double> SAC::compute_gradients(const Batch& b) {
     const auto D = demos.demos(), T = demos.states.size(1), S = demos.states.size(2);
     const models::DemoBatch both =
         demos.with_index(torch::cat({torch::arange(D).repeat_interleave(T), demos.index}));
-    const models::PolicyOutput out = actor_->infer(
+    // forward(), not infer(): hundreds of rows, where the grouped products are faster.
+    const models::PolicyOutput out = actor_->forward(
         torch::cat({demos.states.reshape({D * T, S}), b.next_observations}), actor_fixed, both);
     const models::PolicyOutput on_demo{out.mean.narrow(0, 0, D * T),
                                        out.log_std.narrow(0, 0, D * T)};

@@ -83,9 +83,16 @@ PolicyOutput DaActor::forward(const torch::Tensor& observations, const DemoConte
   return {out.narrow(1, 0, action_dim_), out.narrow(1, action_dim_, action_dim_).clamp(-20.0, 2.0)};
 }
 
+namespace {
+constexpr int64_t kInferRows = 64;  // DaActor::infer's raw rows up to this many
+}  // namespace
+
 PolicyOutput DaActor::infer(const torch::Tensor& observations, const DemoContext& c,
                             const DemoBatch& demos) {
-  if (!fused_ || is_training() || torch::GradMode::is_enabled())
+  // Few rows only: for hundreds (SAC's pass over every demo state) forward()'s products grouped
+  // by demo are faster (BM_SacUpdateRecipe 22.9 ms with its 460 rows here, 22.0 there).
+  if (!fused_ || is_training() || torch::GradMode::is_enabled() ||
+      observations.size(0) > kInferRows)
     return forward(observations, c, demos);
   const torch::Tensor obs = observations.contiguous(), index = demos.index.contiguous();
   // Anything but (B, S) float rows, one demo index each: forward() says what is wrong.

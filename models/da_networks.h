@@ -78,8 +78,8 @@ class DaActor : public Actor {
   PolicyOutput forward(const torch::Tensor& observations, const DemoContext& context,
                        const DemoBatch& demos,
                        std::vector<torch::Tensor>* attention = nullptr) override;
-  /// With `fused` and in evaluation mode: the query path on raw rows (fused::rows, attend_rows),
-  /// no tensor per layer; otherwise forward().
+  /// With `fused`, in evaluation mode and for at most 64 rows (acting: a few envs at a time): the
+  /// query path on raw rows (fused::rows, attend_rows), no tensor per layer; otherwise forward().
   PolicyOutput infer(const torch::Tensor& observations, const DemoContext& context,
                      const DemoBatch& demos) override;
 

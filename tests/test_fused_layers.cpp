@@ -468,3 +468,20 @@ TEST(FusedRows, ADemoPolicyActsWithTheRawRowsAsForwardWould) {
   EXPECT_LT((fast.row(0) - fast.row(2)).cwiseAbs().maxCoeff(), 1e-6f);  // the same demo
   EXPECT_GT((fast.row(0) - fast.row(1)).cwiseAbs().maxCoeff(), 1e-4f);  // another demo
 }
+
+// Hundreds of rows (SAC's pass over every demo state) go through forward()'s grouped products,
+// faster there: infer() is then forward() itself, bit for bit.
+TEST(FusedRows, ManyRowsGoThroughForwardsGroupedProducts) {
+  torch::manual_seed(6);
+  DemoFixture f;
+  models::DaActor actor(normalised_spec(), itorl::testing::small_actor());
+  actor.eval();
+  c10::InferenceMode inference;
+  const torch::Tensor index = torch::randint(0, 3, {65}, torch::kLong);
+  const models::DemoBatch b = f.batch().with_index(index);
+  const torch::Tensor obs = torch::randn({65, itorl::testing::kS});
+  const models::DemoContext c = actor.encode(b);
+  const models::PolicyOutput fast = actor.infer(obs, c, b), slow = actor.forward(obs, c, b);
+  EXPECT_TRUE(torch::equal(fast.mean, slow.mean));
+  EXPECT_TRUE(torch::equal(fast.log_std, slow.log_std));
+}
