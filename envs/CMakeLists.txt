@@ -4,6 +4,7 @@
 add_library(itorl_envs
   conformance.cpp
   env.cpp
+  policy_expert.cpp
   registry.cpp
   task_suite.cpp
   vec_env.cpp

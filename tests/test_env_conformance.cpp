@@ -143,7 +143,7 @@ TEST_P(Conformance, SuiteKeepsTheEnvContract) {
   const auto suite = envs::make_preset_suite(
       name, envs::conformance_preset(envs::SuiteRegistry::global().domain_of(name)));
 #ifdef ITORL_WITH_TORCH
-  algos::install_control_expert_loader();  // control/pusher records with the shipped policy
+  algos::install_policy_expert_loader();  // control/pusher records with the shipped policy
 #else
   if (name == "control/pusher") GTEST_SKIP() << "its expert is a torch policy (a torch-free build)";
 #endif

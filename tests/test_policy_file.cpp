@@ -13,6 +13,7 @@
 #include "core/error.h"
 #include "envs/control/control_env.h"
 #include "envs/control/control_expert.h"
+#include "envs/control/control_suite.h"
 #include "tests/test_support.h"
 
 using namespace itorl;
@@ -156,7 +157,9 @@ TEST_F(PolicyFile, AControlExpertLoadsFromAPolicyOfItsOwnSuiteOnly) {
   TempDir out;
   const std::string policy = out.file("policy");
   ASSERT_EQ(run_itorl("export --run " + run() + " --out " + policy).code, 0);
-  auto expert = algos::load_run_expert(envs::ControlKind::kReacher, policy);
+  const envs::PolicyExpertRequest reacher =
+      envs::control_expert_request(envs::ControlKind::kReacher, policy);
+  auto expert = envs::control_policy_expert(algos::load_trained_expert(reacher));
   envs::ControlOptions options;  // the hidden-goal task: the expert still reads the revealed one
   envs::ControlEnv env(envs::ControlKind::kReacher, options, "control/reacher");
   env.reset(envs::Task{}, 5);
@@ -165,12 +168,31 @@ TEST_F(PolicyFile, AControlExpertLoadsFromAPolicyOfItsOwnSuiteOnly) {
   EXPECT_TRUE(a.allFinite());
   EXPECT_LE(a.cwiseAbs().maxCoeff(), 1.0f);  // Reacher's control range
   try {
-    algos::load_run_expert(envs::ControlKind::kPusher, policy);
+    algos::load_trained_expert(envs::control_expert_request(envs::ControlKind::kPusher, policy));
     FAIL() << "a Reacher policy loaded as the Pusher expert";
   } catch (const core::Error& e) {
     EXPECT_NE(std::string(e.what()).find("suite.name"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("policy.json"), std::string::npos) << e.what();
   }
+  // What the request asks beyond the suite: the method, the config values, the observation size.
+  const auto refused = [&](envs::PolicyExpertRequest r, const std::string& field) {
+    try {
+      algos::load_trained_expert(r);
+      ADD_FAILURE() << "loaded against a request it does not meet: " << field;
+    } catch (const core::Error& e) {
+      EXPECT_EQ(e.field(), field) << e.what();
+    }
+  };
+  envs::PolicyExpertRequest other = reacher;
+  other.method = "trans_bc";
+  refused(other, "method");
+  other = reacher;
+  other.required = {{"control", {{"reacher_tolerance", 0.5}}}};
+  other.why = "trained at another tolerance";
+  refused(other, "control.reacher_tolerance");
+  other = reacher;
+  other.spec.observation_dim = 6;  // the hidden-goal observation
+  refused(other, "control.pusher_expert");
 }
 
 // `itorl eval --run` and `render --run` take an exported policy folder as they take its run:

@@ -35,7 +35,7 @@ int main(int argc, char** argv) {
   // before it died is on disk.
   std::setvbuf(stdout, nullptr, _IOLBF, 0);
   try {
-    itorl::algos::install_control_expert_loader();  // control/pusher's trained expert
+    itorl::algos::install_policy_expert_loader();  // control/pusher's trained expert
     return itorl::tools::run_cli(argc, argv);
   } catch (const itorl::core::Error& e) {
     std::fprintf(stderr, "itorl: error: %s\n", e.what());

@@ -2,8 +2,9 @@
 // The control domain's experts. Reacher's is scripted: the target's joint angles by analytic
 // inverse kinematics, reached with a joint PD controller (FACTS.md: 99.9 % of episodes within
 // 1 cm). Pusher has no scripted expert known to work (an operational-space prototype reached
-// 12-16 %); its expert is a policy trained by plain SAC with the goal revealed, supplied from the
-// learning layer through ControlExpert.
+// 12-16 %); its expert is a policy trained by plain SAC with the goal revealed, loaded by the
+// learning layer through envs/policy_expert.h and acting as a ControlExpert
+// (control_policy_expert, control_suite.h).
 
 #include <Eigen/Core>
 

@@ -2,9 +2,9 @@
 
 #include <algorithm>
 #include <cstdio>
-#include <mutex>
 
 #include "core/canvas.h"
+#include "core/data_files.h"
 #include "core/demo_recorder.h"
 #include "core/error.h"
 #include "core/progress.h"
@@ -15,12 +15,6 @@ namespace {
 
 constexpr int kAttempts = 50;  // tasks drawn per demo before the expert is called broken
 
-std::mutex loader_mutex;
-ControlExpertLoader& loader() {
-  static ControlExpertLoader l;
-  return l;
-}
-
 ControlKind kind_of(const std::string& name) {
   if (name == "control/reacher") return ControlKind::kReacher;
   if (name == "control/pusher") return ControlKind::kPusher;
@@ -30,9 +24,40 @@ ControlKind kind_of(const std::string& name) {
 
 }  // namespace
 
-void set_control_expert_loader(ControlExpertLoader l) {
-  std::lock_guard<std::mutex> lock(loader_mutex);
-  loader() = std::move(l);
+PolicyExpertRequest control_expert_request(ControlKind kind, const std::string& path) {
+  PolicyExpertRequest r;
+  const std::string name = std::string("control/") + control_kind_name(kind);
+  r.field = "control.pusher_expert";
+  r.folder = path.empty() ? core::data_file(
+                                std::string("experts/control_") + control_kind_name(kind), r.field)
+                          : path;
+  r.suite = name;
+  r.method = "sac";
+  r.required = {{"control", {{"reveal_goal", true}}}};
+  r.why = "an expert sees the goal: the run must have control.reveal_goal true";
+  ControlOptions revealed;
+  revealed.reveal_goal = true;
+  r.spec = control_spec(kind, revealed, name);
+  return r;
+}
+
+namespace {
+// The policy's observation size is the revealed observation's (load_policy_expert checked it
+// against control_spec with the goal revealed).
+class PolicyControlExpert : public ControlExpert {
+ public:
+  explicit PolicyControlExpert(std::unique_ptr<PolicyExpert> policy) : policy_(std::move(policy)) {}
+  Eigen::VectorXf act(const ControlEnv& env) override {
+    return policy_->act(env.revealed_observation());
+  }
+
+ private:
+  std::unique_ptr<PolicyExpert> policy_;
+};
+}  // namespace
+
+std::unique_ptr<ControlExpert> control_policy_expert(std::unique_ptr<PolicyExpert> policy) {
+  return std::make_unique<PolicyControlExpert>(std::move(policy));
 }
 
 ControlSuite::ControlSuite(const SuiteOptions& suite, ControlOptions options)
@@ -52,20 +77,8 @@ std::unique_ptr<Env> ControlSuite::make_env() const {
 std::unique_ptr<ControlExpert> ControlSuite::make_expert(uint64_t seed) const {
   if (kind_ == ControlKind::kReacher) return std::make_unique<ReacherExpert>();
   if (options_.pusher_expert == "random") return std::make_unique<RandomActions>(seed);
-  ControlExpertLoader l;
-  {
-    std::lock_guard<std::mutex> lock(loader_mutex);
-    l = loader();
-  }
-  if (!l)
-    throw core::Error("", "control.pusher_expert",
-                      "control/pusher records its demos with a trained policy, which the "
-                      "learning layer loads: no loader is installed (the itorl command line "
-                      "installs one: algos::install_control_expert_loader)");
-  auto expert = l(kind_, options_.pusher_expert);
-  if (!expert)
-    throw core::Error(options_.pusher_expert, "control.pusher_expert", "no expert was loaded");
-  return expert;
+  const PolicyExpertRequest request = control_expert_request(kind_, options_.pusher_expert);
+  return control_policy_expert(load_policy_expert(request));
 }
 
 bool ControlSuite::record_expert(ControlEnv& env, ControlExpert& expert, const core::TaskInfo& task,

@@ -2,22 +2,26 @@
 // envs::ControlSuite: control/reacher and control/pusher, one task per demo (a target or goal
 // drawn from the suite's seed, Gymnasium's start distribution), recorded by the kind's expert; a
 // task the expert fails is redrawn, and the rate it succeeded at is reported (DemoSet::notes).
-// The expert of Pusher is a trained policy supplied through set_control_expert_loader().
+// The expert of Pusher is a trained policy (a method-sac run with the goal revealed), loaded
+// through the domain-neutral seam of envs/policy_expert.h.
 
-#include <functional>
 #include <memory>
 #include <string>
 
 #include "envs/control/control_expert.h"
+#include "envs/policy_expert.h"
 #include "envs/task_suite.h"
 
 namespace itorl::envs {
 
-/// Makes the expert of `kind` from `path` (ControlOptions::pusher_expert). The learning layer
-/// installs one (a trained SAC policy); without it control/pusher cannot record demos.
-using ControlExpertLoader =
-    std::function<std::unique_ptr<ControlExpert>(ControlKind kind, const std::string& path)>;
-void set_control_expert_loader(ControlExpertLoader loader);
+/// What control/<kind>'s policy expert must be: a run of method sac on that suite with the goal
+/// revealed (control.reveal_goal), acting on the revealed observation; `path` is
+/// ControlOptions::pusher_expert, "" for the one itorl ships (data/experts/control_<kind>,
+/// looked up here: a missing one is an Error naming control.pusher_expert).
+PolicyExpertRequest control_expert_request(ControlKind kind, const std::string& path);
+
+/// A policy expert (from load_policy_expert) acting on a control env's revealed observation.
+std::unique_ptr<ControlExpert> control_policy_expert(std::unique_ptr<PolicyExpert> policy);
 
 class ControlSuite : public TaskSuite {
  public:

@@ -13,7 +13,7 @@
 using namespace itorl;
 
 TEST(ShippedExpert, ThePusherPolicyLoadsAndSucceedsOnAHandfulOfEpisodes) {
-  algos::install_control_expert_loader();
+  algos::install_policy_expert_loader();
   envs::SuiteOptions s;
   s.name = "control/pusher";
   s.train_demos_per_map = 5;
