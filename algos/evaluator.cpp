@@ -188,12 +188,12 @@ std::map<std::string, SplitResult> evaluate_sums(EvalPolicy& policy, const envs:
     // With a demo shift, the policy of episode j gets the demo `demo_shift` places further.
     std::vector<int> chosen, handed;
     std::vector<uint64_t> episode;
-    const int n = std::min<int>(options.episodes, static_cast<int>(indices.size()));
+    const std::vector<int> places =
+        spread_evenly(static_cast<int>(indices.size()), options.episodes);
     const auto size = static_cast<int64_t>(indices.size());
-    for (int j = 0; j < n; ++j)
+    for (int j = 0; j < static_cast<int>(places.size()); ++j)
       if (j % shard.count == shard.index) {
-        const auto at =
-            static_cast<int64_t>(static_cast<size_t>(j) * indices.size() / static_cast<size_t>(n));
+        const int64_t at = places[static_cast<size_t>(j)];
         chosen.push_back(indices[static_cast<size_t>(at)]);
         handed.push_back(
             indices[static_cast<size_t>(((at + options.demo_shift) % size + size) % size)]);
@@ -354,13 +354,12 @@ std::vector<double> episode_start(const envs::Env& env, const core::Demo& demo,
   return offset_start(env, demo, options, episode, skipped);
 }
 
-std::vector<int> evaluated_places(int split_size, int episodes) {
-  const int n = std::max(0, std::min(episodes, split_size));
-  std::vector<int> places(static_cast<size_t>(n));
-  for (int j = 0; j < n; ++j)  // as evaluate()'s spread
-    places[static_cast<size_t>(j)] = static_cast<int>(
-        static_cast<size_t>(j) * static_cast<size_t>(split_size) / static_cast<size_t>(n));
-  return places;
+std::vector<int> spread_evenly(int n, int k) {
+  const int m = std::max(0, std::min(k, n));
+  std::vector<int> out(static_cast<size_t>(m));
+  for (int j = 0; j < m; ++j)
+    out[static_cast<size_t>(j)] = static_cast<int>(static_cast<int64_t>(j) * n / m);
+  return out;
 }
 
 }  // namespace itorl::algos

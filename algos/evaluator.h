@@ -177,8 +177,9 @@ std::string report_name(const std::string& split);
 std::vector<double> episode_start(const envs::Env& env, const core::Demo& demo,
                                   const EvalOptions& options, uint64_t episode);
 
-/// The demos evaluate() runs on a split of `split_size`: min(episodes, split_size) of them,
-/// spread evenly; entry j is episode j's demo's place in the split.
-std::vector<int> evaluated_places(int split_size, int episodes);
+/// min(k, n) of the indices 0..n-1 spread evenly, entry j = ⌊j·n/m⌋: the demos evaluate() runs on
+/// a split of n with eval.episodes k (entry j: episode j's demo's place in the split), and the
+/// episodes a picture grid shows of those.
+std::vector<int> spread_evenly(int n, int k);
 
 }  // namespace itorl::algos

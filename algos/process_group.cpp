@@ -283,14 +283,10 @@ void ProcessGroup::all_reduce_sum(const torch::Tensor& t) {
   if (impl_->one_host && t.scalar_type() == torch::kFloat && t.is_contiguous() && t.numel() > 0) {
     bool shared_used = false;
     collective("all-reduce", [&] {
-      const auto found = impl_->sums.find(t.numel());
-      SharedSum* shared = found == impl_->sums.end() ? nullptr : found->second.get();
-      if (found == impl_->sums.end()) {
-        impl_->sums[t.numel()] = make_shared_sum(t.numel());  // null: Gloo for this size
-        shared = impl_->sums[t.numel()].get();
-      }
-      if (!shared) return;
-      shared->sum(t.data_ptr<float>(), spec_.timeout_seconds);
+      auto [it, first] = impl_->sums.try_emplace(t.numel());
+      if (first) it->second = make_shared_sum(t.numel());  // null: Gloo for this size
+      if (!it->second) return;
+      it->second->sum(t.data_ptr<float>(), spec_.timeout_seconds);
       shared_used = true;
     });
     if (shared_used) {

@@ -98,4 +98,16 @@ std::string read_file(const std::string& path) {
   return buffer.str();
 }
 
+ScratchFolder::ScratchFolder(const std::string& beside, const std::string& tag)
+    : dir_((std::filesystem::absolute(beside).parent_path() /
+            ("." + tag + ".tmp." + std::to_string(getpid())))
+               .string()) {
+  std::filesystem::create_directories(dir_);
+}
+
+ScratchFolder::~ScratchFolder() {
+  std::error_code ec;
+  std::filesystem::remove_all(dir_, ec);
+}
+
 }  // namespace itorl::core

@@ -50,4 +50,19 @@ void write_file_atomic(const std::string& path, const std::string& content);
 /// Reads a whole file; an Error names the file when it cannot be read.
 std::string read_file(const std::string& path);
 
+/// A folder for a command's intermediate files (the panels of a picture, the SVGs of a page),
+/// made beside `beside` (in its folder) as ".<tag>.tmp.<pid>" and removed with this object.
+class ScratchFolder {
+ public:
+  ScratchFolder(const std::string& beside, const std::string& tag);
+  ~ScratchFolder();
+  ScratchFolder(const ScratchFolder&) = delete;
+  ScratchFolder& operator=(const ScratchFolder&) = delete;
+  const std::string& dir() const { return dir_; }
+  std::string file(const std::string& name) const { return dir_ + "/" + name; }
+
+ private:
+  std::string dir_;
+};
+
 }  // namespace itorl::core

@@ -395,11 +395,9 @@ namespace {
 
 // One network's parameter as a raw pointer: the layers' own tensors, float32 and dense.
 const float* dense(const torch::Tensor& t, int64_t numel, const char* what) {
-  check_float(t, what);
-  if (!t.is_contiguous() || t.numel() != numel)
-    throw std::invalid_argument(std::string("fused::rows: ") + what + " has " +
-                                std::to_string(t.numel()) + " values, expected " +
-                                std::to_string(numel) + ", dense");
+  check_vector(t, 1, numel, what);
+  if (!t.is_contiguous())
+    throw std::invalid_argument(std::string("fused::rows: ") + what + " is not dense");
   return t.data_ptr<float>();
 }
 

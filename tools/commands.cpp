@@ -72,10 +72,8 @@ void print_summary(const core::DemoSet& set, const std::string& source) {
     if (const auto preset = suite.value("preset", std::string()); !preset.empty())
       command += " --preset " + preset;
     if (s.provenance.contains("seed")) command += " --set seed=" + s.provenance["seed"].dump();
-    for (const char* key :
-         {"maps", "train_demos_per_map", "new_demos_per_map", "new_maps", "new_map_demos"})
-      if (suite.contains(key))
-        command += std::string(" --set suite.") + key + "=" + suite[key].dump();
+    for (const auto& [key, value] : suite.items())  // the sizes
+      if (key != "name" && key != "preset") command += " --set suite." + key + "=" + value.dump();
     command += " --out FILE.h5";
     std::printf("  made by          %s\n", command.c_str());
     if (s.env_options.is_object() && !s.env_options.empty())

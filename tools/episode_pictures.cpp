@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <vector>
 
+#include "algos/evaluator.h"
 #include "algos/policy.h"
 #include "core/canvas.h"
 #include "core/error.h"
@@ -105,6 +106,7 @@ EpisodeDrawing draw_episode(models::Actor& actor, const models::ActionBounds& bo
   } while (!last.terminated && !last.truncated);
 
   EpisodeDrawing drawn;
+  drawn.success = last.info.success;
   drawn.outcome =
       last.info.success ? "reached the goal" : (last.info.dead ? "crashed" : "timed out");
   drawn.steps = env->steps();
@@ -156,13 +158,16 @@ void save_grid(const std::vector<std::string>& panels, const std::vector<std::st
   c.save(out);
 }
 
-std::vector<int> spread_episodes(int split_size, int eval_episodes, int count) {
-  const int evaluated = std::max(0, std::min(split_size, eval_episodes));
-  const int k = std::max(0, std::min(count, evaluated));
-  std::vector<int> out(static_cast<size_t>(k));
-  for (int i = 0; i < k; ++i)
-    out[static_cast<size_t>(i)] = static_cast<int>(static_cast<int64_t>(i) * evaluated / k);
-  return out;
+EpisodeDrawing draw_eval_episode(models::Actor& actor, const models::ActionBounds& bounds,
+                                 const envs::TaskSuite& suite, const core::Demo& demo,
+                                 const algos::EvalOptions& eval, int episode,
+                                 const std::string& title, const std::string& attention_title,
+                                 int size, const std::string& out,
+                                 const std::string& attention_out) {
+  const auto j = static_cast<uint64_t>(episode);
+  const std::vector<double> start = algos::episode_start(*suite.make_env(), demo, eval, j);
+  return draw_episode(actor, bounds, suite, demo, eval.seed + j, title, attention_title, size, out,
+                      attention_out, "", start);
 }
 
 }  // namespace itorl::tools

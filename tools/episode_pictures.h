@@ -15,12 +15,16 @@ namespace itorl::models {
 class Actor;
 class ActionBounds;
 }  // namespace itorl::models
+namespace itorl::algos {
+struct EvalOptions;
+}  // namespace itorl::algos
 
 namespace itorl::tools {
 
 /// What draw_episode saw: the episode's end, and the attention map's size when one was drawn.
 struct EpisodeDrawing {
-  std::string outcome;  // "reached the goal", "crashed", "timed out"
+  bool success = false;  // reached the goal
+  std::string outcome;   // "reached the goal", "crashed", "timed out"
   int steps = 0;
   std::string summary;  // Env::summary() at the end
   bool attention = false;
@@ -40,6 +44,15 @@ EpisodeDrawing draw_episode(models::Actor& actor, const models::ActionBounds& bo
                             const std::string& attention_required = "",
                             const std::vector<double>& start = {});
 
+/// Episode `episode` of itorl eval on `demo`, drawn as draw_episode draws it: its world from
+/// eval.seed + episode, its start moved as evaluate() moves it (algos::episode_start).
+EpisodeDrawing draw_eval_episode(models::Actor& actor, const models::ActionBounds& bounds,
+                                 const envs::TaskSuite& suite, const core::Demo& demo,
+                                 const algos::EvalOptions& eval, int episode,
+                                 const std::string& title, const std::string& attention_title,
+                                 int size, const std::string& out,
+                                 const std::string& attention_out = "");
+
 /// The attention map of `values` (rows agent steps, columns demo steps) with ticks and its
 /// colour scale, saved as PNG or SVG.
 void draw_attention(const core::MatrixRF& values, const std::string& title, const std::string& out);
@@ -49,11 +62,5 @@ void draw_attention(const core::MatrixRF& values, const std::string& title, cons
 void save_grid(const std::vector<std::string>& panels, const std::vector<std::string>& captions,
                const std::vector<core::Color>& colors, int columns, const std::string& title,
                const std::string& out);
-
-/// `count` of the episodes `itorl eval` runs on a split of `split_size` demos (at most
-/// `eval_episodes` of them), spread evenly over them: their episode numbers j (world from
-/// eval.seed + j, start from algos::episode_start). The same every time, and a fair sample of
-/// the evaluation rather than its first few.
-std::vector<int> spread_episodes(int split_size, int eval_episodes, int count);
 
 }  // namespace itorl::tools

@@ -107,19 +107,6 @@ void write_page(const std::string& out, const std::string& title, const Page& pa
   std::printf("wrote %s (%.0f kB, %d pictures)\n", out.c_str(), html.size() / 1e3, page.inlined);
 }
 
-// The scratch folder of a page's SVGs, beside it, removed when done.
-struct Scratch {
-  std::string dir;
-  explicit Scratch(const std::string& out)
-      : dir((fs::path(out).parent_path() / (".report." + std::to_string(getpid()))).string()) {
-    fs::create_directories(dir);
-  }
-  ~Scratch() {
-    std::error_code ec;
-    fs::remove_all(dir, ec);
-  }
-};
-
 // The final table: the run's final.json, or its latest evaluation while unfinished.
 nlohmann::json final_eval(const std::string& run, std::string& where) {
   if (fs::exists(run + "/final.json")) {
@@ -210,15 +197,13 @@ void add_episodes(Page& page, const std::string& run, const nlohmann::json& conf
   const TrainedActor policy = load_trained_actor(run, run_config, demos);
   const auto suite = envs::make_suite(demos.spec, run + "/demos.h5");
   const auto eval = run_config.at("eval").get<algos::EvalOptions>();
-  auto env = suite->make_env();
   for (const char* name : {"new_demo", "new_map", core::kSplitTrain}) {
     const auto in = demos.indices(name);
     if (in.empty()) continue;
     const std::string split = algos::report_name(name);
     const std::vector<int> places =
-        algos::evaluated_places(static_cast<int>(in.size()), eval.episodes);
-    const std::vector<int> shown =
-        spread_episodes(static_cast<int>(in.size()), eval.episodes, count);
+        algos::spread_evenly(static_cast<int>(in.size()), eval.episodes);
+    const std::vector<int> shown = algos::spread_evenly(static_cast<int>(places.size()), count);
     page.body += "<h2>Episodes on " + split + " demos (" + escape(policy.source) + ")</h2>\n";
     const size_t summary = page.body.size();  // the count goes here once the episodes have run
     int reached = 0;
@@ -227,11 +212,10 @@ void add_episodes(Page& page, const std::string& run, const nlohmann::json& conf
       const core::Demo& demo = demos.demos[static_cast<size_t>(in[static_cast<size_t>(place)])];
       const std::string picture = page.next_svg(), attention = page.next_svg();
       const std::string title = split + " demo " + std::to_string(place);
-      const EpisodeDrawing drawn = draw_episode(
+      const EpisodeDrawing drawn = draw_eval_episode(
           *policy.actor, algos::policy_bounds(suite->spec(), run_config.values()), *suite, demo,
-          eval.seed + static_cast<uint64_t>(j), title, demos.spec.suite + ", " + title, 480,
-          picture, attention, "", algos::episode_start(*env, demo, eval, static_cast<uint64_t>(j)));
-      reached += drawn.outcome == "reached the goal";
+          eval, j, title, demos.spec.suite + ", " + title, 480, picture, attention);
+      reached += drawn.success;
       page.add_svg(picture, title + " (itorl eval's episode " + std::to_string(j) +
                                 "): the agent " + drawn.outcome + " in " +
                                 std::to_string(drawn.steps) + " steps.");
@@ -258,8 +242,8 @@ void write_run_report(const std::string& run, const std::string& out, int episod
   const std::string suite = config.at("suite").at("name").get<std::string>();
 
   Page page;
-  const Scratch scratch(out);
-  page.scratch = scratch.dir;
+  const core::ScratchFolder scratch(out, "report");
+  page.scratch = scratch.dir();
 
   page.body += "<h1>" + escape(name) + ": " + escape(method) + " on " + escape(suite) + "</h1>\n";
   std::string where;
@@ -366,8 +350,8 @@ void write_study_report(const std::string& dir, const std::string& out, int epis
   }
 
   Page page;
-  const Scratch scratch(out);
-  page.scratch = scratch.dir;
+  const core::ScratchFolder scratch(out, "report");
+  page.scratch = scratch.dir();
   page.body += "<h1>" + escape(name) +
                "</h1>\n<p>Success rate of each method's final "
                "evaluation, mean ± standard error over seeds (sample std / √n, from table.csv), "

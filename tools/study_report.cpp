@@ -55,6 +55,21 @@ std::string mean_se(const std::vector<double>& v, int seeds) {
   return out;
 }
 
+// True if the run's method trains nothing (track and its variants). The registered method is
+// the study's resolution, else the run's own config.json (the study page builds its runs from
+// runs.csv, which names the row: a variant's name for a variant), else the row's name.
+bool does_not_train(const StudyRun& r) {
+  std::string base = r.resolved.is_object() ? r.resolved.value("method", std::string()) : "";
+  if (base.empty() && fs::exists(r.dir + "/config.json"))
+    base = nlohmann::json::parse(core::read_file(r.dir + "/config.json"))
+               .value("method", std::string());
+  if (base.empty()) base = r.method;
+  const auto& all = algos::methods();
+  const auto it =
+      std::find_if(all.begin(), all.end(), [&](const algos::Method& m) { return m.name == base; });
+  return it != all.end() && it->algorithm == "none";
+}
+
 // One finished run's evaluations, from its metrics.csv: the env steps of each row and the
 // success per split at it (NaN where the row has none).
 struct Evaluations {
@@ -90,8 +105,7 @@ std::map<std::string, AtSteps> at_equal_steps(
     std::set<std::string> untrained;  // methods that do not train: track
     for (const auto& r : runs) {
       if (r.task != task || run_state(r) != RunState::kDone) continue;
-      const std::string method = r.resolved.value("method", std::string());
-      if (!method.empty() && algos::method(method).algorithm == "none") {
+      if (does_not_train(r)) {
         untrained.insert(r.method);
         continue;
       }
@@ -177,24 +191,18 @@ core::LinePlot task_curves(const std::string& task, const std::string& split,
   };
   // A method that does not train (track) has one evaluation per run: its mean over seeds is
   // drawn as a level line across the trained curves, the floor they are read against.
-  std::vector<std::pair<std::string, double>> floors;
-  std::vector<size_t> floor_colors;
+  struct Floor {
+    std::string method;
+    double mean;
+    size_t color;
+  };
+  std::vector<Floor> floors;
   for (const auto& method : methods) {
     std::vector<double> finals;
     bool untrained = false;
     for (const auto& r : runs) {
       if (r.task != task || r.method != method || run_state(r) != RunState::kDone) continue;
-      // The registered method: the study's resolution, else the run's own config.json (the
-      // study page reads runs.csv, which names the row, a variant's name for a variant).
-      std::string base = r.resolved.is_object() ? r.resolved.value("method", std::string()) : "";
-      if (base.empty() && fs::exists(r.dir + "/config.json"))
-        base = nlohmann::json::parse(core::read_file(r.dir + "/config.json"))
-                   .value("method", std::string());
-      if (base.empty()) base = r.method;
-      const auto& all = algos::methods();
-      const auto it = std::find_if(all.begin(), all.end(),
-                                   [&](const algos::Method& m) { return m.name == base; });
-      if (it == all.end() || it->algorithm != "none") continue;
+      if (!does_not_train(r)) continue;
       untrained = true;
       const nlohmann::json f = nlohmann::json::parse(core::read_file(r.dir + "/final.json"));
       if (f.contains(split) && f[split].contains("success"))
@@ -203,8 +211,7 @@ core::LinePlot task_curves(const std::string& task, const std::string& split,
     if (untrained && !finals.empty()) {
       double mean = 0;
       for (double v : finals) mean += v;
-      floors.emplace_back(method, mean / static_cast<double>(finals.size()));
-      floor_colors.push_back(k);
+      floors.push_back({method, mean / static_cast<double>(finals.size()), k});
     }
     if (untrained) {
       ++k;
@@ -238,9 +245,9 @@ core::LinePlot task_curves(const std::string& task, const std::string& split,
     ++k;
   }
   if (drawn > 0)  // the floors need the trained curves' x range
-    for (size_t i = 0; i < floors.size(); ++i)
-      plot.add(floors[i].first + " (no training)", {x_lo, x_hi},
-               {floors[i].second, floors[i].second}, core::series_color(floor_colors[i]));
+    for (const Floor& f : floors)
+      plot.add(f.method + " (no training)", {x_lo, x_hi}, {f.mean, f.mean},
+               core::series_color(f.color));
   plot.set_y_range(0, 1);
   if (drawn_out) *drawn_out = drawn;
   return plot;

@@ -1073,11 +1073,11 @@ int render_run(const std::string& run, const std::string& split, int index, cons
   if (obstacle_seed) {
     seed = *obstacle_seed;
   } else {
-    const size_t n = std::min<size_t>(static_cast<size_t>(eval.episodes), in_split.size());
-    size_t episode = place;
-    bool evaluated = false;
-    for (size_t j = 0; j < n && !evaluated; ++j)
-      if (j * in_split.size() / n == place) episode = j, evaluated = true;
+    const std::vector<int> places =
+        algos::spread_evenly(static_cast<int>(in_split.size()), eval.episodes);
+    const auto at = std::find(places.begin(), places.end(), static_cast<int>(place));
+    const bool evaluated = at != places.end();
+    const size_t episode = evaluated ? static_cast<size_t>(at - places.begin()) : place;
     seed = eval.seed + episode;
     seed_note = evaluated ? "the world and start of its episode " + std::to_string(episode) +
                                 " in itorl eval"
@@ -1103,23 +1103,6 @@ int render_run(const std::string& run, const std::string& split, int index, cons
   return 0;
 }
 
-namespace {
-// A scratch folder beside `out` for a picture's panels, removed with this object.
-struct PanelFolder {
-  std::string dir;
-  explicit PanelFolder(const std::string& out)
-      : dir((fs::absolute(out).parent_path() / (".grid.tmp." + std::to_string(getpid())))
-                .string()) {
-    fs::create_directories(dir);
-  }
-  ~PanelFolder() {
-    std::error_code ec;
-    fs::remove_all(dir, ec);
-  }
-  std::string file(const std::string& name) const { return dir + "/" + name; }
-};
-}  // namespace
-
 int render_run_grid(const std::string& run, const std::string& split, int count,
                     const std::string& out, int size) {
   if (count < 1 || count > 64) throw core::Error("", "--grid", "expected 1..64 episodes");
@@ -1140,12 +1123,10 @@ int render_run_grid(const std::string& run, const std::string& split, int count,
   const auto bounds = algos::policy_bounds(suite->spec(), config.values());
   // Episodes of itorl eval (their demos, worlds and starts), spread over the evaluation.
   const std::vector<int> places =
-      algos::evaluated_places(static_cast<int>(in_split.size()), eval.episodes);
-  const std::vector<int> shown =
-      spread_episodes(static_cast<int>(in_split.size()), eval.episodes, count);
+      algos::spread_evenly(static_cast<int>(in_split.size()), eval.episodes);
+  const std::vector<int> shown = algos::spread_evenly(static_cast<int>(places.size()), count);
   const std::string report = algos::report_name(name);
-  const PanelFolder scratch(out);
-  auto env = suite->make_env();
+  const core::ScratchFolder scratch(out, "grid");
   std::vector<std::string> panels, captions;
   std::vector<core::Color> colors;
   int reached = 0;
@@ -1154,15 +1135,13 @@ int render_run_grid(const std::string& run, const std::string& split, int count,
         in_split[static_cast<size_t>(places[static_cast<size_t>(j)])])];
     const std::string panel = scratch.file("panel" + std::to_string(panels.size()) + ".png");
     const std::string label = report + " demo " + std::to_string(places[static_cast<size_t>(j)]);
-    const EpisodeDrawing drawn = draw_episode(
-        *actor, bounds, *suite, demo, eval.seed + static_cast<uint64_t>(j), label, label, size,
-        panel, "", "", algos::episode_start(*env, demo, eval, static_cast<uint64_t>(j)));
-    const bool success = drawn.outcome == "reached the goal";
-    reached += success;
+    const EpisodeDrawing drawn =
+        draw_eval_episode(*actor, bounds, *suite, demo, eval, j, label, label, size, panel);
+    reached += drawn.success;
     panels.push_back(panel);
     captions.push_back(label + " (episode " + std::to_string(j) + "): " + drawn.outcome + " in " +
                        std::to_string(drawn.steps) + " steps");
-    colors.push_back(success ? core::Color{0.05, 0.5, 0.15, 1} : core::colors::kRed);
+    colors.push_back(drawn.success ? core::Color{0.05, 0.5, 0.15, 1} : core::colors::kRed);
   }
   const int n = static_cast<int>(shown.size());
   const std::string title =
