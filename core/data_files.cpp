@@ -37,8 +37,8 @@ std::string data_file(const std::string& relative, const std::string& field) {
   throw Error(relative, field, "not found in itorl's data folders (" + data_search_path() + ")");
 }
 
-std::string source_suites_folder() {
-  return (std::filesystem::path(ITORL_SOURCE_DATA_DIR).parent_path() / "benchmarks" / "suites")
+std::string source_studies_folder() {
+  return (std::filesystem::path(ITORL_SOURCE_DATA_DIR).parent_path() / "benchmarks" / "studies")
       .string();
 }
 

@@ -14,8 +14,8 @@ std::string data_search_path();
 /// naming `field` and every folder searched if none does.
 std::string data_file(const std::string& relative, const std::string& field);
 
-/// benchmarks/suites of the source tree itorl was built from: where `itorl suite NAME` finds a
-/// bare study name after the working folder's own benchmarks/suites.
-std::string source_suites_folder();
+/// benchmarks/studies of the source tree itorl was built from: where `itorl study NAME` finds a
+/// bare study name after the working folder's own benchmarks/studies (and benchmarks/suites).
+std::string source_studies_folder();
 
 }  // namespace itorl::core

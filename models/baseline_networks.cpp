@@ -218,30 +218,49 @@ void register_baseline_networks(Registry& registry) {
   transformer_critic.hidden = 512;
   GruOptions gru_critic;
   gru_critic.mlp_layers = 3;
+  // The run sizes: at "small" manip_small's networks of the DA networks' budget (within 10 %),
+  // at "tiny" the same shapes at width 32; the defaults are the paper's.
+  const nlohmann::json transformer_small = {{"embed", 64},         {"heads", 4},
+                                            {"encoder_layers", 2}, {"decoder_layers", 3},
+                                            {"feed_forward", 128}, {"dropout", 0.0}};
+  const nlohmann::json transformer_tiny = {{"embed", 32},         {"heads", 2},
+                                           {"encoder_layers", 1}, {"decoder_layers", 1},
+                                           {"feed_forward", 64},  {"dropout", 0.0}};
+  nlohmann::json transformer_critic_tiny = transformer_tiny;
+  transformer_critic_tiny["hidden"] = 64;
+  const nlohmann::json gru_small = {
+      {"embed", 64}, {"hidden", 112}, {"layers", 2}, {"mlp", 128}, {"mlp_layers", 2}};
+  const nlohmann::json gru_tiny = {
+      {"embed", 32}, {"hidden", 32}, {"layers", 1}, {"mlp", 64}, {"mlp_layers", 2}};
+  nlohmann::json gru_critic_small = gru_small, gru_critic_tiny = gru_tiny;
+  gru_critic_small["mlp_layers"] = 3;  // as the default critic's
+  gru_critic_tiny["mlp_layers"] = 3;
   registry.add_actor(
       "transformer",
       [](const ModelSpec& spec, const nlohmann::json& options) -> std::shared_ptr<Actor> {
         return std::make_shared<TransformerActor>(spec, options.get<TransformerOptions>());
       },
-      transformer_actor);
+      transformer_actor, {{"small", transformer_small}, {"tiny", transformer_tiny}});
+  nlohmann::json transformer_critic_small = transformer_small;
+  transformer_critic_small["hidden"] = 256;
   registry.add_critic(
       "transformer",
       [](const ModelSpec& spec, const nlohmann::json& options) -> std::shared_ptr<Critic> {
         return std::make_shared<TransformerCritic>(spec, options.get<TransformerOptions>());
       },
-      transformer_critic);
+      transformer_critic, {{"small", transformer_critic_small}, {"tiny", transformer_critic_tiny}});
   registry.add_actor(
       "gru",
       [](const ModelSpec& spec, const nlohmann::json& options) -> std::shared_ptr<Actor> {
         return std::make_shared<GruActor>(spec, options.get<GruOptions>());
       },
-      gru_actor);
+      gru_actor, {{"small", gru_small}, {"tiny", gru_tiny}});
   registry.add_critic(
       "gru",
       [](const ModelSpec& spec, const nlohmann::json& options) -> std::shared_ptr<Critic> {
         return std::make_shared<GruCritic>(spec, options.get<GruOptions>());
       },
-      gru_critic);
+      gru_critic, {{"small", gru_critic_small}, {"tiny", gru_critic_tiny}});
 }
 
 }  // namespace itorl::models

@@ -254,18 +254,28 @@ void DaCriticEnsemble::store_member(int64_t i, Critic& to) const {
 }
 
 void register_da_networks(Registry& registry) {
+  // The run sizes: "small" the studies' reduced networks (about 0.2 M + 0.35 M parameters: the
+  // quickstart's and manip_small's), "tiny" a minute's worth; the defaults are the paper's.
+  const nlohmann::json small = {
+      {"embed", 64}, {"heads", 4}, {"encoder_layers", 2}, {"feed_forward", 128}, {"dropout", 0.0}};
+  const nlohmann::json tiny = {{"embed", 32},       {"heads", 2},         {"encoder_layers", 1},
+                               {"cross_layers", 1}, {"feed_forward", 64}, {"dropout", 0.0}};
+  nlohmann::json actor_small = small, critic_small = small, critic_tiny = tiny;
+  actor_small["cross_layers"] = 3;
+  critic_small["cross_layers"] = 2;
+  critic_tiny["hidden"] = 64;
   registry.add_actor(
       "da",
       [](const ModelSpec& spec, const nlohmann::json& options) -> std::shared_ptr<Actor> {
         return std::make_shared<DaActor>(spec, options.get<DaActorOptions>());
       },
-      DaActorOptions{});
+      DaActorOptions{}, {{"small", actor_small}, {"tiny", tiny}});
   registry.add_critic(
       "da",
       [](const ModelSpec& spec, const nlohmann::json& options) -> std::shared_ptr<Critic> {
         return std::make_shared<DaCritic>(spec, options.get<DaCriticOptions>());
       },
-      DaCriticOptions{});
+      DaCriticOptions{}, {{"small", critic_small}, {"tiny", critic_tiny}});
   registry.add_critic_ensemble("da",
                                [](const ModelSpec& spec, const nlohmann::json& options,
                                   int64_t members) -> std::shared_ptr<CriticEnsemble> {

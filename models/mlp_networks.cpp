@@ -49,18 +49,20 @@ torch::Tensor MlpCritic::forward(const torch::Tensor& observations, const torch:
 }
 
 void register_mlp_networks(Registry& registry) {
+  // Small already at the defaults (Gymnasium-size SAC); "tiny" a minute's worth.
+  const nlohmann::json sizes = {{"tiny", {{"hidden", 64}}}};
   registry.add_actor(
       "mlp",
       [](const ModelSpec& spec, const nlohmann::json& options) -> std::shared_ptr<Actor> {
         return std::make_shared<MlpActor>(spec, options.get<MlpOptions>());
       },
-      MlpOptions{});
+      MlpOptions{}, sizes);
   registry.add_critic(
       "mlp",
       [](const ModelSpec& spec, const nlohmann::json& options) -> std::shared_ptr<Critic> {
         return std::make_shared<MlpCritic>(spec, options.get<MlpOptions>());
       },
-      MlpOptions{});
+      MlpOptions{}, sizes);
 }
 
 }  // namespace itorl::models

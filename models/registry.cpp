@@ -24,6 +24,29 @@ nlohmann::json merged(const nlohmann::json& defaults, const nlohmann::json& opti
   return checked.values();
 }
 
+// An architecture's sizes, checked: an object of presets, each a subset of the defaults' keys
+// within their intervals.
+nlohmann::json checked_sizes(const char* kind, const std::string& name,
+                             const nlohmann::json& defaults, nlohmann::json sizes) {
+  auto refuse = [&](const std::string& why) {
+    throw core::Error("", kind, "architecture '" + name + "': " + why);
+  };
+  if (sizes.is_null()) return nlohmann::json::object();
+  if (!sizes.is_object()) refuse("its sizes must be an object of presets, e.g. {\"tiny\": {...}}");
+  for (const auto& [preset, options] : sizes.items()) {
+    if (!options.is_object()) refuse("size '" + preset + "' must be an object of options");
+    for (const auto& [key, value] : options.items())
+      if (!defaults.is_object() || !defaults.contains(key))
+        refuse("size '" + preset + "' sets '" + key + "', which is not one of its options");
+    try {
+      merged(defaults, options);
+    } catch (const core::Error& e) {
+      refuse("size '" + preset + "': " + e.field() + " " + e.message());
+    }
+  }
+  return sizes;
+}
+
 }  // namespace
 
 nlohmann::json option_ranges(const nlohmann::json& defaults) {
@@ -62,16 +85,30 @@ Registry& Registry::global() {
   return registry;
 }
 
-void Registry::add_actor(const std::string& name, ActorFactory factory, nlohmann::json defaults) {
+void Registry::add_actor(const std::string& name, ActorFactory factory, nlohmann::json defaults,
+                         nlohmann::json sizes) {
   if (name.empty()) throw core::Error("", "actor", "an architecture needs a name");
-  if (!actors_.emplace(name, std::make_pair(std::move(factory), std::move(defaults))).second)
+  if (actors_.count(name))
     throw core::Error("", "actor", "architecture '" + name + "' is registered twice");
+  actor_sizes_[name] = checked_sizes("actor", name, defaults, std::move(sizes));
+  actors_.emplace(name, std::make_pair(std::move(factory), std::move(defaults)));
+}
+
+void Registry::add_critic(const std::string& name, CriticFactory factory, nlohmann::json defaults,
+                          nlohmann::json sizes) {
+  if (name.empty()) throw core::Error("", "critic", "an architecture needs a name");
+  if (critics_.count(name))
+    throw core::Error("", "critic", "architecture '" + name + "' is registered twice");
+  critic_sizes_[name] = checked_sizes("critic", name, defaults, std::move(sizes));
+  critics_.emplace(name, std::make_pair(std::move(factory), std::move(defaults)));
+}
+
+void Registry::add_actor(const std::string& name, ActorFactory factory, nlohmann::json defaults) {
+  add_actor(name, std::move(factory), std::move(defaults), nlohmann::json::object());
 }
 
 void Registry::add_critic(const std::string& name, CriticFactory factory, nlohmann::json defaults) {
-  if (name.empty()) throw core::Error("", "critic", "an architecture needs a name");
-  if (!critics_.emplace(name, std::make_pair(std::move(factory), std::move(defaults))).second)
-    throw core::Error("", "critic", "architecture '" + name + "' is registered twice");
+  add_critic(name, std::move(factory), std::move(defaults), nlohmann::json::object());
 }
 
 void Registry::add_critic_ensemble(const std::string& name, CriticEnsembleFactory factory) {
@@ -128,6 +165,16 @@ const nlohmann::json& Registry::critic_defaults(const std::string& name) const {
   const auto it = critics_.find(name);
   if (it == critics_.end()) unknown("critic", name, critics_);
   return it->second.second;
+}
+
+nlohmann::json Registry::actor_size(const std::string& name, const std::string& preset) const {
+  if (!actors_.count(name)) unknown("actor", name, actors_);
+  return actor_sizes_.at(name).value(preset, nlohmann::json::object());
+}
+
+nlohmann::json Registry::critic_size(const std::string& name, const std::string& preset) const {
+  if (!critics_.count(name)) unknown("critic", name, critics_);
+  return critic_sizes_.at(name).value(preset, nlohmann::json::object());
 }
 
 std::vector<std::string> Registry::actor_names() const {

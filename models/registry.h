@@ -23,13 +23,23 @@ using CriticFactory =
 using CriticEnsembleFactory = std::function<std::shared_ptr<CriticEnsemble>(
     const ModelSpec&, const nlohmann::json& options, int64_t members)>;
 
-/// Name → factory, with each architecture's default options (its config schema). The global
-/// registry holds the built-in architectures; not thread-safe while being modified.
+/// Name → factory, with each architecture's default options (its config schema) and its sizes.
+/// The global registry holds the built-in architectures; not thread-safe while being modified.
 class Registry {
  public:
   /// The process-wide registry, with the built-in architectures ("da") registered.
   static Registry& global();
 
+  /// `sizes`: the options of the architecture at the run sizes it knows, by suite preset name
+  /// ({"small": {...}, "tiny": {...}}; each a subset of `defaults`' keys, checked against their
+  /// intervals). A run at preset P builds the networks at sizes[P] under the keys its config
+  /// sets; a preset the architecture has no size for keeps its defaults (the paper's size).
+  void add_actor(const std::string& name, ActorFactory factory, nlohmann::json defaults,
+                 nlohmann::json sizes);
+  void add_critic(const std::string& name, CriticFactory factory, nlohmann::json defaults,
+                  nlohmann::json sizes);
+  /// Without sizes (every preset builds the defaults); the plug-ins built before sizes existed
+  /// call these.
   void add_actor(const std::string& name, ActorFactory factory, nlohmann::json defaults);
   void add_critic(const std::string& name, CriticFactory factory, nlohmann::json defaults);
   /// A stacked implementation of critic `name`'s ensembles (optional: without one, ensembles of
@@ -50,6 +60,9 @@ class Registry {
   bool has_stacked_ensemble(const std::string& name) const { return ensembles_.count(name) > 0; }
   const nlohmann::json& actor_defaults(const std::string& name) const;
   const nlohmann::json& critic_defaults(const std::string& name) const;
+  /// The options of actor (critic) `name` at run size `preset`; {} if it has none.
+  nlohmann::json actor_size(const std::string& name, const std::string& preset) const;
+  nlohmann::json critic_size(const std::string& name, const std::string& preset) const;
   std::vector<std::string> actor_names() const;
   std::vector<std::string> critic_names() const;
   /// Registration errors of static initialisers (exceptions must not escape them); load_plugin
@@ -62,6 +75,7 @@ class Registry {
   std::map<std::string, std::pair<CriticFactory, nlohmann::json>> critics_;
   std::map<std::string, CriticEnsembleFactory> ensembles_;
   std::vector<std::string> errors_;
+  std::map<std::string, nlohmann::json> actor_sizes_, critic_sizes_;
 };
 
 /// The intervals an architecture's numeric options must lie in, by their names: "...dropout"
@@ -87,12 +101,24 @@ void register_mlp_networks(Registry& registry);
 // the `actor` (`critic`) section when the config names the architecture:
 //
 //   ITORL_REGISTER_ACTOR("mine", MyActor, MyActorOptions);
+//
+// With the sizes it takes at the run-size presets (Registry::add_actor), SIZES an expression
+// giving them as JSON, e.g. a function's result (a braced literal's commas would split the
+// macro's arguments):
+//
+//   ITORL_REGISTER_ACTOR_WITH_SIZES("mine", MyActor, MyActorOptions, my_sizes());
 #define ITORL_REGISTRY_CONCAT_(a, b) a##b
 #define ITORL_REGISTRY_CONCAT(a, b) ITORL_REGISTRY_CONCAT_(a, b)
-#define ITORL_REGISTER_ACTOR(NAME, TYPE, OPTIONS) \
-  ITORL_REGISTER_ARCHITECTURE_(add_actor, Actor, actor, NAME, TYPE, OPTIONS)
-#define ITORL_REGISTER_CRITIC(NAME, TYPE, OPTIONS) \
-  ITORL_REGISTER_ARCHITECTURE_(add_critic, Critic, critic, NAME, TYPE, OPTIONS)
+#define ITORL_REGISTER_ACTOR(NAME, TYPE, OPTIONS)                            \
+  ITORL_REGISTER_ARCHITECTURE_(add_actor, Actor, actor, NAME, TYPE, OPTIONS, \
+                               nlohmann::json::object())
+#define ITORL_REGISTER_CRITIC(NAME, TYPE, OPTIONS)                              \
+  ITORL_REGISTER_ARCHITECTURE_(add_critic, Critic, critic, NAME, TYPE, OPTIONS, \
+                               nlohmann::json::object())
+#define ITORL_REGISTER_ACTOR_WITH_SIZES(NAME, TYPE, OPTIONS, SIZES) \
+  ITORL_REGISTER_ARCHITECTURE_(add_actor, Actor, actor, NAME, TYPE, OPTIONS, SIZES)
+#define ITORL_REGISTER_CRITIC_WITH_SIZES(NAME, TYPE, OPTIONS, SIZES) \
+  ITORL_REGISTER_ARCHITECTURE_(add_critic, Critic, critic, NAME, TYPE, OPTIONS, SIZES)
 // A stacked ensemble of a registered critic: TYPE is a CriticEnsemble constructible from
 // (const ModelSpec&, const OPTIONS&, int64_t members), OPTIONS the critic's.
 //
@@ -113,7 +139,7 @@ void register_mlp_networks(Registry& registry);
   }()
 // Registration errors are reported, not thrown: an exception must not escape a static
 // initialiser (or unwind through dlopen).
-#define ITORL_REGISTER_ARCHITECTURE_(ADD, BASE, KIND, NAME, TYPE, OPTIONS)              \
+#define ITORL_REGISTER_ARCHITECTURE_(ADD, BASE, KIND, NAME, TYPE, OPTIONS, SIZES)       \
   static const bool ITORL_REGISTRY_CONCAT(itorl_registered_##KIND##_, __LINE__) = [] {  \
     try {                                                                               \
       ::itorl::models::Registry::global().ADD(                                          \
@@ -122,7 +148,7 @@ void register_mlp_networks(Registry& registry);
              const nlohmann::json& options) -> std::shared_ptr<::itorl::models::BASE> { \
             return std::make_shared<TYPE>(spec, options.get<OPTIONS>());                \
           },                                                                            \
-          OPTIONS{});                                                                   \
+          OPTIONS{}, SIZES);                                                            \
     } catch (const std::exception& e) {                                                 \
       ::itorl::models::Registry::global().report_error(e.what());                       \
     }                                                                                   \

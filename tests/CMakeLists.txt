@@ -107,6 +107,13 @@ add_test(NAME KillTest.ThreeSigkillsOfATrainingLoseNothing
          COMMAND bash ${PROJECT_SOURCE_DIR}/tools/kill_test.sh 3 ${PROJECT_BINARY_DIR} 7)
 set_tests_properties(KillTest.ThreeSigkillsOfATrainingLoseNothing PROPERTIES TIMEOUT 600)
 
+# A run at preset tiny, nothing else set: about a minute, an honest ETA. Alone on the machine,
+# so the rate it measures is its own.
+add_test(NAME RunSize.TinyTrainsInAboutAMinuteWithAnEtaWithin30PercentOfTheTruth
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_run_size.sh $<TARGET_FILE:itorl>)
+set_tests_properties(RunSize.TinyTrainsInAboutAMinuteWithAnEtaWithin30PercentOfTheTruth
+                     PROPERTIES RUN_SERIAL TRUE TIMEOUT 600)
+
 # TensorBoard's event stream read back by an independent reader (Python protobuf and crc32c).
 add_test(NAME TensorBoard.AKilledAndResumedRunsStreamReadsBackWholeAndEqualsItsMetrics
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_tensorboard.sh $<TARGET_FILE:itorl>

@@ -148,10 +148,10 @@ TEST(Budget, EveryMethodIsWithinTenPercentOfDaac) {
   }
 }
 
-// benchmarks/suites/dn_small.json compares the methods at reduced sizes: the same rule holds
+// benchmarks/studies/dn_small.json compares the methods at reduced sizes: the same rule holds
 // there (the maze with coordinates, S = 10).
 TEST(Budget, DnSmallSuiteKeepsEveryMethodWithinTenPercentOfDaac) {
-  std::ifstream in(std::string(ITORL_SOURCE_DIR) + "/benchmarks/suites/dn_small.json");
+  std::ifstream in(std::string(ITORL_SOURCE_DIR) + "/benchmarks/studies/dn_small.json");
   ASSERT_TRUE(in.good());
   const nlohmann::json suite = nlohmann::json::parse(in);
   const auto& r = models::Registry::global();

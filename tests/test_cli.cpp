@@ -186,6 +186,12 @@ TEST(Cli, TrainWithNeitherConfigNorPresetRefusesToStartAPaperSizeRun) {
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("neither --config nor --set suite.preset"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("preset paper"), std::string::npos) << r.out;
+  // It offers the domain's presets that are whole small runs, with how long they take.
+  EXPECT_NE(r.out.find("--set suite.preset=tiny (about a minute on one core)"), std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("--set suite.preset=small (about 15 minutes on one core)"),
+            std::string::npos)
+      << r.out;
   EXPECT_FALSE(std::filesystem::exists(dir.file("run"))) << "nothing is written";
   // Naming a preset is enough: the run starts (and is stopped at once by its step budget).
   r = run_itorl("train --run " + dir.file("run") + kTinyTrain + " --set train.env_steps=40");
@@ -543,7 +549,12 @@ TEST(Cli, ANonFiniteRewardFromTheEnvIsRefusedBeforeItEntersTheReplay) {
 TEST(Cli, ACheckpointPastTheFileSizeLimitIsAnErrorAndKeepsThePreviousOne) {
   TempDir dir;
   const std::string run = dir.file("run");
-  ASSERT_EQ(run_itorl("train --run " + run + kTinyTrain + " --set train.env_steps=80").code, 0);
+  // No event stream: its evaluation pictures (tens of kB, their size depends on the episodes)
+  // must not reach the limit before the checkpoint does.
+  ASSERT_EQ(run_itorl("train --run " + run + kTinyTrain +
+                      " --set train.env_steps=80 --set train.tensorboard=false")
+                .code,
+            0);
   const std::string checkpoint = run + "/checkpoints/latest.pt";
   const std::string before = itorl::core::read_file(checkpoint);
   // The demos (about 80 kB) are written already; the next checkpoint does not fit in 60 kB.

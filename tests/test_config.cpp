@@ -178,6 +178,56 @@ TEST(ItorlConfig, TheRobotDomainsMediumPresetTrainsOn960DemosAndHoldsOut400) {
   }
 }
 
+// A preset names the size of the whole run: "tiny" a minute's worth (networks, env steps,
+// evaluations), "small" the reduced networks' recipe for 15 minutes, "paper" (and "medium")
+// the paper's networks and budget. Each only under what the user set, for every method's own
+// architectures.
+TEST(ItorlConfig, TinyAndSmallSizeTheNetworksAndTheBudgetUnderWhatTheUserSet) {
+  using itorl::tools::load_config;
+  const auto tiny = load_config("", {"suite.preset=tiny"});
+  EXPECT_EQ(tiny.get<int>("actor.embed"), 32);
+  EXPECT_EQ(tiny.get<int>("actor.cross_layers"), 1);
+  EXPECT_EQ(tiny.get<int>("critic.hidden"), 64);
+  EXPECT_EQ(tiny.get<int64_t>("train.env_steps"), 60000);
+  EXPECT_EQ(tiny.get<int64_t>("train.eval_every"), 15000);
+  EXPECT_EQ(tiny.get<double>("train.max_minutes"), 0.0) << "tiny is a step budget: reproducible";
+  EXPECT_EQ(tiny.get<int>("suite.train_demos_per_map"), 8) << "the domain's data at tiny";
+  const auto small = load_config("", {"suite.preset=small"});
+  EXPECT_EQ(small.get<int>("actor.embed"), 64);
+  EXPECT_EQ(small.get<int>("actor.cross_layers"), 3);
+  EXPECT_EQ(small.get<int>("critic.cross_layers"), 2);
+  EXPECT_EQ(small.get<double>("actor.dropout"), 0.0);
+  EXPECT_EQ(small.get<double>("train.max_minutes"), 15.0);
+  EXPECT_EQ(small.get<int>("train.updates_per_collect"), 2);
+  EXPECT_EQ(small.get<double>("sac.actor_lr"), 1e-4);
+  for (const char* preset : {"paper", "medium"}) {
+    const auto big = load_config("", {std::string("suite.preset=") + preset});
+    EXPECT_EQ(big.get<int>("actor.embed"), 128) << preset;
+    EXPECT_EQ(big.get<int64_t>("train.env_steps"), 200000) << preset;
+    EXPECT_EQ(big.get<double>("train.max_minutes"), 0.0) << preset;
+  }
+  const auto set = load_config(
+      "", {"suite.preset=tiny", "actor.embed=16", "actor.heads=2", "train.env_steps=40"});
+  EXPECT_EQ(set.get<int>("actor.embed"), 16);
+  EXPECT_EQ(set.get<int64_t>("train.env_steps"), 40);
+  EXPECT_EQ(set.get<int>("actor.feed_forward"), 64) << "the keys not set still take the size";
+  // Each method's own architectures, and none for a network a method lacks.
+  EXPECT_EQ(load_config("", {"suite.preset=tiny", "method=cbmrl"}).get<int>("actor.hidden"), 32);
+  EXPECT_EQ(load_config("", {"suite.preset=tiny", "method=sac"}).get<int>("critic.hidden"), 64);
+  const auto bc = load_config("", {"suite.preset=small", "method=trans_bc"});
+  EXPECT_EQ(bc.get<int>("actor.decoder_layers"), 3);
+  EXPECT_EQ(bc.values().at("critic"), json({{"arch", ""}})) << "no critic, no size";
+  EXPECT_EQ(load_config("", {"suite.preset=tiny", "method=track"}).values().at("actor"),
+            json({{"arch", ""}}));
+  // A run's own config gets no preset: what it ran with stays.
+  itorl::testing::TempDir dir;
+  itorl::core::write_file_atomic(dir.file("config.json"),
+                                 load_config("", {"suite.preset=paper"}).values().dump());
+  EXPECT_EQ(itorl::tools::load_run_config(dir.file("config.json"), {"suite.preset=tiny"})
+                .get<int>("actor.embed"),
+            128);
+}
+
 // The maze evaluates as the public reference does (episodes start U(±0.1) per axis from the
 // demo's start); the robot domains keep 0 (they perturb their own starts); a user's 0 wins.
 TEST(ItorlConfig, TheMazesPresetsEvaluateWithTheReferencesStartNoise) {

@@ -142,6 +142,40 @@ TEST(Registry, BuildsByNameAndListsKnownNames) {
   }
 }
 
+// An architecture's run sizes: what each preset sets, {} for a preset it has none for, and a
+// size that names an option it lacks or a value outside its interval refused at registration.
+TEST(Registry, SizesAreSubsetsOfTheOptionsCheckedWhenRegistered) {
+  auto& r = models::Registry::global();
+  EXPECT_EQ(r.actor_size("da", "tiny").at("embed"), 32);
+  EXPECT_EQ(r.actor_size("da", "small").at("cross_layers"), 3);
+  EXPECT_EQ(r.critic_size("da", "small").at("cross_layers"), 2);
+  EXPECT_TRUE(r.actor_size("da", "paper").empty());
+  for (const auto& name : r.actor_names())  // every built-in size builds on a real spec
+    for (const char* preset : {"small", "tiny"})
+      EXPECT_GT(models::parameter_count(*r.make_actor(name, spec(), r.actor_size(name, preset))), 0)
+          << name << " " << preset;
+  models::Registry mine;
+  const auto make = [](const models::ModelSpec& s, const nlohmann::json& o) {
+    return models::Registry::global().make_actor("da", s, o);
+  };
+  try {
+    mine.add_actor("x", make, {{"embed", 8}}, {{"tiny", {{"embd", 4}}}});
+    FAIL() << "an unknown option in a size was accepted";
+  } catch (const core::Error& e) {
+    EXPECT_NE(e.message().find("size 'tiny' sets 'embd'"), std::string::npos) << e.what();
+  }
+  try {
+    mine.add_actor("y", make, {{"embed", 8}}, {{"tiny", {{"embed", 0}}}});
+    FAIL() << "a size outside its interval was accepted";
+  } catch (const core::Error& e) {
+    EXPECT_NE(e.message().find("size 'tiny'"), std::string::npos) << e.what();
+    EXPECT_NE(e.message().find("embed"), std::string::npos) << e.what();
+  }
+  EXPECT_TRUE(mine.actor_names().empty()) << "a refused architecture is not registered";
+  mine.add_actor("z", make, {{"embed", 8}});  // sizes are optional
+  EXPECT_TRUE(mine.actor_size("z", "tiny").empty());
+}
+
 TEST(SamplePolicy, LogProbMatchesTheSquashedGaussian) {
   // One dimension, mean 0.3, std 0.5: compare with the density of tanh(u) computed by hand.
   models::PolicyOutput p{torch::full({20000, 1}, 0.3), torch::full({20000, 1}, std::log(0.5))};

@@ -15,6 +15,11 @@ grep -q "mean_pool actor [0-9]* parameters" <<<"$out" || { echo "$out"; fail "no
 grep -q "finished at 400 env steps" <<<"$out" || { echo "$out"; fail "did not finish"; }
 grep -q "libmean_pool.so" "$tmp/run/config.json" || fail "plugin not recorded in config.json"
 grep -q '"hidden": 32' "$tmp/run/config.json" || fail "plugin options not in config.json"
+# At preset tiny the plugin's registered tiny size fills what was not set (the critic's embed).
+python3 -c 'import json, sys
+c = json.load(open(sys.argv[1]))
+sys.exit(0 if c["critic"]["embed"] == 16 and c["actor"]["embed"] == 16 else 1)' \
+  "$tmp/run/config.json" || fail "the plugin's tiny size was not applied"
 
 # A run of a plugin architecture evaluates from another directory with no --plugin.
 (cd "$tmp" && "$itorl" eval --run "$tmp/run" --episodes 2 >/dev/null) || fail "eval of the plugin run"

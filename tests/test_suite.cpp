@@ -395,7 +395,7 @@ TEST(Suite, AVariantRunsItsMethodWithItsOverridesInARowOfItsOwn) {
   const nlohmann::json base = config("daac"), variant = config("daac_dropout");
   EXPECT_EQ(variant["method"], "daac");
   EXPECT_DOUBLE_EQ(variant["actor"]["dropout"].get<double>(), 0.3);
-  EXPECT_DOUBLE_EQ(base["actor"]["dropout"].get<double>(), 0.1);  // the DA actor's default
+  EXPECT_DOUBLE_EQ(base["actor"]["dropout"].get<double>(), 0.0);  // the DA actor's tiny size
   EXPECT_EQ(variant["actor"]["embed"], 16);  // daac's method_config applies to its variant
   EXPECT_EQ(variant["critic"], base["critic"]);
   std::ifstream table(dir.file("out/table.md"));
@@ -567,16 +567,16 @@ TEST(Suite, ASecondSuiteOnTheSameFolderIsRefusedWhileTheFirstHoldsIt) {
   ASSERT_EQ(flock(fd, LOCK_EX | LOCK_NB), 0);  // as a running suite holds it
   auto r = run_itorl("suite " + file);
   EXPECT_EQ(r.code, 1);
-  EXPECT_NE(r.out.find("another `itorl suite` is working in this folder"), std::string::npos)
+  EXPECT_NE(r.out.find("another `itorl study` is working in this folder"), std::string::npos)
       << r.out;
   EXPECT_FALSE(fs::exists(out + "/maze_single_noobs_coord"));
   r = run_itorl("suite " + file + " --table");
   EXPECT_EQ(r.code, 1) << r.out;
   r = run_itorl("suite " + file + " --list");  // looking is fine, with a note
   EXPECT_EQ(r.code, 0) << r.out;
-  EXPECT_NE(r.out.find("note: another `itorl suite` is working in"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("note: another `itorl study` is working in"), std::string::npos) << r.out;
   close(fd);
-  r = run_itorl("suite " + file + " --list");
+  r = run_itorl("study " + file + " --list");  // the new name: no note of either kind
   EXPECT_EQ(r.code, 0) << r.out;
   EXPECT_EQ(r.out.find("note:"), std::string::npos) << r.out;
 }
@@ -679,7 +679,9 @@ itorl::testing::Run run_itorl_in(const std::string& dir, const std::string& args
 }
 }  // namespace
 
-TEST(Suite, ABareNameIsLookedUpInBenchmarksSuitesAndAMissingOneListsWhatIsThere) {
+// `itorl study` (and its old name `itorl suite`, which says the new one) finds a bare name in
+// benchmarks/studies/, then in the old benchmarks/suites/, then in the source tree.
+TEST(Suite, ABareNameIsLookedUpInBenchmarksStudiesOrSuitesAndAMissingOneListsWhatIsThere) {
   TempDir dir;
   fs::create_directories(dir.file("benchmarks/suites"));
   itorl::core::write_file_atomic(dir.file("benchmarks/suites/mine.json"),
@@ -687,6 +689,16 @@ TEST(Suite, ABareNameIsLookedUpInBenchmarksSuitesAndAMissingOneListsWhatIsThere)
   auto r = run_itorl_in(dir.path(), "suite mine --list");
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("new       "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("`itorl suite` is now `itorl study`"), std::string::npos) << r.out;
+  fs::create_directories(dir.file("benchmarks/studies"));
+  itorl::core::write_file_atomic(dir.file("benchmarks/studies/theirs.json"),
+                                 suite_json(dir.file("out2")));
+  r = run_itorl_in(dir.path(), "study theirs --list");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("study t: "), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("is now"), std::string::npos) << r.out;
+  r = run_itorl_in(dir.path(), "study mine --list");  // the old folder still works
+  ASSERT_EQ(r.code, 0) << r.out;
   r = run_itorl_in(dir.path(), "suite mien --list");
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("benchmarks/suites/mien.json"), std::string::npos) << r.out;
@@ -695,24 +707,24 @@ TEST(Suite, ABareNameIsLookedUpInBenchmarksSuitesAndAMissingOneListsWhatIsThere)
   EXPECT_NE(r.out.find(" dn_small"), std::string::npos) << r.out;  // the source tree's too
 }
 
-// From a folder with no benchmarks/suites of its own, a bare name is the source tree's study file
-// (its runs go under the working folder, or --out).
+// From a folder with no benchmarks/studies (or suites) of its own, a bare name is the source tree's
+// study file (its runs go under the working folder, or --out).
 TEST(Suite, ABareNameIsFoundInTheSourceTreeFromAnyFolder) {
   TempDir dir;
-  const auto r = run_itorl_in(dir.path(), "suite dn_small --list --out " + dir.file("out"));
+  const auto r = run_itorl_in(dir.path(), "study dn_small --list --out " + dir.file("out"));
   ASSERT_EQ(r.code, 0) << r.out;
-  EXPECT_NE(r.out.find("suite dn_small"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("study dn_small"), std::string::npos) << r.out;
   EXPECT_FALSE(fs::exists(dir.file("out")));  // --list writes nothing
 }
 
-// The suite files shipped in benchmarks/suites/ are what users run for hours: every run's
+// The study files shipped in benchmarks/studies/ are what users run for hours: every run's
 // config must load and its networks build (--list does both and writes nothing; the scratch
 // --out keeps the source tree's results out of it), and the suite says how many runs it has.
 TEST(Suite, EveryShippedSuiteFileLoadsEveryRunsConfig) {
   TempDir dir;
   int files = 0;
   for (const auto& entry :
-       fs::directory_iterator(std::string(ITORL_SOURCE_DIR) + "/benchmarks/suites")) {
+       fs::directory_iterator(std::string(ITORL_SOURCE_DIR) + "/benchmarks/studies")) {
     if (entry.path().extension() != ".json") continue;
     ++files;
     const std::string name = entry.path().stem().string();
@@ -721,7 +733,7 @@ TEST(Suite, EveryShippedSuiteFileLoadsEveryRunsConfig) {
     size_t runs = s["methods"].size() * s["tasks"].size() * s["seeds"].size();
     if (s.contains("sweep"))
       for (const auto& [key, values] : s["sweep"].items()) runs *= values.size();
-    const auto r = run_itorl("suite " + entry.path().string() + " --list --out " + dir.file(name));
+    const auto r = run_itorl("study " + entry.path().string() + " --list --out " + dir.file(name));
     ASSERT_EQ(r.code, 0) << name << ":\n" << r.out;
     EXPECT_EQ(count(r.out, "new       "), static_cast<int>(runs)) << name << ":\n" << r.out;
     EXPECT_NE(r.out.find(std::to_string(runs) + " runs ("), std::string::npos) << r.out;

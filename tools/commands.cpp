@@ -220,6 +220,16 @@ int command_info(const std::vector<std::string>& args) {
   std::printf("methods:              %s\n", joined(method_names).c_str());
   std::printf("actor architectures:  %s\ncritic architectures: %s\n",
               joined(models.actor_names()).c_str(), joined(models.critic_names()).c_str());
+  // The presets that size a whole run, and the train and eval keys each sets (the networks:
+  // each architecture's own size of that name).
+  for (const auto& size : run_sizes()) {
+    std::string keys;
+    for (const auto& [section, values] : size.overlay.items())
+      for (const auto& [key, value] : values.items())
+        keys += (keys.empty() ? "" : ", ") + section + "." + key + " " + value.dump();
+    std::printf("run size %-6s %s on one core: %s, the architectures' %s networks\n",
+                size.preset.c_str(), size.duration.c_str(), keys.c_str(), size.preset.c_str());
+  }
   return 0;
 }
 
@@ -403,7 +413,7 @@ int run_cli(int argc, char** argv) {
       "  plot    draw a run's learning curves\n"
       "  report  write a run's self-contained HTML page (tables, curves, episodes, config)\n"
       "  export  write a trained run's policy to a small folder (policy.json, policy.pt)\n"
-      "  suite   run methods x tasks x seeds and tabulate them (resumable)\n"
+      "  study   run methods x tasks x seeds and tabulate them (resumable; old name: suite)\n"
       "  check   check that suites keep the env contract (a new domain's first test)\n\n"
       "itorl <command> --help shows a command's options.\n";
   if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") {
@@ -420,7 +430,11 @@ int run_cli(int argc, char** argv) {
   if (command == "plot") return command_plot(args);
   if (command == "report") return command_report(args);
   if (command == "export") return command_export(args);
-  if (command == "suite") return command_suite(args);
+  if (command == "study") return command_study(args);
+  if (command == "suite") {  // its old name: still runs, and says the new one
+    std::fprintf(stderr, "itorl: note: `itorl suite` is now `itorl study` (the same options)\n");
+    return command_study(args);
+  }
   if (command == "check") return command_check(args);
   throw core::Error("", "", "unknown command '" + command + "'\n" + usage);
 }

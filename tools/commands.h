@@ -67,11 +67,12 @@ int render_run(const std::string& run, const std::string& split, int index, cons
 /// `--grid N` draws, a fair picture of the success rate.
 int render_run_grid(const std::string& run, const std::string& split, int count,
                     const std::string& out, int size);
-/// itorl suite FILE.json [--parallel N] [--out DIR] [--list] [--table]
-int command_suite(const std::vector<std::string>& args);
+/// itorl study FILE.json | NAME [--parallel N] [--out DIR] [--list] [--table] (`itorl suite`,
+/// its old name, still runs it)
+int command_study(const std::vector<std::string>& args);
 /// itorl check [--suite NAME]... [--preset P] [--plugin LIB]: the env conformance check.
 int command_check(const std::vector<std::string>& args);
-/// The signals that stop `itorl train` and `itorl suite` with a checkpoint: INT, TERM, HUP.
+/// The signals that stop `itorl train` and `itorl study` with a checkpoint: INT, TERM, HUP.
 sigset_t stop_signals();
 /// Dispatches argv[1] to a command; prints usage for none or --help.
 int run_cli(int argc, char** argv);

@@ -21,6 +21,8 @@ namespace itorl::tools {
 
 namespace {
 
+constexpr int64_t kTinyEnvSteps = 60000;
+
 // What the user asked for before the schema exists: the method and architectures decide the
 // schema of the `actor` and `critic` sections, and plugins must load before either is known.
 // Malformed input is ignored here; the schema pass reports it with its file and key.
@@ -200,6 +202,49 @@ nlohmann::json config_ranges() {
             {"start_offset", "[0, 1000]"}}}};
 }
 
+const std::vector<RunSize>& run_sizes() {
+  // tiny: a deterministic budget of env steps a minute of one core covers on the slowest
+  // built-in suite (benchmarks/preset_times.sh), evaluated four times. small: the quickstart's
+  // recipe for the reduced networks, 15 minutes of training.
+  static const std::vector<RunSize> sizes = {
+      {"tiny",
+       "about a minute",
+       {{"train",
+         {{"env_steps", kTinyEnvSteps},
+          {"warmup_steps", 1000},
+          {"eval_every", kTinyEnvSteps / 4},
+          {"checkpoint_every", 0}}},
+        {"eval", {{"episodes", 20}}}}},
+      {"small",
+       "about 15 minutes",
+       {{"train",
+         {{"env_steps", 2000000},
+          {"max_minutes", 15},
+          {"updates_per_collect", 2},
+          {"eval_every", 10000},
+          {"checkpoint_every", 20000}}},
+        {"eval", {{"episodes", 50}}},
+        {"sac", {{"actor_lr", 1e-4}, {"critic_lr", 1e-4}, {"alpha_lr", 1e-4}}}}}};
+  return sizes;
+}
+
+const RunSize* run_size(const std::string& preset) {
+  for (const auto& s : run_sizes())
+    if (s.preset == preset) return &s;
+  return nullptr;
+}
+
+nlohmann::json run_size_overlay(const std::string& preset, const std::string& actor_arch,
+                                const std::string& critic_arch) {
+  const RunSize* size = run_size(preset);
+  if (!size) return nlohmann::json::object();
+  nlohmann::json out = size->overlay;
+  const auto& registry = models::Registry::global();
+  if (!actor_arch.empty()) out["actor"] = registry.actor_size(actor_arch, preset);
+  if (!critic_arch.empty()) out["critic"] = registry.critic_size(critic_arch, preset);
+  return out;
+}
+
 void check_config(const core::Config& config) {
   const nlohmann::json& v = config.values();
   // The suite and its domain section: the suite validates both when it is made.
@@ -273,6 +318,9 @@ core::Config load(const std::string& config_file, const std::vector<std::string>
           {{"suite", {{"preset", envs::SuiteRegistry::global().domain_of(name).presets.front()}}}},
           "the default preset");
     const auto preset = config.get<std::string>("suite.preset");
+    // The run's size first (networks, budget), then the suite's data at that size (a domain
+    // may set its own budget), then the method's settings.
+    config.apply_preset(run_size_overlay(preset, actor, critic), "run size " + preset);
     config.apply_preset(envs::suite_preset(name, preset), "preset " + preset + " of " + name);
     // The method's settings last, over the domain's: plain SAC's unscaled reward beats a
     // domain's R_Itor scale. Neither overrides what the user set.

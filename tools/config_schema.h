@@ -23,6 +23,23 @@ nlohmann::json config_defaults(const std::string& method = "daac",
 /// bc.*, reward.*, replay.*, train.*, eval.*), in core::Config::set_ranges' form.
 nlohmann::json config_ranges();
 
+/// A preset that names the size of a whole run, not only its data: the networks at the
+/// architectures' sizes of that name (models::Registry::add_actor), the training budget and the
+/// evaluation. "paper" and "medium" (and a domain's own names) have none: the paper's networks
+/// and TrainOptions' budget.
+struct RunSize {
+  std::string preset;
+  std::string duration;    ///< how long a run takes on one core, e.g. "about a minute"
+  nlohmann::json overlay;  ///< the train, eval and sac keys it sets (as a preset)
+};
+const std::vector<RunSize>& run_sizes();
+/// The run size named `preset`; null if the preset names none.
+const RunSize* run_size(const std::string& preset);
+/// The run-size overlay of `preset` for these architectures ("": none): the budget and the
+/// actor's and critic's sizes. {} if the preset names no run size.
+nlohmann::json run_size_overlay(const std::string& preset, const std::string& actor_arch,
+                                const std::string& critic_arch);
+
 /// Everything a config names that is checked only when built: the suite with its domain
 /// section, and (for a suite's own demos) the networks of the method's architectures. An Error
 /// names the key.
@@ -30,7 +47,8 @@ void check_config(const core::Config& config);
 
 /// Builds the configuration: loads the `plugins` it names, then defaults for its method and
 /// architectures, then `config_file` (if not empty), then each of `sets` ("a.b=value"), then
-/// the method's and the chosen suite's presets for the keys still unset. `plugins` (--plugin)
+/// for the keys still unset the run size of the chosen preset (run_size_overlay), the suite's
+/// preset and the method's. `plugins` (--plugin)
 /// are added to the config's own, as absolute paths. Every framework number is checked
 /// against config_ranges() as it is merged.
 core::Config load_config(const std::string& config_file, const std::vector<std::string>& sets,

@@ -314,7 +314,7 @@ void write_study_report(const std::string& dir, const std::string& out, int epis
   if (!fs::exists(table_path) || !fs::exists(runs_path))
     throw core::Error(
         dir, "--study",
-        "not a study's folder (no table.csv and runs.csv: `itorl suite` writes them)");
+        "not a study's folder (no table.csv and runs.csv: `itorl study` writes them)");
   const Csv table = read_csv(table_path), run_rows = read_csv(runs_path);
   fs::path folder = fs::path(dir).lexically_normal();
   if (folder.filename().empty()) folder = folder.parent_path();
@@ -474,7 +474,7 @@ int command_report(const std::vector<std::string>& args) {
                            "script) of a run: its final table per split, learning curves, "
                            "a few held-out episodes and its config.");
   options.add_options()("run", "run folder", cxxopts::value<std::string>())(
-      "study", "a study's folder (itorl suite's out: table.csv, runs.csv, the run folders)",
+      "study", "a study's folder (itorl study's out: table.csv, runs.csv, the run folders)",
       cxxopts::value<std::string>())("out", "the page (default: <run or study>/report.html)",
                                      cxxopts::value<std::string>())(
       "episodes",

@@ -18,8 +18,8 @@ packages=(
   libhdf5-dev libcairo2-dev zlib1g-dev
   libisal-dev python3-protobuf protobuf-compiler python3-crc32c
 )
-# A real browser for the report page's test (Report.HeadlessChromiumRendersTheRunPage, skipped
-# without it): only when asked, it is large.
+# A real browser for the report page's test (Report.HeadlessChromiumRendersTheRunAndStudyPages,
+# skipped without it): when asked (tools/test.sh asks; the quickstart does not need it).
 if [ "${ITORL_WITH_BROWSER:-0}" = 1 ]; then packages+=(chromium); fi
 
 missing=()

@@ -1,6 +1,6 @@
 #pragma once
 // The study file of `itorl suite`: a comparison study of methods × task suites × seeds (JSON,
-// benchmarks/suites/*.json), read and checked, expanded into its runs, and each run's state on
+// benchmarks/studies/*.json), read and checked, expanded into its runs, and each run's state on
 // disk. ("Study" here, since a "suite" is also one benchmark task: envs::TaskSuite.)
 
 #include <cstdint>

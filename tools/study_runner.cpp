@@ -1,5 +1,5 @@
-// itorl suite: runs a study (tools/study_file.h): methods × tasks × seeds, each an
-// `itorl train` child process; resumable, several at a time, one study per output folder (a
+// itorl study (old name: itorl suite): runs a study (tools/study_file.h): methods × tasks × seeds,
+// each an `itorl train` child process; resumable, several at a time, one study per output folder (a
 // lock), stop signals forwarded so every run checkpoints; then the report (tools/study_report.h).
 
 #include <fcntl.h>
@@ -47,8 +47,8 @@ pid_t launch(const StudyRun& r, RunState state) {
   // rows, evaluations) would otherwise mix into this one.
   if (core::FileLock::held_by_other(r.dir + "/.train.lock"))
     throw core::Error(r.dir, "",
-                      "an `itorl train` outside this suite is working in this run folder (it "
-                      "holds .train.lock): stop it, then run the suite again");
+                      "an `itorl train` outside this study is working in this run folder (it "
+                      "holds .train.lock): stop it, then run the study again");
   if (state == RunState::kNew) fs::remove_all(r.dir);
   fs::create_directories(r.dir);
   const std::string config_file = r.dir + "/suite_config.json";
@@ -100,15 +100,21 @@ pid_t launch(const StudyRun& r, RunState state) {
 namespace {
 
 // The study file `name` names: the path itself, or for a bare name (dn_small) <name>.json,
-// benchmarks/suites/<name>.json under the working folder, then in the source tree itorl was
-// built from. An Error lists what was tried and the study files found there.
+// benchmarks/studies/<name>.json (then the old benchmarks/suites/) under the working folder,
+// then in the source tree itorl was built from. An Error lists what was tried and the study files
+// found there.
 std::string find_study_file(const std::string& name) {
   if (fs::exists(name)) return name;
   std::vector<std::string> tried = {name};
-  std::vector<fs::path> folders = {"benchmarks/suites"};
+  std::vector<fs::path> folders;
   std::error_code ignored;
-  const fs::path source = core::source_suites_folder();
-  if (!fs::equivalent(source, folders[0], ignored)) folders.push_back(source);
+  for (const fs::path& f : {fs::path("benchmarks/studies"), fs::path("benchmarks/suites"),
+                            fs::path(core::source_studies_folder())}) {
+    const bool known = std::any_of(folders.begin(), folders.end(), [&](const fs::path& g) {
+      return fs::equivalent(f, g, ignored);  // the old folder as a link to the new one
+    });
+    if (!known && fs::is_directory(f, ignored)) folders.push_back(f);
+  }
   if (name.find('/') == std::string::npos) {
     const std::string json =
         name.size() > 5 && name.substr(name.size() - 5) == ".json" ? name : name + ".json";
@@ -125,7 +131,7 @@ std::string find_study_file(const std::string& name) {
       if (e.path().extension() == ".json") known.push_back(e.path().stem().string());
   std::sort(known.begin(), known.end());
   known.erase(std::unique(known.begin(), known.end()), known.end());
-  std::string message = "no such suite file (tried ";
+  std::string message = "no such study file (tried ";
   for (size_t i = 0; i < tried.size(); ++i) message += (i ? ", " : "") + tried[i];
   message += ")";
   if (!known.empty()) {
@@ -175,15 +181,15 @@ Selection select_runs(const cxxopts::ParseResult& r, const Study& s) {
 
 }  // namespace
 
-int command_suite(const std::vector<std::string>& args) {
+int command_study(const std::vector<std::string>& args) {
   cxxopts::Options options(
-      "itorl suite",
+      "itorl study",
       "Run methods x tasks x seeds (each an `itorl train`), skipping finished runs and resuming\n"
       "interrupted ones; then write table.md, table.csv, table_steps.csv, runs.csv and "
       "plots/<task>.png.");
-  options.add_options()("suite", "suite file (JSON)", cxxopts::value<std::string>())(
-      "parallel", "runs at a time (default: the suite's `parallel`)", cxxopts::value<int>())(
-      "out", "output folder (default: the suite's `out`, else runs/suites/<name>)",
+  options.add_options()("study", "study file (JSON)", cxxopts::value<std::string>())(
+      "parallel", "runs at a time (default: the study's `parallel`)", cxxopts::value<int>())(
+      "out", "output folder (default: the study's `out`, else runs/suites/<name>)",
       cxxopts::value<std::string>())("list", "print every run and its state, run nothing")(
       "table", "only (re)write the table and plots from the finished runs")(
       "methods", "run only these of the study's methods (rows: variants and sweep rows too)",
@@ -192,16 +198,16 @@ int command_suite(const std::vector<std::string>& args) {
       "seeds", "run only these of its seeds", cxxopts::value<std::vector<std::string>>())(
       "max-runs", "start at most N runs, then stop when they finish (run again for the rest)",
       cxxopts::value<int>())("h,help", "show this help");
-  options.parse_positional({"suite"});
-  options.positional_help("SUITE.json | NAME (benchmarks/suites/NAME.json)");
-  const auto r = parse_args(options, "suite", args);
+  options.parse_positional({"study"});
+  options.positional_help("STUDY.json | NAME (benchmarks/studies/NAME.json)");
+  const auto r = parse_args(options, "study", args);
   if (r.count("help")) {
     std::cout << options.help() << "\n";
     return 0;
   }
-  if (!r.count("suite"))
-    throw core::Error("", "suite", "missing SUITE.json (see itorl suite --help)");
-  const std::string file = find_study_file(r["suite"].as<std::string>());
+  if (!r.count("study"))
+    throw core::Error("", "study", "missing STUDY.json or a study's name (see itorl study --help)");
+  const std::string file = find_study_file(r["study"].as<std::string>());
   Study s = read_study(file);
   if (r.count("out")) s.out = r["out"].as<std::string>();
   if (r.count("parallel")) s.parallel = r["parallel"].as<int>();
@@ -220,12 +226,12 @@ int command_suite(const std::vector<std::string>& args) {
   if (!r.count("list")) {
     fs::create_directories(s.out);
     lock.emplace(lock_file,
-                 "another `itorl suite` is working in this folder (it holds .suite.lock): wait "
+                 "another `itorl study` is working in this folder (it holds .suite.lock): wait "
                  "for it, or stop it (Ctrl-C; its runs checkpoint) and run again");
   }
   if (r.count("list") && core::FileLock::held_by_other(lock_file))
     std::printf(
-        "note: another `itorl suite` is working in %s: runs shown as new or resume may be "
+        "note: another `itorl study` is working in %s: runs shown as new or resume may be "
         "training now\n",
         s.out.c_str());
 
@@ -265,7 +271,7 @@ int command_suite(const std::vector<std::string>& args) {
           ? " (this call starts " + std::to_string(to_start) + ": --max-runs)"
           : "";
   std::printf(
-      "suite %s: %zu runs (%zu methods x %zu tasks x %zu seeds)%s, %d finished, %zu to run%s, "
+      "study %s: %zu runs (%zu methods x %zu tasks x %zu seeds)%s, %d finished, %zu to run%s, "
       "%d at a time; output in %s\n",
       s.name.c_str(), runs.size(), s.methods.size(), s.tasks.size(), s.seeds.size(),
       selection.c_str(), done, todo.size(), limited.c_str(), s.parallel, s.out.c_str());
@@ -373,14 +379,14 @@ int command_suite(const std::vector<std::string>& args) {
                     rates.c_str());
         keep_policy(run);
       } else if (ok) {
-        std::printf("stopped %s (checkpoint written; the next `itorl suite` resumes it)\n",
+        std::printf("stopped %s (checkpoint written; the next `itorl study` resumes it)\n",
                     run.dir.c_str());
       } else if (g_stop && WIFSIGNALED(status) &&
                  sigismember(&stop_signals_set, WTERMSIG(status)) == 1) {
         // Should not happen (runs get the stop signals only once they handle them), but a
         // run killed by the stop it was sent was stopped, not failed.
         const RunState now = run_state(run);
-        std::printf("stopped %s by signal %d (the next `itorl suite` %s it)\n", run.dir.c_str(),
+        std::printf("stopped %s by signal %d (the next `itorl study` %s it)\n", run.dir.c_str(),
                     WTERMSIG(status),
                     now == RunState::kDone     ? "skips: it finished"
                     : now == RunState::kResume ? "resumes"
@@ -412,7 +418,7 @@ int command_suite(const std::vector<std::string>& args) {
       s.out.c_str(), finished, runs.size(),
       failed ? (", " + std::to_string(failed) + " failed").c_str() : "");
   if (stale_runs)
-    std::printf("%d run(s) kept a config the suite file no longer gives (warnings above)\n",
+    std::printf("%d run(s) kept a config the study file no longer gives (warnings above)\n",
                 stale_runs);
   if (g_stop) std::printf("interrupted: run the same command again to continue\n");
   // Interrupted is non-zero too (128 + the signal, as a shell reports it), so

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Installs what is missing, configures, builds (-j2) and runs the whole test suite.
+# Installs what is missing (Chromium too, for the report's browser test), configures, builds
+# (-j2) and runs the whole test suite.
 #   tools/test.sh             the Release build in build/ and every test
 #   tools/test.sh --sanitize  the torch-free layers (core, envs) and their tests, built with
 #                             AddressSanitizer and UndefinedBehaviorSanitizer in build-sanitize/
@@ -7,7 +8,9 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$(pwd)
-tools/setup.sh
+# The whole suite includes the report's headless-browser test: install Chromium for it too
+# (ITORL_WITH_BROWSER=0 leaves it out; the test then skips).
+ITORL_WITH_BROWSER=${ITORL_WITH_BROWSER:-1} tools/setup.sh
 jobs=${ITORL_JOBS:-2}
 if [ "${1:-}" = "--sanitize" ]; then
   build=${ITORL_SANITIZE_BUILD_DIR:-build-sanitize}

@@ -14,6 +14,7 @@
 #include <map>
 #include <optional>
 #include <set>
+#include <vector>
 
 #include <cxxopts.hpp>
 
@@ -341,21 +342,33 @@ int command_train(const std::vector<std::string>& args) {
       resume ? load_run_config(run_config, sets, plugins)
              : load_config(r.count("config") ? r["config"].as<std::string>() : "", sets, plugins);
   check_config(config);  // the suite, its domain section and the networks, before any output
-  // Neither a config nor a preset: the defaults are the paper's sizes (hours on 2 cores). Say so
-  // rather than start one unasked.
+  // Neither a config nor a preset, and the domain's default preset names no run size (the
+  // built-in domains' "paper": the paper's networks and budget, hours). Say so rather than start
+  // one unasked, and offer the domain's presets that are whole small runs.
   const bool preset_set = std::any_of(sets.begin(), sets.end(), [](const std::string& s) {
     return s.rfind("suite.preset=", 0) == 0;
   });
-  if (!resume && !r.count("config") && !preset_set)
-    throw core::Error(
-        "", "train",
-        "neither --config nor --set suite.preset: the defaults would train " +
-            config.get<std::string>("method") + " on " + config.get<std::string>("suite.name") +
-            " at preset " + config.get<std::string>("suite.preset") + " for " +
-            std::to_string(config.get<int64_t>("train.env_steps")) +
-            " env steps (the paper's networks: hours on one core). Give --config FILE.json "
-            "(benchmarks/configs/quickstart.json trains 15 minutes), or --set "
-            "suite.preset=small (or tiny), or --set suite.preset=paper to run it anyway");
+  const auto preset = config.get<std::string>("suite.preset");
+  if (!resume && !r.count("config") && !preset_set && !run_size(preset)) {
+    const auto suite = config.get<std::string>("suite.name");
+    const auto& presets = envs::SuiteRegistry::global().domain_of(suite).presets;
+    std::vector<std::string> offers;  // the smallest run first
+    for (const auto& size : run_sizes())
+      if (std::find(presets.begin(), presets.end(), size.preset) != presets.end())
+        offers.push_back("--set suite.preset=" + size.preset + " (" + size.duration +
+                         " on one core)");
+    offers.push_back("--config FILE.json (benchmarks/configs/quickstart.json: 15 minutes)");
+    offers.push_back("--set suite.preset=" + preset + " to run it anyway");
+    std::string give;
+    for (size_t i = 0; i < offers.size(); ++i)
+      give += (i == 0 ? "" : i + 1 == offers.size() ? ", or " : ", ") + offers[i];
+    throw core::Error("", "train",
+                      "neither --config nor --set suite.preset: the defaults would train " +
+                          config.get<std::string>("method") + " on " + suite + " at preset " +
+                          preset + " (its networks and " +
+                          std::to_string(config.get<int64_t>("train.env_steps")) +
+                          " env steps: hours on one core). Give " + give);
+  }
   // A demo file is read now, and the config made to describe it, before anything is written.
   std::shared_ptr<core::DemoSet> from_file;
   if (!resume && !config.get<std::string>("demos").empty()) {
@@ -620,7 +633,7 @@ int64_t load_run_actor(const std::string& run, const core::Config& config, model
                           std::to_string(config.get<int64_t>("train.checkpoint_every")) +
                           " env steps, or was stopped before its first), and no kept policy (" +
                           algos::kept_policy_folder(run) +
-                          ": `itorl suite` keeps one with the study's keep_policy)");
+                          ": `itorl study` keeps one with the study's keep_policy)");
   return algos::load_actor(checkpoint, actor);
 }
 
@@ -820,7 +833,7 @@ int command_eval(const std::vector<std::string>& args) {
       "episodes-out",
       "also write one CSV row per episode to this file: its split, demo, map, the demo's "
       "length, how it ended (success, dead, time_limit), its steps and return, how far along "
-      "its demo it got (reached) and its last distance to the demo's end (README, file formats)",
+      "its demo it got (reached) and its last distance to the demo's end (docs/commands.md, eval)",
       cxxopts::value<std::string>())("h,help", "show this help");
   const auto r = parse_args(options, "eval", args);
   if (r.count("help")) {
@@ -1004,7 +1017,7 @@ int command_export(const std::vector<std::string>& args) {
   const bool pusher_expert = written.is_object() && written.value("method", "") == "sac" &&
                              written.contains("suite") &&
                              written["suite"].value("name", "") == "control/pusher";
-  std::printf("%s: policy of %s (%.1f kB); itorl::Imitator loads it (README, Deploying)%s\n",
+  std::printf("%s: policy of %s (%.1f kB); itorl::Imitator loads it (docs/deploy.md)%s\n",
               out.c_str(), run.c_str(), static_cast<double>(bytes) / 1e3,
               pusher_expert ? "; control.pusher_expert takes it" : "");
   return 0;

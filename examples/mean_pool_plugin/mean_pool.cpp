@@ -88,7 +88,11 @@ class MeanPoolCritic : public models::Critic {
   torch::nn::Linear embed_{nullptr}, fc1_{nullptr}, fc2_{nullptr};
 };
 
+// The options at the run-size presets (`suite.preset=tiny` / `small`: each a subset of the
+// options; a preset not named keeps the defaults, the full size).
+nlohmann::json sizes() { return {{"tiny", {{"embed", 16}, {"hidden", 32}}}}; }
+
 }  // namespace
 
-ITORL_REGISTER_ACTOR("mean_pool", MeanPoolActor, MeanPoolOptions);
-ITORL_REGISTER_CRITIC("mean_pool", MeanPoolCritic, MeanPoolOptions);
+ITORL_REGISTER_ACTOR_WITH_SIZES("mean_pool", MeanPoolActor, MeanPoolOptions, sizes());
+ITORL_REGISTER_CRITIC_WITH_SIZES("mean_pool", MeanPoolCritic, MeanPoolOptions, sizes());

@@ -7,6 +7,8 @@
 //
 //   itorl check --plugin libpoint_reach.so
 //   itorl train --plugin libpoint_reach.so --set suite.name=point_reach/single --run runs/reach
+//
+// (its first preset, "small": the run size of 15 minutes; --set suite.preset=tiny: a minute)
 
 #include <algorithm>
 #include <array>

@@ -1,4 +1,4 @@
-// libFuzzer target: bytes → a study file (benchmarks/suites/*.json) → tools::read_study. A
+// libFuzzer target: bytes → a study file (benchmarks/studies/*.json) → tools::read_study. A
 // clean core::Error is the only acceptable outcome.
 
 #include <cstdint>

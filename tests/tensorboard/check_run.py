@@ -6,7 +6,7 @@ protoc into a temporary folder); python3-crc32c checks both masked CRC-32Cs of e
 Then the stream is held against the run's own files:
   - the first record is the file version, "brain.Event:2";
   - every scalar event's step is a metrics.csv row and every row has one event, each step once;
-  - every metrics.csv value (not NaN) equals the scalar under its tag (README, "TensorBoard");
+  - every metrics.csv value (not NaN) equals the scalar under its tag (docs/tensorboard.md);
   - the config text is config.json;
   - with --images N: N evaluations drew the episode picture (and, --attention, its attention
     map) as PNGs of the size their header says.
@@ -68,7 +68,7 @@ def records(path):
 
 
 def tag(column, algorithm):
-    """README, "TensorBoard": the tag of a metrics.csv column."""
+    """docs/tensorboard.md: the tag of a metrics.csv column."""
     if column.startswith("success_"):
         return "eval/" + column[len("success_"):]
     if column.endswith("_loss"):
