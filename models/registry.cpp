@@ -47,6 +47,27 @@ nlohmann::json checked_sizes(const char* kind, const std::string& name,
   return sizes;
 }
 
+// Registers `name` in `map` (an architecture of `kind`), its sizes checked first: a refused
+// architecture is not registered.
+template <class Map, class Factory>
+void add_entry(const char* kind, Map& map, const std::string& name, Factory factory,
+               nlohmann::json defaults, nlohmann::json sizes) {
+  if (name.empty()) throw core::Error("", kind, "an architecture needs a name");
+  if (map.count(name))
+    throw core::Error("", kind, "architecture '" + name + "' is registered twice");
+  sizes = checked_sizes(kind, name, defaults, std::move(sizes));
+  map.emplace(name,
+              typename Map::mapped_type{std::move(factory), std::move(defaults), std::move(sizes)});
+}
+
+// The entry of architecture `name`, or an Error listing the known ones.
+template <class Map>
+const typename Map::mapped_type& entry(const char* kind, const Map& map, const std::string& name) {
+  const auto it = map.find(name);
+  if (it == map.end()) unknown(kind, name, map);
+  return it->second;
+}
+
 }  // namespace
 
 nlohmann::json option_ranges(const nlohmann::json& defaults) {
@@ -87,28 +108,12 @@ Registry& Registry::global() {
 
 void Registry::add_actor(const std::string& name, ActorFactory factory, nlohmann::json defaults,
                          nlohmann::json sizes) {
-  if (name.empty()) throw core::Error("", "actor", "an architecture needs a name");
-  if (actors_.count(name))
-    throw core::Error("", "actor", "architecture '" + name + "' is registered twice");
-  actor_sizes_[name] = checked_sizes("actor", name, defaults, std::move(sizes));
-  actors_.emplace(name, std::make_pair(std::move(factory), std::move(defaults)));
+  add_entry("actor", actors_, name, std::move(factory), std::move(defaults), std::move(sizes));
 }
 
 void Registry::add_critic(const std::string& name, CriticFactory factory, nlohmann::json defaults,
                           nlohmann::json sizes) {
-  if (name.empty()) throw core::Error("", "critic", "an architecture needs a name");
-  if (critics_.count(name))
-    throw core::Error("", "critic", "architecture '" + name + "' is registered twice");
-  critic_sizes_[name] = checked_sizes("critic", name, defaults, std::move(sizes));
-  critics_.emplace(name, std::make_pair(std::move(factory), std::move(defaults)));
-}
-
-void Registry::add_actor(const std::string& name, ActorFactory factory, nlohmann::json defaults) {
-  add_actor(name, std::move(factory), std::move(defaults), nlohmann::json::object());
-}
-
-void Registry::add_critic(const std::string& name, CriticFactory factory, nlohmann::json defaults) {
-  add_critic(name, std::move(factory), std::move(defaults), nlohmann::json::object());
+  add_entry("critic", critics_, name, std::move(factory), std::move(defaults), std::move(sizes));
 }
 
 void Registry::add_critic_ensemble(const std::string& name, CriticEnsembleFactory factory) {
@@ -121,17 +126,16 @@ std::shared_ptr<CriticEnsemble> Registry::make_critics(const std::string& name,
                                                        const ModelSpec& spec,
                                                        const nlohmann::json& options,
                                                        int64_t members) const {
-  const auto it = critics_.find(name);
-  if (it == critics_.end()) unknown("critic", name, critics_);
+  const auto& e = entry("critic", critics_, name);
   if (members < 1) throw core::Error("", "critic", "an ensemble needs at least one member");
-  const nlohmann::json o = merged(it->second.second, options);
+  const nlohmann::json o = merged(e.defaults, options);
   // The singles first, one after another: their draws are the members' initial weights.
   std::vector<std::shared_ptr<Critic>> singles;
-  for (int64_t i = 0; i < members; ++i) singles.push_back(it->second.first(spec, o));
+  for (int64_t i = 0; i < members; ++i) singles.push_back(e.make(spec, o));
   const auto stacked = ensembles_.find(name);
   if (stacked == ensembles_.end())
-    return std::make_shared<CriticList>(
-        std::move(singles), [make = it->second.first, spec, o] { return make(spec, o); });
+    return std::make_shared<CriticList>(std::move(singles),
+                                        [make = e.make, spec, o] { return make(spec, o); });
   std::shared_ptr<CriticEnsemble> ensemble = stacked->second(spec, o, members);
   if (!ensemble || ensemble->size() != members)
     throw core::Error(
@@ -143,38 +147,30 @@ std::shared_ptr<CriticEnsemble> Registry::make_critics(const std::string& name,
 
 std::shared_ptr<Actor> Registry::make_actor(const std::string& name, const ModelSpec& spec,
                                             const nlohmann::json& options) const {
-  const auto it = actors_.find(name);
-  if (it == actors_.end()) unknown("actor", name, actors_);
-  return it->second.first(spec, merged(it->second.second, options));
+  const auto& e = entry("actor", actors_, name);
+  return e.make(spec, merged(e.defaults, options));
 }
 
 std::shared_ptr<Critic> Registry::make_critic(const std::string& name, const ModelSpec& spec,
                                               const nlohmann::json& options) const {
-  const auto it = critics_.find(name);
-  if (it == critics_.end()) unknown("critic", name, critics_);
-  return it->second.first(spec, merged(it->second.second, options));
+  const auto& e = entry("critic", critics_, name);
+  return e.make(spec, merged(e.defaults, options));
 }
 
 const nlohmann::json& Registry::actor_defaults(const std::string& name) const {
-  const auto it = actors_.find(name);
-  if (it == actors_.end()) unknown("actor", name, actors_);
-  return it->second.second;
+  return entry("actor", actors_, name).defaults;
 }
 
 const nlohmann::json& Registry::critic_defaults(const std::string& name) const {
-  const auto it = critics_.find(name);
-  if (it == critics_.end()) unknown("critic", name, critics_);
-  return it->second.second;
+  return entry("critic", critics_, name).defaults;
 }
 
 nlohmann::json Registry::actor_size(const std::string& name, const std::string& preset) const {
-  if (!actors_.count(name)) unknown("actor", name, actors_);
-  return actor_sizes_.at(name).value(preset, nlohmann::json::object());
+  return entry("actor", actors_, name).sizes.value(preset, nlohmann::json::object());
 }
 
 nlohmann::json Registry::critic_size(const std::string& name, const std::string& preset) const {
-  if (!critics_.count(name)) unknown("critic", name, critics_);
-  return critic_sizes_.at(name).value(preset, nlohmann::json::object());
+  return entry("critic", critics_, name).sizes.value(preset, nlohmann::json::object());
 }
 
 std::vector<std::string> Registry::actor_names() const {

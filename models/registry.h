@@ -35,13 +35,9 @@ class Registry {
   /// intervals). A run at preset P builds the networks at sizes[P] under the keys its config
   /// sets; a preset the architecture has no size for keeps its defaults (the paper's size).
   void add_actor(const std::string& name, ActorFactory factory, nlohmann::json defaults,
-                 nlohmann::json sizes);
+                 nlohmann::json sizes = nlohmann::json::object());
   void add_critic(const std::string& name, CriticFactory factory, nlohmann::json defaults,
-                  nlohmann::json sizes);
-  /// Without sizes (every preset builds the defaults); the plug-ins built before sizes existed
-  /// call these.
-  void add_actor(const std::string& name, ActorFactory factory, nlohmann::json defaults);
-  void add_critic(const std::string& name, CriticFactory factory, nlohmann::json defaults);
+                  nlohmann::json sizes = nlohmann::json::object());
   /// A stacked implementation of critic `name`'s ensembles (optional: without one, ensembles of
   /// `name` are CriticLists). It must compute what `members` single critics compute.
   void add_critic_ensemble(const std::string& name, CriticEnsembleFactory factory);
@@ -71,11 +67,16 @@ class Registry {
   std::vector<std::string> take_errors() { return std::exchange(errors_, {}); }
 
  private:
-  std::map<std::string, std::pair<ActorFactory, nlohmann::json>> actors_;
-  std::map<std::string, std::pair<CriticFactory, nlohmann::json>> critics_;
+  /// An architecture: its factory, its default options and its sizes by preset.
+  template <class Factory>
+  struct Entry {
+    Factory make;
+    nlohmann::json defaults, sizes;
+  };
+  std::map<std::string, Entry<ActorFactory>> actors_;
+  std::map<std::string, Entry<CriticFactory>> critics_;
   std::map<std::string, CriticEnsembleFactory> ensembles_;
   std::vector<std::string> errors_;
-  std::map<std::string, nlohmann::json> actor_sizes_, critic_sizes_;
 };
 
 /// The intervals an architecture's numeric options must lie in, by their names: "...dropout"

@@ -158,6 +158,19 @@ void save_grid(const std::vector<std::string>& panels, const std::vector<std::st
   c.save(out);
 }
 
+std::vector<EvalEpisode> shown_eval_episodes(const core::DemoSet& demos, const std::string& split,
+                                             int episodes, int count, int* evaluated) {
+  const std::vector<int> in = demos.indices(split);
+  const std::vector<int> places = algos::spread_evenly(static_cast<int>(in.size()), episodes);
+  if (evaluated) *evaluated = static_cast<int>(places.size());
+  std::vector<EvalEpisode> out;
+  for (const int j : algos::spread_evenly(static_cast<int>(places.size()), count)) {
+    const int place = places[static_cast<size_t>(j)];
+    out.push_back({j, place, &demos.demos[static_cast<size_t>(in[static_cast<size_t>(place)])]});
+  }
+  return out;
+}
+
 EpisodeDrawing draw_eval_episode(models::Actor& actor, const models::ActionBounds& bounds,
                                  const envs::TaskSuite& suite, const core::Demo& demo,
                                  const algos::EvalOptions& eval, int episode,

@@ -53,6 +53,20 @@ EpisodeDrawing draw_eval_episode(models::Actor& actor, const models::ActionBound
                                  int size, const std::string& out,
                                  const std::string& attention_out = "");
 
+/// One of itorl eval's episodes that a picture shows: its number j in the split's evaluation
+/// (world from eval.seed + j), its demo's place in the split, and the demo.
+struct EvalEpisode {
+  int episode = 0;
+  int place = 0;
+  const core::Demo* demo = nullptr;
+};
+
+/// `count` of the episodes itorl eval runs on split `split` of `demos` (at most `episodes` of
+/// them, algos::spread_evenly), spread evenly over them: the same every time, and a fair sample
+/// of the evaluation rather than its first few. `evaluated` (if given) gets how many it runs.
+std::vector<EvalEpisode> shown_eval_episodes(const core::DemoSet& demos, const std::string& split,
+                                             int episodes, int count, int* evaluated = nullptr);
+
 /// The attention map of `values` (rows agent steps, columns demo steps) with ticks and its
 /// colour scale, saved as PNG or SVG.
 void draw_attention(const core::MatrixRF& values, const std::string& title, const std::string& out);

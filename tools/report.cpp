@@ -201,22 +201,20 @@ void add_episodes(Page& page, const std::string& run, const nlohmann::json& conf
     const auto in = demos.indices(name);
     if (in.empty()) continue;
     const std::string split = algos::report_name(name);
-    const std::vector<int> places =
-        algos::spread_evenly(static_cast<int>(in.size()), eval.episodes);
-    const std::vector<int> shown = algos::spread_evenly(static_cast<int>(places.size()), count);
+    int evaluated = 0;
+    const std::vector<EvalEpisode> shown =
+        shown_eval_episodes(demos, name, eval.episodes, count, &evaluated);
     page.body += "<h2>Episodes on " + split + " demos (" + escape(policy.source) + ")</h2>\n";
     const size_t summary = page.body.size();  // the count goes here once the episodes have run
     int reached = 0;
-    for (const int j : shown) {
-      const int place = places[static_cast<size_t>(j)];
-      const core::Demo& demo = demos.demos[static_cast<size_t>(in[static_cast<size_t>(place)])];
+    for (const EvalEpisode& e : shown) {
       const std::string picture = page.next_svg(), attention = page.next_svg();
-      const std::string title = split + " demo " + std::to_string(place);
+      const std::string title = split + " demo " + std::to_string(e.place);
       const EpisodeDrawing drawn = draw_eval_episode(
-          *policy.actor, algos::policy_bounds(suite->spec(), run_config.values()), *suite, demo,
-          eval, j, title, demos.spec.suite + ", " + title, 480, picture, attention);
+          *policy.actor, algos::policy_bounds(suite->spec(), run_config.values()), *suite, *e.demo,
+          eval, e.episode, title, demos.spec.suite + ", " + title, 480, picture, attention);
       reached += drawn.success;
-      page.add_svg(picture, title + " (itorl eval's episode " + std::to_string(j) +
+      page.add_svg(picture, title + " (itorl eval's episode " + std::to_string(e.episode) +
                                 "): the agent " + drawn.outcome + " in " +
                                 std::to_string(drawn.steps) + " steps.");
       if (drawn.attention)
@@ -225,7 +223,7 @@ void add_episodes(Page& page, const std::string& run, const nlohmann::json& conf
     page.body.insert(summary, "<p>" + std::to_string(reached) + " of these " +
                                   std::to_string(shown.size()) +
                                   " episodes reached the goal: itorl eval's episodes " +
-                                  "spread evenly over its " + std::to_string(places.size()) +
+                                  "spread evenly over its " + std::to_string(evaluated) +
                                   " on this split, each in its own world and start.</p>\n");
     return;
   }

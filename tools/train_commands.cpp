@@ -1135,39 +1135,37 @@ int render_run_grid(const std::string& run, const std::string& split, int count,
   const auto eval = config.at("eval").get<algos::EvalOptions>();
   const auto bounds = algos::policy_bounds(suite->spec(), config.values());
   // Episodes of itorl eval (their demos, worlds and starts), spread over the evaluation.
-  const std::vector<int> places =
-      algos::spread_evenly(static_cast<int>(in_split.size()), eval.episodes);
-  const std::vector<int> shown = algos::spread_evenly(static_cast<int>(places.size()), count);
+  int evaluated = 0;
+  const std::vector<EvalEpisode> shown =
+      shown_eval_episodes(demos, name, eval.episodes, count, &evaluated);
   const std::string report = algos::report_name(name);
   const core::ScratchFolder scratch(out, "grid");
   std::vector<std::string> panels, captions;
   std::vector<core::Color> colors;
   int reached = 0;
-  for (const int j : shown) {
-    const core::Demo& demo = demos.demos[static_cast<size_t>(
-        in_split[static_cast<size_t>(places[static_cast<size_t>(j)])])];
+  for (const EvalEpisode& e : shown) {
     const std::string panel = scratch.file("panel" + std::to_string(panels.size()) + ".png");
-    const std::string label = report + " demo " + std::to_string(places[static_cast<size_t>(j)]);
-    const EpisodeDrawing drawn =
-        draw_eval_episode(*actor, bounds, *suite, demo, eval, j, label, label, size, panel);
+    const std::string label = report + " demo " + std::to_string(e.place);
+    const EpisodeDrawing drawn = draw_eval_episode(*actor, bounds, *suite, *e.demo, eval, e.episode,
+                                                   label, label, size, panel);
     reached += drawn.success;
     panels.push_back(panel);
-    captions.push_back(label + " (episode " + std::to_string(j) + "): " + drawn.outcome + " in " +
-                       std::to_string(drawn.steps) + " steps");
+    captions.push_back(label + " (episode " + std::to_string(e.episode) + "): " + drawn.outcome +
+                       " in " + std::to_string(drawn.steps) + " steps");
     colors.push_back(drawn.success ? core::Color{0.05, 0.5, 0.15, 1} : core::colors::kRed);
   }
   const int n = static_cast<int>(shown.size());
-  const std::string title =
-      fs::path(run).lexically_normal().filename().string() + ": " +
-      config.get<std::string>("method") + " on " + demos.spec.suite + ", " + report + ": " +
-      std::to_string(reached) + " of " + std::to_string(n) + " episodes reached the goal (" +
-      std::to_string(n) + " of itorl eval's " + std::to_string(places.size()) + ", spread evenly)";
+  const std::string title = fs::path(run).lexically_normal().filename().string() + ": " +
+                            config.get<std::string>("method") + " on " + demos.spec.suite + ", " +
+                            report + ": " + std::to_string(reached) + " of " + std::to_string(n) +
+                            " episodes reached the goal (" + std::to_string(n) +
+                            " of itorl eval's " + std::to_string(evaluated) + ", spread evenly)";
   const int columns = n <= 4 ? n : (n <= 9 ? 3 : 4);
   save_grid(panels, captions, colors, columns, title, out);
   std::printf("wrote %s: %d of %d %s episodes reached the goal (episodes", out.c_str(), reached, n,
               report.c_str());
-  for (const int j : shown) std::printf(" %d", j);
-  std::printf(" of itorl eval's %zu)\n", places.size());
+  for (const EvalEpisode& e : shown) std::printf(" %d", e.episode);
+  std::printf(" of itorl eval's %d)\n", evaluated);
   return 0;
 }
 
