@@ -77,6 +77,7 @@ add_subdirectory(envs)
 if(ITORL_WITH_TORCH)
   add_subdirectory(models)
   add_subdirectory(algos)
+  add_subdirectory(experiment)
   add_subdirectory(tools)
 endif()
 
@@ -84,12 +85,12 @@ endif()
 # the CMake package (find_package(itorl), itorl_add_plugin()).
 include(CMakePackageConfigHelpers)
 if(ITORL_WITH_TORCH)  # the package is the whole framework
-install(TARGETS itorl_core itorl_envs itorl_models itorl_algos itorl_cli itorl
+install(TARGETS itorl_core itorl_envs itorl_models itorl_algos itorl_experiment itorl_cli itorl
         EXPORT itorlTargets
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-foreach(layer core envs models algos)
+foreach(layer core envs models algos experiment)
   install(DIRECTORY ${layer}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/itorl/${layer}
           FILES_MATCHING PATTERN "*.h")
 endforeach()

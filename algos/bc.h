@@ -16,6 +16,10 @@ namespace itorl::algos {
 struct BcOptions {
   double lr = 1e-4;            ///< RMSprop learning rate
   double weight_decay = 1e-6;  ///< as SAC's
+
+  /// The valid interval of each numeric field (core::Config::set_ranges' form: "[lo, hi]",
+  /// "(lo, hi]"), beside its default: what the config accepts for this section.
+  static nlohmann::json ranges() { return {{"lr", "(0, 10]"}, {"weight_decay", "[0, 1]"}}; }
 };
 /// JSON with every field; missing keys keep their defaults.
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(BcOptions, lr, weight_decay)

@@ -33,6 +33,15 @@ struct EvalOptions {
   /// Not a config key (`itorl eval --episodes-out`): when set, every episode's EpisodeRecord is
   /// appended to it, each split's in episode order.
   std::vector<EpisodeRecord>* records = nullptr;
+
+  /// The valid interval of each numeric field (core::Config::set_ranges' form: "[lo, hi]",
+  /// "(lo, hi]"), beside its default: what the config accepts for this section.
+  static nlohmann::json ranges() {
+    return {{"episodes", "[1, 1e8]"},
+            {"seed", "[0, 1.8446744073709552e19]"},
+            {"envs", "[1, 4096]"},
+            {"start_offset", "[0, 1000]"}};
+  }
 };
 /// JSON with the config's fields (demo_shift is not one); missing keys keep their defaults.
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(EvalOptions, episodes, seed, envs, start_offset)

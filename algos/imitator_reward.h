@@ -66,6 +66,17 @@ struct RewardOptions {
   double action_weight = 1.0;           ///< normalize: w_a, the action term's weight
   std::vector<int> sign_actions;        ///< normalize: action channels that act by their sign
   double progress = 0;  ///< p: variant "paper", the progress term's weight at an episode's end
+
+  /// The valid interval of each numeric field (core::Config::set_ranges' form: "[lo, hi]",
+  /// "(lo, hi]"), beside its default: what the config accepts for this section.
+  static nlohmann::json ranges() {
+    return {{"eta", "(0, 1e6]"},
+            {"alpha", "[0, 1e9]"},
+            {"reference_death", "[-1e6, 0]"},
+            {"feature_scale", "(0, 1e6]"},
+            {"action_weight", "[0, 1e6]"},
+            {"progress", "[0, 1e6]"}};
+  }
 };
 /// JSON with every field; missing keys keep their defaults.
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(RewardOptions, itor, clip, eta, alpha, variant,

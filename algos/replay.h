@@ -6,6 +6,8 @@
 
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "algos/imitator_reward.h"
 #include "core/demo.h"
 #include "core/rng.h"
@@ -39,6 +41,16 @@ struct ReplayOptions {
   /// 1e5 per task, so in practice nothing is evicted); rings grow as they fill, so memory is
   /// what was collected. 0: `size` split over the demos.
   int64_t per_demo = 0;
+
+  /// The valid interval of each numeric field (core::Config::set_ranges' form: "[lo, hi]",
+  /// "(lo, hi]"), beside its default: what the config accepts for this section.
+  static nlohmann::json ranges() {
+    return {{"size", "[1, 1e11]"},
+            {"min_per_demo", "[1, 1e10]"},
+            {"demos_per_batch", "[1, 1e6]"},
+            {"demo_fraction", "[0, 1]"},
+            {"per_demo", "[0, 1e10]"}};
+  }
 };
 /// JSON with every field; missing keys keep their defaults.
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(ReplayOptions, size, min_per_demo, demos_per_batch,

@@ -26,6 +26,10 @@ struct NormalizeOptions {
   /// squash up to 10x).
   double std_floor = 0.1;
   bool relative = false;
+
+  /// The valid interval of each numeric field (core::Config::set_ranges' form: "[lo, hi]",
+  /// "(lo, hi]"), beside its default: what the config accepts for this section.
+  static nlohmann::json ranges() { return {{"std_floor", "(0, 1e6]"}}; }
 };
 /// JSON with every field; missing keys keep their defaults.
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(NormalizeOptions, std_floor, relative)

@@ -32,6 +32,16 @@ struct SacOptions {
   /// "rmsprop" (the paper's and the reference's) or "adam" (plain SAC's usual choice: SB3,
   /// CleanRL, Haarnoja et al.); FlatOptimizer gives both exactly as torch's optimisers.
   std::string optimizer = "rmsprop";
+
+  /// The valid interval of each numeric field (core::Config::set_ranges' form: "[lo, hi]",
+  /// "(lo, hi]"), beside its default: what the config accepts for this section.
+  static nlohmann::json ranges() {
+    return {{"gamma", "[0, 1]"},           {"tau", "(0, 1]"},
+            {"actor_lr", "(0, 10]"},       {"critic_lr", "(0, 10]"},
+            {"alpha_lr", "(0, 10]"},       {"weight_decay", "[0, 1]"},
+            {"initial_alpha", "(0, 1e6]"}, {"target_entropy", "[-1e6, 1e6]"},
+            {"target_clip", "[0, 1e12]"},  {"batch_size", "[1, 1e7]"}};
+  }
 };
 /// An Error naming the key if an option is out of its domain (sac.optimizer's choices).
 void validate(const SacOptions& options);

@@ -1,8 +1,8 @@
 #pragma once
 // algos::TrainHook: what the training loop calls after each iteration and when it ends, as
 // Stable-Baselines3's callbacks. Evaluation, checkpointing and the progress line are hooks of
-// the trainer; a user adds more with Trainer::add_hook (a logger, an early stop), and they run
-// after the trainer's own.
+// the trainer, each of which a user may replace or drop (Trainer::replace_hook); a user adds
+// more with Trainer::add_hook (a logger, an early stop), and they run after the trainer's own.
 
 #include <cstdint>
 
@@ -28,9 +28,15 @@ inline bool crossed(const TrainStatus& s, int64_t every) {
   return every > 0 && s.env_steps_before / every != s.env_steps / every;
 }
 
+class Trainer;
+
 class TrainHook {
  public:
   virtual ~TrainHook() = default;
+  /// Once, when the hook is given to a trainer (Trainer::add_hook, replace_hook), before it
+  /// runs: a hook that evaluates or saves the actor keeps `trainer` here (Stable-Baselines3's
+  /// init_callback). The trainer outlives its run().
+  virtual void attach(Trainer& trainer) { (void)trainer; }
   /// After each iteration of the loop (collect, update), in the order the hooks were added.
   virtual void after_iteration(const TrainStatus& status) { (void)status; }
   /// Asked after each iteration: true ends the run there, as reaching its budget does (final

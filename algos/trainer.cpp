@@ -112,6 +112,8 @@ struct Trainer::State {
   core::Rng rng;  // starts, warm-up actions and batches, in the order the loop draws them
   std::unique_ptr<Collector> collector;
   std::vector<std::shared_ptr<TrainHook>> user_hooks;
+  // replace_hook(): built-in hooks by name, replaced by these (null: dropped).
+  std::map<std::string, std::shared_ptr<TrainHook>> replaced;
   GradientHook gradient_hook;
   std::shared_ptr<ProcessGroup> group;  // null: one process
   int rank = 0, ranks = 1;
@@ -175,7 +177,10 @@ struct Trainer::State {
     group->all_reduce_sum(t);
     return a[0] > 0 ? 1 : static_cast<int>(a[1]);
   }
+  /// The evaluation of the actor as it is now (every rank's episodes gathered with ranks).
   nlohmann::json evaluate_now();
+  /// evaluate_now(), written to eval/<env_steps>.json by rank 0.
+  nlohmann::json evaluate_and_record();
   void log_row(const nlohmann::json& eval, const TrainStatus& status);
   /// Rank 0, once: a new run starts metrics.csv, the event stream and best/ afresh (what a run
   /// that stopped before its first checkpoint left is of no use); a resumed one continues them.
@@ -343,8 +348,37 @@ bool Trainer::finished_already(bool finished_file) {
 double Trainer::elapsed_seconds() const { return s_->elapsed(); }
 
 void Trainer::add_hook(std::shared_ptr<TrainHook> hook) {
+  if (!hook) throw core::Error("", "hooks", "a null hook");
+  hook->attach(*this);
   s_->user_hooks.push_back(std::move(hook));
 }
+
+const std::vector<std::string>& Trainer::builtin_hook_names() {
+  static const std::vector<std::string> names{kEvaluationHook, kCheckpointHook, kProgressHook};
+  return names;
+}
+
+void Trainer::check_builtin_hook(const std::string& name) {
+  const auto& names = builtin_hook_names();
+  if (std::find(names.begin(), names.end(), name) == names.end())
+    throw core::Error("", "hooks",
+                      "no built-in hook '" + name + "' to replace: the trainer's are " +
+                          kEvaluationHook + ", " + kCheckpointHook + " and " + kProgressHook);
+}
+
+void Trainer::replace_hook(const std::string& name, std::shared_ptr<TrainHook> hook) {
+  check_builtin_hook(name);
+  if (hook) hook->attach(*this);
+  s_->replaced[name] = std::move(hook);
+}
+
+models::Actor& Trainer::actor() { return *s_->actor; }
+
+const core::DemoSet& Trainer::demos() const { return *s_->demos; }
+
+const std::string& Trainer::run_dir() const { return s_->run_dir; }
+
+nlohmann::json Trainer::evaluate() { return s_->evaluate_now(); }
 
 void Trainer::set_gradient_hook(GradientHook hook) { s_->gradient_hook = std::move(hook); }
 
@@ -560,7 +594,11 @@ nlohmann::json Trainer::State::evaluate_now() {
     }
     results = means_of(sums);
   }
-  const nlohmann::json j = to_json(results, env_steps);
+  return to_json(results, env_steps);
+}
+
+nlohmann::json Trainer::State::evaluate_and_record() {
+  const nlohmann::json j = evaluate_now();
   if (!lead()) return j;
   fs::create_directories(run_dir + "/eval");
   core::write_file_atomic(run_dir + "/eval/" + std::to_string(env_steps) + ".json",
@@ -874,29 +912,40 @@ nlohmann::json Trainer::run() {
   // The hooks, in the order they run after each iteration: evaluation (and its metrics row),
   // checkpoint, progress line, then the user's. At the end, in the same order: a final
   // evaluation when the run is over, the checkpoint, the progress line's last update.
-  std::vector<std::shared_ptr<TrainHook>> hooks{
-      std::make_shared<PeriodicHook>(
-          s.train.eval_every, PeriodicHook::AtEnd::kIfNew,
-          [&](const TrainStatus& t) {
-            s.last_eval = s.evaluate_now();
-            TrainStatus now = t;              // rates over the sitting so far,
-            now.sitting_seconds = seconds();  // evaluations included
-            s.log_row(s.last_eval, now);
-            s.keep_best(s.last_eval);
-            if (s.lead() && s.evaluation_hook)
-              s.evaluation_hook({s.env_steps, s.last_eval, *s.actor, s.events.get()});
-            // A crash between an evaluation and the next checkpoint.
-            if (core::failpoint("trainer.kill_after_evaluation")) std::raise(SIGKILL);
-          }),
-      std::make_shared<PeriodicHook>(s.train.checkpoint_every, PeriodicHook::AtEnd::kAlways,
-                                     [&](const TrainStatus&) { checkpoint(); })};
+  std::vector<std::pair<std::string, std::shared_ptr<TrainHook>>> builtin{
+      {kEvaluationHook,
+       std::make_shared<PeriodicHook>(
+           s.train.eval_every, PeriodicHook::AtEnd::kIfNew,
+           [&](const TrainStatus& t) {
+             s.last_eval = s.evaluate_and_record();
+             TrainStatus now = t;              // rates over the sitting so far,
+             now.sitting_seconds = seconds();  // evaluations included
+             s.log_row(s.last_eval, now);
+             s.keep_best(s.last_eval);
+             if (s.lead() && s.evaluation_hook)
+               s.evaluation_hook({s.env_steps, s.last_eval, *s.actor, s.events.get()});
+             // A crash between an evaluation and the next checkpoint.
+             if (core::failpoint("trainer.kill_after_evaluation")) std::raise(SIGKILL);
+           })},
+      {kCheckpointHook,
+       std::make_shared<PeriodicHook>(s.train.checkpoint_every, PeriodicHook::AtEnd::kAlways,
+                                      [&](const TrainStatus&) { checkpoint(); })}};
   if (s.lead())  // one progress line for all ranks
-    hooks.push_back(
+    builtin.emplace_back(
+        kProgressHook,
         std::make_shared<ProgressHook>(s.train.env_steps, s.env_steps, seconds_left, [&] {
           if (!s.last_eval.contains("seen")) return std::string();
           return "  eval seen " +
                  std::to_string(s.last_eval["seen"]["success"].get<double>()).substr(0, 4);
         }));
+  std::vector<std::shared_ptr<TrainHook>> hooks;
+  for (auto& [name, hook] : builtin) {
+    const auto replaced = s.replaced.find(name);
+    if (replaced == s.replaced.end())
+      hooks.push_back(hook);
+    else if (replaced->second)  // null: dropped
+      hooks.push_back(replaced->second);
+  }
   hooks.insert(hooks.end(), s.user_hooks.begin(), s.user_hooks.end());
   auto status = [&](int64_t before) {
     TrainStatus t;

@@ -8,6 +8,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -61,6 +62,16 @@ struct TrainOptions {
   /// the rest uniformly. 0: uniform (the paper); the public reference's 0.9 and 100.
   double failure_weighted = 0;
   int failure_window = 100;
+
+  /// The valid interval of each numeric field (core::Config::set_ranges' form: "[lo, hi]",
+  /// "(lo, hi]"), beside its default: what the config accepts for this section.
+  static nlohmann::json ranges() {
+    return {{"env_steps", "[1, 1e12]"},          {"envs", "[1, 4096]"},
+            {"updates_per_collect", "[1, 1e6]"}, {"warmup_steps", "[0, 1e12]"},
+            {"eval_every", "[0, 1e12]"},         {"checkpoint_every", "[0, 1e12]"},
+            {"start_noise", "[0, 100]"},         {"max_minutes", "[0, 1e8]"},
+            {"failure_weighted", "[0, 1]"},      {"failure_window", "[1, 1e6]"}};
+  }
 };
 /// JSON with every field; missing keys keep their defaults.
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(TrainOptions, env_steps, envs, updates_per_collect,
@@ -76,6 +87,10 @@ using GradientHook = std::function<void(Algorithm& algorithm)>;
 std::atomic<bool>& stop_requested();
 
 class ProcessGroup;
+
+inline constexpr const char* kEvaluationHook = "evaluation";
+inline constexpr const char* kCheckpointHook = "checkpoint";
+inline constexpr const char* kProgressHook = "progress";
 
 /// What an EvaluationHook is shown, on rank 0, right after an evaluation and its metrics row.
 struct EvaluationView {
@@ -138,8 +153,34 @@ class Trainer {
   /// The actor's and the critic's parameter counts.
   std::pair<int64_t, int64_t> parameter_counts() const;
   /// Adds a hook the loop calls after its own (evaluation, checkpoint, progress) in each
-  /// iteration and at the end.
+  /// iteration and at the end; it is attached (TrainHook::attach) first.
   void add_hook(std::shared_ptr<TrainHook> hook);
+  /// The trainer's own hooks, in the order they run before the added ones:
+  /// - kEvaluationHook ("evaluation"): every train.eval_every env steps and at the end (if that
+  ///   step was not evaluated): the evaluation (every rank's episodes), eval/<env_steps>.json,
+  ///   the metrics.csv row and the event stream's scalars, best/ (train.keep_best), then the
+  ///   on_evaluation() function. run() returns its last evaluation;
+  /// - kCheckpointHook ("checkpoint"): every train.checkpoint_every env steps and at the end;
+  /// - kProgressHook ("progress"): the live progress line (rank 0).
+  static const std::vector<std::string>& builtin_hook_names();
+  /// An Error (field "hooks") unless `name` is one of builtin_hook_names().
+  static void check_builtin_hook(const std::string& name);
+  /// Replaces the built-in hook `name` with `hook` (attached first), or drops it when `hook` is
+  /// null: the loop then runs `hook` in its place. An Error for a name not in
+  /// builtin_hook_names(). With ranks, every rank must replace the same hooks (the evaluation
+  /// and the checkpoint are collective). Without the evaluation run() returns {} and nothing
+  /// writes eval/ or metrics.csv; without the checkpoint there is nothing to resume from.
+  void replace_hook(const std::string& name, std::shared_ptr<TrainHook> hook);
+
+  /// The actor being trained, for a hook that evaluates or saves it.
+  models::Actor& actor();
+  /// The run's demos.
+  const core::DemoSet& demos() const;
+  const std::string& run_dir() const;
+  /// Evaluates the actor as it is now, as the built-in evaluation does (algos::evaluate with the
+  /// config's eval options; every rank's episodes gathered, so with ranks every rank calls it),
+  /// and returns algos::to_json's summary. Writes nothing.
+  nlohmann::json evaluate();
   /// Sets the function each update calls between computing the gradients and applying them
   /// (data-parallel training all-reduces them there). Not set: nothing runs between.
   void set_gradient_hook(GradientHook hook);

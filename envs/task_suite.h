@@ -31,6 +31,16 @@ struct SuiteOptions {
   int new_demos_per_map = 29;     ///< further demos per training map, held out (new_demo)
   int new_maps = 0;               ///< maps never trained on (new_map)
   int new_map_demos = 0;          ///< demos per new map
+
+  /// The valid interval of each numeric field (core::Config::set_ranges' form: "[lo, hi]",
+  /// "(lo, hi]"), beside its default: what the config accepts for this section.
+  static nlohmann::json ranges() {
+    return {{"maps", "[1, 1e6]"},
+            {"train_demos_per_map", "[1, 1e7]"},
+            {"new_demos_per_map", "[0, 1e7]"},
+            {"new_maps", "[0, 1e6]"},
+            {"new_map_demos", "[0, 1e7]"}};
+  }
 };
 /// JSON with every field; missing keys keep their defaults.
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(SuiteOptions, name, preset, maps,

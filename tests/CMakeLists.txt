@@ -66,7 +66,7 @@ target_precompile_headers(test_da_networks PRIVATE <torch/torch.h>)
 foreach(t test_action_bounds test_attention_kernel test_flop_counter test_fused_layers test_baseline_networks test_bc test_critic_ensemble
           test_checkpoint test_collector test_demo_sampler test_evaluator test_flat_parameters test_imitator_reward test_policy_file
           test_replay test_sac test_track
-          test_trainer test_best_policy test_imitator)
+          test_trainer test_train_run test_best_policy test_imitator)
   itorl_test(${t} itorl_algos itorl_cli)
   target_precompile_headers(${t} REUSE_FROM test_da_networks)
 endforeach()

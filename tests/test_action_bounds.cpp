@@ -13,10 +13,10 @@
 #include "core/canvas.h"
 #include "core/error.h"
 #include "envs/registry.h"
+#include "experiment/config_schema.h"
 #include "models/networks.h"
 #include "models/registry.h"
 #include "tests/test_support.h"
-#include "tools/config_schema.h"
 
 using namespace itorl;
 
@@ -157,27 +157,27 @@ TEST(ActionBounds, ASuiteWithoutValidBoundsIsRefused) {
 
 TEST(ActionBounds, TrainingDrivesAnEnvToItsBoundsAndNeverPastThem) {
   itorl::testing::TempDir dir;
-  const auto config = tools::load_config("", {"suite.name=bounds_test/line",
-                                              "threads=1",
-                                              "train.envs=4",
-                                              "train.warmup_steps=400",
-                                              "train.env_steps=480",
-                                              "train.eval_every=0",
-                                              "train.checkpoint_every=0",
-                                              "eval.episodes=2",
-                                              "eval.envs=2",
-                                              "actor.embed=16",
-                                              "actor.heads=2",
-                                              "actor.encoder_layers=1",
-                                              "actor.cross_layers=1",
-                                              "actor.feed_forward=16",
-                                              "critic.embed=16",
-                                              "critic.heads=2",
-                                              "critic.encoder_layers=1",
-                                              "critic.cross_layers=1",
-                                              "critic.feed_forward=16",
-                                              "sac.batch_size=16",
-                                              "replay.min_per_demo=16"})
+  const auto config = experiment::load_config("", {"suite.name=bounds_test/line",
+                                                   "threads=1",
+                                                   "train.envs=4",
+                                                   "train.warmup_steps=400",
+                                                   "train.env_steps=480",
+                                                   "train.eval_every=0",
+                                                   "train.checkpoint_every=0",
+                                                   "eval.episodes=2",
+                                                   "eval.envs=2",
+                                                   "actor.embed=16",
+                                                   "actor.heads=2",
+                                                   "actor.encoder_layers=1",
+                                                   "actor.cross_layers=1",
+                                                   "actor.feed_forward=16",
+                                                   "critic.embed=16",
+                                                   "critic.heads=2",
+                                                   "critic.encoder_layers=1",
+                                                   "critic.cross_layers=1",
+                                                   "critic.feed_forward=16",
+                                                   "sac.batch_size=16",
+                                                   "replay.min_per_demo=16"})
                           .values();
   const auto suite = envs::make_suite(config);
   const auto demos = std::make_shared<core::DemoSet>(suite->generate(0, nullptr));
@@ -203,7 +203,7 @@ TEST(ActionBounds, PolicyActionsLieInsideTheBounds) {
   spec.task_param_dim = 1;
   spec.observation_mean = {0, 0};
   spec.observation_std = {1, 1};
-  const auto config = tools::load_config("", {"suite.name=bounds_test/line"}).values();
+  const auto config = experiment::load_config("", {"suite.name=bounds_test/line"}).values();
   auto actor =
       models::Registry::global().make_actor("da", spec, algos::arch_options(config, "actor"));
   const auto suite = envs::make_suite(config);
@@ -226,9 +226,10 @@ TEST(ActionBounds, PolicyActionsLieInsideTheBounds) {
 // widened about its centre, so the policy reaches the env's bounds before its tanh saturates;
 // the env clips. 1 (the default) is the env's box itself.
 TEST(ActionBounds, AnActionScaleWidensThePolicysBoxAboutItsCentre) {
-  const auto plain = tools::load_config("", {"suite.name=bounds_test/line"}).values();
+  const auto plain = experiment::load_config("", {"suite.name=bounds_test/line"}).values();
   const auto wide =
-      tools::load_config("", {"suite.name=bounds_test/line", "actor.action_scale=1.5"}).values();
+      experiment::load_config("", {"suite.name=bounds_test/line", "actor.action_scale=1.5"})
+          .values();
   const auto suite = envs::make_suite(plain);
   EXPECT_EQ(algos::action_scale(plain), 1.0);
   EXPECT_EQ(algos::action_scale(wide), 1.5);
@@ -243,7 +244,7 @@ TEST(ActionBounds, AnActionScaleWidensThePolicysBoxAboutItsCentre) {
                            models::squash(u, algos::action_bounds(suite->spec()))));
   for (const char* bad : {"actor.action_scale=0.5", "actor.action_scale=11"}) {
     try {
-      tools::check_config(tools::load_config("", {"suite.name=bounds_test/line", bad}));
+      experiment::check_config(experiment::load_config("", {"suite.name=bounds_test/line", bad}));
       FAIL() << bad << " was accepted";
     } catch (const core::Error& e) {
       EXPECT_EQ(e.field(), "actor.action_scale") << bad;

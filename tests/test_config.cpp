@@ -7,8 +7,8 @@
 
 #include "core/atomic_file.h"
 #include "core/config.h"
+#include "experiment/config_schema.h"
 #include "tests/test_support.h"
-#include "tools/config_schema.h"
 
 using itorl::core::Config;
 using itorl::core::Error;
@@ -118,31 +118,32 @@ TEST(Config, MalformedSetIsRefused) {
 }
 
 TEST(ItorlConfig, SuitePresetSetsViewLengthByTask) {
-  auto a = itorl::tools::load_config("", {"suite.name=maze/single/noobs/coord"});
+  auto a = itorl::experiment::load_config("", {"suite.name=maze/single/noobs/coord"});
   EXPECT_EQ(a.get<double>("maze.view_length"), 1.5);
-  auto b = itorl::tools::load_config("", {"suite.name=maze/single/obs/coord"});
+  auto b = itorl::experiment::load_config("", {"suite.name=maze/single/obs/coord"});
   EXPECT_EQ(b.get<double>("maze.view_length"), 5.0);
-  auto c =
-      itorl::tools::load_config("", {"suite.name=maze/single/noobs/coord", "maze.view_length=3"});
+  auto c = itorl::experiment::load_config(
+      "", {"suite.name=maze/single/noobs/coord", "maze.view_length=3"});
   EXPECT_EQ(c.get<double>("maze.view_length"), 3.0);
-  auto d = itorl::tools::load_config("", {"suite.name=maze/multi/obs/coord", "suite.preset=small"});
+  auto d =
+      itorl::experiment::load_config("", {"suite.name=maze/multi/obs/coord", "suite.preset=small"});
   EXPECT_EQ(d.get<int>("suite.maps"), 12);
 }
 
 TEST(ItorlConfig, ManipAndPushersPresetsMeasureRItorInNormalisedUnits) {
   for (const std::string suite : {"manip/grasp", "manip/stack", "manip/multi"}) {
-    auto c = itorl::tools::load_config("", {"suite.name=" + suite});
+    auto c = itorl::experiment::load_config("", {"suite.name=" + suite});
     EXPECT_TRUE(c.get<bool>("reward.normalize")) << suite;
     EXPECT_EQ(c.values().at("reward").at("sign_actions"), nlohmann::json::array({3})) << suite;
   }
-  EXPECT_TRUE(
-      itorl::tools::load_config("", {"suite.name=control/pusher"}).get<bool>("reward.normalize"));
+  EXPECT_TRUE(itorl::experiment::load_config("", {"suite.name=control/pusher"})
+                  .get<bool>("reward.normalize"));
   // Reacher keeps its 2 cm unit; the maze its cells; the old behaviour is one key away.
-  EXPECT_FALSE(
-      itorl::tools::load_config("", {"suite.name=control/reacher"}).get<bool>("reward.normalize"));
-  EXPECT_FALSE(itorl::tools::load_config("", {"suite.name=maze/single/obs/coord"})
+  EXPECT_FALSE(itorl::experiment::load_config("", {"suite.name=control/reacher"})
                    .get<bool>("reward.normalize"));
-  auto off = itorl::tools::load_config(
+  EXPECT_FALSE(itorl::experiment::load_config("", {"suite.name=maze/single/obs/coord"})
+                   .get<bool>("reward.normalize"));
+  auto off = itorl::experiment::load_config(
       "", {"suite.name=manip/grasp", "reward.normalize=false", "reward.sign_actions=[]"});
   EXPECT_FALSE(off.get<bool>("reward.normalize"));
   EXPECT_TRUE(off.values().at("reward").at("sign_actions").empty());
@@ -150,15 +151,16 @@ TEST(ItorlConfig, ManipAndPushersPresetsMeasureRItorInNormalisedUnits) {
 
 TEST(ItorlConfig, ReachersPresetsMeasureRItorInTheSuccessToleranceWithTheFingertipsVelocity) {
   for (const std::string preset : {"paper", "medium", "small", "tiny"}) {
-    auto a =
-        itorl::tools::load_config("", {"suite.name=control/reacher", "suite.preset=" + preset});
+    auto a = itorl::experiment::load_config(
+        "", {"suite.name=control/reacher", "suite.preset=" + preset});
     EXPECT_EQ(a.get<double>("control.reacher_velocity_horizon"), 0.1) << preset;
     EXPECT_EQ(a.get<double>("reward.feature_scale"), 5.0) << preset;  // dm features / 5 = 2 cm
   }
-  auto pusher = itorl::tools::load_config("", {"suite.name=control/pusher"});
+  auto pusher = itorl::experiment::load_config("", {"suite.name=control/pusher"});
   EXPECT_EQ(pusher.get<double>("reward.feature_scale"), 1.0);
-  auto set = itorl::tools::load_config("", {"suite.name=control/reacher", "reward.feature_scale=2",
-                                            "control.reacher_velocity_horizon=0"});
+  auto set =
+      itorl::experiment::load_config("", {"suite.name=control/reacher", "reward.feature_scale=2",
+                                          "control.reacher_velocity_horizon=0"});
   EXPECT_EQ(set.get<double>("reward.feature_scale"), 2.0);
   EXPECT_EQ(set.get<double>("control.reacher_velocity_horizon"), 0.0);
 }
@@ -168,11 +170,11 @@ TEST(ItorlConfig, ReachersPresetsMeasureRItorInTheSuccessToleranceWithTheFingert
 TEST(ItorlConfig, TheRobotDomainsMediumPresetTrainsOn960DemosAndHoldsOut400) {
   for (const char* suite : {"manip/grasp", "manip/stack", "manip/collect", "manip/multi",
                             "control/reacher", "control/pusher"}) {
-    const auto medium =
-        itorl::tools::load_config("", {std::string("suite.name=") + suite, "suite.preset=medium"});
+    const auto medium = itorl::experiment::load_config(
+        "", {std::string("suite.name=") + suite, "suite.preset=medium"});
     EXPECT_EQ(medium.get<int>("suite.train_demos_per_map"), 960) << suite;
     EXPECT_EQ(medium.get<int>("suite.new_demos_per_map"), 400) << suite;
-    const auto paper = itorl::tools::load_config("", {std::string("suite.name=") + suite});
+    const auto paper = itorl::experiment::load_config("", {std::string("suite.name=") + suite});
     EXPECT_EQ(paper.get<std::string>("suite.preset"), "paper") << suite;
     EXPECT_EQ(paper.get<int>("suite.train_demos_per_map"), 60) << suite;
   }
@@ -183,7 +185,7 @@ TEST(ItorlConfig, TheRobotDomainsMediumPresetTrainsOn960DemosAndHoldsOut400) {
 // the paper's networks and budget. Each only under what the user set, for every method's own
 // architectures.
 TEST(ItorlConfig, TinyAndSmallSizeTheNetworksAndTheBudgetUnderWhatTheUserSet) {
-  using itorl::tools::load_config;
+  using itorl::experiment::load_config;
   const auto tiny = load_config("", {"suite.preset=tiny"});
   EXPECT_EQ(tiny.get<int>("actor.embed"), 32);
   EXPECT_EQ(tiny.get<int>("actor.cross_layers"), 1);
@@ -223,7 +225,7 @@ TEST(ItorlConfig, TinyAndSmallSizeTheNetworksAndTheBudgetUnderWhatTheUserSet) {
   itorl::testing::TempDir dir;
   itorl::core::write_file_atomic(dir.file("config.json"),
                                  load_config("", {"suite.preset=paper"}).values().dump());
-  EXPECT_EQ(itorl::tools::load_run_config(dir.file("config.json"), {"suite.preset=tiny"})
+  EXPECT_EQ(itorl::experiment::load_run_config(dir.file("config.json"), {"suite.preset=tiny"})
                 .get<int>("actor.embed"),
             128);
 }
@@ -232,44 +234,44 @@ TEST(ItorlConfig, TinyAndSmallSizeTheNetworksAndTheBudgetUnderWhatTheUserSet) {
 // demo's start); the robot domains keep 0 (they perturb their own starts); a user's 0 wins.
 TEST(ItorlConfig, TheMazesPresetsEvaluateWithTheReferencesStartNoise) {
   for (const char* preset : {"paper", "medium", "small", "tiny"})
-    EXPECT_EQ(itorl::tools::load_config(
+    EXPECT_EQ(itorl::experiment::load_config(
                   "", {"suite.name=maze/multi/obs/nocoord", std::string("suite.preset=") + preset})
                   .get<double>("eval.start_offset"),
               0.1)
         << preset;
-  EXPECT_EQ(
-      itorl::tools::load_config("", {"suite.name=manip/grasp"}).get<double>("eval.start_offset"),
-      0.0);
-  EXPECT_EQ(
-      itorl::tools::load_config("", {"suite.name=maze/single/noobs/coord", "eval.start_offset=0"})
-          .get<double>("eval.start_offset"),
-      0.0);
+  EXPECT_EQ(itorl::experiment::load_config("", {"suite.name=manip/grasp"})
+                .get<double>("eval.start_offset"),
+            0.0);
+  EXPECT_EQ(itorl::experiment::load_config(
+                "", {"suite.name=maze/single/noobs/coord", "eval.start_offset=0"})
+                .get<double>("eval.start_offset"),
+            0.0);
 }
 
 TEST(ItorlConfig, ARunsOwnConfigTakesTheDefaultsNotTheNewerPresetsForKeysItPredates) {
   // A Reacher run's config.json written before control/reacher's presets set these two keys.
-  json written = itorl::tools::load_config("", {"suite.name=control/reacher"}).values();
+  json written = itorl::experiment::load_config("", {"suite.name=control/reacher"}).values();
   written["reward"].erase("feature_scale");
   written["control"].erase("reacher_velocity_horizon");
   const itorl::testing::TempDir dir;
   itorl::core::write_file_atomic(dir.file("config.json"), written.dump(2));
-  const Config run = itorl::tools::load_run_config(dir.file("config.json"), {});
+  const Config run = itorl::experiment::load_run_config(dir.file("config.json"), {});
   EXPECT_EQ(run.get<double>("reward.feature_scale"), 1.0);  // as the run ran
   EXPECT_EQ(run.get<double>("control.reacher_velocity_horizon"), 0.0);
   EXPECT_EQ(run.get<double>("reward.alpha"), 200.0);  // what it recorded stays
   // The same file as a user's --config takes the presets, and --set beats both.
-  const Config user = itorl::tools::load_config(dir.file("config.json"), {});
+  const Config user = itorl::experiment::load_config(dir.file("config.json"), {});
   EXPECT_EQ(user.get<double>("reward.feature_scale"), 5.0);
-  EXPECT_EQ(itorl::tools::load_run_config(dir.file("config.json"), {"reward.feature_scale=3"})
+  EXPECT_EQ(itorl::experiment::load_run_config(dir.file("config.json"), {"reward.feature_scale=3"})
                 .get<double>("reward.feature_scale"),
             3.0);
 }
 
 TEST(ItorlConfig, UnknownSuiteAndPresetAreErrors) {
-  EXPECT_THROW(itorl::tools::load_config("", {"suite.name=maze/single/foo/coord"}), Error);
-  EXPECT_THROW(itorl::tools::load_config("", {"suite.preset=huge"}), Error);
+  EXPECT_THROW(itorl::experiment::load_config("", {"suite.name=maze/single/foo/coord"}), Error);
+  EXPECT_THROW(itorl::experiment::load_config("", {"suite.preset=huge"}), Error);
   // Coordinates and obstacles come from the suite name, not from keys.
-  EXPECT_THROW(itorl::tools::load_config("", {"maze.obstacles=true"}), Error);
+  EXPECT_THROW(itorl::experiment::load_config("", {"maze.obstacles=true"}), Error);
 }
 
 TEST(ItorlConfig, KeysMovedToTheDomainSectionStillLoadFromOldRunConfigs) {
@@ -280,23 +282,24 @@ TEST(ItorlConfig, KeysMovedToTheDomainSectionStillLoadFromOldRunConfigs) {
   itorl::core::write_file_atomic(file,
                                  R"({"suite": {"name": "maze/single/obs/coord", "goal_offset": 0.25,
                           "max_goal_distance": 7}})");
-  const auto c = itorl::tools::load_config(file, {});
+  const auto c = itorl::experiment::load_config(file, {});
   EXPECT_EQ(c.get<double>("maze.goal_offset"), 0.25);
   EXPECT_EQ(c.get<int>("maze.max_goal_distance"), 7);
   EXPECT_FALSE(c.values().at("suite").contains("goal_offset"));
-  const auto d = itorl::tools::load_config("", {"suite.max_goal_distance=3"});
+  const auto d = itorl::experiment::load_config("", {"suite.max_goal_distance=3"});
   EXPECT_EQ(d.get<int>("maze.max_goal_distance"), 3);
 }
 
 TEST(ItorlConfig, TheSuitesDomainAddsItsSectionAndItsFirstPreset) {
-  const auto c = itorl::tools::load_config("", {});
+  const auto c = itorl::experiment::load_config("", {});
   EXPECT_TRUE(c.values().contains("maze"));
   EXPECT_EQ(c.get<std::string>("suite.preset"), "paper");  // the maze's first preset
   EXPECT_EQ(c.get<int>("suite.train_demos_per_map"), 261);
-  const std::string e = message_of([] { itorl::tools::load_config("", {"maze.view_lenght=3"}); });
+  const std::string e =
+      message_of([] { itorl::experiment::load_config("", {"maze.view_lenght=3"}); });
   EXPECT_NE(e.find("maze.view_length"), std::string::npos) << e;
   const std::string u =
-      message_of([] { itorl::tools::load_config("", {"suite.name=maze/single/foo/coord"}); });
+      message_of([] { itorl::experiment::load_config("", {"suite.name=maze/single/foo/coord"}); });
   EXPECT_NE(u.find("suite.name"), std::string::npos) << u;
   EXPECT_NE(u.find("maze/multi/obs/nocoord"), std::string::npos) << u;  // lists the known ones
 }
@@ -366,7 +369,7 @@ TEST(ItorlConfig, EveryNumericKeyRefusesMeaninglessValuesNamingIt) {
       std::vector<std::string> base = {"method=" + method, "suite.name=" + suite,
                                        "suite.preset=tiny"};
       for (const auto& n : small_networks(method)) base.push_back(n);
-      const Config config = itorl::tools::load_config("", base);
+      const Config config = itorl::experiment::load_config("", base);
       const std::string domain = suite.substr(0, suite.find('/'));
       for (const auto& key : config.keys()) {
         if (!config.at(key).is_number()) continue;
@@ -385,7 +388,7 @@ TEST(ItorlConfig, EveryNumericKeyRefusesMeaninglessValuesNamingIt) {
           sets.push_back(key + "=" + bad);
           std::string error;
           try {
-            itorl::tools::check_config(itorl::tools::load_config("", sets));
+            itorl::experiment::check_config(itorl::experiment::load_config("", sets));
           } catch (const Error& e) {
             error = e.what();
           }
@@ -413,14 +416,14 @@ TEST(ItorlConfig, EveryNumericKeyRefusesMeaninglessValuesNamingIt) {
 TEST(ItorlConfig, SacOptimizerIsRmspropOrAdamAndAnythingElseIsRefusedBeforeTraining) {
   const std::vector<std::string> base = {"method=sac", "suite.name=control/reacher",
                                          "suite.preset=tiny"};
-  EXPECT_EQ(itorl::tools::load_config("", base).get<std::string>("sac.optimizer"), "rmsprop");
+  EXPECT_EQ(itorl::experiment::load_config("", base).get<std::string>("sac.optimizer"), "rmsprop");
   auto adam = base;
   adam.push_back("sac.optimizer=adam");
-  EXPECT_NO_THROW(itorl::tools::check_config(itorl::tools::load_config("", adam)));
+  EXPECT_NO_THROW(itorl::experiment::check_config(itorl::experiment::load_config("", adam)));
   auto sgd = base;
   sgd.push_back("sac.optimizer=sgd");
   const std::string e =
-      message_of([&] { itorl::tools::check_config(itorl::tools::load_config("", sgd)); });
+      message_of([&] { itorl::experiment::check_config(itorl::experiment::load_config("", sgd)); });
   EXPECT_NE(e.find("sac.optimizer"), std::string::npos) << e;
   EXPECT_NE(e.find("\"adam\""), std::string::npos) << e;
 }

@@ -10,9 +10,9 @@
 #include "core/metrics.h"
 #include "core/tfevents.h"
 #include "envs/registry.h"
+#include "experiment/config_schema.h"
 #include "tests/test_support.h"
 #include "tests/trainer_fixture.h"
-#include "tools/config_schema.h"
 
 using namespace itorl;
 

@@ -10,11 +10,13 @@
 #include "core/demo.h"
 #include "core/metrics.h"
 #include "envs/registry.h"
-#include "tools/config_schema.h"
+#include "experiment/config_schema.h"
 
 namespace itorl::testing {
 
-inline nlohmann::json tiny_train_config(int64_t env_steps, std::vector<std::string> extra = {}) {
+// The --set keys of the tiny training: train.env_steps `env_steps`, then `extra`.
+inline std::vector<std::string> tiny_train_sets(int64_t env_steps,
+                                                std::vector<std::string> extra = {}) {
   std::vector<std::string> sets{"suite.preset=tiny",      "threads=1",
                                 "train.envs=4",           "train.warmup_steps=40",
                                 "train.eval_every=80",    "train.checkpoint_every=0",
@@ -28,7 +30,11 @@ inline nlohmann::json tiny_train_config(int64_t env_steps, std::vector<std::stri
                                 "replay.min_per_demo=64"};
   sets.push_back("train.env_steps=" + std::to_string(env_steps));
   for (auto& e : extra) sets.push_back(e);
-  return tools::load_config("", sets).values();
+  return sets;
+}
+
+inline nlohmann::json tiny_train_config(int64_t env_steps, std::vector<std::string> extra = {}) {
+  return experiment::load_config("", tiny_train_sets(env_steps, std::move(extra))).values();
 }
 
 inline std::shared_ptr<core::DemoSet> config_demos(const nlohmann::json& c) {

@@ -1,8 +1,9 @@
 # itorl_cli: the subcommands (a library, so tests can call them); itorl: the executable.
-add_library(itorl_cli commands.cpp config_schema.cpp episode_pictures.cpp picture.cpp plugins.cpp study_file.cpp
-                      rank_launcher.cpp report.cpp study_report.cpp study_runner.cpp train_commands.cpp)
+add_library(itorl_cli commands.cpp study_file.cpp rank_launcher.cpp report.cpp study_report.cpp
+                      study_runner.cpp train_commands.cpp)
 itorl_target_settings(itorl_cli)
-target_link_libraries(itorl_cli PUBLIC itorl_algos itorl_envs itorl_core PRIVATE cxxopts::cxxopts)
+target_link_libraries(itorl_cli PUBLIC itorl_experiment itorl_algos itorl_envs itorl_core
+                          PRIVATE cxxopts::cxxopts)
 target_precompile_headers(itorl_cli REUSE_FROM itorl_models)
 
 add_executable(itorl main.cpp)

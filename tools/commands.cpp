@@ -19,12 +19,14 @@
 #include "core/progress.h"
 #include "envs/conformance.h"
 #include "envs/registry.h"
+#include "experiment/config_schema.h"
+#include "experiment/picture.h"
+#include "experiment/plugins.h"
+#include "experiment/run_demos.h"
 #include "models/registry.h"
-#include "tools/config_schema.h"
-#include "tools/picture.h"
-#include "tools/plugins.h"
 
 namespace itorl::tools {
+using namespace experiment;  // the run layer, which the command line parses and prints around
 namespace {
 
 template <class T>
@@ -137,10 +139,6 @@ void print_suites() {
 }
 
 }  // namespace
-
-void record_provenance(core::DemoSet& set, const core::Config& config) {
-  set.spec.provenance = {{"seed", config.get<uint64_t>("seed")}, {"suite", config.at("suite")}};
-}
 
 int command_demos(const std::vector<std::string>& args) {
   cxxopts::Options options("itorl demos", "Generate the expert demonstrations of a task suite.");

@@ -1,21 +1,13 @@
 #pragma once
-// The itorl subcommands, callable from tests. Each returns the process exit code and throws
-// core::Error for bad input (main prints it as one line).
+// The itorl subcommands, callable from tests: argument parsing and printing around the run layer
+// (experiment/). Each returns the process exit code and throws core::Error for bad input (main
+// prints it as one line).
 
 #include <signal.h>
 
 #include <cstdint>
-#include <memory>
 #include <string>
 #include <vector>
-
-namespace itorl::core {
-class Config;
-struct DemoSet;
-}  // namespace itorl::core
-namespace itorl::models {
-class Actor;
-}  // namespace itorl::models
 
 namespace itorl::tools {
 
@@ -31,28 +23,6 @@ int command_train(const std::vector<std::string>& args);
 int command_eval(const std::vector<std::string>& args);
 /// itorl export --run DIR --out DIR: the run's actor as a policy folder (algos/policy_file.h).
 int command_export(const std::vector<std::string>& args);
-/// Exports a finished run's actor (its latest checkpoint) to algos::kept_policy_folder(run) (what
-/// `itorl eval`, `render --run` and `report --run` use when the run has no checkpoint), whole or
-/// not at all; nothing if it is there already or the run has no checkpoint. Returns the folder
-/// and the policy's size, or "" if it did nothing.
-std::string keep_run_policy(const std::string& run);
-/// Records in `set` how it was made (core::DemoSetSpec::provenance): the config's seed and its
-/// suite section (name, preset, sizes), so `itorl info FILE` can say.
-void record_provenance(core::DemoSet& set, const core::Config& config);
-/// A trained run's demos: its demos.h5, or (a committed run keeps none) the demos made again
-/// from its config.json, checked against its kept policy's demo digest and written to
-/// <run>/demos.h5 for the next command. Prints what it did.
-core::DemoSet run_demo_set(const std::string& run, const core::Config& config);
-/// A trained run's actor: from checkpoints/latest.pt, else from algos::kept_policy_folder(run).
-/// `source` says which, for progress output ("checkpoint at N env steps").
-struct TrainedActor {
-  std::shared_ptr<models::Actor> actor;
-  int64_t env_steps = 0;
-  std::string source;
-};
-/// Throws a core::Error naming both places when the run has neither.
-TrainedActor load_trained_actor(const std::string& run, const core::Config& config,
-                                const core::DemoSet& own);
 /// itorl plot --run DIR: learning curves to DIR/plots/.
 int command_plot(const std::vector<std::string>& args);
 /// itorl report --run DIR [--out FILE] [--episodes N]: the run's report.html (tools/report.cpp).

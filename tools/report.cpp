@@ -25,13 +25,16 @@
 #include "core/line_plot.h"
 #include "core/metrics.h"
 #include "envs/registry.h"
+#include "experiment/config_schema.h"
+#include "experiment/episode_pictures.h"
+#include "experiment/run_demos.h"
+#include "experiment/run_policy.h"
 #include "tools/cli_args.h"
 #include "tools/commands.h"
-#include "tools/config_schema.h"
-#include "tools/episode_pictures.h"
 #include "tools/study_report.h"
 
 namespace itorl::tools {
+using namespace experiment;  // the run layer, which the command line parses and prints around
 namespace fs = std::filesystem;
 
 namespace {

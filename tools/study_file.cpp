@@ -14,10 +14,11 @@
 #include "core/error.h"
 #include "core/metrics.h"
 #include "envs/registry.h"
-#include "tools/config_schema.h"
-#include "tools/plugins.h"
+#include "experiment/config_schema.h"
+#include "experiment/plugins.h"
 
 namespace itorl::tools {
+using namespace experiment;  // the run layer, which the command line parses and prints around
 namespace fs = std::filesystem;
 
 namespace {

@@ -28,12 +28,14 @@
 #include "core/data_files.h"
 #include "core/error.h"
 #include "core/file_lock.h"
+#include "experiment/run_policy.h"
 #include "tools/cli_args.h"
 #include "tools/commands.h"
 #include "tools/study_file.h"
 #include "tools/study_report.h"
 
 namespace itorl::tools {
+using namespace experiment;  // the run layer, which the command line parses and prints around
 namespace fs = std::filesystem;
 
 namespace {

@@ -37,105 +37,22 @@
 #include "core/progress.h"
 #include "core/tfevents.h"
 #include "envs/registry.h"
+#include "experiment/config_schema.h"
+#include "experiment/episode_pictures.h"
+#include "experiment/picture.h"
+#include "experiment/run_demos.h"
+#include "experiment/run_policy.h"
+#include "experiment/train_run.h"
 #include "tools/commands.h"
-#include "tools/config_schema.h"
-#include "tools/episode_pictures.h"
-#include "tools/picture.h"
 #include "tools/rank_launcher.h"
 
 namespace itorl::tools {
 namespace fs = std::filesystem;
+using namespace experiment;  // the run layer, which the command line parses and prints around
 
 namespace {
 
 void on_signal(int) { algos::stop_requested().store(true); }
-
-// A run trains on the demo file its config names: the file's suite must be the config's (else
-// refused, both named), and the config takes the file's sizes and env options, so that the
-// run's config.json describes what it trained on. Prints what that changed when `show`.
-void take_from_demo_file(core::Config& config, const core::DemoSet& demos, const std::string& file,
-                         bool show) {
-  const auto suite = config.get<std::string>("suite.name");
-  if (demos.spec.suite != suite)
-    throw core::Error(file, "suite.name",
-                      "the file holds " + demos.spec.suite + " demos, but suite.name is " + suite +
-                          (config.user_set("suite.name") ? "" : " (the default)") +
-                          ": set suite.name=" + demos.spec.suite +
-                          ", or leave out demos to generate " + suite + "'s own");
-  // The sizes, counted: maps and demos per map of each split (per-map counts rounded down).
-  std::set<int> train_maps, new_maps;
-  int train = 0, new_demo = 0, new_map = 0;
-  for (const core::Demo& d : demos.demos) {
-    if (d.task.split == core::kSplitTrain) ++train, train_maps.insert(d.task.map_id);
-    if (d.task.split == core::kSplitNewDemo) ++new_demo;
-    if (d.task.split == core::kSplitNewMap) ++new_map, new_maps.insert(d.task.map_id);
-  }
-  const int maps = std::max<int>(1, static_cast<int>(train_maps.size()));
-  const int n_new_maps = static_cast<int>(new_maps.size());
-  const nlohmann::json sizes = {{"maps", maps},
-                                {"train_demos_per_map", train / maps},
-                                {"new_demos_per_map", new_demo / maps},
-                                {"new_maps", n_new_maps},
-                                {"new_map_demos", n_new_maps > 0 ? new_map / n_new_maps : 0}};
-  std::string changed;
-  nlohmann::json patch = {{"suite", sizes}};
-  for (const auto& [key, value] : sizes.items())
-    if (config.values()["suite"][key] != value)
-      changed += " suite." + key + " " + config.values()["suite"][key].dump() + " -> " +
-                 value.dump() + ";";
-  // The domain's section: the options the file's env is rebuilt with, for the keys this
-  // version knows. So a key the file lacks, written before the key existed, takes the default
-  // whatever the config set, down to a key inside an object (maze.obstacle.extent).
-  const envs::Domain& domain = envs::SuiteRegistry::global().domain_of(suite);
-  const std::string& section = domain.name;
-  if (config.values().contains(section)) {
-    const nlohmann::json& recorded =
-        demos.spec.env_options.is_object() ? demos.spec.env_options : nlohmann::json::object();
-    const nlohmann::json rebuilt = envs::rebuilt_env_options(domain, demos.spec);
-    const nlohmann::json& current = config.values()[section];
-    nlohmann::json options = nlohmann::json::object();
-    for (const auto& item : current.items())
-      if (rebuilt.contains(item.key())) options[item.key()] = rebuilt.at(item.key());
-    const nlohmann::json now = current.flatten(), then = options.flatten(),
-                         in_file = recorded.flatten();
-    for (const auto& [pointer, value] : then.items()) {
-      if (!now.contains(pointer) || now[pointer] == value) continue;
-      std::string key = pointer.substr(1);  // "/obstacle/extent" -> "obstacle.extent"
-      std::replace(key.begin(), key.end(), '/', '.');
-      changed +=
-          " " + section + "." + key + " " + now[pointer].dump() + " -> " + value.dump() +
-          (in_file.contains(pointer) ? ""
-                                     : " (the file predates the key: its env has the default)") +
-          ";";
-    }
-    patch[section] = options;
-  }
-  config.merge(patch, file);
-  if (show && !changed.empty()) {
-    changed.pop_back();
-    std::printf("demos from %s: the run's config takes the file's%s\n", file.c_str(),
-                changed.c_str());
-  }
-}
-
-// The run's demos: the file named by `demos` (read by the caller), or the suite generated from
-// the config's seed. Every rank makes them (the same from the same seed); only the first shows
-// progress.
-std::shared_ptr<core::DemoSet> run_demos(const core::Config& config, bool show_progress,
-                                         std::shared_ptr<core::DemoSet> from_file) {
-  if (from_file) return from_file;
-  const auto suite = envs::make_suite(config.values());
-  std::shared_ptr<core::DemoSet> set;
-  if (!show_progress) {
-    set = std::make_shared<core::DemoSet>(suite->generate(config.get<uint64_t>("seed"), nullptr));
-  } else {
-    core::Progress progress("demos " + suite->name(), 0, "demos", 2.0);
-    set = std::make_shared<core::DemoSet>(suite->generate(config.get<uint64_t>("seed"), &progress));
-    progress.finish();
-  }
-  record_provenance(*set, config);
-  return set;
-}
 
 // `args` without --ranks and its value (the launcher's children learn it from WORLD_SIZE).
 std::vector<std::string> without_ranks(const std::vector<std::string>& args) {
@@ -149,27 +66,6 @@ std::vector<std::string> without_ranks(const std::vector<std::string>& args) {
     out.push_back(args[i]);
   }
   return out;
-}
-
-void print_eval(const nlohmann::json& eval) {
-  for (const char* split : {"seen", "new_demo", "new_map"})
-    if (eval.contains(split)) {
-      const nlohmann::json& e = eval[split];
-      // How the failures ended, where the evaluation counted it (eval files before it did not).
-      std::string failures;
-      if (e.contains("dead") && e.contains("time_limit"))
-        failures = "  " + std::to_string(e["dead"].get<int>()) + " crashed, " +
-                   std::to_string(e["time_limit"].get<int>()) + " out of time";
-      std::printf("  %-9s success %.3f ± %.3f  (%d episodes, mean length %.1f)%s\n", split,
-                  e["success"].get<double>(), e.value("success_se", 0.0), e["episodes"].get<int>(),
-                  e["length"].get<double>(), failures.c_str());
-      if (e.contains("attention_at_observation"))
-        std::printf(
-            "  %-9s attention peaks at the observation floor's demo step %.0f %% of steps, at "
-            "the nearest in features %.0f %%\n",
-            "", 100 * e["attention_at_observation"].get<double>(),
-            100 * e["attention_at_features"].get<double>());
-    }
 }
 
 // itorl eval --episodes-out: one CSV row per episode (algos::EpisodeRecord), written whole.
@@ -189,94 +85,6 @@ void write_episodes_csv(const std::string& file, const std::vector<algos::Episod
     text += row;
   }
   core::write_file_atomic(file, text);
-}
-
-// Method `track` (algorithm "none"): nothing to train. The run folder gets what a trained run's
-// has that applies to it (config.json, demos.h5, eval/0.json and final.json), so that `itorl
-// suite`, `itorl eval` and the tables treat it as any finished run.
-int evaluate_untrained(const core::Config& config, const std::string& run, bool resume,
-                       std::shared_ptr<core::DemoSet> from_file) {
-  fs::create_directories(run);
-  const bool have_demos = resume && fs::exists(run + "/demos.h5");
-  const auto demos = have_demos
-                         ? std::make_shared<core::DemoSet>(core::read_demo_file(run + "/demos.h5"))
-                         : run_demos(config, true, from_file);
-  if (!have_demos) {
-    core::write_file_atomic(run + "/config.json", config.values().dump(2) + "\n");
-    core::write_demo_file(run + "/demos.h5", *demos);
-  }
-  const auto track = config.at("track").get<algos::TrackOptions>();
-  std::printf(
-      "method %s on %s: no networks, nothing learned (each step plays the action of the "
-      "demo state nearest by its %s: track.match)\n",
-      config.get<std::string>("method").c_str(), demos->spec.suite.c_str(), track.match.c_str());
-  std::printf("demos: %zu train, %zu new_demo, %zu new_map; run folder %s\n",
-              demos->indices("train").size(), demos->indices("new_demo").size(),
-              demos->indices("new_map").size(), run.c_str());
-  const auto suite = envs::make_suite(demos->spec, run + "/demos.h5");
-  algos::TrackPolicy policy(track);
-  const auto results =
-      algos::evaluate(policy, *suite, *demos, config.at("eval").get<algos::EvalOptions>(),
-                      config.get<int>("threads"));
-  const nlohmann::json eval = algos::to_json(results, 0);
-  fs::create_directories(run + "/eval");
-  core::write_file_atomic(run + "/eval/0.json", eval.dump(2) + "\n");
-  core::write_file_atomic(run + "/final.json", eval.dump(2) + "\n");
-  std::printf("evaluated (nothing to train)\n");
-  print_eval(eval);
-  return 0;
-}
-
-}  // namespace
-
-namespace {
-
-// At each evaluation, for TensorBoard: one fixed episode, the first demo of new_demo (else
-// new_map, else seen) from eval.seed (its first episode in `itorl eval`), drawn as
-// `itorl render --run` draws it: its path against the demo and its attention map.
-algos::EvaluationHook tensorboard_pictures(const core::Config& config,
-                                           std::shared_ptr<const core::DemoSet> demos,
-                                           const std::string& run) {
-  int index = -1;
-  std::string split;
-  for (const char* name : {"new_demo", "new_map", core::kSplitTrain}) {
-    const auto in = demos->indices(name);
-    if (!in.empty()) {
-      index = in.front();
-      split = algos::report_name(name);
-      break;
-    }
-  }
-  if (index < 0) return {};
-  std::shared_ptr<const envs::TaskSuite> suite = envs::make_suite(demos->spec, run + "/demos.h5");
-  const uint64_t seed = config.at("eval").get<algos::EvalOptions>().seed;
-  const models::ActionBounds bounds = algos::policy_bounds(suite->spec(), config.values());
-  const std::string demo_name = split + " demo 0";
-  const std::string title = fs::path(run).lexically_normal().filename().string() + ": " +
-                            config.get<std::string>("method") + " on " + demos->spec.suite + ", " +
-                            demo_name;
-  auto noted = std::make_shared<bool>(false);
-  return [=](const algos::EvaluationView& view) {
-    if (!view.events) return;
-    const std::string picture = run + "/tb/.episode.png", attention = run + "/tb/.attention.png";
-    std::error_code ec;
-    try {
-      const std::string at = " at " + std::to_string(view.env_steps) + " env steps";
-      const EpisodeDrawing drawn = draw_episode(
-          view.actor, bounds, *suite, demos->demos[static_cast<size_t>(index)], seed, title + at,
-          demos->spec.suite + ", " + demo_name + at, 480, picture, attention);
-      view.events->image("episode/" + split + "_0", view.env_steps, core::read_file(picture));
-      if (drawn.attention)
-        view.events->image("attention/" + split + "_0", view.env_steps, core::read_file(attention));
-    } catch (const core::Error& e) {
-      // Pictures are an aid: training goes on without them (said once).
-      if (!*noted)
-        std::fprintf(stderr, "itorl: note: tensorboard pictures left out: %s\n", e.what());
-      *noted = true;
-    }
-    fs::remove(picture, ec);
-    fs::remove(attention, ec);
-  };
 }
 
 }  // namespace
@@ -320,9 +128,6 @@ int command_train(const std::vector<std::string>& args) {
   if (resume && r.count("config"))
     throw core::Error("", "--config",
                       "a resumed run uses its own config.json; give --set to change a key");
-  if (!resume && fs::exists(run + "/checkpoints/latest.pt"))
-    throw core::Error(
-        run, "", "this run has a checkpoint: add --resume to continue it, or choose another --run");
   std::vector<std::string> plugins;
   if (r.count("plugin")) plugins = r["plugin"].as<std::vector<std::string>>();
   // One rank of a data-parallel run, if torchrun's variables (or the launcher's) say so.
@@ -369,187 +174,18 @@ int command_train(const std::vector<std::string>& args) {
                           std::to_string(config.get<int64_t>("train.env_steps")) +
                           " env steps: hours on one core). Give " + give);
   }
-  // A demo file is read now, and the config made to describe it, before anything is written.
-  std::shared_ptr<core::DemoSet> from_file;
-  if (!resume && !config.get<std::string>("demos").empty()) {
-    const auto file = config.get<std::string>("demos");
-    from_file = std::make_shared<core::DemoSet>(core::read_demo_file(file));
-    // Said once: by rank 0, or by a run of one process (not by the launcher of ranks).
-    const bool show = group_spec ? group_spec->rank == 0 : config.get<int>("ranks") == 1;
-    take_from_demo_file(config, *from_file, file, show);
-    // The networks for the file's dimensions (check_config could not know them).
-    algos::check_networks(config.values(), from_file->spec.observation_dim,
-                          from_file->spec.action_dim, from_file->spec.task_param_dim,
-                          from_file->spec.feature_dim);
-  }
-  // One process per run folder: a second `itorl train` on it is refused. The launcher of ranks
-  // started here holds it for its ranks; a rank 0 started otherwise (torchrun) holds it itself.
-  std::optional<core::FileLock> lock;
-  if (!group_spec || (group_spec->rank == 0 && !std::getenv("ITORL_STORE_HOSTED"))) {
-    fs::create_directories(run);
-    lock.emplace(run + "/.train.lock",
-                 "another `itorl train` is working in this run folder (it holds .train.lock): "
-                 "wait for it, or stop it (Ctrl-C writes a checkpoint) and continue with --resume");
-    int removed = 0;  // what a SIGKILLed sitting was writing
-    for (const char* sub : {"", "/checkpoints", "/eval", "/plots"})
-      removed += core::remove_orphaned_temporaries(run + sub);
-    if (removed > 0)
-      std::fprintf(stderr, "itorl: removed %d temporary file(s) a killed sitting left in %s\n",
-                   removed, run.c_str());
-  }
-  if (algos::method(config.get<std::string>("method")).algorithm == "none") {
-    if (group_spec && group_spec->rank > 0) return 0;  // one process evaluates
-    return evaluate_untrained(config, run, resume, from_file);
-  }
-  const int ranks = config.get<int>("ranks");
-  if (!group_spec && ranks > 1) {
+  TrainRunOptions run_options;
+  run_options.resume = resume;
+  if (r.count("minutes")) run_options.sitting_minutes = r["minutes"].as<double>();
+  run_options.launch_ranks = [&](int n) {
     double timeout = 60;
     if (const char* t = std::getenv("ITORL_RANK_TIMEOUT"); t && *t) timeout = std::atof(t);
-    return launch_ranks(ranks, without_ranks(args), timeout > 0 ? timeout : 60);
-  }
-  const bool lead = !group_spec || group_spec->rank == 0;
-
-  fs::create_directories(run);
-  // A resumed run trains on the demos it started with (its own demos.h5).
-  const auto demos = resume
-                         ? std::make_shared<core::DemoSet>(core::read_demo_file(run + "/demos.h5"))
-                         : run_demos(config, lead, from_file);
-  if (!resume && lead) {
-    core::write_file_atomic(run_config, config.values().dump(2) + "\n");
-    core::write_demo_file(run + "/demos.h5", *demos);
-  }
-  std::shared_ptr<algos::ProcessGroup> group;
-  if (group_spec && group_spec->world_size > 1)
-    group = std::make_shared<algos::ProcessGroup>(*group_spec);
-  algos::Trainer trainer(config.values(), demos, run, group);
-  if (!lead) {
-    // A rank > 0: trains in step with the others and writes its checkpoint files; rank 0
-    // reports and writes everything else.
-    if (resume) {
-      trainer.resume();
-      if (trainer.finished_already(false)) return 0;  // rank 0 says why
-    }
-    if (r.count("minutes")) trainer.limit_sitting(r["minutes"].as<double>());
-    trainer.run();
-    return 0;
-  }
-  if (config.get<bool>("train.tensorboard"))
-    trainer.on_evaluation(tensorboard_pictures(config, demos, run));
-  const auto [actor_params, critic_params] = trainer.parameter_counts();
-  const std::string critic_text =
-      critic_params > 0 ? config.get<std::string>("critic.arch") + " critic " +
-                              std::to_string(critic_params) + " parameters (x2, plus targets)"
-                        : "no critic";
-  std::printf("method %s on %s: %s actor %lld parameters, %s\n",
-              config.get<std::string>("method").c_str(), demos->spec.suite.c_str(),
-              config.get<std::string>("actor.arch").c_str(), static_cast<long long>(actor_params),
-              critic_text.c_str());
-  std::printf("demos: %zu train, %zu new_demo, %zu new_map; run folder %s\n",
-              demos->indices("train").size(), demos->indices("new_demo").size(),
-              demos->indices("new_map").size(), run.c_str());
-  if (group)
-    std::printf("ranks: %d (this is rank 0: %d of the %d envs, %d of the %d batch's demos)\n",
-                group->size(), (config.get<int>("train.envs") + group->size() - 1) / group->size(),
-                config.get<int>("train.envs"),
-                (config.get<int>("replay.demos_per_batch") + group->size() - 1) / group->size(),
-                config.get<int>("replay.demos_per_batch"));
-  if (resume) {
-    trainer.resume();
-    // A finished run resumed with its own budget: nothing to do, and nothing written (another
-    // metrics row and final.json would only repeat its final evaluation).
-    // final.json is of this checkpoint (not of an earlier end the run was trained past).
-    bool final_here = false;
-    if (fs::exists(run + "/final.json")) try {
-        final_here = nlohmann::json::parse(core::read_file(run + "/final.json"))
-                         .value("env_steps", int64_t{-1}) == trainer.env_steps();
-      } catch (const nlohmann::json::exception&) {
-        final_here = false;  // damaged: evaluated and written again, as before
-      }
-    if (trainer.finished_already(final_here)) {
-      std::printf(
-          "this run finished at %lld env steps (%.1f minutes trained; final.json): nothing to "
-          "train, nothing written. To train on, raise its budget: --set train.env_steps=N or "
-          "--set train.max_minutes=M\n",
-          static_cast<long long>(trainer.env_steps()), trainer.elapsed_seconds() / 60.0);
-      print_eval(nlohmann::json::parse(core::read_file(run + "/final.json")));
-      return 0;
-    }
-    std::printf("resumed at %lld env steps, %.1f minutes trained\n",
-                static_cast<long long>(trainer.env_steps()), trainer.elapsed_seconds() / 60.0);
-  }
-  if (r.count("minutes")) trainer.limit_sitting(r["minutes"].as<double>());
-  const nlohmann::json eval = trainer.run();
-  // The handlers stay: a stop request that comes once training is over (as the suite forwards
-  // Ctrl-C to every run) must neither kill nor undo a finished run before final.json is written.
-  if (!trainer.finished()) {
-    std::printf(
-        "%s at %lld env steps; checkpoint written. Continue with: itorl train --run %s "
-        "--resume\n",
-        algos::stop_requested().load() ? "stopped" : "sitting over",
-        static_cast<long long>(trainer.env_steps()), run.c_str());
-    // Not an evaluation of this checkpoint: the sitting's last, labelled with its step.
-    if (!eval.empty()) {
-      std::printf("this sitting's last evaluation, at %lld env steps:\n",
-                  static_cast<long long>(eval.value("env_steps", int64_t{0})));
-      print_eval(eval);
-    }
-    return 0;
-  }
-  // The mark of a finished run (itorl suite skips it): the final evaluation, and the networks'
-  // sizes (the paper's model-size table, App. "Experiments on Different Model Parameters", counts
-  // the actor and one critic).
-  nlohmann::json final_eval = eval;
-  final_eval["parameters"] = {
-      {"actor", actor_params}, {"critic", critic_params}, {"total", actor_params + critic_params}};
-  core::write_file_atomic(run + "/final.json", final_eval.dump(2) + "\n");
-  std::printf("finished at %lld env steps\n", static_cast<long long>(trainer.env_steps()));
-  print_eval(eval);
-  return 0;
+    return launch_ranks(n, without_ranks(args), timeout > 0 ? timeout : 60);
+  };
+  return train_run(std::move(config), run, run_options).exit_code;
 }
 
 namespace {
-
-// An exported policy folder (itorl export: policy.json, policy.pt) given where a run folder is
-// expected: no config.json of its own.
-bool is_policy_only(const std::string& folder) {
-  return !fs::exists(folder + "/config.json") && algos::is_policy_folder(folder);
-}
-
-// A run folder's config.json, or an exported policy folder's policy.json, which records the
-// run's resolved config beside its "policy" section: itorl eval and render take either.
-core::Config load_run_or_policy_config(const std::string& folder,
-                                       const std::vector<std::string>& sets) {
-  if (!is_policy_only(folder)) return load_run_config(folder + "/config.json", sets);
-  const std::string file = folder + "/policy.json";
-  nlohmann::json config;
-  try {
-    config = nlohmann::json::parse(core::read_file(file));
-  } catch (const nlohmann::json::exception& e) {
-    throw core::Error(file, "", std::string("not valid JSON: ") + e.what());
-  }
-  if (!config.is_object() || !config.contains("policy"))
-    throw core::Error(file, "policy", "missing: not a policy folder written by itorl export");
-  config.erase("policy");
-  // The config as a file of its own (load_run_config reads files), this process's, removed
-  // however the load ends.
-  const std::string tmp =
-      (fs::temp_directory_path() / ("itorl-policy-config-" + std::to_string(getpid()) + ".json"))
-          .string();
-  struct Remove {
-    const std::string& path;
-    ~Remove() {
-      std::error_code ignored;
-      fs::remove(path, ignored);
-    }
-  } remove{tmp};
-  core::write_file_atomic(tmp, config.dump(2) + "\n");
-  try {
-    return load_run_config(tmp, sets);
-  } catch (const core::Error& e) {
-    throw core::Error(e.file().empty() || e.file() == tmp ? file : e.file(), e.field(),
-                      e.message());
-  }
-}
 
 // What each split of another demo file (eval --demos) is for a run: per split name, "seen"
 // when every demo is one the run trained on, "new_demo" when none is but every map is one it
@@ -622,182 +258,6 @@ std::vector<double> sweep_ranges(const std::string& text) {
     out.push_back(std::strtod(text12, nullptr));
   }
   return out;
-}
-
-// The actor of a trained run, from its latest checkpoint; the env steps it was written at.
-int64_t load_run_actor(const std::string& run, const core::Config& config, models::Actor& actor) {
-  const std::string checkpoint = run + "/checkpoints/latest.pt";
-  if (!fs::exists(checkpoint))
-    throw core::Error(checkpoint, "",
-                      "no checkpoint yet (the run has not reached train.checkpoint_every = " +
-                          std::to_string(config.get<int64_t>("train.checkpoint_every")) +
-                          " env steps, or was stopped before its first), and no kept policy (" +
-                          algos::kept_policy_folder(run) +
-                          ": `itorl study` keeps one with the study's keep_policy)");
-  return algos::load_actor(checkpoint, actor);
-}
-
-}  // namespace
-
-// The actor of a trained run: from its latest checkpoint, else from the policy a suite kept
-// (policy/, the study's keep_policy: a committed run has no checkpoints).
-TrainedActor load_trained_actor(const std::string& run, const core::Config& config,
-                                const core::DemoSet& own) {
-  TrainedActor t;
-  const std::string kept = is_policy_only(run) ? run : algos::kept_policy_folder(run);
-  if (!fs::exists(run + "/checkpoints/latest.pt") && algos::is_policy_folder(kept)) {
-    algos::LoadedPolicy policy = algos::load_policy(kept);
-    if (policy.observation_dim != own.spec.observation_dim ||
-        policy.action_dim != own.spec.action_dim)
-      throw core::Error(kept + "/policy.json", "policy",
-                        "its dimensions (observations " + std::to_string(policy.observation_dim) +
-                            ", actions " + std::to_string(policy.action_dim) +
-                            ") are not those of the run's demos (" +
-                            std::to_string(own.spec.observation_dim) + ", " +
-                            std::to_string(own.spec.action_dim) + ")");
-    t.actor = policy.actor;
-    t.env_steps = policy.env_steps;
-    t.source =
-        (kept == run ? std::string("exported policy") : std::string("kept policy (policy/)")) +
-        " from " + std::to_string(t.env_steps) + " env steps";
-    return t;
-  }
-  t.actor = algos::make_run_actor(config.values(), own);
-  t.env_steps = load_run_actor(run, config, *t.actor);
-  t.source = "checkpoint at " + std::to_string(t.env_steps) + " env steps";
-  return t;
-}
-
-// A trained run's demos: its demos.h5; or, in a run folder without one (a suite's committed
-// runs keep none: .gitignore), the demos made again as `itorl train` made them: generated from
-// the config's suite and seed, or read from the demo file its config names. Those are checked
-// against the digest its kept policy records (policy/, if kept) and written to <run>/demos.h5
-// for the next command.
-core::DemoSet run_demo_set(const std::string& run, const core::Config& config) {
-  const std::string file = run + "/demos.h5";
-  if (fs::exists(file)) return core::read_demo_file(file);
-  // An exported policy folder: its demos are made again from the config it records, checked
-  // against its digest, and not written into the folder (it stays two small files).
-  const bool policy_only = is_policy_only(run);
-  if (!fs::exists(run + "/config.json") && !policy_only)
-    throw core::Error(file, "",
-                      "missing, and " + run +
-                          " has no config.json: neither a run folder nor a policy folder "
-                          "(policy.json, policy.pt)");
-  const std::string named = config.get<std::string>("demos");
-  std::shared_ptr<core::DemoSet> from_file;
-  if (!named.empty()) {
-    if (!fs::exists(named))
-      throw core::Error(file, "",
-                        "missing, and so is the demo file the run trained on (config.json's "
-                        "demos: " +
-                            named + ")");
-    std::printf("%s has no demos.h5: reading them again from %s (config.json's demos)\n",
-                run.c_str(), named.c_str());
-    from_file = std::make_shared<core::DemoSet>(core::read_demo_file(named));
-  } else {
-    std::printf(
-        "%s has no demos.h5 (%s): generating them again from its %s (suite %s, preset %s, "
-        "seed %llu)\n",
-        run.c_str(),
-        policy_only ? "a policy folder keeps none" : "a suite's committed runs keep none",
-        policy_only ? "policy.json's config" : "config.json",
-        config.get<std::string>("suite.name").c_str(),
-        config.get<std::string>("suite.preset").c_str(),
-        static_cast<unsigned long long>(config.get<uint64_t>("seed")));
-  }
-  std::fflush(stdout);
-  const auto set = run_demos(config, true, from_file);
-  const std::string digest = core::demo_digest(*set);
-  const std::string policy_file =
-      (policy_only ? run : algos::kept_policy_folder(run)) + "/policy.json";
-  std::string checked = "no kept policy to check them against";
-  if (fs::exists(policy_file)) {
-    nlohmann::json policy;
-    try {
-      policy = nlohmann::json::parse(core::read_file(policy_file));
-    } catch (const nlohmann::json::exception& e) {
-      throw core::Error(policy_file, "", std::string("not valid JSON: ") + e.what());
-    }
-    const nlohmann::json recorded = policy.contains("policy") && policy["policy"].is_object()
-                                        ? policy["policy"].value("demos_digest", nlohmann::json())
-                                        : nlohmann::json();
-    if (recorded.is_string() && recorded.get<std::string>() != digest)
-      throw core::Error(
-          policy_file, "policy.demos_digest",
-          "the run trained on demos of digest " + recorded.get<std::string>() +
-              ", but those made again from its config have digest " + digest +
-              ": this build does not make the same demos (a changed expert, env or preset?). "
-              "Evaluate the run where it was trained, or train it again");
-    if (recorded.is_string()) checked = "as the kept policy records";
-  }
-  if (!policy_only) try {
-      core::write_demo_file(file, *set);
-    } catch (const core::Error& e) {
-      std::printf("note: not kept (%s)\n", e.what());
-    }
-  std::printf("demos: %zu, digest %s (%s)\n", set->demos.size(), digest.c_str(), checked.c_str());
-  return *set;
-}
-
-namespace {
-
-// A run's best/ (train.keep_best), or an Error saying why there is none.
-std::string best_policy_folder(const std::string& run, const core::Config& config) {
-  const std::string method = config.get<std::string>("method");
-  if (algos::method(method).algorithm == "none")
-    throw core::Error(run, "--best",
-                      "method " + method + " learns nothing: there is no best policy");
-  const std::string best = run + "/best";
-  if (!algos::is_policy_folder(best))
-    throw core::Error(best, "--best",
-                      "no best policy: the run keeps one only with train.keep_best set, from "
-                      "its first evaluation on");
-  return best;
-}
-
-// The demos a command runs a trained run on: its own (`own`, its demos.h5), or those of `file`,
-// which must fit the run: the same domain and the same observation, action and task parameter
-// dimensions (else refused, both files named). Env options and feature columns that differ from
-// the run's (a longer view) are said, not refused: they are what a user may mean to test.
-core::DemoSet demos_for_run(const std::string& run, const core::DemoSet& own,
-                            const std::string& file) {
-  core::DemoSet set = core::read_demo_file(file);
-  const std::string run_file = run + "/demos.h5";
-  const auto& a = own.spec;
-  const auto& b = set.spec;
-  const auto& registry = envs::SuiteRegistry::global();
-  const auto refuse = [&](const std::string& what) {
-    throw core::Error(
-        file, "--demos",
-        "does not fit the run " + run + ": " + what + " (the run's demos: " + run_file + ")");
-  };
-  if (registry.domain_of(a.suite).name != registry.domain_of(b.suite).name)
-    refuse("its suite " + b.suite + " is of another domain than the run's " + a.suite);
-  const std::pair<const char*, std::pair<int, int>> dims[] = {
-      {"observation_dim", {a.observation_dim, b.observation_dim}},
-      {"action_dim", {a.action_dim, b.action_dim}},
-      {"task_param_dim", {a.task_param_dim, b.task_param_dim}}};
-  for (const auto& [name, d] : dims)
-    if (d.first != d.second)
-      refuse(std::string(name) + " " + std::to_string(d.second) + ", the run's " +
-             std::to_string(d.first));
-  // The features are R_Itor's space: no actor reads them, and the env is rebuilt from the file,
-  // so its features and the demos' agree (`track` looks them up in both). A run evaluates on
-  // either of Reacher's layouts.
-  std::string differ;
-  if (a.feature_dim != b.feature_dim)
-    differ += " features " + std::to_string(b.feature_dim) +
-              " (run: " + std::to_string(a.feature_dim) + ")";
-  if (a.env_options.is_object() && b.env_options.is_object())
-    for (const auto& [key, value] : b.env_options.items())
-      if (a.env_options.contains(key) && a.env_options[key] != value)
-        differ += " " + key + " " + value.dump() + " (run: " + a.env_options[key].dump() + ")";
-  if (a.suite != b.suite || !differ.empty())
-    std::printf("note: %s holds %s demos%s%s\n", file.c_str(), b.suite.c_str(),
-                a.suite != b.suite ? (", the run trained on " + a.suite).c_str() : "",
-                differ.empty() ? "" : ("; env options differ:" + differ).c_str());
-  return set;
 }
 
 }  // namespace
@@ -936,7 +396,7 @@ int command_eval(const std::vector<std::string>& args) {
       for (const auto& [name, res] : results)
         std::printf("  %-9s starts offset by U(±%g) per axis: %d draws on a wall skipped\n",
                     name.c_str(), eval_options.start_offset, res.skipped_starts);
-    print_eval(eval);
+    print_evaluation(eval);
     if (r.count("out")) {
       eval["run"] = run;
       eval["demos"] = demo_file;
@@ -1021,22 +481,6 @@ int command_export(const std::vector<std::string>& args) {
               out.c_str(), run.c_str(), static_cast<double>(bytes) / 1e3,
               pusher_expert ? "; control.pusher_expert takes it" : "");
   return 0;
-}
-
-std::string keep_run_policy(const std::string& run) {
-  const std::string out = algos::kept_policy_folder(run);
-  if (algos::is_policy_folder(out) || !fs::exists(run + "/checkpoints/latest.pt")) return "";
-  // Exported beside, then renamed: a policy/ folder is whole or absent. The temporary's name
-  // is one .gitignore leaves out (*.tmp.*).
-  const std::string partial = out + ".tmp.export";
-  fs::remove_all(partial);
-  algos::export_policy(run, partial);
-  fs::remove_all(out);  // a policy/ without policy.json, left by hand
-  fs::rename(partial, out);
-  const auto bytes = fs::file_size(out + "/policy.pt");
-  char text[64];
-  std::snprintf(text, sizeof text, " (%.0f kB)", static_cast<double>(bytes) / 1e3);
-  return out + text;
 }
 
 int render_run(const std::string& run, const std::string& split, int index, const std::string& out,

@@ -1,4 +1,4 @@
-// libFuzzer target: the command line's config loader (tools::load_config). The input's first
+// libFuzzer target: the command line's config loader (experiment::load_config). The input's first
 // line is a config file's text, every further line one --set assignment. A clean core::Error
 // is the only acceptable outcome.
 
@@ -8,8 +8,8 @@
 #include <vector>
 
 #include "core/error.h"
+#include "experiment/config_schema.h"
 #include "fuzz_input.h"
-#include "tools/config_schema.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);
@@ -24,7 +24,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string file =
       itorl::fuzz::as_file(reinterpret_cast<const uint8_t*>(first.data()), first.size(), ".json");
   try {
-    const itorl::core::Config config = itorl::tools::load_config(file, sets);
+    const itorl::core::Config config = itorl::experiment::load_config(file, sets);
     (void)config.values().dump();
   } catch (const itorl::core::Error&) {
   }

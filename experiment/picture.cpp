@@ -1,11 +1,11 @@
-#include "tools/picture.h"
+#include "experiment/picture.h"
 
 #include <cmath>
 
 #include "core/canvas.h"
 #include "core/error.h"
 
-namespace itorl::tools {
+namespace itorl::experiment {
 
 void save_picture(const envs::TaskSuite& suite, const envs::Env& env, const core::Demo& demo,
                   const core::MatrixRF& path, const std::string& title, int size,
@@ -26,4 +26,4 @@ void append_features(const envs::Env& env, core::MatrixRF& path) {
   path.row(path.rows() - 1) = f.transpose();
 }
 
-}  // namespace itorl::tools
+}  // namespace itorl::experiment

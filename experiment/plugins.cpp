@@ -1,4 +1,4 @@
-#include "tools/plugins.h"
+#include "experiment/plugins.h"
 
 #include <vector>
 
@@ -7,7 +7,7 @@
 #include "envs/registry.h"
 #include "models/registry.h"
 
-namespace itorl::tools {
+namespace itorl::experiment {
 
 void load_plugin(const std::string& path) {
   auto& models = models::Registry::global();
@@ -36,4 +36,4 @@ void load_plugin(const std::string& path) {
                       "ITORL_REGISTER_DOMAIN from envs/registry.h)");
 }
 
-}  // namespace itorl::tools
+}  // namespace itorl::experiment

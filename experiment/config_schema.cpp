@@ -1,4 +1,4 @@
-#include "tools/config_schema.h"
+#include "experiment/config_schema.h"
 
 #include <algorithm>
 #include <filesystem>
@@ -14,10 +14,10 @@
 #include "algos/sac.h"
 #include "algos/trainer.h"
 #include "envs/registry.h"
+#include "experiment/plugins.h"
 #include "models/registry.h"
-#include "tools/plugins.h"
 
-namespace itorl::tools {
+namespace itorl::experiment {
 
 namespace {
 
@@ -146,60 +146,20 @@ nlohmann::json config_defaults(const std::string& method_name,
 }
 
 nlohmann::json config_ranges() {
-  // Intervals (core::Config::set_ranges) for the framework's numeric keys. The domain sections
-  // and the architectures check their own options when built (check_config).
-  const std::string count = "[0, 1e12]", positive_count = "[1, 1e12]", rate = "(0, 10]";
+  // Intervals (core::Config::set_ranges) for the framework's numeric keys: the top level's here,
+  // each section's beside its defaults (its options struct's ranges()). The domain sections and
+  // the architectures check their own options when built (check_config).
   return {{"seed", "[0, 1.8446744073709552e19]"},
           {"threads", "[1, 1024]"},
           {"ranks", "[1, 4096]"},
-          {"suite",
-           {{"maps", "[1, 1e6]"},
-            {"train_demos_per_map", "[1, 1e7]"},
-            {"new_demos_per_map", "[0, 1e7]"},
-            {"new_maps", "[0, 1e6]"},
-            {"new_map_demos", "[0, 1e7]"}}},
-          {"sac",
-           {{"gamma", "[0, 1]"},
-            {"tau", "(0, 1]"},
-            {"actor_lr", rate},
-            {"critic_lr", rate},
-            {"alpha_lr", rate},
-            {"weight_decay", "[0, 1]"},
-            {"initial_alpha", "(0, 1e6]"},
-            {"target_entropy", "[-1e6, 1e6]"},
-            {"target_clip", "[0, 1e12]"},
-            {"batch_size", "[1, 1e7]"}}},
-          {"bc", {{"lr", rate}, {"weight_decay", "[0, 1]"}}},
-          {"reward",
-           {{"eta", "(0, 1e6]"},
-            {"alpha", "[0, 1e9]"},
-            {"reference_death", "[-1e6, 0]"},
-            {"feature_scale", "(0, 1e6]"},
-            {"action_weight", "[0, 1e6]"},
-            {"progress", "[0, 1e6]"}}},
-          {"normalize", {{"std_floor", "(0, 1e6]"}}},
-          {"replay",
-           {{"size", "[1, 1e11]"},
-            {"min_per_demo", "[1, 1e10]"},
-            {"demos_per_batch", "[1, 1e6]"},
-            {"demo_fraction", "[0, 1]"},
-            {"per_demo", "[0, 1e10]"}}},
-          {"train",
-           {{"env_steps", positive_count},
-            {"envs", "[1, 4096]"},
-            {"updates_per_collect", "[1, 1e6]"},
-            {"warmup_steps", count},
-            {"eval_every", count},
-            {"checkpoint_every", count},
-            {"start_noise", "[0, 100]"},
-            {"max_minutes", "[0, 1e8]"},
-            {"failure_weighted", "[0, 1]"},
-            {"failure_window", "[1, 1e6]"}}},
-          {"eval",
-           {{"episodes", "[1, 1e8]"},
-            {"seed", "[0, 1.8446744073709552e19]"},
-            {"envs", "[1, 4096]"},
-            {"start_offset", "[0, 1000]"}}}};
+          {"suite", envs::SuiteOptions::ranges()},
+          {"sac", algos::SacOptions::ranges()},
+          {"bc", algos::BcOptions::ranges()},
+          {"reward", algos::RewardOptions::ranges()},
+          {"normalize", algos::NormalizeOptions::ranges()},
+          {"replay", algos::ReplayOptions::ranges()},
+          {"train", algos::TrainOptions::ranges()},
+          {"eval", algos::EvalOptions::ranges()}};
 }
 
 const std::vector<RunSize>& run_sizes() {
@@ -342,4 +302,4 @@ core::Config load_run_config(const std::string& run_config, const std::vector<st
   return load(run_config, sets, plugins, /*presets=*/false);
 }
 
-}  // namespace itorl::tools
+}  // namespace itorl::experiment

@@ -8,7 +8,7 @@
 
 #include "core/config.h"
 
-namespace itorl::tools {
+namespace itorl::experiment {
 
 /// The schema for `method` on `suite`: top-level keys, sections "suite" (envs::SuiteOptions),
 /// the suite's domain section (e.g. "maze": its registered defaults), "actor" and "critic"
@@ -60,4 +60,4 @@ core::Config load_config(const std::string& config_file, const std::vector<std::
 core::Config load_run_config(const std::string& run_config, const std::vector<std::string>& sets,
                              const std::vector<std::string>& plugins = {});
 
-}  // namespace itorl::tools
+}  // namespace itorl::experiment

@@ -7,7 +7,7 @@
 #include "core/demo.h"
 #include "envs/task_suite.h"
 
-namespace itorl::tools {
+namespace itorl::experiment {
 
 /// Draws `demo` with `env` in its current state and `path` (features per step) as `suite` draws
 /// them, and saves a picture `size` pixels wide (its height from the suite's aspect) as PNG or
@@ -19,4 +19,4 @@ void save_picture(const envs::TaskSuite& suite, const envs::Env& env, const core
 /// Appends env.features() as one row of `path`.
 void append_features(const envs::Env& env, core::MatrixRF& path);
 
-}  // namespace itorl::tools
+}  // namespace itorl::experiment

@@ -19,7 +19,7 @@ namespace itorl::algos {
 struct EvalOptions;
 }  // namespace itorl::algos
 
-namespace itorl::tools {
+namespace itorl::experiment {
 
 /// What draw_episode saw: the episode's end, and the attention map's size when one was drawn.
 struct EpisodeDrawing {
@@ -77,4 +77,4 @@ void save_grid(const std::vector<std::string>& panels, const std::vector<std::st
                const std::vector<core::Color>& colors, int columns, const std::string& title,
                const std::string& out);
 
-}  // namespace itorl::tools
+}  // namespace itorl::experiment

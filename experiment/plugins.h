@@ -4,11 +4,11 @@
 
 #include <string>
 
-namespace itorl::tools {
+namespace itorl::experiment {
 
 /// Loads a plugin library. An Error names the file and says why when it cannot be loaded, when
 /// a registration in it failed, or when it registers nothing. Loading the same file twice is
 /// harmless.
 void load_plugin(const std::string& path);
 
-}  // namespace itorl::tools
+}  // namespace itorl::experiment

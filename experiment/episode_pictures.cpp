@@ -1,4 +1,4 @@
-#include "tools/episode_pictures.h"
+#include "experiment/episode_pictures.h"
 
 #include <algorithm>
 #include <cmath>
@@ -10,9 +10,9 @@
 #include "core/canvas.h"
 #include "core/error.h"
 #include "core/line_plot.h"
-#include "tools/picture.h"
+#include "experiment/picture.h"
 
-namespace itorl::tools {
+namespace itorl::experiment {
 
 // Paper Fig. 6(b): rows are agent steps (0 at the top), columns demo steps, coloured by weight,
 // with tick numbers on both axes and the colour scale beside.
@@ -183,4 +183,4 @@ EpisodeDrawing draw_eval_episode(models::Actor& actor, const models::ActionBound
                       attention_out, "", start);
 }
 
-}  // namespace itorl::tools
+}  // namespace itorl::experiment
