@@ -30,6 +30,11 @@ inline bool crossed(const TrainStatus& s, int64_t every) {
 
 class Trainer;
 
+/// The names of the trainer's built-in hooks (Trainer::replace_hook, builtin_hook_names()).
+inline constexpr const char* kEvaluationHook = "evaluation";
+inline constexpr const char* kCheckpointHook = "checkpoint";
+inline constexpr const char* kProgressHook = "progress";
+
 class TrainHook {
  public:
   virtual ~TrainHook() = default;

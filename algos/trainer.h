@@ -88,10 +88,6 @@ std::atomic<bool>& stop_requested();
 
 class ProcessGroup;
 
-inline constexpr const char* kEvaluationHook = "evaluation";
-inline constexpr const char* kCheckpointHook = "checkpoint";
-inline constexpr const char* kProgressHook = "progress";
-
 /// What an EvaluationHook is shown, on rank 0, right after an evaluation and its metrics row.
 struct EvaluationView {
   int64_t env_steps = 0;
@@ -161,7 +157,8 @@ class Trainer {
   ///   the metrics.csv row and the event stream's scalars, best/ (train.keep_best), then the
   ///   on_evaluation() function. run() returns its last evaluation;
   /// - kCheckpointHook ("checkpoint"): every train.checkpoint_every env steps and at the end;
-  /// - kProgressHook ("progress"): the live progress line (rank 0).
+  /// - kProgressHook ("progress"): the live progress line (rank 0 only: a replacement runs on
+  ///   rank 0, and on the other ranks is attached but never called).
   static const std::vector<std::string>& builtin_hook_names();
   /// An Error (field "hooks") unless `name` is one of builtin_hook_names().
   static void check_builtin_hook(const std::string& name);

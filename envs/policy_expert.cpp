@@ -30,8 +30,9 @@ std::unique_ptr<PolicyExpert> load_policy_expert(const PolicyExpertRequest& requ
     throw core::Error("", request.field,
                       request.suite +
                           " records its demos with a trained policy, which the learning layer "
-                          "loads: no loader is installed (the itorl command line installs one: "
-                          "algos::install_policy_expert_loader)");
+                          "loads: no loader is installed (the run layer installs one, "
+                          "experiment::wire_services, which the itorl command line and train_run "
+                          "call; or algos::install_policy_expert_loader)");
   auto expert = l(request);
   if (!expert) throw core::Error(request.folder, request.field, "no expert was loaded");
   if (expert->observation_dim() != request.spec.observation_dim)

@@ -2,9 +2,9 @@
 // envs::PolicyExpert: a trained policy that a domain records its demos with, where no scripted
 // expert works (control/pusher's). A domain says what the policy must be (a PolicyExpertRequest:
 // the folder, the suite and method it was trained with, the config values it needs, the env it
-// acts in); the learning layer loads it (algos::install_policy_expert_loader, which the command
-// line calls). A domain-neutral seam: the framework's code names no concrete domain, and no torch
-// is needed here (ARCHITECTURE.md).
+// acts in); the learning layer loads it (algos::install_policy_expert_loader, installed by the
+// run layer's composition root, experiment::wire_services). A domain-neutral seam: the framework's
+// code names no concrete domain, and no torch is needed here (ARCHITECTURE.md).
 
 #include <Eigen/Core>
 

@@ -1,6 +1,7 @@
 #pragma once
-// The configuration of the itorl command line: every key, its default, and how a suite's
-// preset fills in the sizes and task-dependent settings the user did not set.
+// The configuration of a run (the run layer's schema, which the command line and train_run
+// callers share): every key, its default and range, and how a suite's preset fills in the sizes
+// and task-dependent settings the user did not set.
 
 #include <optional>
 #include <string>

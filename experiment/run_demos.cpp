@@ -15,6 +15,7 @@
 #include "core/progress.h"
 #include "envs/registry.h"
 #include "experiment/run_policy.h"
+#include "experiment/services.h"
 
 namespace itorl::experiment {
 namespace fs = std::filesystem;
@@ -91,6 +92,7 @@ void take_from_demo_file(core::Config& config, const core::DemoSet& demos, const
 std::shared_ptr<core::DemoSet> make_run_demos(const core::Config& config, bool show_progress,
                                               std::shared_ptr<core::DemoSet> from_file) {
   if (from_file) return from_file;
+  wire_services();  // a domain that records its demos with a trained policy (control/pusher)
   const auto suite = envs::make_suite(config.values());
   std::shared_ptr<core::DemoSet> set;
   if (!show_progress) {

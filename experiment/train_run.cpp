@@ -133,15 +133,27 @@ algos::EvaluationHook tensorboard_pictures(const core::Config& config,
 
 }  // namespace
 
-TrainRunResult train_run(core::Config config, const std::string& run,
-                         const TrainRunOptions& options) {
-  const bool resume = options.resume;
-  for (const auto& [name, hook] : options.replace) algos::Trainer::check_builtin_hook(name);
+void check_run_folder(const std::string& run, bool resume) {
   if (!resume && fs::exists(run + "/checkpoints/latest.pt"))
     throw core::Error(
         run, "", "this run has a checkpoint: add --resume to continue it, or choose another --run");
   if (resume && !fs::exists(run + "/config.json"))
     throw core::Error(run + "/config.json", "", "missing: nothing to resume in " + run);
+}
+
+TrainRunResult train_run(core::Config config, const std::string& run,
+                         const TrainRunOptions& options) {
+  const bool resume = options.resume;
+  check_run_folder(run, resume);
+  for (const auto& [name, hook] : options.replace) algos::Trainer::check_builtin_hook(name);
+  if (options.sitting_minutes && !(*options.sitting_minutes > 0))
+    throw core::Error("", "--minutes", "must be positive");
+  const bool own_evaluation = options.replace.count(algos::kEvaluationHook) > 0;
+  if (own_evaluation && !config.get<std::string>("train.keep_best").empty())
+    throw core::Error("", "train.keep_best",
+                      "is " + config.get<std::string>("train.keep_best") +
+                          ", but the built-in evaluation, which keeps best/, is replaced: set "
+                          "train.keep_best=\"\" or keep the built-in evaluation");
   // One rank of a data-parallel run, if torchrun's variables (or the launcher's) say so.
   const auto group_spec = algos::ProcessGroupSpec::from_environment();
   if (group_spec && config.get<int>("ranks") != group_spec->world_size)
@@ -192,6 +204,10 @@ TrainRunResult train_run(core::Config config, const std::string& run,
       std::fprintf(stderr, "itorl: removed %d temporary file(s) a killed sitting left in %s\n",
                    removed, run.c_str());
   }
+  if (untrained && (!options.hooks.empty() || !options.replace.empty()))
+    throw core::Error("", "method",
+                      "is " + config.get<std::string>("method") +
+                          ", which trains nothing: there is no training loop for hooks to join");
   if (untrained) {
     if (group_spec && group_spec->rank > 0) return {};  // one process evaluates
     return evaluate_untrained(config, run, resume, from_file);
@@ -224,11 +240,11 @@ TrainRunResult train_run(core::Config config, const std::string& run,
       trainer.resume();
       if (trainer.finished_already(false)) return {0, true, trainer.env_steps(), {}};
     }
-    if (options.sitting_minutes > 0) trainer.limit_sitting(options.sitting_minutes);
+    if (options.sitting_minutes) trainer.limit_sitting(*options.sitting_minutes);
     const nlohmann::json eval = trainer.run();
     return {0, trainer.finished(), trainer.env_steps(), eval};
   }
-  if (config.get<bool>("train.tensorboard"))
+  if (config.get<bool>("train.tensorboard") && !own_evaluation)
     trainer.on_evaluation(tensorboard_pictures(config, demos, run));
   const auto [actor_params, critic_params] = trainer.parameter_counts();
   const std::string critic_text =
@@ -266,14 +282,15 @@ TrainRunResult train_run(core::Config config, const std::string& run,
           "train, nothing written. To train on, raise its budget: --set train.env_steps=N or "
           "--set train.max_minutes=M\n",
           static_cast<long long>(trainer.env_steps()), trainer.elapsed_seconds() / 60.0);
-      const nlohmann::json final_eval = nlohmann::json::parse(core::read_file(run + "/final.json"));
+      nlohmann::json final_eval = nlohmann::json::parse(core::read_file(run + "/final.json"));
       print_evaluation(final_eval);
+      final_eval.erase("parameters");  // the evaluation, as a run that finishes now returns it
       return {0, true, trainer.env_steps(), final_eval};
     }
     std::printf("resumed at %lld env steps, %.1f minutes trained\n",
                 static_cast<long long>(trainer.env_steps()), trainer.elapsed_seconds() / 60.0);
   }
-  if (options.sitting_minutes > 0) trainer.limit_sitting(options.sitting_minutes);
+  if (options.sitting_minutes) trainer.limit_sitting(*options.sitting_minutes);
   const nlohmann::json eval = trainer.run();
   // The handlers stay: a stop request that comes once training is over (as the suite forwards
   // Ctrl-C to every run) must neither kill nor undo a finished run before final.json is written.

@@ -9,6 +9,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -27,14 +28,16 @@ struct TrainRunOptions {
   /// then the run's own (load_run_config of its config.json). false: a new run, refused if
   /// run_dir has a checkpoint.
   bool resume = false;
-  /// Train at most this many more minutes in this sitting (0: no limit; train.max_minutes still
-  /// bounds the run).
-  double sitting_minutes = 0;
+  /// Train at most this many more minutes in this sitting (> 0; unset: no limit of its own;
+  /// train.max_minutes still bounds the run).
+  std::optional<double> sitting_minutes;
   /// Hooks the loop calls after its built-in ones (algos::TrainHook; attach() gives them the
   /// trainer).
   std::vector<std::shared_ptr<algos::TrainHook>> hooks;
   /// Built-in hooks replaced by name (algos::Trainer::builtin_hook_names(): "evaluation",
-  /// "checkpoint", "progress"); a null hook drops the built-in one.
+  /// "checkpoint", "progress"); a null hook drops the built-in one. Without the built-in
+  /// evaluation nothing writes eval/, metrics.csv, TensorBoard's scalars and pictures or best/
+  /// (so train.keep_best is refused). Hooks need a method that trains (`track` is refused).
   std::map<std::string, std::shared_ptr<algos::TrainHook>> replace;
   /// Starts the ranks when the config's `ranks` is above 1 and this process is not already one
   /// of a group (torchrun's RANK and WORLD_SIZE): `itorl train` runs itself once per rank.
@@ -47,8 +50,13 @@ struct TrainRunResult {
   int exit_code = 0;          ///< 0, or what launch_ranks returned
   bool finished = false;      ///< the run is over and final.json written (now or before)
   int64_t env_steps = 0;      ///< where the run stands (0 when launch_ranks ran it)
-  nlohmann::json evaluation;  ///< this sitting's last evaluation ({} if none)
+  nlohmann::json evaluation;  ///< the run's last evaluation ({} if none: replaced, or launched)
 };
+
+/// The refusals that need only the folder, before a config is loaded: a new run (`resume`
+/// false) where a checkpoint is ("add --resume"), a resume with no config.json. train_run
+/// makes them too; `itorl train` makes them first, so that they come before the config's own.
+void check_run_folder(const std::string& run_dir, bool resume);
 
 /// Trains (or, with options.resume, continues) the run in `run_dir` with the resolved `config`
 /// (load_config, check_config). A method that learns nothing (`track`) is evaluated instead. On

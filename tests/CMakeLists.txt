@@ -47,7 +47,7 @@ endif()
 if(NOT ITORL_WITH_TORCH)
   return()
 endif()
-itorl_test(test_config itorl_cli)
+itorl_test(test_config itorl_experiment)
 itorl_test(control/test_shipped_expert itorl_envs itorl_algos)
 itorl_test(test_cli itorl_cli)
 add_dependencies(test_cli itorl)
@@ -66,10 +66,13 @@ target_precompile_headers(test_da_networks PRIVATE <torch/torch.h>)
 foreach(t test_action_bounds test_attention_kernel test_flop_counter test_fused_layers test_baseline_networks test_bc test_critic_ensemble
           test_checkpoint test_collector test_demo_sampler test_evaluator test_flat_parameters test_imitator_reward test_policy_file
           test_replay test_sac test_track
-          test_trainer test_train_run test_best_policy test_imitator)
+          test_trainer test_best_policy test_imitator)
   itorl_test(${t} itorl_algos itorl_cli)
   target_precompile_headers(${t} REUSE_FROM test_da_networks)
 endforeach()
+# The run layer's door, linked against that layer alone (not the command line above it).
+itorl_test(test_train_run itorl_experiment)
+target_precompile_headers(test_train_run REUSE_FROM test_da_networks)
 target_compile_definitions(test_baseline_networks PRIVATE ITORL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # The fuzzers' findings replayed through their entry points (tests/fuzz/*.cpp, compiled here
 # with gcc and without libFuzzer).

@@ -14,6 +14,7 @@
 #include "core/atomic_file.h"
 #include "core/demo.h"
 #include "core/error.h"
+#include "core/file_lock.h"
 #include "experiment/config_schema.h"
 #include "experiment/train_run.h"
 #include "tests/test_support.h"
@@ -116,6 +117,7 @@ TEST(TrainRun, TheBuiltInEvaluationIsFinalJsonAndAFinishedRunResumedTrainsNothin
   EXPECT_TRUE(fs::exists(run + "/eval/160.json"));
   EXPECT_TRUE(fs::exists(run + "/metrics.csv"));
   const std::string final_text = core::read_file(run + "/final.json");
+  const std::string metrics_text = core::read_file(run + "/metrics.csv");
   const nlohmann::json final_json = nlohmann::json::parse(final_text);
   EXPECT_EQ(final_json["seen"], first.evaluation["seen"]);
   EXPECT_EQ(final_json["env_steps"].get<int64_t>(), 160);
@@ -127,7 +129,10 @@ TEST(TrainRun, TheBuiltInEvaluationIsFinalJsonAndAFinishedRunResumedTrainsNothin
   EXPECT_TRUE(again.finished);
   EXPECT_EQ(again.env_steps, 160);
   EXPECT_EQ(again.evaluation["seen"], first.evaluation["seen"]);
-  EXPECT_EQ(core::read_file(run + "/final.json"), final_text);  // nothing written
+  // Nothing trained or written: a second final evaluation would add a metrics row.
+  EXPECT_EQ(core::read_file(run + "/metrics.csv"), metrics_text);
+  EXPECT_EQ(core::read_file(run + "/final.json"), final_text);
+  EXPECT_FALSE(again.evaluation.contains("parameters"));
 }
 
 TEST(TrainRun, DroppingTheCheckpointLeavesNothingToResume) {
@@ -164,7 +169,7 @@ TEST(TrainRun, ANewRunWhereACheckpointIsIsRefused) {
     experiment::train_run(tiny(80), run);
     FAIL() << "a new run over a checkpoint was accepted";
   } catch (const core::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("--resume"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("has a checkpoint"), std::string::npos) << e.what();
   }
 }
 
@@ -181,9 +186,19 @@ TEST(TrainRun, RanksWithoutALauncherOrWithTheCallersHooksAreRefusedBeforeAnyTrai
   }
   experiment::TrainRunOptions options;
   int launched = 0;
-  options.launch_ranks = [&](int) { return ++launched, 0; };
+  // The ranks started run while this process holds the folder's lock.
+  options.launch_ranks = [&](int n) {
+    EXPECT_EQ(n, 2);
+    EXPECT_TRUE(core::FileLock::held_by_other(run + "/.train.lock"));
+    return ++launched, 0;
+  };
   options.hooks.push_back(std::make_shared<Counting>());
-  EXPECT_THROW(experiment::train_run(tiny(80, {"ranks=2"}), run, options), core::Error);
+  try {
+    experiment::train_run(tiny(80, {"ranks=2"}), run, options);
+    FAIL() << "hooks with ranks started here were accepted";
+  } catch (const core::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("hooks"), std::string::npos) << e.what();
+  }
   EXPECT_EQ(launched, 0);
   EXPECT_FALSE(fs::exists(run));
   // Without hooks the launcher is what runs the ranks.
@@ -192,4 +207,28 @@ TEST(TrainRun, RanksWithoutALauncherOrWithTheCallersHooksAreRefusedBeforeAnyTrai
   EXPECT_EQ(launched, 1);
   EXPECT_EQ(launched_run.exit_code, 0);
   EXPECT_FALSE(fs::exists(run + "/final.json"));
+}
+
+TEST(TrainRun, AReplacedEvaluationWithKeepBestOrAMethodThatTrainsNothingIsRefused) {
+  itorl::testing::TempDir dir;
+  experiment::TrainRunOptions options;
+  options.replace[algos::kEvaluationHook] = std::make_shared<Counting>();
+  try {
+    experiment::train_run(tiny(80, {"train.keep_best=seen"}), dir.file("best"), options);
+    FAIL() << "keep_best without the built-in evaluation was accepted";
+  } catch (const core::Error& e) {
+    EXPECT_EQ(e.field(), "train.keep_best");
+  }
+  try {
+    experiment::train_run(experiment::load_config("", {"suite.preset=tiny", "method=track"}),
+                          dir.file("track"), options);
+    FAIL() << "hooks for a method that trains nothing were accepted";
+  } catch (const core::Error& e) {
+    EXPECT_EQ(e.field(), "method");
+  }
+  options.replace.clear();
+  options.sitting_minutes = 0.0;
+  EXPECT_THROW(experiment::train_run(tiny(80), dir.file("minutes"), options), core::Error);
+  EXPECT_FALSE(fs::exists(dir.file("best")));
+  EXPECT_FALSE(fs::exists(dir.file("minutes")));
 }

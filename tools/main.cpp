@@ -11,10 +11,10 @@
 #include <new>
 #include <string>
 
-#include "algos/run_expert.h"
 #include "core/allocator.h"
 #include "core/error.h"
 #include "core/fatal_signal.h"
+#include "experiment/services.h"
 #include "tools/commands.h"
 
 namespace {
@@ -35,7 +35,7 @@ int main(int argc, char** argv) {
   // before it died is on disk.
   std::setvbuf(stdout, nullptr, _IOLBF, 0);
   try {
-    itorl::algos::install_policy_expert_loader();  // control/pusher's trained expert
+    itorl::experiment::wire_services();  // control/pusher's trained expert, for every command
     return itorl::tools::run_cli(argc, argv);
   } catch (const itorl::core::Error& e) {
     std::fprintf(stderr, "itorl: error: %s\n", e.what());

@@ -7,6 +7,6 @@ function(itorl_fuzz_target name)
 endfunction()
 
 itorl_fuzz_target(fuzz_demo_file itorl_core)
-itorl_fuzz_target(fuzz_config itorl_cli)
+itorl_fuzz_target(fuzz_config itorl_experiment)
 itorl_fuzz_target(fuzz_study_file itorl_cli)
 itorl_fuzz_target(fuzz_checkpoint itorl_algos ZLIB::ZLIB)

@@ -1,4 +1,4 @@
-// libFuzzer target: the command line's config loader (experiment::load_config). The input's first
+// libFuzzer target: the run layer's config loader (experiment::load_config). The input's first
 // line is a config file's text, every further line one --set assignment. A clean core::Error
 // is the only acceptable outcome.
 
