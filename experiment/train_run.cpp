@@ -156,13 +156,17 @@ TrainRunResult train_run(core::Config config, const std::string& run,
                           "train.keep_best=\"\" or keep the built-in evaluation");
   // One rank of a data-parallel run, if torchrun's variables (or the launcher's) say so.
   const auto group_spec = algos::ProcessGroupSpec::from_environment();
-  if (group_spec && config.get<int>("ranks") != group_spec->world_size)
-    throw core::Error("", "ranks",
-                      "is " + std::to_string(config.get<int>("ranks")) + ", but WORLD_SIZE is " +
-                          std::to_string(group_spec->world_size));
-  // Ranks to start here, refused before anything is read or written if they cannot be.
-  const bool untrained = algos::method(config.get<std::string>("method")).algorithm == "none";
   const int ranks = config.get<int>("ranks");
+  if (group_spec && ranks != group_spec->world_size)
+    throw core::Error("", "ranks",
+                      "is " + std::to_string(ranks) + ", but WORLD_SIZE is " +
+                          std::to_string(group_spec->world_size));
+  const bool untrained = algos::method(config.get<std::string>("method")).algorithm == "none";
+  if (untrained && (!options.hooks.empty() || !options.replace.empty()))
+    throw core::Error("", "method",
+                      "is " + config.get<std::string>("method") +
+                          ", which trains nothing: there is no training loop for hooks to join");
+  // Ranks to start here, refused before anything is read or written if they cannot be.
   const bool launch = !group_spec && ranks > 1 && !untrained;
   if (launch && !options.launch_ranks)
     throw core::Error("", "ranks",
@@ -182,7 +186,7 @@ TrainRunResult train_run(core::Config config, const std::string& run,
     const auto file = config.get<std::string>("demos");
     from_file = std::make_shared<core::DemoSet>(core::read_demo_file(file));
     // Said once: by rank 0, or by a run of one process (not by the launcher of ranks).
-    const bool show = group_spec ? group_spec->rank == 0 : config.get<int>("ranks") == 1;
+    const bool show = group_spec ? group_spec->rank == 0 : ranks == 1;
     take_from_demo_file(config, *from_file, file, show);
     // The networks for the file's dimensions (check_config could not know them).
     algos::check_networks(config.values(), from_file->spec.observation_dim,
@@ -204,10 +208,6 @@ TrainRunResult train_run(core::Config config, const std::string& run,
       std::fprintf(stderr, "itorl: removed %d temporary file(s) a killed sitting left in %s\n",
                    removed, run.c_str());
   }
-  if (untrained && (!options.hooks.empty() || !options.replace.empty()))
-    throw core::Error("", "method",
-                      "is " + config.get<std::string>("method") +
-                          ", which trains nothing: there is no training loop for hooks to join");
   if (untrained) {
     if (group_spec && group_spec->rank > 0) return {};  // one process evaluates
     return evaluate_untrained(config, run, resume, from_file);

@@ -230,5 +230,6 @@ TEST(TrainRun, AReplacedEvaluationWithKeepBestOrAMethodThatTrainsNothingIsRefuse
   options.sitting_minutes = 0.0;
   EXPECT_THROW(experiment::train_run(tiny(80), dir.file("minutes"), options), core::Error);
   EXPECT_FALSE(fs::exists(dir.file("best")));
+  EXPECT_FALSE(fs::exists(dir.file("track")));
   EXPECT_FALSE(fs::exists(dir.file("minutes")));
 }

@@ -87,15 +87,12 @@ int command_train(const std::vector<std::string>& args) {
   check_run_folder(run, resume);  // before the config's own errors
   std::vector<std::string> plugins;
   if (r.count("plugin")) plugins = r["plugin"].as<std::vector<std::string>>();
-  // One rank of a data-parallel run, if torchrun's variables (or the launcher's) say so.
+  // One rank of a data-parallel run, if torchrun's variables (or the launcher's) say so: its
+  // WORLD_SIZE is the config's `ranks` unless --ranks says otherwise (train_run refuses that).
   const auto group_spec = algos::ProcessGroupSpec::from_environment();
   if (r.count("ranks")) {
     const int n = r["ranks"].as<int>();
     if (n < 1) throw core::Error("", "--ranks", "must be at least 1");
-    if (group_spec && n != group_spec->world_size)
-      throw core::Error("", "--ranks",
-                        "is " + std::to_string(n) + ", but WORLD_SIZE is " +
-                            std::to_string(group_spec->world_size));
     sets.push_back("ranks=" + std::to_string(n));
   } else if (group_spec) {
     sets.push_back("ranks=" + std::to_string(group_spec->world_size));
