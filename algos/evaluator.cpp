@@ -200,6 +200,7 @@ std::map<std::string, SplitResult> evaluate_sums(EvalPolicy& policy, const envs:
         episode.push_back(static_cast<uint64_t>(j));
       }
     SplitResult r;
+    r.failure = suite.spec().failure;
     r.start_offset = options.start_offset;
     std::vector<EpisodeRecord> split_records;
     std::vector<double> episode_return(options.records ? chosen.size() : 0, 0.0);
@@ -267,12 +268,12 @@ std::map<std::string, SplitResult> evaluate_sums(EvalPolicy& policy, const envs:
             --remaining;
             const envs::StepInfo& info = steps[k].info;
             const char* outcome = info.success         ? "success"
-                                  : info.dead          ? "dead"
+                                  : info.failed        ? r.failure.c_str()
                                   : steps[k].truncated ? "time_limit"
                                                        : "ended";
             r.success += info.success ? 1 : 0;
-            r.dead += !info.success && info.dead ? 1 : 0;
-            r.time_limit += !info.success && !info.dead && steps[k].truncated ? 1 : 0;
+            r.failed += !info.success && info.failed ? 1 : 0;
+            r.time_limit += !info.success && !info.failed && steps[k].truncated ? 1 : 0;
             r.length += vec.env(i).steps();
             ++r.episodes;
             if (options.records) {
@@ -325,13 +326,14 @@ double SplitResult::success_se() const {
 
 nlohmann::json to_json(const std::map<std::string, SplitResult>& results, int64_t step) {
   nlohmann::json j{{"env_steps", step}};
+  if (!results.empty()) j["failure"] = results.begin()->second.failure;
   for (const auto& [split, r] : results) {
     j[split] = {{"success", r.success},
                 {"success_se", r.success_se()},
                 {"return", r.ret},
                 {"length", r.length},
                 {"episodes", r.episodes}};
-    j[split]["dead"] = r.dead;
+    j[split][r.failure] = r.failed;
     j[split]["time_limit"] = r.time_limit;
     if (r.start_offset > 0) {
       j[split]["start_offset"] = r.start_offset;

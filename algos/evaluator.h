@@ -53,8 +53,9 @@ struct EpisodeRecord {
   int demo = 0;         ///< the index in the demo set of its task's demo
   int map_id = 0;       ///< the map of that task
   int demo_steps = 0;   ///< T, that demo's length
-  std::string outcome;  ///< "success", "dead" (crashed: the maze's walls and obstacles),
-                        ///< "time_limit", or "ended" (ended inside the MDP otherwise)
+  std::string outcome;  ///< "success", the env's failure word (EnvSpec::failure: the maze's
+                        ///< "dead", a crash into a wall or an obstacle), "time_limit", or
+                        ///< "ended" (ended inside the MDP otherwise)
   int steps = 0;
   double ret = 0;
   /// How far along its task's demo it got: over the episode, the furthest demo step nearest to
@@ -74,7 +75,8 @@ struct EpisodeRecord {
 struct SplitResult {
   double success = 0, ret = 0, length = 0;
   int episodes = 0;
-  int dead = 0, time_limit = 0;
+  int failed = 0, time_limit = 0;
+  std::string failure = "failed";  ///< what `failed` counts, in the env's words (EnvSpec::failure)
   /// With a start offset: its range, and the draws skipped because they landed on a wall.
   double start_offset = 0;
   int skipped_starts = 0;
@@ -171,9 +173,11 @@ std::map<std::string, SplitResult> evaluate_sums(EvalPolicy& policy, const envs:
 /// Sums (of all parts) → means.
 std::map<std::string, SplitResult> means_of(std::map<std::string, SplitResult> sums);
 
-/// The JSON of eval/<step>.json: per split success, success_se, return, length, episodes,
-/// dead, time_limit (with a start offset also start_offset and skipped_starts; with attention
-/// attention_at_observation and attention_at_features, shares of attention_steps).
+/// The JSON of eval/<step>.json: "failure", the env's word for a failed episode (the maze's
+/// "dead"; eval files from before it was written counted under "dead"), then per split success,
+/// success_se, return, length, episodes, <failure> and time_limit (how many failed, ran out of
+/// time), with a start offset also start_offset and skipped_starts, with attention
+/// attention_at_observation and attention_at_features, shares of attention_steps.
 nlohmann::json to_json(const std::map<std::string, SplitResult>& results, int64_t step);
 
 /// "train" is reported as "seen".

@@ -180,7 +180,7 @@ nlohmann::json Trainer::State::evaluate_now() {
     for (const auto& [split, r] : sums)
       packed.insert(packed.end(),
                     {r.success, r.ret, r.length, static_cast<double>(r.episodes),
-                     static_cast<double>(r.skipped_starts), static_cast<double>(r.dead),
+                     static_cast<double>(r.skipped_starts), static_cast<double>(r.failed),
                      static_cast<double>(r.time_limit), static_cast<double>(r.attention_steps),
                      static_cast<double>(r.attention_at_observation),
                      static_cast<double>(r.attention_at_features)});
@@ -193,7 +193,7 @@ nlohmann::json Trainer::State::evaluate_now() {
       r.length = t[k++].item<double>();
       r.episodes = static_cast<int>(t[k++].item<double>());
       r.skipped_starts = static_cast<int>(t[k++].item<double>());
-      r.dead = static_cast<int>(t[k++].item<double>());
+      r.failed = static_cast<int>(t[k++].item<double>());
       r.time_limit = static_cast<int>(t[k++].item<double>());
       r.attention_steps = static_cast<int64_t>(t[k++].item<double>());
       r.attention_at_observation = static_cast<int64_t>(t[k++].item<double>());

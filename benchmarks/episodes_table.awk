@@ -2,7 +2,8 @@
 #
 #   awk -f benchmarks/episodes_table.awk [-v bins=20,30,40] [-v near=1] FILE.csv [FILE.csv ...]
 #
-# Per split: episodes, success, crashed (dead), out of time (time_limit), ended otherwise, and
+# Per split: episodes, success, failed (the env's word for it: the maze's and the table's
+# `dead`, a crash), out of time (time_limit), ended otherwise, and
 # for the failures the mean of `reached` (how far along its demo an episode got, 1 = its last
 # step) and of `final_distance`, and the share that ended within `near` (default 1: two of the
 # maze's goal radii) of the end of another training demo of their map, of those whose map has
@@ -32,6 +33,7 @@ NF == 0 || $col["split"] == "split" { next }  # a blank line; a header of files 
   ++n[s]
   o = $col["outcome"]
   ++outcome[s, o]
+  if (o != "success" && o != "time_limit" && o != "ended") ++failure[s]  # the env's failure word
   if (o != "success") {
     ++failed[s]
     reached[s] += $col["reached"]
@@ -57,12 +59,12 @@ END {
     print "no episodes: give one or more `itorl eval --episodes-out` files" > "/dev/stderr"
     exit 1
   }
-  printf "| split | episodes | success | crashed | out of time | ended otherwise | failures: mean reached | failures: mean final distance | failures: ended within " near " of another demo's end |\n"
+  printf "| split | episodes | success | failed | out of time | ended otherwise | failures: mean reached | failures: mean final distance | failures: ended within " near " of another demo's end |\n"
   printf "|---|---|---|---|---|---|---|---|---|\n"
   for (i = 1; i <= splits; ++i) {
     s = order[i]
     printf "| %s | %d | %s | %s | %s | %s | %s | %s | %s |\n", s, n[s],
-           rate(outcome[s, "success"], n[s]), rate(outcome[s, "dead"], n[s]),
+           rate(outcome[s, "success"], n[s]), rate(failure[s], n[s]),
            rate(outcome[s, "time_limit"], n[s]), rate(outcome[s, "ended"], n[s]),
            rate(reached[s], failed[s]), rate(distance[s], failed[s]),
            cell(near_other[s], compared[s])

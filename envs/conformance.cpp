@@ -24,7 +24,7 @@ struct Trace {
   std::vector<Eigen::VectorXf> observations, features;
   std::vector<Eigen::VectorXf> actions;
   std::vector<double> rewards;
-  std::vector<int> flags;  // terminated + 2 · truncated + 4 · success + 8 · dead
+  std::vector<int> flags;  // terminated + 2 · truncated + 4 · success + 8 · failed
   bool ended = false;
   std::string problem;
 };
@@ -42,15 +42,15 @@ Trace run(Env& env, const Task& task, uint64_t seed, int max_steps,
     t.observations.push_back(r.observation);
     t.features.push_back(env.features());
     t.rewards.push_back(r.reward);
-    t.flags.push_back(r.terminated + 2 * r.truncated + 4 * r.info.success + 8 * r.info.dead);
+    t.flags.push_back(r.terminated + 2 * r.truncated + 4 * r.info.success + 8 * r.info.failed);
     if (t.problem.empty()) {
       const std::string at = "step " + std::to_string(k + 1) + ": ";
       if (!std::isfinite(r.reward)) t.problem = at + "reward not finite";
       if (r.terminated && r.truncated)
         t.problem = at + "terminated and truncated at once (truncation is the time limit only)";
-      if ((r.info.success || r.info.dead) && !r.terminated)
-        t.problem = at + "success or death without terminated";
-      if (r.info.success && r.info.dead) t.problem = at + "success and death at once";
+      if ((r.info.success || r.info.failed) && !r.terminated)
+        t.problem = at + "success or failure without terminated";
+      if (r.info.success && r.info.failed) t.problem = at + "success and failure at once";
     }
     if (r.terminated || r.truncated) {
       t.ended = true;
@@ -107,7 +107,7 @@ std::string first_difference(const Trace& a, const Trace& b) {
     if (d.empty()) d = vector_difference(at + "features", b.features[k], a.features[k], 0);
     if (!d.empty()) return d;
     if (k > 0 && (a.rewards[k - 1] != b.rewards[k - 1] || a.flags[k - 1] != b.flags[k - 1]))
-      return at + "reward or terminated/truncated/success/dead differ";
+      return at + "reward or terminated/truncated/success/failed differ";
   }
   return "";
 }

@@ -1,5 +1,6 @@
 #include "envs/env.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/error.h"
@@ -26,13 +27,21 @@ void validate(const EnvSpec& s, const std::string& what) {
   if (s.feature_names.size() != static_cast<size_t>(s.feature_dim))
     fail("feature_names", std::to_string(s.feature_names.size()) + " names for feature_dim " +
                               std::to_string(s.feature_dim));
+  const bool word =
+      !s.failure.empty() && std::all_of(s.failure.begin(), s.failure.end(), [](char c) {
+        return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_';
+      });
+  if (!word) fail("failure", "\"" + s.failure + "\" is no word of [a-z0-9_]");
+  for (const char* taken : {"success", "time_limit", "ended"})
+    if (s.failure == taken)
+      fail("failure", "\"" + s.failure + "\" is another outcome's word; name the failure");
 }
 
 bool same_spec(const EnvSpec& a, const EnvSpec& b) {
   return a.observation_dim == b.observation_dim && a.action_dim == b.action_dim &&
          a.feature_dim == b.feature_dim && a.task_param_dim == b.task_param_dim &&
          a.feature_names == b.feature_names && a.action_low == b.action_low &&
-         a.action_high == b.action_high;
+         a.action_high == b.action_high && a.failure == b.failure;
 }
 
 std::optional<std::vector<double>> Env::offset_start(const core::Demo& demo, double range,

@@ -28,12 +28,18 @@ struct EnvSpec {
   std::vector<std::string> feature_names;  ///< F names
   std::vector<double> action_low;          ///< (A) per-dimension bounds; actions are clipped
   std::vector<double> action_high;         ///< (A) to [action_low, action_high]
+  /// The domain's word for an episode that ended in failure (StepInfo::failed): the maze's and
+  /// the table's "dead". Evaluation counts such episodes under it (the eval JSON's key, the
+  /// outcome in episodes.csv). Lower-case letters, digits and '_', and none of the other
+  /// outcomes ("success", "time_limit", "ended").
+  std::string failure = "failed";
 };
 
-/// Checks a spec: dimensions >= 1 (W >= 0), A finite bounds with low < high, F feature names;
-/// an Error names `what` (e.g. "suite maze/single/obs/coord") and the field.
+/// Checks a spec: dimensions >= 1 (W >= 0), A finite bounds with low < high, F feature names, a
+/// failure word as EnvSpec::failure says; an Error names `what` (e.g. "suite
+/// maze/single/obs/coord") and the field.
 void validate(const EnvSpec& spec, const std::string& what);
-/// True if two specs agree in every dimension, bound and name but `name`.
+/// True if two specs agree in every dimension, bound, feature name and failure word (not `name`).
 bool same_spec(const EnvSpec& a, const EnvSpec& b);
 
 /// train.start_noise's default (paper App. C.2's 0.1): the noise at which a domain that scales
@@ -53,13 +59,14 @@ struct Task {
 /// if set, else ⌈factor · T_demo⌉ + margin with a demo, else `record_limit` (the expert records).
 int episode_time_limit(const Task& task, double factor, int margin, int record_limit);
 
-/// Why an episode ended, beyond terminated/truncated.
+/// Why an episode ended, beyond terminated/truncated: success, failure (EnvSpec::failure names
+/// it in the domain's words), or neither (a time limit, or an end the domain does not judge).
 struct StepInfo {
-  bool success = false;  ///< reached the goal
-  bool dead = false;     ///< crashed (maze: hit a wall or an obstacle)
+  bool success = false;  ///< carried out the task (the maze: reached the goal)
+  bool failed = false;   ///< failed it for good (the maze: hit a wall or an obstacle)
 };
 
-/// The result of one step. terminated: the episode ended inside the MDP (success or death), so a
+/// The result of one step. terminated: the episode ended inside the MDP (success or failure), so a
 /// value target does not bootstrap; truncated: the time limit, so it does.
 struct StepResult {
   Eigen::VectorXf observation;  ///< (S)

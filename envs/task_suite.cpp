@@ -10,6 +10,9 @@ void validate(const SuiteOptions& suite) {
       throw core::Error("", key,
                         "must be >= " + std::to_string(least) + ", got " + std::to_string(v));
   };
+  if (suite.name.empty())
+    throw core::Error("", "suite.name",
+                      "not set: name a registered suite (`itorl info` lists them)");
   at_least(suite.maps, "suite.maps", 1);
   at_least(suite.train_demos_per_map, "suite.train_demos_per_map", 1);
   at_least(suite.new_demos_per_map, "suite.new_demos_per_map", 0);

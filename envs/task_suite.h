@@ -20,17 +20,19 @@ class Progress;
 
 namespace itorl::envs {
 
-/// How many maps and demos a suite has (config section "suite"). The defaults are the paper's
-/// single-map sizes; a domain's presets give each of its suites the paper, small and tiny sizes.
-/// What a "map" is belongs to the domain (the maze: a layout; a table scene; one world).
+/// Which suite, and how many maps and demos it has (config section "suite"). The defaults are
+/// the smallest valid sizes and no suite: a domain's presets give each of its suites its sizes
+/// (the built-in domains: paper, small and tiny), and the run layer's default config names the
+/// suite a config without one trains (experiment/config_schema.h). What a "map" is belongs to
+/// the domain (the maze: a layout; a table scene; one world).
 struct SuiteOptions {
-  std::string name = "maze/single/noobs/coord";  ///< a registered suite (envs::suite_names())
-  std::string preset;  ///< one of its domain's presets; "": the domain's first (maze: "paper")
-  int maps = 1;        ///< training maps
-  int train_demos_per_map = 261;  ///< demos per training map in the train split
-  int new_demos_per_map = 29;     ///< further demos per training map, held out (new_demo)
-  int new_maps = 0;               ///< maps never trained on (new_map)
-  int new_map_demos = 0;          ///< demos per new map
+  std::string name;             ///< a registered suite (envs::suite_names()); must be set
+  std::string preset;           ///< one of its domain's presets; "": the domain's first
+  int maps = 1;                 ///< training maps
+  int train_demos_per_map = 1;  ///< demos per training map in the train split
+  int new_demos_per_map = 0;    ///< further demos per training map, held out (new_demo)
+  int new_maps = 0;             ///< maps never trained on (new_map)
+  int new_map_demos = 0;        ///< demos per new map
 
   /// The valid interval of each numeric field (core::Config::set_ranges' form: "[lo, hi]",
   /// "(lo, hi]"), beside its default: what the config accepts for this section.
@@ -47,7 +49,8 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(SuiteOptions, name, preset, maps
                                                 train_demos_per_map, new_demos_per_map, new_maps,
                                                 new_map_demos)
 
-/// Checks the sizes (maps >= 1, counts >= 0); an Error names the key ("suite.maps").
+/// Checks a name is set and the sizes (maps >= 1, counts >= 0); an Error names the key
+/// ("suite.maps").
 void validate(const SuiteOptions& suite);
 
 /// The spec a suite's demo file records: its name, env options and the EnvSpec's dimensions.

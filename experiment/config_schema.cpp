@@ -23,12 +23,22 @@ namespace {
 
 constexpr int64_t kTinyEnvSteps = 60000;
 
+// The suite a config that names none trains: the first maze task, at the paper's single-map
+// sizes (a suite's preset sets its sizes; these show where a preset leaves one out).
+envs::SuiteOptions default_suite() {
+  envs::SuiteOptions s;
+  s.name = "maze/single/noobs/coord";
+  s.train_demos_per_map = 261;
+  s.new_demos_per_map = 29;
+  return s;
+}
+
 // What the user asked for before the schema exists: the method and architectures decide the
 // schema of the `actor` and `critic` sections, and plugins must load before either is known.
 // Malformed input is ignored here; the schema pass reports it with its file and key.
 struct Choices {
   std::string method = "daac";
-  std::string suite = envs::SuiteOptions{}.name;
+  std::string suite = default_suite().name;
   std::optional<std::string> actor, critic;  // set only if the user names one
   std::vector<std::string> plugins;
 };
@@ -129,7 +139,7 @@ nlohmann::json config_defaults(const std::string& method_name,
       {"method", m.name},
       {"plugins", nlohmann::json::array()},  // shared libraries of architectures
       {"demos", ""},  // a demo file to train on; "": generate the suite's demos from seed
-      {"suite", envs::SuiteOptions{}},
+      {"suite", default_suite()},
       {"actor", actor_section(actor, actor_defaults)},
       {"critic", critic_section(critic, critic_defaults)},
       {"sac", algos::SacOptions{}},

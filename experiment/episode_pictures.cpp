@@ -107,12 +107,14 @@ EpisodeDrawing draw_episode(models::Actor& actor, const models::ActionBounds& bo
 
   EpisodeDrawing drawn;
   drawn.success = last.info.success;
-  drawn.outcome =
-      last.info.success ? "reached the goal" : (last.info.dead ? "crashed" : "timed out");
+  drawn.outcome = last.info.success  ? "success"
+                  : last.info.failed ? env->spec().failure
+                  : last.truncated   ? "timed out"
+                                     : "ended";
   drawn.steps = env->steps();
   drawn.summary = env->summary();
   save_picture(suite, *env, demo, path,
-               title + ": agent " + drawn.outcome + " in " + std::to_string(drawn.steps) + " steps",
+               title + ": " + drawn.outcome + " after " + std::to_string(drawn.steps) + " steps",
                size, out);
   if (attention) {
     // Paper Fig. 6(b): rows are agent steps, columns demo steps; the last layer, mean over heads.

@@ -24,7 +24,8 @@ namespace itorl::experiment {
 /// What draw_episode saw: the episode's end, and the attention map's size when one was drawn.
 struct EpisodeDrawing {
   bool success = false;  // reached the goal
-  std::string outcome;   // "reached the goal", "crashed", "timed out"
+  std::string
+      outcome;  // "success", the env's failure word (the maze's "dead"), "timed out", "ended"
   int steps = 0;
   std::string summary;  // Env::summary() at the end
   bool attention = false;

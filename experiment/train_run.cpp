@@ -28,10 +28,12 @@ void print_evaluation(const nlohmann::json& eval) {
   for (const char* split : {"seen", "new_demo", "new_map"})
     if (eval.contains(split)) {
       const nlohmann::json& e = eval[split];
-      // How the failures ended, where the evaluation counted it (eval files before it did not).
+      // How the failures ended, where the evaluation counted it (eval files before it did not);
+      // counted under the env's word for a failure, which files before it was named called dead.
+      const std::string failure = eval.value("failure", std::string("dead"));
       std::string failures;
-      if (e.contains("dead") && e.contains("time_limit"))
-        failures = "  " + std::to_string(e["dead"].get<int>()) + " crashed, " +
+      if (e.contains(failure) && e.contains("time_limit"))
+        failures = "  " + std::to_string(e[failure].get<int>()) + " " + failure + ", " +
                    std::to_string(e["time_limit"].get<int>()) + " out of time";
       std::printf("  %-9s success %.3f ± %.3f  (%d episodes, mean length %.1f)%s\n", split,
                   e["success"].get<double>(), e.value("success_se", 0.0), e["episodes"].get<int>(),

@@ -155,6 +155,31 @@ TEST(ActionBounds, ASuiteWithoutValidBoundsIsRefused) {
   EXPECT_NO_THROW(envs::validate(spec, "test"));
 }
 
+TEST(EnvSpec, AFailureWordIsOneWordAndNoOtherOutcomes) {
+  envs::EnvSpec spec;
+  spec.observation_dim = spec.action_dim = spec.feature_dim = 2;
+  spec.feature_names = {"x", "y"};
+  spec.action_low = {-1, -1};
+  spec.action_high = {1, 1};
+  EXPECT_EQ(spec.failure, "failed") << "a domain that names none";
+  EXPECT_NO_THROW(envs::validate(spec, "test"));
+  for (const char* bad : {"", "Dead", "off table", "time_limit", "success", "ended"}) {
+    spec.failure = bad;
+    try {
+      envs::validate(spec, "suite test");
+      ADD_FAILURE() << "accepted failure word '" << bad << "'";
+    } catch (const core::Error& e) {
+      EXPECT_EQ(e.field(), "spec.failure") << bad;
+      EXPECT_NE(e.message().find("suite test"), std::string::npos) << e.message();
+    }
+  }
+  spec.failure = "dropped_2";
+  EXPECT_NO_THROW(envs::validate(spec, "test"));
+  envs::EnvSpec other = spec;
+  other.failure = "dead";
+  EXPECT_FALSE(envs::same_spec(spec, other)) << "episodes counted under another word";
+}
+
 TEST(ActionBounds, TrainingDrivesAnEnvToItsBoundsAndNeverPastThem) {
   itorl::testing::TempDir dir;
   const auto config = experiment::load_config("", {"suite.name=bounds_test/line",

@@ -448,7 +448,7 @@ TEST(Cli, TrainEvalRenderPlotAndResume) {
   // (the split's 2 new demos: both episodes, side by side, 320 px each with 8 px between).
   r = run_itorl("render --run " + run + " --split new_demo --grid 2 --out " + dir.file("g.png"));
   ASSERT_EQ(r.code, 0) << r.out;
-  EXPECT_NE(r.out.find("of 2 new_demo episodes reached the goal (episodes 0 1 of itorl eval's 2)"),
+  EXPECT_NE(r.out.find("of 2 new_demo episodes succeeded (episodes 0 1 of itorl eval's 2)"),
             std::string::npos)
       << r.out;
   EXPECT_EQ(itorl::core::png_size(dir.file("g.png")).x, 2 * 320 + 3 * 8);

@@ -138,7 +138,7 @@ TEST(Evaluator, EveryEpisodeIsRecordedWithHowItEndedAndHowFarAlongItsDemoItGot) 
   const int n = on_demo.at("seen").episodes;
   ASSERT_EQ(static_cast<int>(records.size()), n);
   EXPECT_DOUBLE_EQ(on_demo.at("seen").success, unrecorded.at("seen").success);
-  EXPECT_EQ(on_demo.at("seen").dead + on_demo.at("seen").time_limit, 0);
+  EXPECT_EQ(on_demo.at("seen").failed + on_demo.at("seen").time_limit, 0);
   for (int j = 0; j < n; ++j) {
     const algos::EpisodeRecord& e = records[static_cast<size_t>(j)];
     EXPECT_EQ(e.split, "seen");
@@ -173,12 +173,14 @@ TEST(Evaluator, EveryEpisodeIsRecordedWithHowItEndedAndHowFarAlongItsDemoItGot) 
   EXPECT_LT(success, far.episodes);
   EXPECT_GT(short_of_the_end, 0) << "some failure stopped before its demo's last step";
   EXPECT_EQ(success, std::lround(far.success * far.episodes));
-  EXPECT_EQ(dead, far.dead);
+  EXPECT_EQ(far.failure, "dead") << "the maze names its failures";
+  EXPECT_EQ(dead, far.failed);
   EXPECT_EQ(time_limit, far.time_limit);
   EXPECT_EQ(success + dead + time_limit, far.episodes) << "the maze ends an episode no other way";
   EXPECT_NEAR(ret / far.episodes, far.ret, 1e-9);
   const nlohmann::json j = algos::to_json({{"seen", far}}, 0);
-  EXPECT_EQ(j["seen"]["dead"].get<int>(), far.dead);
+  EXPECT_EQ(j["failure"], "dead");
+  EXPECT_EQ(j["seen"]["dead"].get<int>(), far.failed);
   EXPECT_EQ(j["seen"]["time_limit"].get<int>(), far.time_limit);
   // In two parts (as two ranks evaluate), the records are the whole's, shared out.
   std::vector<algos::EpisodeRecord> a, b;
@@ -186,7 +188,7 @@ TEST(Evaluator, EveryEpisodeIsRecordedWithHowItEndedAndHowFarAlongItsDemoItGot) 
   const auto part_a = algos::evaluate_sums(track, *suite, demos, options, 1, "seen", {0, 2});
   options.records = &b;
   const auto part_b = algos::evaluate_sums(track, *suite, demos, options, 1, "seen", {1, 2});
-  EXPECT_EQ(part_a.at("seen").dead + part_b.at("seen").dead, far.dead);
+  EXPECT_EQ(part_a.at("seen").failed + part_b.at("seen").failed, far.failed);
   EXPECT_EQ(part_a.at("seen").time_limit + part_b.at("seen").time_limit, far.time_limit);
   a.insert(a.end(), b.begin(), b.end());
   std::sort(a.begin(), a.end(), [](const auto& x, const auto& y) { return x.episode < y.episode; });
@@ -313,4 +315,20 @@ TEST(Evaluator, CountsHowOftenTheAttentionPeaksWhereTheObservationFloorReads) {
   const auto t = algos::evaluate(track, *suite, demos, options, 1, "seen").at("seen");
   EXPECT_EQ(t.attention_steps, 0);
   EXPECT_FALSE(algos::to_json({{"seen", t}}, 0)["seen"].contains("attention_at_observation"));
+}
+
+TEST(Evaluator, FailuresAreCountedUnderTheEnvsWord) {
+  algos::SplitResult r;
+  r.episodes = 4;
+  r.success = 0.25;
+  r.failed = 2;
+  r.time_limit = 1;
+  r.failure = "dropped";
+  const nlohmann::json j = algos::to_json({{"seen", r}, {"new_demo", r}}, 7);
+  EXPECT_EQ(j["failure"], "dropped");
+  for (const char* split : {"seen", "new_demo"}) {
+    EXPECT_EQ(j[split]["dropped"].get<int>(), 2) << j.dump();
+    EXPECT_FALSE(j[split].contains("dead")) << "no maze word in another domain's file";
+    EXPECT_EQ(j[split]["time_limit"].get<int>(), 1);
+  }
 }

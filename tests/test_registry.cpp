@@ -107,6 +107,20 @@ TEST(SuiteRegistry, UnknownSuiteOrPresetListsWhatIsKnown) {
   }
 }
 
+TEST(SuiteRegistry, SuiteOptionsNameNoSuiteOfTheirOwnAndAnUnnamedOneIsRefused) {
+  const envs::SuiteOptions none;
+  EXPECT_TRUE(none.name.empty()) << "no domain is the interface's default";
+  try {
+    envs::validate(none);
+    FAIL();
+  } catch (const core::Error& e) {
+    EXPECT_EQ(e.field(), "suite.name");
+  }
+  envs::SuiteOptions named = none;
+  named.name = "maze/single/obs/coord";
+  EXPECT_NO_THROW(envs::validate(named)) << "the default sizes are a valid suite";
+}
+
 TEST(SuiteRegistry, BuildsASuiteFromAConfigWithItsDomainSection) {
   nlohmann::json config = {{"suite", envs::SuiteOptions{}}, {"maze", {{"view_length", 2.5}}}};
   config["suite"]["name"] = "maze/single/obs/nocoord";

@@ -233,3 +233,21 @@ TEST(TrainRun, AReplacedEvaluationWithKeepBestOrAMethodThatTrainsNothingIsRefuse
   EXPECT_FALSE(fs::exists(dir.file("track")));
   EXPECT_FALSE(fs::exists(dir.file("minutes")));
 }
+
+TEST(TrainRun, TheSummaryNamesFailuresInTheEnvsWordAndReadsOldFilesAsDead) {
+  const auto printed = [](const nlohmann::json& eval) {
+    ::testing::internal::CaptureStdout();
+    experiment::print_evaluation(eval);
+    return ::testing::internal::GetCapturedStdout();
+  };
+  const nlohmann::json split = {{"success", 0.5}, {"success_se", 0.1}, {"episodes", 4},
+                                {"length", 9.0},  {"dropped", 1},      {"time_limit", 1}};
+  const std::string now = printed({{"failure", "dropped"}, {"seen", split}});
+  EXPECT_NE(now.find("1 dropped, 1 out of time"), std::string::npos) << now;
+  // A file from before the word was written counted the maze's failures under "dead".
+  nlohmann::json old_split = split;
+  old_split.erase("dropped");
+  old_split["dead"] = 3;
+  const std::string old = printed({{"seen", old_split}});
+  EXPECT_NE(old.find("3 dead, 1 out of time"), std::string::npos) << old;
+}

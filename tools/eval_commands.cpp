@@ -176,7 +176,8 @@ int command_eval(const std::vector<std::string>& args) {
       cxxopts::value<int>())(
       "episodes-out",
       "also write one CSV row per episode to this file: its split, demo, map, the demo's "
-      "length, how it ended (success, dead, time_limit), its steps and return, how far along "
+      "length, how it ended (success, the env's failure word such as dead, time_limit, ended), "
+      "its steps and return, how far along "
       "its demo it got (reached) and its last distance to the demo's end (docs/commands.md, eval)",
       cxxopts::value<std::string>())("h,help", "show this help");
   const auto r = parse_args(options, "eval", args);

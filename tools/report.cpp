@@ -218,14 +218,14 @@ void add_episodes(Page& page, const std::string& run, const nlohmann::json& conf
           eval, e.episode, title, demos.spec.suite + ", " + title, 480, picture, attention);
       reached += drawn.success;
       page.add_svg(picture, title + " (itorl eval's episode " + std::to_string(e.episode) +
-                                "): the agent " + drawn.outcome + " in " +
-                                std::to_string(drawn.steps) + " steps.");
+                                "): " + drawn.outcome + " after " + std::to_string(drawn.steps) +
+                                " steps.");
       if (drawn.attention)
         page.add_svg(attention, title + ": attention of the actor's last layer, mean over heads.");
     }
     page.body.insert(summary, "<p>" + std::to_string(reached) + " of these " +
                                   std::to_string(shown.size()) +
-                                  " episodes reached the goal: itorl eval's episodes " +
+                                  " episodes succeeded: itorl eval's episodes " +
                                   "spread evenly over its " + std::to_string(evaluated) +
                                   " on this split, each in its own world and start.</p>\n");
     return;

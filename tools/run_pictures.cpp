@@ -111,11 +111,10 @@ int render_run(const std::string& run, const std::string& split, int index, cons
       draw_episode(*actor, algos::policy_bounds(suite->spec(), config.values()), *suite, demo, seed,
                    prefix, demos.spec.suite + ", " + demo_name, size, out, attention_out,
                    "architecture '" + config.get<std::string>("actor.arch") + "' of " + run, start);
-  std::printf("wrote %s: agent %s in %d steps%s (episode seed %llu%s)\n", out.c_str(),
-              drawn.outcome.c_str(), drawn.steps,
-              drawn.summary.empty() ? "" : (", " + drawn.summary).c_str(),
-              static_cast<unsigned long long>(seed),
-              seed_note.empty() ? "" : (": " + seed_note).c_str());
+  std::printf(
+      "wrote %s: %s after %d steps%s (episode seed %llu%s)\n", out.c_str(), drawn.outcome.c_str(),
+      drawn.steps, drawn.summary.empty() ? "" : (", " + drawn.summary).c_str(),
+      static_cast<unsigned long long>(seed), seed_note.empty() ? "" : (": " + seed_note).c_str());
   if (drawn.attention)
     std::printf("wrote %s (%lld x %lld)\n", attention_out.c_str(),
                 static_cast<long long>(drawn.attention_rows),
@@ -158,18 +157,18 @@ int render_run_grid(const std::string& run, const std::string& split, int count,
     reached += drawn.success;
     panels.push_back(panel);
     captions.push_back(label + " (episode " + std::to_string(e.episode) + "): " + drawn.outcome +
-                       " in " + std::to_string(drawn.steps) + " steps");
+                       " after " + std::to_string(drawn.steps) + " steps");
     colors.push_back(drawn.success ? core::Color{0.05, 0.5, 0.15, 1} : core::colors::kRed);
   }
   const int n = static_cast<int>(shown.size());
   const std::string title = fs::path(run).lexically_normal().filename().string() + ": " +
                             config.get<std::string>("method") + " on " + demos.spec.suite + ", " +
                             report + ": " + std::to_string(reached) + " of " + std::to_string(n) +
-                            " episodes reached the goal (" + std::to_string(n) +
-                            " of itorl eval's " + std::to_string(evaluated) + ", spread evenly)";
+                            " episodes succeeded (" + std::to_string(n) + " of itorl eval's " +
+                            std::to_string(evaluated) + ", spread evenly)";
   const int columns = n <= 4 ? n : (n <= 9 ? 3 : 4);
   save_grid(panels, captions, colors, columns, title, out);
-  std::printf("wrote %s: %d of %d %s episodes reached the goal (episodes", out.c_str(), reached, n,
+  std::printf("wrote %s: %d of %d %s episodes succeeded (episodes", out.c_str(), reached, n,
               report.c_str());
   for (const EvalEpisode& e : shown) std::printf(" %d", e.episode);
   std::printf(" of itorl eval's %d)\n", evaluated);

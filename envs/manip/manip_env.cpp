@@ -80,6 +80,7 @@ EnvSpec manip_spec(const ManipOptions& o, const std::string& name) {
     for (const char* axis : {"x", "y", "z"})
       s.feature_names.push_back("object" + std::to_string(i) + "_" + axis);
   s.feature_names.push_back("fingers");
+  s.failure = "dead";  // an object off the table, or a grasp touching another object
   s.task_param_dim = 3 + o.objects + 3;
   return s;
 }
@@ -221,7 +222,7 @@ StepResult ManipEnv::step(const Eigen::Ref<const Eigen::VectorXf>& action) {
   if (failed(contacts)) {
     r.terminated = true;
     r.reward = -options_.reward;
-    r.info.dead = true;
+    r.info.failed = true;
   } else if (succeeded(contacts)) {
     r.terminated = true;
     r.reward = options_.reward;

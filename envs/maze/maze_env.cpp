@@ -46,6 +46,7 @@ EnvSpec maze_spec(const MazeOptions& options, const std::string& name) {
   s.action_high = {1.0, 1.0};
   s.feature_dim = 2;
   s.feature_names = {"x", "y"};
+  s.failure = "dead";  // hit a wall or an obstacle
   s.task_param_dim = 2 + 2 * options.cells * options.cells;
   return s;
 }
@@ -198,7 +199,7 @@ StepResult MazeEnv::step(const Eigen::Ref<const Eigen::VectorXf>& action) {
   const Eigen::Vector2d next = position_ + a;
   if (first_hit(position_, next)) {
     r.terminated = true;
-    r.info.dead = true;
+    r.info.failed = true;
     r.reward = -options_.reward;
   } else {
     position_ = next;

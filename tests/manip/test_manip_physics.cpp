@@ -99,7 +99,7 @@ TEST(ManipPhysics, ABlockPushedOffTheTableEndsTheEpisodeAsAFailure) {
   ASSERT_FALSE(r.terminated);
   for (int t = 0; t < 40 && !r.terminated; ++t) r = env.step(act(1, 0, 0, -1));  // push +x
   EXPECT_TRUE(r.terminated);
-  EXPECT_TRUE(r.info.dead);
+  EXPECT_TRUE(r.info.failed);
   EXPECT_FALSE(r.info.success);
   EXPECT_EQ(r.reward, -env.options().reward);
   EXPECT_LT(env.world().object(0).z(), 0.0);
@@ -114,7 +114,7 @@ TEST(ManipPhysics, TouchingClutterDuringAGraspIsAFailure) {
   envs::StepResult r;
   for (int t = 0; t < 10 && !r.terminated; ++t) r = env.step(act(0, 0, -1, -1));
   EXPECT_TRUE(r.terminated);
-  EXPECT_TRUE(r.info.dead);
+  EXPECT_TRUE(r.info.failed);
   EXPECT_EQ(r.reward, -env.options().reward);
 }
 

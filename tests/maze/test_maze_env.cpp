@@ -97,7 +97,7 @@ TEST(MazeEnv, CrossingAWallTerminatesAsDead) {
   EXPECT_FALSE(r.terminated);
   r = env.step(action(0, 0.6));  // y + 1.2 crosses the wall at y + 1
   EXPECT_TRUE(r.terminated);
-  EXPECT_TRUE(r.info.dead);
+  EXPECT_TRUE(r.info.failed);
   EXPECT_FALSE(r.truncated);
   EXPECT_EQ(r.reward, -1.0);
   EXPECT_NEAR(env.position().y(), centre.y() + 0.6, 1e-6);  // stays before the wall (float action)
@@ -109,7 +109,7 @@ TEST(MazeEnv, CrossingAnObstacleTerminatesAsDead) {
   env.reset(task_at(8, {0, 0}, {11, 11}), 0);
   env.set_obstacles({box(0.5, -0.3, 0.7, 0.3)});
   const auto r = env.step(action(1, 0));
-  EXPECT_TRUE(r.terminated && r.info.dead);
+  EXPECT_TRUE(r.terminated && r.info.failed);
 }
 
 TEST(MazeEnv, ActionsAreClipped) {
@@ -140,7 +140,7 @@ TEST(MazeEnv, PointInsideACorridorNeverCollides) {
         const Eigen::Vector2d half = (q - p) / 2;  // two moves of at most 0.95 per axis
         for (int s = 0; s < 2; ++s) {
           const auto r = env.step(half.cast<float>());
-          ASSERT_FALSE(r.info.dead) << "seed " << seed << " cell " << c;
+          ASSERT_FALSE(r.info.failed) << "seed " << seed << " cell " << c;
         }
         p = q;
       }
@@ -161,7 +161,7 @@ TEST(MazeEnv, ExpertPathNeverCollidesAndReachesTheGoal) {
     for (const auto& a : actions) {
       ASSERT_LE(a.cwiseAbs().maxCoeff(), 1.0 + 1e-12);
       const auto r = env.step(a.cast<float>());
-      ASSERT_FALSE(r.info.dead) << "seed " << seed;
+      ASSERT_FALSE(r.info.failed) << "seed " << seed;
       if (r.terminated) {
         success = r.info.success;
         break;
