@@ -76,6 +76,10 @@ void ensure_ode_thread() {
 
 struct ManipWorld::Ode {
   dWorldID world = nullptr;
+  // The world's own step threading (one thread: its own). Without it every world shares ODE's
+  // one process-wide default, whose job list two worlds stepped at once on two threads
+  // corrupt (ODE asserts and the process ends).
+  dThreadingImplementationID threading = nullptr;
   dSpaceID space = nullptr;
   dJointGroupID contacts = nullptr;
   dGeomID table = nullptr;
@@ -89,7 +93,11 @@ struct ManipWorld::Ode {
   ~Ode() {
     if (contacts) dJointGroupDestroy(contacts);
     if (space) dSpaceDestroy(space);  // destroys its geoms
-    if (world) dWorldDestroy(world);  // and its bodies and joints
+    if (world) {
+      dWorldSetStepThreadingImplementation(world, nullptr, nullptr);
+      dWorldDestroy(world);  // and its bodies and joints
+    }
+    if (threading) dThreadingFreeImplementation(threading);
   }
 
   static void near(void* data, dGeomID a, dGeomID b) {
@@ -127,6 +135,10 @@ ManipWorld::ManipWorld(const ManipOptions& options) : options_(options), ode_(ne
   Ode& o = *ode_;
   o.options = &options_;
   o.world = dWorldCreate();
+  o.threading = dThreadingAllocateSelfThreadedImplementation();
+  if (!o.threading) throw core::Error("", "ode", "ODE could not allocate a world's threading");
+  dWorldSetStepThreadingImplementation(o.world, dThreadingImplementationGetFunctions(o.threading),
+                                       o.threading);
   dWorldSetGravity(o.world, 0, 0, -9.81);
   dWorldSetERP(o.world, 0.2);
   dWorldSetCFM(o.world, 1e-6);

@@ -5,12 +5,15 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <memory>
+#include <vector>
 
 #include "core/error.h"
 #include "core/rng.h"
 #include "envs/manip/manip_expert.h"
 #include "envs/manip/manip_suite.h"
 #include "envs/registry.h"
+#include "envs/vec_env.h"
 #include "tests/test_support.h"
 
 using namespace itorl;
@@ -202,4 +205,45 @@ TEST(ManipSuite, AStackedCubeAndTheOneUnderItStayWhereTheDemoHasThem) {
   core::Rng rng(4);
   for (int i = 0; i < 50; ++i)
     ASSERT_EQ(env.start_state(demo, last, envs::kStartNoiseUnit, rng), exact);
+}
+
+// ODE's default step threading is one process-wide implementation: two worlds stepped at once on
+// two threads corrupted its job list (an ODE assertion ended the process). Each world now steps
+// on its own: envs on a thread pool give what they give stepped one by one.
+TEST(ManipSuite, EnvsSteppedTogetherOnTwoThreadsGiveWhatTheyGiveAlone) {
+  const auto s = suite("manip/grasp", 8, 0);
+  const core::DemoSet demos = s.generate(5, nullptr);
+  const int n = 12, steps = 150;
+  core::Rng rng(3);
+  std::vector<core::MatrixRF> actions;
+  for (int k = 0; k < steps; ++k) {
+    core::MatrixRF a(n, 4);
+    for (Eigen::Index i = 0; i < a.size(); ++i)
+      a.data()[i] = static_cast<float>(rng.uniform(-1, 1));
+    actions.push_back(a);
+  }
+  const auto trace = [&](int threads) {
+    std::vector<std::unique_ptr<envs::Env>> list;
+    for (int i = 0; i < n; ++i) list.push_back(s.make_env());
+    envs::VecEnv vec(std::move(list), 11, threads);
+    std::vector<envs::Task> tasks(static_cast<size_t>(n));
+    for (int i = 0; i < n; ++i) {
+      tasks[static_cast<size_t>(i)].info = demos.demos[static_cast<size_t>(i % 8)].task;
+      tasks[static_cast<size_t>(i)].time_limit = steps + 1;  // no episode ends by its limit
+    }
+    vec.reset_all(tasks);
+    std::vector<float> out;
+    std::vector<bool> done(static_cast<size_t>(n), false);
+    for (int k = 0; k < steps; ++k) {
+      const auto results = vec.step(actions[static_cast<size_t>(k)]);
+      for (int i = 0; i < n; ++i) {
+        const auto& r = results[static_cast<size_t>(i)];
+        out.insert(out.end(), r.observation.data(), r.observation.data() + r.observation.size());
+        if (r.terminated || r.truncated) vec.reset(i, tasks[static_cast<size_t>(i)]);
+      }
+    }
+    return out;
+  };
+  const std::vector<float> alone = trace(1);
+  EXPECT_EQ(trace(2), alone);
 }
