@@ -17,6 +17,9 @@ option(ITORL_BUILD_BENCHMARKS "Build itorl_bench (Google Benchmark)" ON)
 # OFF: only the torch-free layers (core, envs) and their tests: the sanitizer build
 # (tools/test.sh --sanitize), since Debian's libtorch is not built with ASan.
 option(ITORL_WITH_TORCH "Build the torch layers (models, algos, the command line)" ON)
+# The Python module (python/): built when pybind11 (pybind11-dev) and Python's headers
+# (python3-dev) are found; tools/setup.sh installs them with python3-numpy and python3-pytest.
+option(ITORL_WITH_PYTHON "Build the Python module itorl when pybind11 is found" ON)
 option(ITORL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 if(ITORL_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
@@ -79,6 +82,22 @@ if(ITORL_WITH_TORCH)
   add_subdirectory(algos)
   add_subdirectory(experiment)
   add_subdirectory(tools)
+  if(ITORL_WITH_PYTHON)
+    # Debian's python3 (where python3-numpy and python3-pytest install), not an interpreter
+    # that comes first on PATH (pyenv's); -DPython_EXECUTABLE=... chooses another.
+    if(NOT Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+      set(Python_EXECUTABLE /usr/bin/python3)
+    endif()
+    set(PYBIND11_FINDPYTHON ON)
+    find_package(Python COMPONENTS Interpreter Development.Module)
+    find_package(pybind11 2.6 CONFIG QUIET)
+    if(Python_FOUND AND pybind11_FOUND)
+      message(STATUS "itorl: the Python module for ${Python_EXECUTABLE} (pybind11 ${pybind11_VERSION})")
+      add_subdirectory(python)
+    else()
+      message(STATUS "itorl: no Python module (install pybind11-dev and python3-dev: tools/setup.sh)")
+    endif()
+  endif()
 endif()
 
 # cmake --install: headers under include/itorl/<layer>/, the libraries, the itorl executable and

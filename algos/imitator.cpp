@@ -17,8 +17,42 @@ struct Imitator::Impl {
   envs::EnvSpec spec;
   std::string suite;
   std::unique_ptr<algos::DemoPolicy> acting;
-  core::Demo demo;  // the copy the encoding refers to
+  std::vector<core::Demo> demos;  // the copies the encoding refers to
   bool has_demo = false;
+
+  void check(const core::Demo& demo, const std::string& what) const {
+    if (demo.length() < 1) throw core::Error("", what, "has no step to follow");
+    if (demo.observations.cols() != policy.observation_dim ||
+        demo.actions.cols() != policy.action_dim)
+      throw core::Error(
+          "", what,
+          "observations of " + std::to_string(demo.observations.cols()) + " and actions of " +
+              std::to_string(demo.actions.cols()) + " values; the policy (" + suite + ") takes " +
+              std::to_string(policy.observation_dim) + " and " + std::to_string(policy.action_dim));
+    if (!demo.observations.allFinite() || !demo.actions.allFinite())
+      throw core::Error("", what, "non-finite values in its observations or actions");
+  }
+  // Takes `copies` as the demos to act on. The copies may live where the last ones did:
+  // DemoPolicy, which keys its cached encoding on the demos' addresses, is told they changed.
+  void take(std::vector<core::Demo> copies) {
+    demos = std::move(copies);
+    acting->invalidate();
+    acting->set_demos(pointers());
+    has_demo = true;
+  }
+  std::vector<const core::Demo*> pointers() const {
+    std::vector<const core::Demo*> out;
+    for (const core::Demo& d : demos) out.push_back(&d);
+    return out;
+  }
+  void check_observations(const core::MatrixRF& observations) const {
+    if (!has_demo) throw core::Error("", "act", "no demo yet: call set_demo() first");
+    if (observations.cols() != policy.observation_dim)
+      throw core::Error("", "observation",
+                        "expected " + std::to_string(policy.observation_dim) + " values, got " +
+                            std::to_string(observations.cols()));
+    if (!observations.allFinite()) throw core::Error("", "observation", "non-finite value");
+  }
 };
 
 Imitator::Imitator(const std::string& folder, ImitatorOptions options)
@@ -59,37 +93,46 @@ const std::vector<double>& Imitator::action_low() const { return impl_->spec.act
 const std::vector<double>& Imitator::action_high() const { return impl_->spec.action_high; }
 
 void Imitator::set_demo(const core::Demo& demo) {
-  Impl& m = *impl_;
-  if (demo.length() < 1) throw core::Error("", "demo", "has no step to follow");
-  if (demo.observations.cols() != m.policy.observation_dim ||
-      demo.actions.cols() != m.policy.action_dim)
-    throw core::Error("", "demo",
-                      "observations of " + std::to_string(demo.observations.cols()) +
-                          " and actions of " + std::to_string(demo.actions.cols()) +
-                          " values; the policy (" + m.suite + ") takes " +
-                          std::to_string(m.policy.observation_dim) + " and " +
-                          std::to_string(m.policy.action_dim));
-  if (!demo.observations.allFinite() || !demo.actions.allFinite())
-    throw core::Error("", "demo", "non-finite values in its observations or actions");
-  m.demo = demo;
-  // The copy lives at the same address as the last demo's: DemoPolicy, which keys its cached
-  // encoding on the demos' addresses, must be told it changed.
-  m.acting->invalidate();
-  m.acting->set_demos({&m.demo});
-  m.has_demo = true;
+  impl_->check(demo, "demo");
+  impl_->take({demo});
 }
 
 Eigen::VectorXf Imitator::act(const Eigen::Ref<const Eigen::VectorXf>& observation, bool sample) {
   Impl& m = *impl_;
-  if (!m.has_demo) throw core::Error("", "act", "no demo yet: call set_demo() first");
-  if (observation.size() != m.policy.observation_dim)
-    throw core::Error("", "observation",
-                      "expected " + std::to_string(m.policy.observation_dim) + " values, got " +
-                          std::to_string(observation.size()));
-  if (!observation.allFinite()) throw core::Error("", "observation", "non-finite value");
+  if (m.has_demo && m.demos.size() != 1)
+    throw core::Error("", "act",
+                      std::to_string(m.demos.size()) +
+                          " demos are set (set_demos): act_batch() takes a row for each");
   core::MatrixRF obs(1, observation.size());
   obs.row(0) = observation.transpose();
+  m.check_observations(obs);
+  m.acting->set_demos(m.pointers());  // a no-op unless act_batch() spread the demo over rows
   return m.acting->act(obs, !sample).row(0).transpose();
+}
+
+void Imitator::set_demos(const std::vector<core::Demo>& demos) {
+  if (demos.empty()) throw core::Error("", "demos", "none given");
+  for (size_t i = 0; i < demos.size(); ++i)
+    impl_->check(demos[i], "demos[" + std::to_string(i) + "]");
+  impl_->take(demos);
+}
+
+core::MatrixRF Imitator::act_batch(const core::MatrixRF& observations, bool sample) {
+  Impl& m = *impl_;
+  m.check_observations(observations);
+  const auto n = static_cast<size_t>(observations.rows());
+  if (n == 0) return core::MatrixRF(0, m.policy.action_dim);
+  if (m.demos.size() == 1 && n > 1) {
+    // One demo for every row: the same demo N times, encoded once (and kept while N stays).
+    m.acting->set_demos(std::vector<const core::Demo*>(n, &m.demos.front()));
+    return m.acting->act(observations, !sample);
+  }
+  m.acting->set_demos(m.pointers());
+  if (m.demos.size() != n)
+    throw core::Error("", "observation",
+                      std::to_string(n) + " rows for " + std::to_string(m.demos.size()) +
+                          " demos (set_demos): one row per demo");
+  return m.acting->act(observations, !sample);
 }
 
 }  // namespace itorl

@@ -60,6 +60,14 @@ class Imitator {
   /// `sample`. An Error before set_demo(), or for another width or a non-finite value.
   Eigen::VectorXf act(const Eigen::Ref<const Eigen::VectorXf>& observation, bool sample = false);
 
+  /// N demonstrations at once, one per row of act_batch() (N envs, each on its own task): each
+  /// encoded once, as set_demo() does (the same demo twice is encoded once). The same Errors.
+  void set_demos(const std::vector<core::Demo>& demos);
+  /// The actions (N, A) for observations (N, S), row i under demo i of set_demos(), or under
+  /// set_demo()'s one demo for every row. One forward pass for the N rows. An Error before a
+  /// demo is set, for another row count or width, or a non-finite value.
+  core::MatrixRF act_batch(const core::MatrixRF& observations, bool sample = false);
+
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;

@@ -220,4 +220,41 @@ void Canvas::save(const std::string& path) const {
   out.commit();
 }
 
+std::vector<uint8_t> Canvas::rgb() const {
+  if (cairo_status(cr_) != CAIRO_STATUS_SUCCESS)
+    throw Error("", "render",
+                std::string("drawing failed: ") + cairo_status_to_string(cairo_status(cr_)));
+  cairo_surface_t* target = cairo_image_surface_create(CAIRO_FORMAT_RGB24, width_, height_);
+  cairo_t* cr = cairo_create(target);
+  cairo_set_source_rgb(cr, 1, 1, 1);
+  cairo_paint(cr);
+  cairo_set_source_surface(cr, recording_, 0, 0);
+  cairo_paint(cr);
+  cairo_destroy(cr);
+  cairo_surface_flush(target);
+  const cairo_status_t status = cairo_surface_status(target);
+  std::vector<uint8_t> out;
+  if (status == CAIRO_STATUS_SUCCESS) {
+    out.resize(static_cast<size_t>(width_) * static_cast<size_t>(height_) * 3);
+    const unsigned char* data = cairo_image_surface_get_data(target);
+    const int stride = cairo_image_surface_get_stride(target);
+    for (int y = 0; y < height_; ++y) {
+      // RGB24: one native-endian 32-bit word per pixel, 0x00RRGGBB.
+      const auto* row =
+          reinterpret_cast<const uint32_t*>(data + static_cast<ptrdiff_t>(y) * stride);
+      uint8_t* to = out.data() + static_cast<size_t>(y) * static_cast<size_t>(width_) * 3;
+      for (int x = 0; x < width_; ++x) {
+        const uint32_t p = row[x];
+        to[3 * x] = static_cast<uint8_t>(p >> 16);
+        to[3 * x + 1] = static_cast<uint8_t>(p >> 8);
+        to[3 * x + 2] = static_cast<uint8_t>(p);
+      }
+    }
+  }
+  cairo_surface_destroy(target);
+  if (status != CAIRO_STATUS_SUCCESS)
+    throw Error("", "render", std::string("cannot draw: ") + cairo_status_to_string(status));
+  return out;
+}
+
 }  // namespace itorl::core

@@ -5,6 +5,7 @@
 // written in either format. World coordinates have y pointing up; sizes given in "px" are in
 // output pixels, whatever the world's scale.
 
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -81,6 +82,9 @@ class Canvas {
 
   /// Writes the drawing atomically: PNG for ".png", SVG for ".svg"; an Error otherwise.
   void save(const std::string& path) const;
+  /// The drawing as pixels: height × width × 3 bytes, row-major, red, green, blue (Gymnasium's
+  /// rgb_array), on white where nothing was drawn.
+  std::vector<uint8_t> rgb() const;
 
   /// World to pixel coordinates.
   Point to_pixels(Point p) const;

@@ -85,6 +85,12 @@ TrainRunResult evaluate_untrained(const core::Config& config, const std::string&
   return {0, true, 0, eval};
 }
 
+// Ends the run when TrainRunOptions::on_evaluation said so.
+struct StopWhenAsked : algos::TrainHook {
+  bool asked = false;
+  bool done(const algos::TrainStatus&) override { return asked; }
+};
+
 // At each evaluation, for TensorBoard: one fixed episode, the first demo of new_demo (else
 // new_map, else seen) from eval.seed (its first episode in `itorl eval`), drawn as
 // `itorl render --run` draws it: its path against the demo and its attention map.
@@ -156,6 +162,14 @@ TrainRunResult train_run(core::Config config, const std::string& run,
                       "is " + config.get<std::string>("train.keep_best") +
                           ", but the built-in evaluation, which keeps best/, is replaced: set "
                           "train.keep_best=\"\" or keep the built-in evaluation");
+  if (options.on_evaluation && own_evaluation)
+    throw core::Error("", "hooks",
+                      "an evaluation callback needs the built-in evaluation, which is replaced");
+  if (options.on_evaluation && config.get<int>("ranks") > 1)
+    throw core::Error("", "ranks",
+                      "is " + std::to_string(config.get<int>("ranks")) +
+                          ": an evaluation callback runs in one process (ranks=1); with ranks, "
+                          "give every rank a hook of its own (TrainRunOptions::hooks)");
   // One rank of a data-parallel run, if torchrun's variables (or the launcher's) say so.
   const auto group_spec = algos::ProcessGroupSpec::from_environment();
   const int ranks = config.get<int>("ranks");
@@ -212,7 +226,10 @@ TrainRunResult train_run(core::Config config, const std::string& run,
   }
   if (untrained) {
     if (group_spec && group_spec->rank > 0) return {};  // one process evaluates
-    return evaluate_untrained(config, run, resume, from_file);
+    TrainRunResult result = evaluate_untrained(config, run, resume, from_file);
+    if (options.on_evaluation && !result.evaluation.empty())
+      options.on_evaluation(result.evaluation);
+    return result;
   }
   if (launch) {
     // The lock stays with this process: its ranks (ITORL_STORE_HOSTED) take none.
@@ -246,8 +263,20 @@ TrainRunResult train_run(core::Config config, const std::string& run,
     const nlohmann::json eval = trainer.run();
     return {0, trainer.finished(), trainer.env_steps(), eval};
   }
+  algos::EvaluationHook pictures;
   if (config.get<bool>("train.tensorboard") && !own_evaluation)
-    trainer.on_evaluation(tensorboard_pictures(config, demos, run));
+    pictures = tensorboard_pictures(config, demos, run);
+  if (options.on_evaluation) {
+    // The caller's function after the pictures; its false ends the run at the loop's next check.
+    auto stop = std::make_shared<StopWhenAsked>();
+    trainer.add_hook(stop);
+    trainer.on_evaluation([pictures, stop, &options](const algos::EvaluationView& view) {
+      if (pictures) pictures(view);
+      if (!options.on_evaluation(view.eval)) stop->asked = true;
+    });
+  } else if (pictures) {
+    trainer.on_evaluation(pictures);
+  }
   const auto [actor_params, critic_params] = trainer.parameter_counts();
   const std::string critic_text =
       critic_params > 0 ? config.get<std::string>("critic.arch") + " critic " +

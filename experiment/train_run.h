@@ -43,6 +43,13 @@ struct TrainRunOptions {
   /// of a group (torchrun's RANK and WORLD_SIZE): `itorl train` runs itself once per rank.
   /// Returns their exit code. Unset: such a config is an Error.
   std::function<int(int ranks)> launch_ranks;
+  /// Shown each evaluation (algos::to_json's summary, as eval/<env_steps>.json holds it) right
+  /// after it is written; false ends the run there, as reaching its budget does (the final
+  /// evaluation if that step was not one, the checkpoint, final.json). A method that trains
+  /// nothing (`track`) shows its one evaluation. Needs the built-in evaluation and one process
+  /// (ranks 1): else an Error before anything is written. Python's itorl.train calls its
+  /// callback here.
+  std::function<bool(const nlohmann::json& evaluation)> on_evaluation;
 };
 
 /// What a sitting ended with.

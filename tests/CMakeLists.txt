@@ -136,3 +136,14 @@ add_test(NAME Report.HeadlessChromiumRendersTheRunAndStudyPages
                  ${PROJECT_SOURCE_DIR})
 set_tests_properties(Report.HeadlessChromiumRendersTheRunAndStudyPages
                      PROPERTIES SKIP_RETURN_CODE 77)
+
+# The Python module (python/), tested from Python with pytest: the Gymnasium-style contract of
+# every suite, batched equal to single stepping, demo files, the imitator, a short training.
+if(TARGET _itorl)
+  add_test(NAME Python.TheModulesEnvsDemosImitatorAndTrainingPassPytest
+           COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider
+                   ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(Python.TheModulesEnvsDemosImitatorAndTrainingPassPytest PROPERTIES
+                       ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;OMP_NUM_THREADS=1"
+                       TIMEOUT 900)
+endif()

@@ -39,6 +39,24 @@ TEST(Canvas, DrawsInWorldCoordinatesWithYUp) {
   EXPECT_EQ(pixel(png, 25, 25), (std::array<int, 3>{255, 255, 255}));
 }
 
+TEST(Canvas, RgbIsThePngsPixelsRowByRow) {
+  itorl::testing::TempDir dir;
+  Canvas c(60, 40, {0, 0, 6, 4});
+  c.rect({0, 0, 3, 2}, {1, 0, 0, 1});       // lower-left, red
+  c.rect({3, 2, 6, 4}, {0, 0.5, 0.25, 1});  // upper-right
+  const std::vector<uint8_t> rgb = c.rgb();
+  ASSERT_EQ(rgb.size(), 60u * 40u * 3u);
+  const std::string png = dir.file("a.png");
+  c.save(png);
+  for (const auto& [x, y] : std::vector<std::pair<int, int>>{{10, 30}, {50, 10}}) {
+    const size_t at = (static_cast<size_t>(y) * 60 + static_cast<size_t>(x)) * 3;
+    EXPECT_EQ((std::array<int, 3>{rgb[at], rgb[at + 1], rgb[at + 2]}), pixel(png, x, y))
+        << x << ", " << y;
+  }
+  EXPECT_EQ(rgb[(30 * 60 + 10) * 3], 255) << "red at the lower left, y up";
+  EXPECT_EQ(rgb[(10 * 60 + 10) * 3 + 1], 255) << "nothing drawn: white";
+}
+
 TEST(Canvas, WritesSvgAndRefusesUnknownFormats) {
   itorl::testing::TempDir dir;
   Canvas c(64, 64, {-1, -1, 1, 1});

@@ -41,4 +41,24 @@ if grep -q "pusher_expert" <<<"$exported"; then fail "export offers a maze polic
 "$itorl" demos --suite control/reacher --preset tiny --out "$tmp/arm.h5" >/dev/null || fail "demos"
 if err=$("$deploy" "$tmp/run" "$tmp/arm.h5" 2>&1); then fail "another domain's demos accepted"; fi
 grep -q "deploy: error: .*demo" <<<"$err" || { echo "$err"; fail "no named error"; }
+# The Python package from the install (when the build has the module): the same imitator, from
+# Python, on the run's first seen demo, and an env made as the README shows.
+site="$tmp/prefix/lib/python3/dist-packages"
+if [ -f "$site/itorl/__init__.py" ]; then
+  py=$(PYTHONPATH="$site" /usr/bin/python3 -c "
+import itorl, numpy as np
+env = itorl.make('maze/single/noobs/coord', preset='small')
+obs, info = env.reset(seed=0)
+imitator = itorl.Imitator('$tmp/run')
+demo = itorl.read_demos('$tmp/run/demos.h5')['train'][0]
+imitator.reset(demo)
+a = imitator.act(demo['observations'][0])
+assert a.shape == (2,) and np.all(np.isfinite(a)), a
+print('python from the install:', itorl.__file__)
+" 2>&1) || { echo "$py"; fail "the installed Python package"; }
+  grep -q "python from the install: $site/itorl/__init__.py" <<<"$py" || { echo "$py"; fail "not the installed package"; }
+  echo "$py"
+else
+  echo "no Python package installed (the build has no Python module): its check skipped"
+fi
 echo "deploy test passed"

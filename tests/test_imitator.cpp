@@ -82,6 +82,37 @@ TEST_F(ImitatorTest, ActsAsTheActorInsideItorlOnTheSameObservationAndDemo) {
   }
 }
 
+TEST_F(ImitatorTest, ABatchActsAsEachRowAloneOnItsOwnDemoOrOnTheOneDemoSet) {
+  const core::DemoSet demos = core::read_demo_file(run() + "/demos.h5");
+  Imitator imitator(policy());
+  const std::vector<core::Demo> three(demos.demos.begin(), demos.demos.begin() + 3);
+  core::MatrixRF obs(3, demos.spec.observation_dim);
+  for (int i = 0; i < 3; ++i) obs.row(i) = three[static_cast<size_t>(i)].observations.row(1);
+  // Each row alone, on its own demo.
+  core::MatrixRF alone(3, demos.spec.action_dim);
+  for (int i = 0; i < 3; ++i) {
+    imitator.set_demo(three[static_cast<size_t>(i)]);
+    alone.row(i) = imitator.act(obs.row(i).transpose()).transpose();
+  }
+  imitator.set_demos(three);
+  const core::MatrixRF batch = imitator.act_batch(obs);
+  ASSERT_EQ(batch.rows(), 3);
+  EXPECT_LT((batch - alone).cwiseAbs().maxCoeff(), 1e-5) << "batch\n"
+                                                         << batch << "\nalone\n"
+                                                         << alone;
+  EXPECT_NE(batch.row(0), batch.row(1)) << "rows under other demos act otherwise";
+  EXPECT_THROW(imitator.act(obs.row(0).transpose()), core::Error) << "three demos, one row";
+  EXPECT_THROW(imitator.act_batch(obs.topRows(2)), core::Error) << "three demos, two rows";
+  // One demo set: every row acts under it, and a single act() still works after the batch.
+  imitator.set_demo(three[0]);
+  const core::MatrixRF shared = imitator.act_batch(obs);
+  for (int i = 0; i < 3; ++i) {
+    const Eigen::VectorXf one = imitator.act(obs.row(i).transpose());
+    EXPECT_LT((shared.row(i).transpose() - one).cwiseAbs().maxCoeff(), 1e-5) << "row " << i;
+  }
+  EXPECT_THROW(imitator.set_demos({}), core::Error);
+}
+
 TEST_F(ImitatorTest, RefusesWhatDoesNotFitWithANamedError) {
   Imitator imitator(run());
   const core::DemoSet demos = core::read_demo_file(run() + "/demos.h5");

@@ -6,7 +6,8 @@
 # library is already inside Debian's libtorch. libblas-dev: the link-time name of the BLAS
 # the attention kernel calls (the same libblas.so.3 torch runs on). libisal-dev: CRC-32C for
 # TensorBoard's event files; python3-protobuf, protobuf-compiler and python3-crc32c: the
-# independent reader that tests them (tests/tensorboard/).
+# independent reader that tests them (tests/tensorboard/). pybind11-dev, python3-dev,
+# python3-numpy and python3-pytest: the Python module itorl (python/) and its tests.
 set -euo pipefail
 
 packages=(
@@ -17,6 +18,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libhdf5-dev libcairo2-dev zlib1g-dev
   libisal-dev python3-protobuf protobuf-compiler python3-crc32c
+  pybind11-dev python3-dev python3-numpy python3-pytest
 )
 # A real browser for the report page's test (Report.HeadlessChromiumRendersTheRunAndStudyPages,
 # skipped without it): when asked (tools/test.sh asks; the quickstart does not need it).

@@ -1,0 +1,28 @@
+# The Python module `itorl` (issue 49): the package python/itorl/ with the extension _itorl.
+# build/python is importable as it is (PYTHONPATH=build/python); `cmake --install` puts the
+# package under <prefix>/lib/python3/dist-packages/itorl, finding the itorl libraries in
+# <prefix>/lib.
+
+# itorl_gym: a suite's env with Gymnasium's episode contract and the batched vector env. No
+# Python and no torch: the benchmark steps it from C++ as the module does from Python.
+add_library(itorl_gym gym_env.cpp)
+itorl_target_settings(itorl_gym)
+target_link_libraries(itorl_gym PUBLIC itorl_envs itorl_core)
+
+pybind11_add_module(_itorl module.cpp)
+# pybind11's and Python's headers are not ours: no project warnings on this file.
+target_include_directories(_itorl PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(_itorl PRIVATE itorl_gym itorl_experiment itorl_algos)
+set(itorl_python_dir ${CMAKE_BINARY_DIR}/python/itorl)
+set_target_properties(_itorl PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${itorl_python_dir}
+                                        INSTALL_RPATH "$ORIGIN/../../../../${CMAKE_INSTALL_LIBDIR}")
+# The package's Python files beside the module, copied again when they change.
+foreach(file __init__.py spaces.py)
+  configure_file(itorl/${file} ${itorl_python_dir}/${file} COPYONLY)
+endforeach()
+
+set(ITORL_PYTHON_INSTALL_DIR lib/python3/dist-packages
+    CACHE STRING "Where `cmake --install` puts the Python package itorl, under the prefix")
+install(TARGETS itorl_gym LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(TARGETS _itorl LIBRARY DESTINATION ${ITORL_PYTHON_INSTALL_DIR}/itorl)
+install(FILES itorl/__init__.py itorl/spaces.py DESTINATION ${ITORL_PYTHON_INSTALL_DIR}/itorl)

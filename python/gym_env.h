@@ -1,0 +1,105 @@
+#pragma once
+// python::GymEnv and python::GymVecEnv: a suite's env with Gymnasium's episode contract, the C++
+// half of itorl.make and itorl.make_vec. An episode is a task of the suite's demo set: reset
+// draws a demo (or takes the one asked for) and starts the env on its task, as the evaluation
+// does; the policy reads that demo (GymEnv::demo()). No Python and no torch here: the module
+// (python/module.cpp) converts, and tests/benchmarks may drive these directly.
+//
+// Seeds follow Gymnasium: reset(seed) starts the env's random stream again from `seed` (the
+// demo drawn, the episode's own seed: obstacles); reset() without one continues it. The vector
+// env's env i is seeded seed + i (gymnasium.vector's rule), and so steps exactly as a GymEnv made
+// with seed + i does, whatever the thread count.
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/demo.h"
+#include "core/rng.h"
+#include "core/thread_pool.h"
+#include "envs/env.h"
+#include "envs/task_suite.h"
+
+namespace itorl::python {
+
+/// What reset() may be told (Gymnasium's `options`).
+struct ResetOptions {
+  std::string split = core::kSplitTrain;  ///< "train" ("seen"), "new_demo" or "new_map"
+  int demo = -1;                          ///< the demo's place in its split; -1: drawn uniformly
+  int start_step = 0;                     ///< start near this step of the demo (Env::start_state)
+  double start_noise = 0;                 ///< with this noise (0 and step 0: the demo's own start)
+};
+
+class GymEnv {
+ public:
+  GymEnv(std::shared_ptr<const envs::TaskSuite> suite, std::shared_ptr<const core::DemoSet> demos,
+         uint64_t seed);
+
+  const envs::EnvSpec& spec() const { return suite_->spec(); }
+  const envs::TaskSuite& suite() const { return *suite_; }
+  const core::DemoSet& demos() const { return *demos_; }
+
+  /// Starts an episode; returns its first observation. An Error names the option that does not
+  /// fit (a split without demos, a demo place outside it).
+  Eigen::VectorXf reset(std::optional<uint64_t> seed, const ResetOptions& options);
+  /// One step; an Error before reset() or after the episode ended (Env's contract).
+  envs::StepResult step(const Eigen::Ref<const Eigen::VectorXf>& action);
+
+  bool started() const { return demo_ >= 0; }
+  /// The demo of the current episode (its index in demos()) and its split's report name.
+  const core::Demo& demo() const;
+  int demo_index() const { return demo_; }
+  const envs::Env& env() const { return *env_; }
+  /// The features of every state of this episode so far (steps + 1 rows): its path.
+  core::MatrixRF path() const;
+  /// The outcome of the last step in the env's words: "success", its failure word,
+  /// "time_limit", "ended" (inside the MDP otherwise) or "" (running).
+  const std::string& outcome() const { return outcome_; }
+  /// The current state drawn as the suite draws an episode (the demo, the path so far), as
+  /// `width` × height × 3 bytes (height from the suite's picture aspect).
+  std::vector<uint8_t> render(int width, int* height) const;
+
+ private:
+  std::shared_ptr<const envs::TaskSuite> suite_;
+  std::shared_ptr<const core::DemoSet> demos_;
+  std::unique_ptr<envs::Env> env_;
+  core::Rng rng_;
+  int demo_ = -1;
+  std::vector<Eigen::VectorXf> path_;
+  std::string outcome_;
+};
+
+/// N GymEnvs stepped together on `threads` threads, auto-resetting as Gymnasium's vector envs
+/// do by default (next step): the step after an env's episode ended resets it instead, ignoring
+/// its action, and returns the new first observation with reward 0 and both flags false.
+class GymVecEnv {
+ public:
+  GymVecEnv(std::shared_ptr<const envs::TaskSuite> suite,
+            std::shared_ptr<const core::DemoSet> demos, int num_envs, uint64_t seed, int threads);
+
+  int size() const { return static_cast<int>(envs_.size()); }
+  GymEnv& env(int i) { return envs_[static_cast<size_t>(i)]; }
+  const envs::EnvSpec& spec() const { return envs_.front().spec(); }
+
+  /// Resets every env (env i with seed + i when `seed` is given) into `observations` (N, S);
+  /// env i on the demo at `places[i]` of the split when `places` (N values) is not empty, else
+  /// on a drawn one. Auto-resets draw theirs.
+  void reset(std::optional<uint64_t> seed, const ResetOptions& options,
+             const std::vector<int>& places, float* observations);
+  /// Steps (or auto-resets) every env with row i of `actions` (N, A, row-major), writing row i
+  /// of each output. `reset` (N): 1 where this call reset env i.
+  void step(const float* actions, float* observations, double* rewards, uint8_t* terminated,
+            uint8_t* truncated, uint8_t* reset);
+
+ private:
+  std::vector<GymEnv> envs_;
+  std::vector<uint8_t> ended_;
+  ResetOptions auto_reset_;  // the options of the last reset(), for the auto-resets
+  core::ThreadPool pool_;
+};
+
+}  // namespace itorl::python

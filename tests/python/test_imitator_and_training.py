@@ -1,0 +1,80 @@
+# A short training from Python, and the imitator it leaves acting as the actor inside itorl.
+import os
+
+import numpy as np
+import pytest
+
+import itorl
+from conftest import TINY_TRAINING
+
+
+def test_a_short_training_runs_and_shows_each_evaluation(tiny_run):
+    run, result, seen = tiny_run
+    assert result["finished"] and result["env_steps"] >= 160
+    assert [e["env_steps"] for e in seen] == [80, 160]
+    assert seen[-1] == result["evaluation"]
+    assert 0.0 <= result["evaluation"]["seen"]["success"] <= 1.0
+    assert os.path.exists(os.path.join(run, "final.json"))
+
+
+def test_the_imitator_acts_as_the_actor_inside_itorl(tiny_run):
+    run, _, _ = tiny_run
+    demos = itorl.read_demos(os.path.join(run, "demos.h5"))
+    imitator = itorl.Imitator(run)
+    assert imitator.suite == "maze/single/obs/coord" and imitator.env_steps >= 160
+    demo = demos["new_demo"][0]
+    imitator.reset(demo)
+    obs = demo["observations"]
+    inside = itorl._itorl._actor_actions(run, demo, obs)
+    batch = imitator.act(obs)
+    assert batch.shape == (obs.shape[0], imitator.action_dim)
+    np.testing.assert_allclose(batch, inside, atol=1e-5)
+    for t in range(0, obs.shape[0], 3):
+        np.testing.assert_allclose(imitator.act(obs[t]), inside[t], atol=1e-5)
+    # One demo per row.
+    rows = [demos["train"][k] for k in range(3)]
+    imitator.reset(rows)
+    firsts = np.stack([d["observations"][0] for d in rows])
+    each = imitator.act(firsts)
+    for k, d in enumerate(rows):
+        np.testing.assert_allclose(each[k], itorl._itorl._actor_actions(run, d, firsts[k:k + 1])[0],
+                                   atol=1e-5)
+    with pytest.raises(itorl.Error, match="observation"):
+        imitator.act(np.zeros((3, 4), np.float32))
+
+
+def test_the_imitator_drives_a_python_env_on_a_new_demo(tiny_run):
+    run, _, _ = tiny_run
+    env = itorl.make("maze/single/obs/coord", demos=os.path.join(run, "demos.h5"))
+    imitator = itorl.Imitator(run)
+    obs, info = env.reset(seed=0, options={"split": "new_demo"})
+    imitator.reset(env.demo)
+    terminated = truncated = False
+    while not (terminated or truncated):
+        obs, _, terminated, truncated, info = env.step(imitator.act(obs))
+    assert info["outcome"] in ("success", "dead", "time_limit")
+
+
+def test_a_callback_that_says_false_ends_the_run_there(tmp_path):
+    run = str(tmp_path / "stopped")
+    result = itorl.train(TINY_TRAINING, run, callback=lambda e: False)
+    assert result["finished"] and result["env_steps"] < 160
+    assert os.path.exists(os.path.join(run, "final.json"))
+
+
+def test_an_error_in_the_callback_is_raised_after_the_run_checkpointed(tmp_path):
+    run = str(tmp_path / "raised")
+
+    def broken(evaluation):
+        raise ValueError("my callback broke")
+
+    with pytest.raises(ValueError, match="my callback broke"):
+        itorl.train(TINY_TRAINING, run, callback=broken)
+    assert os.path.exists(os.path.join(run, "config.json"))
+
+
+def test_a_bad_config_is_an_itorl_error_before_anything_is_written(tmp_path):
+    run = tmp_path / "never"
+    with pytest.raises(itorl.Error, match="sac.gama"):
+        itorl.train({**TINY_TRAINING, "sac.gama": 0.5}, str(run))
+    assert not run.exists()
