@@ -53,7 +53,15 @@ py::object from_json(const nlohmann::json& j) {
 nlohmann::json to_json(py::handle o, const std::string& what) {
   std::string text;
   try {
-    text = py::module_::import("json").attr("dumps")(o).cast<std::string>();
+    // NumPy's scalars and arrays as the numbers and lists they hold (a seed drawn with NumPy).
+    const py::cpp_function plain([](py::handle x) -> py::object {
+      if (py::hasattr(x, "tolist")) return x.attr("tolist")();
+      throw py::type_error(std::string(Py_TYPE(x.ptr())->tp_name) +
+                           " is not a number, string, list or dict");
+    });
+    text = py::module_::import("json")
+               .attr("dumps")(o, py::arg("default") = plain)
+               .cast<std::string>();
   } catch (py::error_already_set& e) {
     throw core::Error("", what, std::string("not JSON-serialisable: ") + e.what());
   }

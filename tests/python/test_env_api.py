@@ -103,3 +103,12 @@ def test_unknown_suite_and_key_are_itorl_errors_with_the_cli_message():
         itorl.make("maze/single/obs/coord", preset="tiny", view_lenght=2)
     env = itorl.make("maze/single/obs/coord", preset="tiny", view_length=2.5)
     assert env.config["maze"]["view_length"] == 2.5
+
+
+def test_numpy_values_are_taken_as_the_numbers_they_hold():
+    env = itorl.make("maze/single/obs/coord", preset="tiny", seed=np.int64(4),
+                     view_length=np.float32(2.5), suite={"train_demos_per_map": np.int64(3)})
+    assert env.config["maze"]["view_length"] == 2.5
+    assert env.config["seed"] == 4 and len(env.demos["train"]) == 3
+    with pytest.raises(itorl.Error, match="maze.view_length.*not JSON-serialisable.*object"):
+        itorl.make("maze/single/obs/coord", preset="tiny", view_length=object())

@@ -78,3 +78,40 @@ def test_a_bad_config_is_an_itorl_error_before_anything_is_written(tmp_path):
     with pytest.raises(itorl.Error, match="sac.gama"):
         itorl.train({**TINY_TRAINING, "sac.gama": 0.5}, str(run))
     assert not run.exists()
+
+
+def test_ctrl_c_checkpoints_raises_keyboard_interrupt_and_the_run_resumes(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import textwrap
+
+    run = str(tmp_path / "interrupted")
+    config = {**TINY_TRAINING, "train": {**TINY_TRAINING["train"], "env_steps": 10**7}}
+    script = textwrap.dedent(f"""
+        import sys, itorl
+        def shown(evaluation):
+            print("evaluated", evaluation["env_steps"], flush=True)
+        try:
+            itorl.train({config!r}, {run!r}, callback=shown)
+        except KeyboardInterrupt:
+            print("KeyboardInterrupt", flush=True)
+            sys.exit(3)
+    """)
+    child = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE,
+                             stderr=subprocess.STDOUT, text=True, env=os.environ.copy())
+    seen = []
+    for line in child.stdout:
+        seen.append(line)
+        if line.startswith("evaluated"):
+            child.send_signal(signal.SIGINT)
+            break
+    rest, _ = child.communicate(timeout=120)
+    out = "".join(seen) + rest
+    assert child.returncode == 3, out
+    assert "KeyboardInterrupt" in out
+    assert os.path.exists(os.path.join(run, "checkpoints", "latest.pt")), out
+    assert not os.path.exists(os.path.join(run, "final.json"))
+    # It goes on from its checkpoint and, told to stop at its next evaluation, finishes.
+    result = itorl.train(None, run, resume=True, callback=lambda e: False)
+    assert result["finished"] and result["env_steps"] > 80
