@@ -17,8 +17,7 @@ struct Imitator::Impl {
   envs::EnvSpec spec;
   std::string suite;
   std::unique_ptr<algos::DemoPolicy> acting;
-  std::vector<core::Demo> demos;  // the copies the encoding refers to
-  bool has_demo = false;
+  std::vector<core::Demo> demos;  // the copies the encoding refers to; empty: none set yet
 
   void check(const core::Demo& demo, const std::string& what) const {
     if (demo.length() < 1) throw core::Error("", what, "has no step to follow");
@@ -38,7 +37,6 @@ struct Imitator::Impl {
     demos = std::move(copies);
     acting->invalidate();
     acting->set_demos(pointers());
-    has_demo = true;
   }
   std::vector<const core::Demo*> pointers() const {
     std::vector<const core::Demo*> out;
@@ -46,7 +44,7 @@ struct Imitator::Impl {
     return out;
   }
   void check_observations(const core::MatrixRF& observations) const {
-    if (!has_demo) throw core::Error("", "act", "no demo yet: call set_demo() first");
+    if (demos.empty()) throw core::Error("", "act", "no demo yet: call set_demo() first");
     if (observations.cols() != policy.observation_dim)
       throw core::Error("", "observation",
                         "expected " + std::to_string(policy.observation_dim) + " values, got " +
@@ -99,7 +97,7 @@ void Imitator::set_demo(const core::Demo& demo) {
 
 Eigen::VectorXf Imitator::act(const Eigen::Ref<const Eigen::VectorXf>& observation, bool sample) {
   Impl& m = *impl_;
-  if (m.has_demo && m.demos.size() != 1)
+  if (m.demos.size() > 1)
     throw core::Error("", "act",
                       std::to_string(m.demos.size()) +
                           " demos are set (set_demos): act_batch() takes a row for each");
@@ -122,16 +120,13 @@ core::MatrixRF Imitator::act_batch(const core::MatrixRF& observations, bool samp
   m.check_observations(observations);
   const auto n = static_cast<size_t>(observations.rows());
   if (n == 0) return core::MatrixRF(0, m.policy.action_dim);
-  if (m.demos.size() == 1 && n > 1) {
-    // One demo for every row: the same demo N times, encoded once (and kept while N stays).
-    m.acting->set_demos(std::vector<const core::Demo*>(n, &m.demos.front()));
-    return m.acting->act(observations, !sample);
-  }
-  m.acting->set_demos(m.pointers());
-  if (m.demos.size() != n)
+  if (m.demos.size() != 1 && m.demos.size() != n)
     throw core::Error("", "observation",
                       std::to_string(n) + " rows for " + std::to_string(m.demos.size()) +
                           " demos (set_demos): one row per demo");
+  // One demo for every row: the same demo N times, encoded once (and kept while N stays).
+  m.acting->set_demos(m.demos.size() == 1 ? std::vector<const core::Demo*>(n, &m.demos.front())
+                                          : m.pointers());
   return m.acting->act(observations, !sample);
 }
 

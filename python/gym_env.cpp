@@ -22,19 +22,22 @@ GymEnv::GymEnv(std::shared_ptr<const envs::TaskSuite> suite,
     : suite_(std::move(suite)), demos_(std::move(demos)), env_(suite_->make_env()), rng_(seed) {
   if (demos_->demos.empty())
     throw core::Error("", "demos", "none: an env draws its tasks from a demo set");
+  for (const auto& name : core::split_names())
+    if (auto indices = demos_->indices(name); !indices.empty())
+      splits_.emplace(name, std::move(indices));
 }
 
 Eigen::VectorXf GymEnv::reset(std::optional<uint64_t> seed, const ResetOptions& options) {
   if (seed) rng_ = core::Rng(*seed);
   const std::string split = split_of(options.split);
-  const std::vector<int> indices = demos_->indices(split);
-  if (indices.empty()) {
+  const auto found = splits_.find(split);
+  if (found == splits_.end()) {
     std::string have;
-    for (const auto& name : core::split_names())
-      if (!demos_->indices(name).empty()) have += (have.empty() ? "" : ", ") + name;
+    for (const auto& [name, in_split] : splits_) have += (have.empty() ? "" : ", ") + name;
     throw core::Error(
         "", "split", "'" + options.split + "' has no demos here (splits with demos: " + have + ")");
   }
+  const std::vector<int>& indices = found->second;
   const auto size = static_cast<int>(indices.size());
   if (options.demo >= size)
     throw core::Error("", "demo",
@@ -62,7 +65,8 @@ Eigen::VectorXf GymEnv::reset(std::optional<uint64_t> seed, const ResetOptions& 
   }
   Eigen::VectorXf observation = env_->reset(task, rng_.next());
   demo_ = indices[static_cast<size_t>(place)];
-  path_.assign(1, env_->features());
+  const Eigen::VectorXf f = env_->features();
+  path_.assign(f.data(), f.data() + f.size());
   outcome_.clear();
   return observation;
 }
@@ -70,7 +74,8 @@ Eigen::VectorXf GymEnv::reset(std::optional<uint64_t> seed, const ResetOptions& 
 envs::StepResult GymEnv::step(const Eigen::Ref<const Eigen::VectorXf>& action) {
   if (demo_ < 0) throw core::Error("", "step", "call reset() first");
   envs::StepResult r = env_->step(action);
-  path_.push_back(env_->features());
+  const Eigen::VectorXf f = env_->features();
+  path_.insert(path_.end(), f.data(), f.data() + f.size());
   if (r.terminated || r.truncated)
     outcome_ = r.info.success  ? "success"
                : r.info.failed ? spec().failure
@@ -85,9 +90,9 @@ const core::Demo& GymEnv::demo() const {
 }
 
 core::MatrixRF GymEnv::path() const {
-  core::MatrixRF out(static_cast<Eigen::Index>(path_.size()), spec().feature_dim);
-  for (size_t k = 0; k < path_.size(); ++k) out.row(static_cast<Eigen::Index>(k)) = path_[k];
-  return out;
+  const Eigen::Index F = spec().feature_dim;
+  return Eigen::Map<const core::MatrixRF>(path_.data(), static_cast<Eigen::Index>(path_.size()) / F,
+                                          F);
 }
 
 std::vector<uint8_t> GymEnv::render(int width, int* height) const {

@@ -11,6 +11,7 @@
 // with seed + i does, whatever the thread count.
 
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -56,6 +57,8 @@ class GymEnv {
   const envs::Env& env() const { return *env_; }
   /// The features of every state of this episode so far (steps + 1 rows): its path.
   core::MatrixRF path() const;
+  /// The current state's features (F values): the path's last row.
+  const float* features() const { return path_.data() + path_.size() - spec().feature_dim; }
   /// The outcome of the last step in the env's words: "success", its failure word,
   /// "time_limit", "ended" (inside the MDP otherwise) or "" (running).
   const std::string& outcome() const { return outcome_; }
@@ -69,7 +72,8 @@ class GymEnv {
   std::unique_ptr<envs::Env> env_;
   core::Rng rng_;
   int demo_ = -1;
-  std::vector<Eigen::VectorXf> path_;
+  std::map<std::string, std::vector<int>> splits_;  // split → its demos' indices, made once
+  std::vector<float> path_;                         // (steps + 1) × F features, row by row
   std::string outcome_;
 };
 

@@ -289,7 +289,8 @@ struct Made {
 
 // "key=value" assignments for options given as Python keywords: a dict value is a section
 // ({"suite": {"maps": 2}} → suite.maps=2), a dotted key is one key, any other key is one of the
-// suite's domain section (view_length=2 → maze.view_length=2).
+// suite's domain section (view_length=2 → maze.view_length=2), or a top-level key when
+// `domain` is "" (itorl.train's config: threads=1).
 void add_sets(std::vector<std::string>& sets, const std::string& prefix, py::handle value,
               const std::string& domain) {
   if (py::isinstance<py::dict>(value)) {
@@ -298,7 +299,7 @@ void add_sets(std::vector<std::string>& sets, const std::string& prefix, py::han
     return;
   }
   std::string key = prefix;
-  if (key.find('.') == std::string::npos) key = domain + "." + key;
+  if (key.find('.') == std::string::npos && !domain.empty()) key = domain + "." + key;
   sets.push_back(key + "=" + to_json(value, key).dump());
 }
 
@@ -307,14 +308,7 @@ Made make_made(const std::string& name, const std::string& preset, uint64_t seed
   const envs::Domain& domain = envs::SuiteRegistry::global().domain_of(name);
   std::vector<std::string> sets = {"suite.name=" + name, "seed=" + std::to_string(seed)};
   if (!preset.empty()) sets.push_back("suite.preset=" + preset);
-  for (const auto& [k, v] : options) {
-    const std::string key = py::str(k);
-    if (py::isinstance<py::dict>(v))
-      add_sets(sets, key, v, domain.name);
-    else
-      add_sets(sets, key.find('.') == std::string::npos ? domain.name + "." + key : key, v,
-               domain.name);
-  }
+  for (const auto& [k, v] : options) add_sets(sets, py::str(k), v, domain.name);
   Made made;
   py::gil_scoped_release unlocked;
   core::Config config = experiment::load_config("", sets);
@@ -399,7 +393,7 @@ class Env {
     info["split"] = report_split(d.task.split);
     info["demo"] = env_.demo_index();
     info["task_param"] = vector(env_.env().task_param().data(), env_.env().task_param().size());
-    info["features"] = vector(env_.env().features());
+    info["features"] = vector(env_.features(), static_cast<size_t>(env_.spec().feature_dim));
     return py::make_tuple(vector(obs), info);
   }
 
@@ -414,7 +408,7 @@ class Env {
       r = env_.step(Eigen::Map<const Eigen::VectorXf>(a.data(), a.cols()));
     }
     py::dict info;
-    info["features"] = vector(env_.env().features());
+    info["features"] = vector(env_.features(), static_cast<size_t>(env_.spec().feature_dim));
     info["success"] = r.info.success;
     info["failed"] = r.info.failed;
     info["outcome"] = env_.outcome();
@@ -574,8 +568,7 @@ class VecEnv {
     for (int i = 0; i < envs_.size(); ++i) {
       const python::GymEnv& e = envs_.env(i);
       demo.mutable_data()[i] = e.demo_index();
-      const Eigen::VectorXf f = e.env().features();
-      std::memcpy(features.mutable_data() + static_cast<ptrdiff_t>(i) * s.feature_dim, f.data(),
+      std::memcpy(features.mutable_data() + static_cast<ptrdiff_t>(i) * s.feature_dim, e.features(),
                   sizeof(float) * static_cast<size_t>(s.feature_dim));
       const std::vector<float>& w = e.env().task_param();
       if (!w.empty())
@@ -605,13 +598,8 @@ py::dict train(py::handle config, const std::string& run_dir, py::object callbac
   if (py::isinstance<py::str>(config)) {
     file = config.cast<std::string>();
   } else if (py::isinstance<py::dict>(config)) {
-    for (const auto& [k, v] : py::reinterpret_borrow<py::dict>(config)) {
-      const std::string key = py::str(k);
-      if (py::isinstance<py::dict>(v))
-        add_sets(sets, key, v, "");
-      else
-        sets.push_back(key + "=" + to_json(v, key).dump());
-    }
+    for (const auto& [k, v] : py::reinterpret_borrow<py::dict>(config))
+      add_sets(sets, py::str(k), v, "");
   } else if (!config.is_none()) {
     throw core::Error("", "config", "expected a dict of config keys, a JSON file's path or None");
   }
