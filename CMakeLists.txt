@@ -82,23 +82,10 @@ if(ITORL_WITH_TORCH)
   add_subdirectory(algos)
   add_subdirectory(experiment)
   add_subdirectory(tools)
-  if(ITORL_WITH_PYTHON)
-    # Debian's python3 (where python3-numpy and python3-pytest install), not an interpreter
-    # that comes first on PATH (pyenv's); -DPython_EXECUTABLE=... chooses another.
-    if(NOT Python_EXECUTABLE AND EXISTS /usr/bin/python3)
-      set(Python_EXECUTABLE /usr/bin/python3)
-    endif()
-    set(PYBIND11_FINDPYTHON ON)
-    find_package(Python COMPONENTS Interpreter Development.Module)
-    find_package(pybind11 2.6 CONFIG QUIET)
-    if(Python_FOUND AND pybind11_FOUND)
-      message(STATUS "itorl: the Python module for ${Python_EXECUTABLE} (pybind11 ${pybind11_VERSION})")
-      add_subdirectory(python)
-    else()
-      message(STATUS "itorl: no Python module (install pybind11-dev and python3-dev: tools/setup.sh)")
-    endif()
-  endif()
 endif()
+# python/: itorl_gym (torch-free: the sanitizer build tests it too) and, with torch, pybind11 and
+# Python's headers, the module.
+add_subdirectory(python)
 
 # cmake --install: headers under include/itorl/<layer>/, the libraries, the itorl executable and
 # the CMake package (find_package(itorl), itorl_add_plugin()).

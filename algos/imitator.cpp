@@ -28,6 +28,25 @@ struct Imitator::Impl {
           "observations of " + std::to_string(demo.observations.cols()) + " and actions of " +
               std::to_string(demo.actions.cols()) + " values; the policy (" + suite + ") takes " +
               std::to_string(policy.observation_dim) + " and " + std::to_string(policy.action_dim));
+    const Eigen::Index T = demo.length();
+    if (demo.observations.rows() != T + 1)
+      throw core::Error("", what + ".observations",
+                        std::to_string(demo.observations.rows()) + " rows for " +
+                            std::to_string(T) +
+                            " actions: expected T+1 = " + std::to_string(T + 1) +
+                            " (the states before each action and the last)");
+    if (demo.features.size() > 0 &&
+        (demo.features.rows() != T + 1 || demo.features.cols() != spec.feature_dim))
+      throw core::Error("", what + ".features",
+                        "expected shape (" + std::to_string(T + 1) + ", " +
+                            std::to_string(spec.feature_dim) + ") (T+1, " + suite +
+                            "'s feature_dim), got (" + std::to_string(demo.features.rows()) + ", " +
+                            std::to_string(demo.features.cols()) + ")");
+    if (static_cast<int>(demo.task.task_param.size()) != spec.task_param_dim)
+      throw core::Error("", what + ".task_param",
+                        "expected " + std::to_string(spec.task_param_dim) + " values (" + suite +
+                            "'s task_param_dim), got " +
+                            std::to_string(demo.task.task_param.size()));
     if (!demo.observations.allFinite() || !demo.actions.allFinite())
       throw core::Error("", what, "non-finite values in its observations or actions");
   }

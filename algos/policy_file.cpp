@@ -9,6 +9,7 @@
 #include "core/atomic_file.h"
 #include "core/demo_file.h"
 #include "core/error.h"
+#include "core/json_text.h"
 #include "core/plugin.h"
 #include "models/registry.h"
 
@@ -21,9 +22,9 @@ nlohmann::json read_json(const std::string& path, const std::string& what) {
   if (!fs::exists(path)) throw core::Error(path, "", "missing: " + what);
   const std::string text = core::read_file(path);
   try {
-    return nlohmann::json::parse(text);
-  } catch (const nlohmann::json::exception& e) {
-    throw core::Error(path, "", "not valid JSON (" + what + "): " + e.what());
+    return core::parse_json(text, path);
+  } catch (const core::Error& e) {
+    throw core::Error(path, "", "not valid JSON (" + what + "): " + e.message());
   }
 }
 

@@ -23,6 +23,7 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/failpoint.h"
+#include "core/json_text.h"
 #include "core/metrics.h"
 #include "core/progress.h"
 #include "core/rng.h"
@@ -310,7 +311,7 @@ void Trainer::State::open_streams() {
     int64_t at = 0;
     double success = 0, ret = 0;
     try {
-      const nlohmann::json section = nlohmann::json::parse(core::read_file(file)).at("policy");
+      const nlohmann::json section = core::read_json_file(file).at("policy");
       at = section.at("env_steps").get<int64_t>();
       const nlohmann::json& kept = section.at("best");
       split = kept.at("split").get<std::string>();
@@ -320,6 +321,10 @@ void Trainer::State::open_streams() {
       throw core::Error(file, "policy.best",
                         std::string("unreadable (") + e.what() +
                             "): remove the folder to start the best policy afresh");
+    } catch (const core::Error& e) {  // not JSON
+      throw core::Error(
+          file, "policy.best",
+          "unreadable (" + e.message() + "): remove the folder to start the best policy afresh");
     }
     if (split != train.keep_best) {
       std::printf("best: %s was chosen by %s, this run chooses by %s: started afresh\n",

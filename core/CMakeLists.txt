@@ -14,6 +14,7 @@ add_library(itorl_core
   fatal_signal.cpp
   failpoint.cpp
   file_lock.cpp
+  json_text.cpp
   line_plot.cpp
   metrics.cpp
   plugin.cpp

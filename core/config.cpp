@@ -6,6 +6,7 @@
 #include <functional>
 
 #include "core/atomic_file.h"
+#include "core/json_text.h"
 
 namespace itorl::core {
 using nlohmann::json;
@@ -258,31 +259,7 @@ void Config::apply_preset(const json& values, const std::string& source) {
   values_ = std::move(copy);
 }
 
-void Config::merge_file(const std::string& path) {
-  const std::string text = read_file(path);
-  json parsed;
-  try {
-    parsed = json::parse(text);
-  } catch (const json::parse_error& e) {
-    // e.byte is the offset of the error; turn it into line:column.
-    size_t line = 1, column = 1;
-    for (size_t i = 0; i + 1 < e.byte && i < text.size(); ++i) {
-      if (text[i] == '\n') {
-        ++line;
-        column = 1;
-      } else {
-        ++column;
-      }
-    }
-    throw Error(path, "",
-                "invalid JSON at line " + std::to_string(line) + ", column " +
-                    std::to_string(column) + ": " + e.what());
-  } catch (const json::exception& e) {
-    // Not a syntax error: a number beyond double's range (found by fuzz_study_file).
-    throw Error(path, "", std::string("invalid JSON: ") + e.what());
-  }
-  merge(parsed, path);
-}
+void Config::merge_file(const std::string& path) { merge(read_json_file(path), path); }
 
 void Config::set(const std::string& assignment) {
   const size_t eq = assignment.find('=');
@@ -299,12 +276,11 @@ void Config::set(const std::string& assignment) {
                 "not valid UTF-8 text: " +
                     json(assignment).dump(-1, ' ', true, json::error_handler_t::replace));
   }
-  json value;
-  try {
-    value = json::parse(text);
-  } catch (const json::exception&) {
-    value = text;  // a bare word (or a number beyond double's range): a string
-  }
+  // Text nested too deep to hold is refused as in a config file; other text that is not JSON (a
+  // bare word, a number beyond double's range) is a string.
+  check_json_depth(text, "--set", key);
+  json value = parse_json_or_discarded(text);
+  if (value.is_discarded()) value = text;
   json nested = value;
   const auto parts = split_dots(key);
   for (auto it = parts.rbegin(); it != parts.rend(); ++it) {

@@ -114,6 +114,11 @@ void DemoSet::validate(const std::string& source) const {
     check_length(d.rewards.size(), "rewards");
     check_length(d.terminations.size(), "terminations");
     check_length(d.truncations.size(), "truncations");
+    for (const auto* flags : {&d.terminations, &d.truncations})
+      for (uint8_t f : *flags)
+        if (f > 1)
+          throw Error(source, ep + (flags == &d.terminations ? "/terminations" : "/truncations"),
+                      "expected 0 or 1, got " + std::to_string(f));
     for (size_t t = 0; t < d.rewards.size(); ++t)
       if (!std::isfinite(d.rewards[t]))
         throw Error(source, ep + "/rewards", "non-finite value at row " + std::to_string(t));

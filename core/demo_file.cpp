@@ -10,6 +10,7 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/fatal_signal.h"
+#include "core/json_text.h"
 
 namespace itorl::core {
 namespace {
@@ -376,9 +377,9 @@ DemoSet read_demo_file(const std::string& path) {
   s.suite = r.attr_string(root, "suite", "");
   const std::string options = r.attr_string(root, "env_options", "");
   try {
-    s.env_options = nlohmann::json::parse(options);
-  } catch (const nlohmann::json::exception& e) {
-    r.fail("env_options", std::string("not valid JSON: ") + e.what());
+    s.env_options = parse_json(options, "", "env_options");
+  } catch (const Error& e) {
+    r.fail("env_options", "not valid JSON: " + e.message());
   }
   s.observation_dim = r.attr_scalar<int>(root, "observation_dim", H5T_NATIVE_INT, "");
   s.action_dim = r.attr_scalar<int>(root, "action_dim", H5T_NATIVE_INT, "");
@@ -391,9 +392,9 @@ DemoSet read_demo_file(const std::string& path) {
   }
   if (H5Aexists(root, "provenance") > 0) {  // optional: files before it, or made elsewhere
     try {
-      s.provenance = nlohmann::json::parse(r.attr_string(root, "provenance", ""));
-    } catch (const nlohmann::json::exception& e) {
-      r.fail("provenance", std::string("not valid JSON: ") + e.what());
+      s.provenance = parse_json(r.attr_string(root, "provenance", ""), "", "provenance");
+    } catch (const Error& e) {
+      r.fail("provenance", "not valid JSON: " + e.message());
     }
     if (!s.provenance.is_object()) r.fail("provenance", "expected a JSON object");
   }
@@ -436,11 +437,6 @@ DemoSet read_demo_file(const std::string& path) {
     if (r.has(infos.get(), "env_states", where + "infos/env_states"))  // optional
       d.env_states = r.matrix<MatrixRD>(infos.get(), "env_states", where + "infos/env_states",
                                         H5T_NATIVE_DOUBLE);
-    for (const auto* flags : {&d.terminations, &d.truncations})
-      for (uint8_t f : *flags)
-        if (f > 1)
-          r.fail(where + (flags == &d.terminations ? "terminations" : "truncations"),
-                 "expected 0 or 1, got " + std::to_string(f));
     steps += d.actions.rows();
   }
   if (steps != total_steps)

@@ -10,6 +10,11 @@
 
 namespace itorl::core {
 
+/// Throws an Error naming ITORL_FAILPOINTS when its text is not "name=N[,name=N]..." with known
+/// names and whole N from 1 ("name" alone is name=1). Commands call it first; a refused variable
+/// makes no failpoint fire.
+void check_failpoints();
+
 /// True once `name`'s call count reached its threshold in ITORL_FAILPOINTS.
 bool failpoint(const char* name);
 

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <filesystem>
-#include <fstream>
 #include <optional>
 
 #include "algos/bc.h"
@@ -13,6 +12,8 @@
 #include "algos/run_networks.h"
 #include "algos/sac.h"
 #include "algos/trainer.h"
+#include "core/atomic_file.h"
+#include "core/json_text.h"
 #include "envs/registry.h"
 #include "experiment/plugins.h"
 #include "models/registry.h"
@@ -62,8 +63,12 @@ void peek_value(Choices& c, const std::string& key, const nlohmann::json& v,
 Choices peek(const std::string& config_file, const std::vector<std::string>& sets) {
   Choices c;
   if (!config_file.empty()) {
-    std::ifstream in(config_file);
-    const nlohmann::json j = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
+    // A file that cannot be read or parsed is peeked as empty: loading it says what is wrong.
+    nlohmann::json j;
+    try {
+      j = core::parse_json_or_discarded(core::read_file(config_file));
+    } catch (const core::Error&) {
+    }
     if (j.is_object()) {
       if (j.contains("method")) peek_value(c, "method", j["method"]);
       if (j.contains("plugins"))
@@ -79,7 +84,7 @@ Choices peek(const std::string& config_file, const std::vector<std::string>& set
     const auto eq = s.find('=');
     if (eq == std::string::npos) continue;
     const std::string key = s.substr(0, eq), text = s.substr(eq + 1);
-    nlohmann::json v = nlohmann::json::parse(text, nullptr, false);
+    nlohmann::json v = core::parse_json_or_discarded(text);
     if (v.is_discarded()) v = text;
     peek_value(c, key, v);
   }
@@ -202,6 +207,30 @@ const RunSize* run_size(const std::string& preset) {
   for (const auto& s : run_sizes())
     if (s.preset == preset) return &s;
   return nullptr;
+}
+
+void refuse_unchosen_run_size(const core::Config& config,
+                              const std::function<std::string(const std::string&)>& set_preset,
+                              const std::string& or_file) {
+  const auto preset = config.get<std::string>("suite.preset");
+  if (run_size(preset)) return;
+  const auto suite = config.get<std::string>("suite.name");
+  const auto& presets = envs::SuiteRegistry::global().domain_of(suite).presets;
+  std::vector<std::string> offers;  // the smallest run first
+  for (const auto& size : run_sizes())
+    if (std::find(presets.begin(), presets.end(), size.preset) != presets.end())
+      offers.push_back(set_preset(size.preset) + " (" + size.duration + " on one core)");
+  offers.push_back(or_file);
+  offers.push_back(set_preset(preset) + " to run it anyway");
+  std::string give;
+  for (size_t i = 0; i < offers.size(); ++i)
+    give += (i == 0 ? "" : i + 1 == offers.size() ? ", or " : ", ") + offers[i];
+  throw core::Error("", "train",
+                    "neither a config file nor suite.preset: the defaults would train " +
+                        config.get<std::string>("method") + " on " + suite + " at preset " +
+                        preset + " (its networks and " +
+                        std::to_string(config.get<int64_t>("train.env_steps")) +
+                        " env steps: hours on one core). Give " + give);
 }
 
 nlohmann::json run_size_overlay(const std::string& preset, const std::string& actor_arch,

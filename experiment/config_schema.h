@@ -3,6 +3,7 @@
 // callers share): every key, its default and range, and how a suite's preset fills in the sizes
 // and task-dependent settings the user did not set.
 
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -36,6 +37,14 @@ struct RunSize {
 const std::vector<RunSize>& run_sizes();
 /// The run size named `preset`; null if the preset names none.
 const RunSize* run_size(const std::string& preset);
+/// Refuses a new run whose size nobody chose: `config` at its domain's default preset when that
+/// preset names no run size (the built-in domains' "paper": the paper's networks and budget,
+/// hours). Call it when neither a config file nor suite.preset was given. The error offers the
+/// domain's presets that are whole small runs, each in the caller's words (`set_preset(p)`:
+/// "--set suite.preset=p"), and `or_file` (the caller's way to give a config file).
+void refuse_unchosen_run_size(const core::Config& config,
+                              const std::function<std::string(const std::string&)>& set_preset,
+                              const std::string& or_file);
 /// The run-size overlay of `preset` for these architectures ("": none): the budget and the
 /// actor's and critic's sizes. {} if the preset names no run size.
 nlohmann::json run_size_overlay(const std::string& preset, const std::string& actor_arch,

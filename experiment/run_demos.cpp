@@ -12,6 +12,7 @@
 #include "core/config.h"
 #include "core/demo_file.h"
 #include "core/error.h"
+#include "core/json_text.h"
 #include "core/progress.h"
 #include "envs/registry.h"
 #include "experiment/run_policy.h"
@@ -151,12 +152,7 @@ core::DemoSet run_demo_set(const std::string& run, const core::Config& config) {
       (policy_only ? run : algos::kept_policy_folder(run)) + "/policy.json";
   std::string checked = "no kept policy to check them against";
   if (fs::exists(policy_file)) {
-    nlohmann::json policy;
-    try {
-      policy = nlohmann::json::parse(core::read_file(policy_file));
-    } catch (const nlohmann::json::exception& e) {
-      throw core::Error(policy_file, "", std::string("not valid JSON: ") + e.what());
-    }
+    const nlohmann::json policy = core::read_json_file(policy_file);
     const nlohmann::json recorded = policy.contains("policy") && policy["policy"].is_object()
                                         ? policy["policy"].value("demos_digest", nlohmann::json())
                                         : nlohmann::json();

@@ -15,6 +15,7 @@
 #include "core/config.h"
 #include "core/demo.h"
 #include "core/error.h"
+#include "core/json_text.h"
 #include "experiment/config_schema.h"
 
 namespace itorl::experiment {
@@ -45,12 +46,7 @@ core::Config load_run_or_policy_config(const std::string& folder,
                                        const std::vector<std::string>& sets) {
   if (!is_policy_only(folder)) return load_run_config(folder + "/config.json", sets);
   const std::string file = folder + "/policy.json";
-  nlohmann::json config;
-  try {
-    config = nlohmann::json::parse(core::read_file(file));
-  } catch (const nlohmann::json::exception& e) {
-    throw core::Error(file, "", std::string("not valid JSON: ") + e.what());
-  }
+  nlohmann::json config = core::read_json_file(file);
   if (!config.is_object() || !config.contains("policy"))
     throw core::Error(file, "policy", "missing: not a policy folder written by itorl export");
   config.erase("policy");

@@ -16,6 +16,7 @@
 #include "core/demo_file.h"
 #include "core/error.h"
 #include "core/file_lock.h"
+#include "core/json_text.h"
 #include "core/tfevents.h"
 #include "envs/registry.h"
 #include "experiment/episode_pictures.h"
@@ -302,9 +303,9 @@ TrainRunResult train_run(core::Config config, const std::string& run,
     // final.json is of this checkpoint (not of an earlier end the run was trained past).
     bool final_here = false;
     if (fs::exists(run + "/final.json")) try {
-        final_here = nlohmann::json::parse(core::read_file(run + "/final.json"))
-                         .value("env_steps", int64_t{-1}) == trainer.env_steps();
-      } catch (const nlohmann::json::exception&) {
+        final_here = core::read_json_file(run + "/final.json").value("env_steps", int64_t{-1}) ==
+                     trainer.env_steps();
+      } catch (const std::exception&) {  // core::Error (not JSON), or a json::exception
         final_here = false;  // damaged: evaluated and written again, as before
       }
     if (trainer.finished_already(final_here)) {
@@ -313,7 +314,7 @@ TrainRunResult train_run(core::Config config, const std::string& run,
           "train, nothing written. To train on, raise its budget: --set train.env_steps=N or "
           "--set train.max_minutes=M\n",
           static_cast<long long>(trainer.env_steps()), trainer.elapsed_seconds() / 60.0);
-      nlohmann::json final_eval = nlohmann::json::parse(core::read_file(run + "/final.json"));
+      nlohmann::json final_eval = core::read_json_file(run + "/final.json");
       print_evaluation(final_eval);
       final_eval.erase("parameters");  // the evaluation, as a run that finishes now returns it
       return {0, true, trainer.env_steps(), final_eval};

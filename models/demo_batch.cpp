@@ -51,6 +51,18 @@ DemoBatch make_demo_batch(const std::vector<const core::Demo*>& demos,
   for (int64_t i = 0; i < D; ++i) {
     const core::Demo& d = *demos[static_cast<size_t>(i)];
     const int64_t t = d.length();
+    // Checked here too (a demo is read as raw rows): every demo as wide as demo 0, with a state
+    // for each action.
+    if (d.observations.cols() != S || d.actions.cols() != A || d.observations.rows() < t ||
+        static_cast<int64_t>(d.task.task_param.size()) != W)
+      throw core::Error(
+          "", "DemoBatch",
+          "demo " + std::to_string(i) + " has " + std::to_string(d.observations.rows()) + " x " +
+              std::to_string(d.observations.cols()) + " observations, " + std::to_string(t) +
+              " x " + std::to_string(d.actions.cols()) + " actions and " +
+              std::to_string(d.task.task_param.size()) + " task parameters; expected at least " +
+              std::to_string(t) + " x " + std::to_string(S) + ", " + std::to_string(t) + " x " +
+              std::to_string(A) + " and " + std::to_string(W) + " (as demo 0's)");
     b.states[i].narrow(0, 0, t).copy_(from_matrix(d.observations, t));  // s_0..s_{T-1}
     b.actions[i].narrow(0, 0, t).copy_(from_matrix(d.actions, t));
     if (d.features.cols() != F || (F > 0 && d.features.rows() < t))

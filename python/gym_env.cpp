@@ -27,8 +27,7 @@ GymEnv::GymEnv(std::shared_ptr<const envs::TaskSuite> suite,
       splits_.emplace(name, std::move(indices));
 }
 
-Eigen::VectorXf GymEnv::reset(std::optional<uint64_t> seed, const ResetOptions& options) {
-  if (seed) rng_ = core::Rng(*seed);
+void GymEnv::check(const ResetOptions& options) const {
   const std::string split = split_of(options.split);
   const auto found = splits_.find(split);
   if (found == splits_.end()) {
@@ -44,26 +43,61 @@ Eigen::VectorXf GymEnv::reset(std::optional<uint64_t> seed, const ResetOptions& 
                       std::to_string(options.demo) + " is past the " + std::to_string(size) +
                           " demos of split " + split);
   if (options.demo < -1) throw core::Error("", "demo", "must be a place in the split, or -1");
-  if (options.start_step < 0 || !(options.start_noise >= 0 && std::isfinite(options.start_noise)))
-    throw core::Error("", "start_step", "the start step and its noise must be >= 0");
-  const int place =
-      options.demo >= 0 ? options.demo : static_cast<int>(rng_.below(static_cast<uint64_t>(size)));
+  if (options.start_step < 0) throw core::Error("", "start_step", "must be >= 0");
+  if (!(options.start_noise >= 0 && options.start_noise <= kMaxStartNoise))
+    throw core::Error("", "start_noise",
+                      "expected a number in [0, " + core::format_number(kMaxStartNoise) +
+                          "] (train.start_noise's range), got " +
+                          core::format_number(options.start_noise));
+  if (options.start_step == 0) return;
+  if (options.demo >= 0) {
+    const core::Demo& d =
+        demos_->demos[static_cast<size_t>(indices[static_cast<size_t>(options.demo)])];
+    if (options.start_step > d.length())
+      throw core::Error("", "start_step",
+                        std::to_string(options.start_step) + " is past the demo's " +
+                            std::to_string(d.length()) + " steps");
+  } else if (std::none_of(indices.begin(), indices.end(), [&](int i) {
+               return demos_->demos[static_cast<size_t>(i)].length() >= options.start_step;
+             })) {
+    throw core::Error(
+        "", "start_step",
+        std::to_string(options.start_step) + " is past the end of every demo of split " + split);
+  }
+}
+
+Eigen::VectorXf GymEnv::reset(std::optional<uint64_t> seed, const ResetOptions& options) {
+  check(options);
+  if (seed) rng_ = core::Rng(*seed);
+  const std::vector<int>& indices = splits_.at(split_of(options.split));
+  int place = options.demo;
+  if (place < 0 && options.start_step == 0) {
+    place = static_cast<int>(rng_.below(indices.size()));
+  } else if (place < 0) {  // drawn among the demos long enough to start at that step
+    std::vector<int> long_enough;
+    for (size_t k = 0; k < indices.size(); ++k)
+      if (demos_->demos[static_cast<size_t>(indices[k])].length() >= options.start_step)
+        long_enough.push_back(static_cast<int>(k));
+    place = long_enough[rng_.below(long_enough.size())];
+  }
   const core::Demo& d = demos_->demos[static_cast<size_t>(indices[static_cast<size_t>(place)])];
   envs::Task task;
   task.info = d.task;
   task.demo = &d;
   if (options.start_step > 0 || options.start_noise > 0) {
-    if (options.start_step > d.length())
-      throw core::Error("", "start_step",
-                        std::to_string(options.start_step) + " is past the demo's " +
-                            std::to_string(d.length()) + " steps");
     task.start = env_->start_state(d, options.start_step, options.start_noise, rng_);
     if (task.start.empty())
       throw core::Error("", "start_step",
                         "suite " + suite_->name() +
                             ": its envs start only at a demo's first state (no start_state)");
+    for (double v : task.start)  // engines hold states as floats (Box2D)
+      if (!std::isfinite(static_cast<float>(v)))
+        throw core::Error("", "start_noise", "the start drawn is not finite as a float");
   }
+  demo_ = -1;  // until the env has started
   Eigen::VectorXf observation = env_->reset(task, rng_.next());
+  if (!observation.allFinite())
+    throw core::Error("", "reset", "the env's first observation is not finite");
   demo_ = indices[static_cast<size_t>(place)];
   const Eigen::VectorXf f = env_->features();
   path_.assign(f.data(), f.data() + f.size());
@@ -127,32 +161,57 @@ void GymVecEnv::reset(std::optional<uint64_t> seed, const ResetOptions& options,
     throw core::Error("", "options.demo",
                       std::to_string(places.size()) + " demo places for " +
                           std::to_string(envs_.size()) + " envs: give one per env");
+  std::vector<ResetOptions> own(envs_.size(), options);
+  for (size_t i = 0; i < envs_.size(); ++i) {  // every env's options, before any env moves
+    own[i].demo = places.empty() ? -1 : places[i];
+    try {
+      envs_[i].check(own[i]);
+    } catch (const core::Error& e) {
+      throw core::Error("", "reset", "env " + std::to_string(i) + ": " + e.what());
+    }
+  }
   const int S = spec().observation_dim;
+  started_ = false;
   std::vector<std::string> errors(envs_.size());
   pool_.parallel_for(size(), [&](int i) {
+    const auto k = static_cast<size_t>(i);
     try {
-      const std::optional<uint64_t> own =
-          seed ? std::optional<uint64_t>(*seed + static_cast<uint64_t>(i)) : std::nullopt;
-      ResetOptions mine = options;
-      mine.demo = places.empty() ? -1 : places[static_cast<size_t>(i)];
-      const Eigen::VectorXf o = envs_[static_cast<size_t>(i)].reset(own, mine);
+      const Eigen::VectorXf o = envs_[k].reset(
+          seed ? std::optional<uint64_t>(*seed + static_cast<uint64_t>(i)) : std::nullopt, own[k]);
       std::copy(o.data(), o.data() + S, observations + static_cast<ptrdiff_t>(i) * S);
     } catch (const std::exception& e) {
-      errors[static_cast<size_t>(i)] = e.what();
+      errors[k] = e.what();
     }
   });
-  for (size_t i = 0; i < errors.size(); ++i)
-    if (!errors[i].empty())
-      throw core::Error("", "reset", "env " + std::to_string(i) + ": " + errors[i]);
+  fail_on(errors, "reset");
   std::fill(ended_.begin(), ended_.end(), 0);
   auto_reset_ = options;
   auto_reset_.demo = -1;
+  started_ = true;
+}
+
+void GymVecEnv::fail_on(const std::vector<std::string>& errors, const char* what) {
+  for (size_t i = 0; i < errors.size(); ++i)
+    if (!errors[i].empty()) {
+      for (GymEnv& env : envs_) env.forget();
+      started_ = false;
+      throw core::Error(
+          "", what,
+          "env " + std::to_string(i) + ": " + errors[i] + " (every env needs reset() now)");
+    }
 }
 
 void GymVecEnv::step(const float* actions, float* observations, double* rewards,
                      uint8_t* terminated, uint8_t* truncated, uint8_t* reset) {
   const int S = spec().observation_dim, A = spec().action_dim;
-  if (!envs_.front().started()) throw core::Error("", "step", "call reset() first");
+  if (!started_) throw core::Error("", "step", "call reset() first");
+  for (int i = 0; i < size(); ++i)  // every action, before any env moves
+    if (!ended_[static_cast<size_t>(i)])
+      for (int j = 0; j < A; ++j)
+        if (!std::isfinite(actions[static_cast<ptrdiff_t>(i) * A + j]))
+          throw core::Error("", "action",
+                            "env " + std::to_string(i) + ": non-finite value at " +
+                                std::to_string(j) + " (no env stepped)");
   std::vector<std::string> errors(envs_.size());
   pool_.parallel_for(size(), [&](int i) {
     const auto k = static_cast<size_t>(i);
@@ -180,9 +239,7 @@ void GymVecEnv::step(const float* actions, float* observations, double* rewards,
       errors[k] = e.what();
     }
   });
-  for (size_t i = 0; i < errors.size(); ++i)
-    if (!errors[i].empty())
-      throw core::Error("", "step", "env " + std::to_string(i) + ": " + errors[i]);
+  fail_on(errors, "step");
 }
 
 }  // namespace itorl::python

@@ -27,6 +27,9 @@
 
 namespace itorl::python {
 
+/// The largest start_noise reset() takes: train.start_noise's range.
+inline constexpr double kMaxStartNoise = 100;
+
 /// What reset() may be told (Gymnasium's `options`).
 struct ResetOptions {
   std::string split = core::kSplitTrain;  ///< "train" ("seen"), "new_demo" or "new_map"
@@ -44,9 +47,16 @@ class GymEnv {
   const envs::TaskSuite& suite() const { return *suite_; }
   const core::DemoSet& demos() const { return *demos_; }
 
+  /// Throws the Error reset() would for `options` that do not fit (a split without demos, a demo
+  /// place outside it, a start step past the demo's end or past every demo's, start_noise outside
+  /// [0, kMaxStartNoise]); changes nothing.
+  void check(const ResetOptions& options) const;
   /// Starts an episode; returns its first observation. An Error names the option that does not
-  /// fit (a split without demos, a demo place outside it).
+  /// fit (check()), or says the start drawn was not finite; the env's random stream is reseeded
+  /// only for options that fit. A drawn demo is one long enough for options.start_step.
   Eigen::VectorXf reset(std::optional<uint64_t> seed, const ResetOptions& options);
+  /// Ends the episode without a step: started() is false until the next reset().
+  void forget() { demo_ = -1; }
   /// One step; an Error before reset() or after the episode ended (Env's contract).
   envs::StepResult step(const Eigen::Ref<const Eigen::VectorXf>& action);
 
@@ -80,6 +90,8 @@ class GymEnv {
 /// N GymEnvs stepped together on `threads` threads, auto-resetting as Gymnasium's vector envs
 /// do by default (next step): the step after an env's episode ended resets it instead, ignoring
 /// its action, and returns the new first observation with reward 0 and both flags false.
+/// Inputs are checked for every env before any env moves (the options of reset, every action of
+/// step); an Error from an env itself after that leaves every env unstarted, to reset() again.
 class GymVecEnv {
  public:
   GymVecEnv(std::shared_ptr<const envs::TaskSuite> suite,
@@ -100,8 +112,12 @@ class GymVecEnv {
             uint8_t* truncated, uint8_t* reset);
 
  private:
+  // Throws the first env's error, if any, leaving every env unstarted.
+  void fail_on(const std::vector<std::string>& errors, const char* what);
+
   std::vector<GymEnv> envs_;
   std::vector<uint8_t> ended_;
+  bool started_ = false;     // reset() succeeded, and no step failed since
   ResetOptions auto_reset_;  // the options of the last reset(), for the auto-resets
   core::ThreadPool pool_;
 };

@@ -29,6 +29,7 @@
 #include "core/demo.h"
 #include "core/demo_file.h"
 #include "core/error.h"
+#include "core/json_text.h"
 #include "envs/registry.h"
 #include "experiment/config_schema.h"
 #include "experiment/run_demos.h"
@@ -60,12 +61,12 @@ nlohmann::json to_json(py::handle o, const std::string& what) {
                            " is not a number, string, list or dict");
     });
     text = py::module_::import("json")
-               .attr("dumps")(o, py::arg("default") = plain)
+               .attr("dumps")(o, py::arg("default") = plain, py::arg("allow_nan") = false)
                .cast<std::string>();
   } catch (py::error_already_set& e) {
     throw core::Error("", what, std::string("not JSON-serialisable: ") + e.what());
   }
-  return nlohmann::json::parse(text);
+  return core::parse_json(text, "", what);
 }
 
 py::array_t<float> array(const core::MatrixRF& m) {
@@ -165,10 +166,22 @@ T item(const py::dict& d, const char* key, const std::string& what, T fallback) 
 
 std::vector<uint8_t> flags(const py::dict& d, const char* key, const std::string& what, size_t n) {
   if (!d.contains(key)) return std::vector<uint8_t>(n, 0);
-  const auto a = py::array_t<uint8_t, py::array::c_style | py::array::forcecast>::ensure(d[key]);
-  if (!a || a.ndim() != 1)
-    throw core::Error("", what + "." + key, "expected a 1-D array of T flags");
-  return std::vector<uint8_t>(a.data(), a.data() + a.shape(0));
+  // Bools, or whole numbers 0 and 1: a cast would turn 2 into a flag the reader refuses and 0.5
+  // into False.
+  const auto given = py::array::ensure(d[key]);
+  const char kind = given ? given.dtype().kind() : '?';
+  if (!given || given.ndim() != 1 || (kind != 'b' && kind != 'i' && kind != 'u'))
+    throw core::Error("", what + "." + key, "expected a 1-D array of T bools (or 0 and 1)");
+  const auto wide = py::array_t<int64_t, py::array::c_style | py::array::forcecast>::ensure(given);
+  std::vector<uint8_t> out(static_cast<size_t>(wide.shape(0)));
+  for (size_t t = 0; t < out.size(); ++t) {
+    const int64_t f = wide.data()[t];
+    if (f != 0 && f != 1)
+      throw core::Error("", what + "." + key,
+                        "expected 0 or 1, got " + std::to_string(f) + " at " + std::to_string(t));
+    out[t] = static_cast<uint8_t>(f);
+  }
+  return out;
 }
 
 core::Demo demo_from(py::handle o, const std::string& what) {
@@ -346,6 +359,8 @@ python::ResetOptions reset_options(py::handle options, std::vector<int>* places 
   for (const auto& [k, v] : py::reinterpret_borrow<py::dict>(options)) {
     const std::string key = py::str(k);
     try {
+      // Gymnasium's options are plain values; True is not the demo place 1.
+      if (py::isinstance<py::bool_>(v)) throw py::cast_error();
       if (key == "split")
         r.split = v.cast<std::string>();
       else if (key == "demo" && places && !v.is_none())
@@ -376,6 +391,8 @@ class Env {
         render_width_(render_width) {
     if (render_mode_ && *render_mode_ != "rgb_array")
       throw core::Error("", "render_mode", "'" + *render_mode_ + "': only rgb_array");
+    if (render_width_ < 16 || render_width_ > 8192)
+      throw core::Error("", "render_width", "expected 16..8192 pixels");
     const envs::EnvSpec& s = env_.spec();
     observation_space_ = observation_box(s, {s.observation_dim});
     action_space_ = box(s.action_low, s.action_high, {s.action_dim});
@@ -416,6 +433,7 @@ class Env {
   }
 
   py::object render() const {
+    if (!render_mode_) return py::none();  // Gymnasium: drawing is asked for at make
     int height = 0;
     std::vector<uint8_t> rgb;
     {
@@ -589,7 +607,36 @@ class VecEnv {
 
 // ---- training -------------------------------------------------------------------------------
 
-void on_stop_signal(int) { algos::stop_requested().store(true); }
+// The signal that asked the training to stop (SIGINT, SIGTERM or SIGHUP), or 0.
+volatile std::sig_atomic_t stop_signal = 0;
+void on_stop_signal(int signal) {
+  stop_signal = signal;
+  algos::stop_requested().store(true);
+}
+
+// SIGINT, SIGTERM and SIGHUP stop a training with a checkpoint while this lives (as on the
+// command line); the previous handlers (Python's) come back with its end.
+class StopSignals {
+ public:
+  StopSignals() {
+    stop_signal = 0;
+    algos::stop_requested().store(false);
+    struct sigaction action {};
+    action.sa_handler = on_stop_signal;
+    sigemptyset(&action.sa_mask);
+    for (size_t i = 0; i < kCount; ++i) sigaction(kSignals[i], &action, &previous_[i]);
+  }
+  ~StopSignals() {
+    for (size_t i = 0; i < kCount; ++i) sigaction(kSignals[i], &previous_[i], nullptr);
+  }
+  StopSignals(const StopSignals&) = delete;
+  StopSignals& operator=(const StopSignals&) = delete;
+
+ private:
+  static constexpr size_t kCount = 3;
+  static constexpr int kSignals[kCount] = {SIGINT, SIGTERM, SIGHUP};
+  struct sigaction previous_[kCount] {};
+};
 
 py::dict train(py::handle config, const std::string& run_dir, py::object callback,
                std::optional<double> minutes, bool resume) {
@@ -597,11 +644,16 @@ py::dict train(py::handle config, const std::string& run_dir, py::object callbac
   std::string file;
   if (py::isinstance<py::str>(config)) {
     file = config.cast<std::string>();
+    if (file.empty()) throw core::Error("", "config", "an empty path: give a JSON file or a dict");
   } else if (py::isinstance<py::dict>(config)) {
     for (const auto& [k, v] : py::reinterpret_borrow<py::dict>(config))
       add_sets(sets, py::str(k), v, "");
   } else if (!config.is_none()) {
     throw core::Error("", "config", "expected a dict of config keys, a JSON file's path or None");
+  } else if (!resume) {
+    throw core::Error("", "config",
+                      "None is for resume=True (the run's own config.json); a new run needs a "
+                      "dict or a JSON file");
   }
   if (resume && !file.empty())
     throw core::Error("", "config",
@@ -610,6 +662,14 @@ py::dict train(py::handle config, const std::string& run_dir, py::object callbac
   core::Config c = resume ? experiment::load_run_config(run_dir + "/config.json", sets)
                           : experiment::load_config(file, sets);
   experiment::check_config(c);
+  // As `itorl train`: a paper-size run only when asked for.
+  const bool preset_set = std::any_of(sets.begin(), sets.end(), [](const std::string& s) {
+    return s.rfind("suite.preset=", 0) == 0;
+  });
+  if (!resume && file.empty() && !preset_set)
+    experiment::refuse_unchosen_run_size(
+        c, [](const std::string& p) { return "'suite.preset': '" + p + "'"; },
+        "a config file's path (benchmarks/configs/quickstart.json: 15 minutes)");
 
   experiment::TrainRunOptions options;
   options.resume = resume;
@@ -618,37 +678,39 @@ py::dict train(py::handle config, const std::string& run_dir, py::object callbac
   if (!callback.is_none()) {
     options.on_evaluation = [&](const nlohmann::json& eval) {
       py::gil_scoped_acquire locked;
-      if (failed) return false;
+      if (failed) return true;
       try {
         const py::object answer = callback(from_json(eval));
-        return answer.is_none() || answer.cast<bool>();
+        if (answer.is_none()) return true;
+        const int truth = PyObject_IsTrue(answer.ptr());  // a NumPy array of two raises
+        if (truth < 0) throw py::error_already_set();
+        return truth == 1;
       } catch (py::error_already_set& e) {
-        failed = std::move(e);  // raised again once the run has stopped and checkpointed
-        return false;
+        // The run stops as after Ctrl-C (a checkpoint, no final.json: it is not finished), then
+        // the exception is raised again.
+        failed = std::move(e);
+        algos::stop_requested().store(true);
+        return true;
       }
     };
   }
-  // Ctrl-C while C++ trains: a checkpoint, as on the command line, then KeyboardInterrupt.
-  algos::stop_requested().store(false);
-  struct sigaction action {
-  }, previous{};
-  action.sa_handler = on_stop_signal;
-  sigemptyset(&action.sa_mask);
-  sigaction(SIGINT, &action, &previous);
   experiment::TrainRunResult result;
-  try {
+  {
+    const StopSignals stopping;
     py::gil_scoped_release unlocked;
     result = experiment::train_run(std::move(c), run_dir, options);
-  } catch (...) {
-    sigaction(SIGINT, &previous, nullptr);
-    throw;
   }
-  sigaction(SIGINT, &previous, nullptr);
   const bool interrupted = algos::stop_requested().exchange(false) && !result.finished;
   if (failed) throw std::move(*failed);
-  if (interrupted) {
+  if (interrupted && stop_signal == SIGINT) {
     PyErr_SetNone(PyExc_KeyboardInterrupt);
     throw py::error_already_set();
+  }
+  if (interrupted && stop_signal != 0) {
+    // SIGTERM or SIGHUP, once checkpointed: what the process would have done without us (by
+    // default, end; a Python handler runs now).
+    std::raise(stop_signal);
+    if (PyErr_CheckSignals() != 0) throw py::error_already_set();
   }
   py::dict out;
   out["exit_code"] = result.exit_code;

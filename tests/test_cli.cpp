@@ -184,7 +184,7 @@ TEST(Cli, TrainWithNeitherConfigNorPresetRefusesToStartAPaperSizeRun) {
   TempDir dir;
   auto r = run_itorl("train --run " + dir.file("run"));
   EXPECT_EQ(r.code, 1);
-  EXPECT_NE(r.out.find("neither --config nor --set suite.preset"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("neither a config file nor suite.preset"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("preset paper"), std::string::npos) << r.out;
   // It offers the domain's presets that are whole small runs, with how long they take.
   EXPECT_NE(r.out.find("--set suite.preset=tiny (about a minute on one core)"), std::string::npos)
@@ -544,6 +544,57 @@ TEST(Cli, ANonFiniteRewardFromTheEnvIsRefusedBeforeItEntersTheReplay) {
   EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_NE(r.out.find("itorl: error: env: the reward of a step of env"), std::string::npos)
       << r.out;
+}
+
+TEST(Cli, FailpointsThatDoNotParseAreRefusedBeforeTheCommandRuns) {
+  struct Case {
+    std::string points, expect;
+  } cases[] = {
+      {"collector.nan_rewrd=3", "unknown failpoint 'collector.nan_rewrd' (expected one of"},
+      {"trainer.hang=soon", "'trainer.hang=soon': expected trainer.hang=N with N a whole number"},
+      {"replay.nan_reward=0", "expected replay.nan_reward=N with N a whole number from 1"},
+      {"replay.nan_reward=5,", "unknown failpoint ''"},
+  };
+  for (const auto& c : cases) {
+    const auto r = run_with_failpoints(c.points, "check --help");
+    EXPECT_EQ(r.code, 1) << c.points << " -> " << r.out;
+    EXPECT_EQ(r.out.rfind("itorl: error: ITORL_FAILPOINTS: ", 0), 0u) << r.out;
+    EXPECT_NE(r.out.find(c.expect), std::string::npos) << c.points << " -> " << r.out;
+    EXPECT_EQ(lines(r.out), 1) << r.out;
+  }
+  EXPECT_EQ(run_with_failpoints("trainer.hang=2,replay.nan_reward", "check --help").code, 0);
+}
+
+TEST(Cli, JsonNestedPastAHundredLevelsIsRefusedByEveryReaderInOneLine) {
+  // 100 000 brackets: nlohmann parses them, but copying or printing the value recursed once per
+  // level and crashed itorl with SIGSEGV.
+  TempDir dir;
+  const std::string deep = std::string(100000, '[') + std::string(100000, ']');
+  const std::string deep_file = dir.file("deep.json");
+  itorl::core::write_file_atomic(deep_file, "{\"seed\": " + deep + "}");
+  const std::string run = dir.file("run");
+  std::filesystem::create_directories(run);
+  itorl::core::write_file_atomic(run + "/config.json", deep);
+  struct Case {
+    std::string args, expect;
+  } cases[] = {
+      {"train --config " + deep_file + " --run " + dir.file("r1"),
+       deep_file + ": invalid JSON at line 1, column 109: nested deeper than 100 levels"},
+      {"train --run " + dir.file("r2") + kTinyTrain + " --set 'seed=" + deep.substr(99000, 2000) +
+           "'",
+       "--set: seed: invalid JSON at line 1, column 101: nested deeper than 100 levels"},
+      {"study " + deep_file + " --list", deep_file + ": invalid JSON at line 1, column 109"},
+      {"report --run " + run, run + "/config.json: invalid JSON at line 1, column 101"},
+      {"eval --run " + run, run + "/config.json: invalid JSON at line 1, column 101"},
+  };
+  for (const auto& c : cases) {
+    const auto r = run_itorl(c.args);
+    EXPECT_EQ(r.code, 1) << c.args.substr(0, 80) << " -> " << r.out.substr(0, 300);
+    EXPECT_EQ(r.out.rfind("itorl: error: " + c.expect, 0), 0u) << r.out.substr(0, 300);
+    EXPECT_EQ(lines(r.out), 1) << r.out.substr(0, 300);
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir.file("r1")));
+  EXPECT_FALSE(std::filesystem::exists(dir.file("r2")));
 }
 
 TEST(Cli, ACheckpointPastTheFileSizeLimitIsAnErrorAndKeepsThePreviousOne) {

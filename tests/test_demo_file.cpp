@@ -396,7 +396,11 @@ TEST(DemoFile, ProvenanceRoundTripsIsOptionalAndMustBeAJsonObject) {
   DemoSet plain = set;
   plain.spec.provenance = nlohmann::json::object();
   EXPECT_EQ(demo_digest(read_demo_file(path)), demo_digest(plain));  // not in the digest
-  for (const std::string text : {"{not json", "[1, 2]"}) {
+  // The last: nested past what itorl reads (a copy recursed once per level; 30 000 levels keep
+  // the attribute within HDF5's 64 kB for one in an object header).
+  for (const std::string& text :
+       {std::string("{not json"), std::string("[1, 2]"),
+        "{\"a\":" + std::string(30000, '[') + std::string(30000, ']') + "}"}) {
     {
       Editor e(path);
       H5Adelete(e.file, "provenance");
@@ -412,5 +416,6 @@ TEST(DemoFile, ProvenanceRoundTripsIsOptionalAndMustBeAJsonObject) {
     const std::string error = error_of(path);
     expect_contains(error, "provenance");
     expect_contains(error, text[0] == '{' ? "not valid JSON" : "expected a JSON object");
+    if (text.size() > 1000) expect_contains(error, "nested deeper than 100 levels");
   }
 }

@@ -10,7 +10,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <map>
 #include <set>
@@ -31,6 +30,7 @@
 #include "core/canvas.h"
 #include "core/demo_file.h"
 #include "core/error.h"
+#include "core/json_text.h"
 #include "core/line_plot.h"
 #include "core/metrics.h"
 #include "envs/registry.h"
@@ -357,8 +357,7 @@ int command_export(const std::vector<std::string>& args) {
   algos::export_policy(run, out);
   const auto bytes = fs::file_size(out + "/policy.pt");
   // Only a `sac` policy of control/pusher can be Pusher's expert: say so to that one alone.
-  std::ifstream in(out + "/policy.json");
-  const nlohmann::json written = nlohmann::json::parse(in, nullptr, false);
+  const nlohmann::json written = core::read_json_file(out + "/policy.json");
   const bool pusher_expert = written.is_object() && written.value("method", "") == "sac" &&
                              written.contains("suite") &&
                              written["suite"].value("name", "") == "control/pusher";

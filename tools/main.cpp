@@ -13,6 +13,7 @@
 
 #include "core/allocator.h"
 #include "core/error.h"
+#include "core/failpoint.h"
 #include "core/fatal_signal.h"
 #include "experiment/services.h"
 #include "tools/commands.h"
@@ -35,6 +36,7 @@ int main(int argc, char** argv) {
   // before it died is on disk.
   std::setvbuf(stdout, nullptr, _IOLBF, 0);
   try {
+    itorl::core::check_failpoints();     // a test's fault injection that does not parse
     itorl::experiment::wire_services();  // control/pusher's trained expert, for every command
     return itorl::tools::run_cli(argc, argv);
   } catch (const itorl::core::Error& e) {

@@ -22,6 +22,7 @@
 #include "core/data_files.h"
 #include "core/demo_file.h"
 #include "core/error.h"
+#include "core/json_text.h"
 #include "core/line_plot.h"
 #include "core/metrics.h"
 #include "envs/registry.h"
@@ -114,7 +115,7 @@ void write_page(const std::string& out, const std::string& title, const Page& pa
 nlohmann::json final_eval(const std::string& run, std::string& where) {
   if (fs::exists(run + "/final.json")) {
     where = "final evaluation (final.json)";
-    return nlohmann::json::parse(core::read_file(run + "/final.json"));
+    return core::read_json_file(run + "/final.json");
   }
   int64_t latest = -1;
   std::error_code ec;
@@ -126,7 +127,7 @@ nlohmann::json final_eval(const std::string& run, std::string& where) {
   }
   if (latest < 0) return nlohmann::json();
   where = "latest evaluation (eval/" + std::to_string(latest) + ".json; the run is unfinished)";
-  return nlohmann::json::parse(core::read_file(run + "/eval/" + std::to_string(latest) + ".json"));
+  return core::read_json_file(run + "/eval/" + std::to_string(latest) + ".json");
 }
 
 void add_curves(Page& page, const std::string& run, const std::string& name) {
@@ -235,7 +236,7 @@ void add_episodes(Page& page, const std::string& run, const nlohmann::json& conf
 void write_run_report(const std::string& run, const std::string& out, int episodes) {
   if (!fs::exists(run + "/config.json"))
     throw core::Error(run + "/config.json", "--run", "not a run folder (no config.json)");
-  const nlohmann::json config = nlohmann::json::parse(core::read_file(run + "/config.json"));
+  const nlohmann::json config = core::read_json_file(run + "/config.json");
   fs::path folder = fs::path(run).lexically_normal();
   if (folder.filename().empty()) folder = folder.parent_path();
   const std::string name = folder.filename().string();
@@ -320,8 +321,8 @@ void write_study_report(const std::string& dir, const std::string& out, int epis
   fs::path folder = fs::path(dir).lexically_normal();
   if (folder.filename().empty()) folder = folder.parent_path();
   const std::string name = folder.filename().string();
-  const nlohmann::json paper = nlohmann::json::parse(
-      core::read_file(core::data_file("paper/tables.json", "--study")))["success"];
+  const nlohmann::json paper =
+      core::read_json_file(core::data_file("paper/tables.json", "--study"))["success"];
 
   // Rows and columns in the order table.csv has them (the study's).
   std::vector<std::string> methods, tasks;

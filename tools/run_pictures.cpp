@@ -10,7 +10,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <map>
 #include <set>
@@ -31,6 +30,7 @@
 #include "core/canvas.h"
 #include "core/demo_file.h"
 #include "core/error.h"
+#include "core/json_text.h"
 #include "core/line_plot.h"
 #include "core/metrics.h"
 #include "envs/registry.h"
@@ -183,13 +183,12 @@ std::string run_title(const std::string& run) {
   fs::path name = fs::path(run).lexically_normal();
   if (name.filename().empty()) name = name.parent_path();  // "runs/x/"
   std::string title = name.filename().string();
-  std::ifstream in(run + "/config.json");
-  if (!in) return title;
+  if (!fs::exists(run + "/config.json")) return title;
   try {
-    const nlohmann::json c = nlohmann::json::parse(in);
+    const nlohmann::json c = core::read_json_file(run + "/config.json");
     title += ": " + c.at("method").get<std::string>() + " on " +
              c.at("suite").at("name").get<std::string>();
-  } catch (const nlohmann::json::exception&) {
+  } catch (const std::exception&) {  // core::Error (not JSON), or a json::exception
     // a damaged config: the title goes without it (plotting needs only metrics.csv)
   }
   return title;

@@ -5,13 +5,13 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <set>
 
 #include "algos/methods.h"
 #include "core/atomic_file.h"
 #include "core/config.h"
 #include "core/error.h"
+#include "core/json_text.h"
 #include "core/metrics.h"
 #include "envs/registry.h"
 #include "experiment/config_schema.h"
@@ -142,14 +142,7 @@ void expand_sweep(Study& s, const std::string& file) {
 }  // namespace
 
 Study read_study(const std::string& file) {
-  std::ifstream in(file);
-  if (!in) throw core::Error(file, "", "cannot open the suite file");
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::exception& e) {  // parse_error, and out_of_range (1e999)
-    throw core::Error(file, "", std::string("not valid JSON: ") + e.what());
-  }
+  const nlohmann::json j = core::read_json_file(file);
   if (!j.is_object()) throw core::Error(file, "", "expected a JSON object");
   static const std::set<std::string> known = {
       "name",     "out",         "methods",       "tasks",    "seeds",
@@ -391,7 +384,7 @@ nlohmann::json run_config_values(const StudyRun& r) {
   try {
     return load_run_config(file, {}).values();
   } catch (const core::Error&) {
-    return nlohmann::json::parse(core::read_file(file), nullptr, false);
+    return core::parse_json_or_discarded(core::read_file(file));
   }
 }
 }  // namespace

@@ -4,7 +4,6 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <functional>
 #include <map>
 #include <optional>
@@ -15,6 +14,7 @@
 #include "core/atomic_file.h"
 #include "core/curve.h"
 #include "core/error.h"
+#include "core/json_text.h"
 #include "core/line_plot.h"
 #include "core/metrics.h"
 #include "envs/registry.h"
@@ -61,8 +61,7 @@ std::string mean_se(const std::vector<double>& v, int seeds) {
 bool does_not_train(const StudyRun& r) {
   std::string base = r.resolved.is_object() ? r.resolved.value("method", std::string()) : "";
   if (base.empty() && fs::exists(r.dir + "/config.json"))
-    base = nlohmann::json::parse(core::read_file(r.dir + "/config.json"))
-               .value("method", std::string());
+    base = core::read_json_file(r.dir + "/config.json").value("method", std::string());
   if (base.empty()) base = r.method;
   const auto& all = algos::methods();
   const auto it =
@@ -204,7 +203,7 @@ core::LinePlot task_curves(const std::string& task, const std::string& split,
       if (r.task != task || r.method != method || run_state(r) != RunState::kDone) continue;
       if (!does_not_train(r)) continue;
       untrained = true;
-      const nlohmann::json f = nlohmann::json::parse(core::read_file(r.dir + "/final.json"));
+      const nlohmann::json f = core::read_json_file(r.dir + "/final.json");
       if (f.contains(split) && f[split].contains("success"))
         finals.push_back(f[split]["success"].get<double>());
     }
@@ -276,9 +275,7 @@ void write_results(const Study& s, const std::vector<StudyRun>& runs) {
              "new_demo_episodes,new_map_episodes\n";
   for (const auto& r : runs) {
     if (run_state(r) != RunState::kDone) continue;
-    std::ifstream in(r.dir + "/final.json");
-    const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
-    if (j.is_discarded()) throw core::Error(r.dir + "/final.json", "", "not valid JSON");
+    const nlohmann::json j = core::read_json_file(r.dir + "/final.json");
     ++finished;
     if (j.contains("parameters") && j["parameters"].is_object() &&
         j["parameters"].value("total", nlohmann::json()).is_number())

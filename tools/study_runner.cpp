@@ -14,7 +14,6 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <limits>
 #include <map>
@@ -28,6 +27,7 @@
 #include "core/data_files.h"
 #include "core/error.h"
 #include "core/file_lock.h"
+#include "core/json_text.h"
 #include "experiment/run_policy.h"
 #include "tools/cli_args.h"
 #include "tools/commands.h"
@@ -366,8 +366,11 @@ int command_study(const std::vector<std::string>& args) {
       running.erase(it);
       const bool ok = WIFEXITED(status) && WEXITSTATUS(status) == 0;
       if (ok && run_state(run) == RunState::kDone) {
-        std::ifstream in(run.dir + "/final.json");
-        const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+        nlohmann::json j;  // unreadable: the line goes without the rates
+        try {
+          j = core::read_json_file(run.dir + "/final.json");
+        } catch (const core::Error&) {
+        }
         std::string rates;
         for (const char* split : {"seen", "new_demo", "new_map"})
           if (j.is_object() && j.contains(split) && j[split].is_object() &&

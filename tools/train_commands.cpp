@@ -101,33 +101,14 @@ int command_train(const std::vector<std::string>& args) {
       resume ? load_run_config(run_config, sets, plugins)
              : load_config(r.count("config") ? r["config"].as<std::string>() : "", sets, plugins);
   check_config(config);  // the suite, its domain section and the networks, before any output
-  // Neither a config nor a preset, and the domain's default preset names no run size (the
-  // built-in domains' "paper": the paper's networks and budget, hours). Say so rather than start
-  // one unasked, and offer the domain's presets that are whole small runs.
+  // Neither a config nor a preset: the defaults may be a paper-size run nobody asked for.
   const bool preset_set = std::any_of(sets.begin(), sets.end(), [](const std::string& s) {
     return s.rfind("suite.preset=", 0) == 0;
   });
-  const auto preset = config.get<std::string>("suite.preset");
-  if (!resume && !r.count("config") && !preset_set && !run_size(preset)) {
-    const auto suite = config.get<std::string>("suite.name");
-    const auto& presets = envs::SuiteRegistry::global().domain_of(suite).presets;
-    std::vector<std::string> offers;  // the smallest run first
-    for (const auto& size : run_sizes())
-      if (std::find(presets.begin(), presets.end(), size.preset) != presets.end())
-        offers.push_back("--set suite.preset=" + size.preset + " (" + size.duration +
-                         " on one core)");
-    offers.push_back("--config FILE.json (benchmarks/configs/quickstart.json: 15 minutes)");
-    offers.push_back("--set suite.preset=" + preset + " to run it anyway");
-    std::string give;
-    for (size_t i = 0; i < offers.size(); ++i)
-      give += (i == 0 ? "" : i + 1 == offers.size() ? ", or " : ", ") + offers[i];
-    throw core::Error("", "train",
-                      "neither --config nor --set suite.preset: the defaults would train " +
-                          config.get<std::string>("method") + " on " + suite + " at preset " +
-                          preset + " (its networks and " +
-                          std::to_string(config.get<int64_t>("train.env_steps")) +
-                          " env steps: hours on one core). Give " + give);
-  }
+  if (!resume && !r.count("config") && !preset_set)
+    refuse_unchosen_run_size(
+        config, [](const std::string& p) { return "--set suite.preset=" + p; },
+        "--config FILE.json (benchmarks/configs/quickstart.json: 15 minutes)");
   TrainRunOptions run_options;
   run_options.resume = resume;
   if (r.count("minutes")) run_options.sitting_minutes = r["minutes"].as<double>();

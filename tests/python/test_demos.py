@@ -64,3 +64,12 @@ def test_bad_demos_are_refused_naming_the_file_and_field_and_nothing_is_written(
         itorl.write_demos(str(path), demos["spec"], [wide])
     with pytest.raises(itorl.Error, match="nothing.h5"):
         itorl.read_demos(str(tmp_path / "nothing.h5"))
+    # Flags are bools (or 0 and 1): 2 was written and then refused by the reader, 0.5 read False.
+    T = len(demos["train"][0]["actions"])
+    for flags, says in [(np.full(T, 2), "expected 0 or 1, got 2"),
+                        (np.full(T, 0.5), "bools")]:
+        flagged = dict(demos["train"][0])
+        flagged["terminations"] = flags
+        with pytest.raises(itorl.Error, match=says):
+            itorl.write_demos(str(path), demos["spec"], [flagged])
+        assert not path.exists()

@@ -8,7 +8,7 @@ from conftest import SUITES
 
 @pytest.fixture(scope="module", params=SUITES)
 def env(request):
-    return itorl.make(request.param, preset="tiny", seed=3)
+    return itorl.make(request.param, preset="tiny", seed=3, render_mode="rgb_array")
 
 
 def test_spaces_have_gymnasiums_shape_dtype_and_bounds(env):
@@ -80,6 +80,14 @@ def test_render_draws_an_rgb_array(env):
     assert picture.min() < 128 and picture.max() == 255  # something drawn on white
 
 
+def test_render_without_a_render_mode_draws_nothing_as_gymnasiums_envs():
+    env = itorl.make("maze/single/noobs/coord", preset="tiny")
+    env.reset(seed=0)
+    assert env.render() is None
+    with pytest.raises(itorl.Error, match="render_width"):
+        itorl.make("maze/single/noobs/coord", preset="tiny", render_mode="rgb_array", render_width=8)
+
+
 def test_reset_options_choose_split_and_demo_and_bad_ones_say_which():
     env = itorl.make("maze/single/noobs/coord", preset="tiny")
     _, info = env.reset(options={"split": "new_demo", "demo": 1})
@@ -112,3 +120,35 @@ def test_numpy_values_are_taken_as_the_numbers_they_hold():
     assert env.config["seed"] == 4 and len(env.demos["train"]) == 3
     with pytest.raises(itorl.Error, match="maze.view_length.*not JSON-serialisable.*object"):
         itorl.make("maze/single/obs/coord", preset="tiny", view_length=object())
+
+
+def test_options_that_do_not_fit_are_refused_before_anything_changes():
+    def first_episode_after(env):
+        obs, info = env.reset()
+        return obs, info["demo"]
+
+    a = itorl.make("maze/single/noobs/coord", preset="tiny")
+    b = itorl.make("maze/single/noobs/coord", preset="tiny")
+    a.reset(seed=1)
+    b.reset(seed=1)
+    for bad, says in [({"demo": 10**6}, "past the"), ({"start_noise": 1e39}, "start_noise"),
+                      ({"start_noise": 101.0}, r"\[0, 100\]"), ({"demo": True}, "wrong type"),
+                      ({"start_step": -1}, "start_step")]:
+        with pytest.raises(itorl.Error, match=says):
+            b.reset(seed=5, options=bad)  # the seed too is not taken
+    obs_a, demo_a = first_episode_after(a)
+    obs_b, demo_b = first_episode_after(b)
+    assert demo_a == demo_b
+    np.testing.assert_array_equal(obs_a, obs_b)
+
+
+def test_a_drawn_demo_is_one_long_enough_for_the_start_step():
+    env = itorl.make("maze/single/noobs/coord", preset="tiny")
+    lengths = [len(d["actions"]) for d in env.demos["train"]]
+    longest = max(lengths)
+    assert min(lengths) < longest, "the tiny maze's demos should differ in length"
+    for seed in range(8):
+        _, info = env.reset(seed=seed, options={"start_step": longest})
+        assert len(env.demo["actions"]) == longest
+    with pytest.raises(itorl.Error, match="past the end of every demo"):
+        env.reset(options={"start_step": longest + 1})

@@ -70,7 +70,37 @@ def test_an_error_in_the_callback_is_raised_after_the_run_checkpointed(tmp_path)
 
     with pytest.raises(ValueError, match="my callback broke"):
         itorl.train(TINY_TRAINING, run, callback=broken)
-    assert os.path.exists(os.path.join(run, "config.json"))
+    # Stopped as Ctrl-C stops it: a checkpoint, and not finished (a study would count it done).
+    assert os.path.exists(os.path.join(run, "checkpoints", "latest.pt"))
+    assert not os.path.exists(os.path.join(run, "final.json"))
+    # An answer with no truth value is the callback's error too; the run resumes from it.
+    with pytest.raises(ValueError, match="truth value"):
+        itorl.train(None, run, resume=True, callback=lambda e: np.array([1, 2]))
+    result = itorl.train(None, run, resume=True)
+    assert result["finished"]
+
+
+def test_train_refuses_none_an_empty_path_and_a_paper_size_run_nobody_asked_for(tmp_path):
+    run = tmp_path / "never"
+    with pytest.raises(itorl.Error, match="None is for resume=True"):
+        itorl.train(None, str(run))
+    with pytest.raises(itorl.Error, match="empty path"):
+        itorl.train("", str(run))
+    with pytest.raises(itorl.Error, match="neither a config file nor suite.preset") as e:
+        itorl.train({"suite.name": "maze/single/obs/coord"}, str(run))
+    assert "'suite.preset': 'tiny'" in str(e.value)
+    assert not run.exists()
+
+
+def test_the_imitator_refuses_a_demo_whose_arrays_disagree(tiny_run):
+    run, _, _ = tiny_run
+    imitator = itorl.Imitator(run)
+    demo = dict(itorl.read_demos(os.path.join(run, "demos.h5"))["train"][0])
+    short = dict(demo, observations=demo["observations"][:1])  # read past its end before
+    with pytest.raises(itorl.Error, match="observations: 1 rows for"):
+        imitator.reset(short)
+    with pytest.raises(itorl.Error, match="task_param"):
+        imitator.reset(dict(demo, task_param=np.zeros(7, np.float32)))
 
 
 def test_a_bad_config_is_an_itorl_error_before_anything_is_written(tmp_path):
@@ -115,3 +145,30 @@ def test_ctrl_c_checkpoints_raises_keyboard_interrupt_and_the_run_resumes(tmp_pa
     # It goes on from its checkpoint and, told to stop at its next evaluation, finishes.
     result = itorl.train(None, run, resume=True, callback=lambda e: False)
     assert result["finished"] and result["env_steps"] > 80
+
+
+def test_sigterm_checkpoints_and_then_ends_the_process_as_it_would_have(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import textwrap
+
+    run = str(tmp_path / "terminated")
+    config = {**TINY_TRAINING, "train": {**TINY_TRAINING["train"], "env_steps": 10**7}}
+    script = textwrap.dedent(f"""
+        import itorl
+        itorl.train({config!r}, {run!r},
+                    callback=lambda e: print("evaluated", e["env_steps"], flush=True))
+        print("returned", flush=True)
+    """)
+    child = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE,
+                             stderr=subprocess.STDOUT, text=True, env=os.environ.copy())
+    for line in child.stdout:
+        if line.startswith("evaluated"):
+            child.send_signal(signal.SIGTERM)
+            break
+    rest, _ = child.communicate(timeout=120)
+    assert child.returncode == -signal.SIGTERM, rest
+    assert "returned" not in rest
+    assert os.path.exists(os.path.join(run, "checkpoints", "latest.pt")), rest
+    assert not os.path.exists(os.path.join(run, "final.json"))

@@ -60,3 +60,24 @@ def test_wrong_actions_are_refused_naming_the_shape():
         vec.step(np.zeros((2, 2), dtype=np.float32))
     with pytest.raises(itorl.Error, match=r"expected shape \(n, 2\)"):
         vec.step(np.zeros((3, 5), dtype=np.float32))
+
+
+def test_a_bad_row_steps_no_env_and_the_others_go_on_as_if_it_never_came():
+    a = itorl.make_vec("maze/single/obs/coord", 3, preset="tiny")
+    b = itorl.make_vec("maze/single/obs/coord", 3, preset="tiny")
+    a.reset(seed=0)
+    b.reset(seed=0)
+    actions = np.full((3, 2), 0.3, np.float32)
+    bad = actions.copy()
+    bad[1, 0] = np.nan
+    with pytest.raises(itorl.Error, match="env 1: non-finite value.*no env stepped"):
+        b.step(bad)
+    np.testing.assert_array_equal(a.step(actions)[0], b.step(actions)[0])
+
+
+def test_a_bad_place_in_reset_resets_no_env():
+    vec = itorl.make_vec("maze/single/obs/coord", 3, preset="tiny")
+    with pytest.raises(itorl.Error, match="env 1: .*past the"):
+        vec.reset(options={"demo": [0, 10**6, 0]})
+    with pytest.raises(itorl.Error, match="call reset"):
+        vec.step(np.zeros((3, 2), np.float32))
