@@ -2,6 +2,7 @@
 #define USE_C10D_GLOO 1
 #include "algos/process_group.h"
 
+#include <torch/csrc/distributed/c10d/PrefixStore.hpp>
 #include <torch/csrc/distributed/c10d/ProcessGroupGloo.hpp>
 #include <torch/csrc/distributed/c10d/TCPStore.hpp>
 
@@ -11,6 +12,7 @@
 #include <sys/mman.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <chrono>
@@ -50,6 +52,16 @@ std::optional<ProcessGroupSpec> ProcessGroupSpec::from_environment() {
   if (const char* a = std::getenv("MASTER_ADDR"); a && *a) s.master_addr = a;
   s.master_port = static_cast<int>(env_integer("MASTER_PORT", 1, 65535).value_or(29500));
   s.store_hosted = env_integer("ITORL_STORE_HOSTED", 0, 1).value_or(0) == 1;
+  // torchrun's agent, at its default (static) rendezvous, hosts the store itself at
+  // MASTER_ADDR:MASTER_PORT; its workers' keys go under /worker/attempt_<restart count>, as
+  // torch.distributed's do (torch/distributed/rendezvous.py).
+  if (const char* agent = std::getenv("TORCHELASTIC_USE_AGENT_STORE");
+      agent && std::string(agent) == "True") {
+    s.store_hosted = true;
+    s.store_prefix =
+        "/worker/attempt_" +
+        std::to_string(env_integer("TORCHELASTIC_RESTART_COUNT", 0, 1 << 30).value_or(0));
+  }
   if (const char* t = std::getenv("ITORL_RANK_TIMEOUT"); t && *t) {
     char* end = nullptr;
     s.timeout_seconds = std::strtod(t, &end);
@@ -180,13 +192,31 @@ ProcessGroup::ProcessGroup(const ProcessGroupSpec& spec) : spec_(spec), impl_(ne
     o.numWorkers = static_cast<std::size_t>(spec.world_size);
     o.waitWorkers = false;
     o.timeout = timeout;
-    impl_->store = c10::make_intrusive<c10d::TCPStore>(spec.master_addr, o);
+    const auto tcp = c10::make_intrusive<c10d::TCPStore>(spec.master_addr, o);
+    if (spec.store_prefix.empty())
+      impl_->store = tcp;
+    else
+      impl_->store = c10::make_intrusive<c10d::PrefixStore>(spec.store_prefix, tcp);
     auto options = c10d::ProcessGroupGloo::Options::create(timeout);
-    // The device for loopback or for this host's name, as torch.distributed picks it.
+    // The network device as torch.distributed picks it: GLOO_SOCKET_IFNAME's interfaces (a
+    // comma-separated list) when given, loopback for a master on loopback, else the address
+    // this host's name resolves to.
     const bool loopback = spec.master_addr == "127.0.0.1" || spec.master_addr == "localhost";
-    options->devices.push_back(loopback
-                                   ? c10d::ProcessGroupGloo::createDeviceForHostname("127.0.0.1")
-                                   : c10d::ProcessGroupGloo::createDefaultDevice());
+    const char* interfaces = std::getenv("GLOO_SOCKET_IFNAME");
+    if (interfaces && *interfaces) {
+      const std::string list = interfaces;
+      for (size_t begin = 0; begin <= list.size();) {
+        const size_t comma = std::min(list.find(',', begin), list.size());
+        if (comma > begin)
+          options->devices.push_back(
+              c10d::ProcessGroupGloo::createDeviceForInterface(list.substr(begin, comma - begin)));
+        begin = comma + 1;
+      }
+    } else {
+      options->devices.push_back(loopback
+                                     ? c10d::ProcessGroupGloo::createDeviceForHostname("127.0.0.1")
+                                     : c10d::ProcessGroupGloo::createDefaultDevice());
+    }
     options->threads = 1;
     impl_->group = c10::make_intrusive<c10d::ProcessGroupGloo>(impl_->store, spec.rank,
                                                                spec.world_size, options);

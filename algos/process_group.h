@@ -2,7 +2,8 @@
 // algos::ProcessGroup: the ranks of a data-parallel training, over torch's c10d Gloo backend
 // (the backend torch.distributed uses on CPUs). Ranks find each other the way torchrun's do:
 // RANK, WORLD_SIZE, LOCAL_RANK, MASTER_ADDR, MASTER_PORT in the environment, rank 0 hosting
-// the TCPStore unless ITORL_STORE_HOSTED=1 says the launcher (`itorl train --ranks N`) hosts it.
+// the TCPStore unless ITORL_STORE_HOSTED=1 says the launcher (`itorl train --ranks N`) hosts it,
+// or TORCHELASTIC_USE_AGENT_STORE=True that torchrun's agent does.
 // The c10d headers stay in process_group.cpp.
 
 #include <torch/torch.h>
@@ -20,11 +21,13 @@ struct ProcessGroupSpec {
   int local_rank = 0;
   std::string master_addr = "127.0.0.1";
   int master_port = 29500;
-  bool store_hosted = false;    ///< the TCPStore runs elsewhere (the launcher): rank 0 is a client
+  bool store_hosted = false;    ///< the TCPStore runs elsewhere (a launcher): rank 0 is a client
+  std::string store_prefix;     ///< the group's keys under this prefix of the store ("": none)
   double timeout_seconds = 60;  ///< a collective (or joining) waits this long for a peer
-  /// From RANK, WORLD_SIZE, LOCAL_RANK, MASTER_ADDR, MASTER_PORT, ITORL_STORE_HOSTED and
-  /// ITORL_RANK_TIMEOUT (seconds). Nothing if WORLD_SIZE is not set; an Error naming the
-  /// variable if one is malformed or out of range.
+  /// From RANK, WORLD_SIZE, LOCAL_RANK, MASTER_ADDR, MASTER_PORT, ITORL_STORE_HOSTED,
+  /// ITORL_RANK_TIMEOUT (seconds) and torchrun's TORCHELASTIC_USE_AGENT_STORE and
+  /// TORCHELASTIC_RESTART_COUNT. Nothing if WORLD_SIZE is not set; an Error naming the variable
+  /// if one is malformed or out of range.
   static std::optional<ProcessGroupSpec> from_environment();
 };
 

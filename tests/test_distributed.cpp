@@ -499,3 +499,197 @@ TEST(Distributed, TorchrunVariablesJoinTwoProcessesIntoOneRun) {
   EXPECT_NE(rank0.find("ranks: 2"), std::string::npos) << rank0;
   EXPECT_EQ(core::read_file(dir.file("log1")), "");  // rank 1 reports nothing
 }
+
+namespace {
+
+// torchrun, the launcher of Debian's python3-torch (the libtorch itorl links); "" if absent.
+std::string torchrun() {
+  for (const char* path : {"/usr/bin/torchrun", "/usr/local/bin/torchrun"})
+    if (access(path, X_OK) == 0) return path;
+  return "";
+}
+
+// Waits for a launcher; one that hangs past `seconds` gets SIGTERM (torchrun passes it to its
+// workers), then SIGKILL. Its wait status, or -1.
+int finish(pid_t pid, double seconds) {
+  int status = wait_for(pid, seconds);
+  if (status != -1) return status;
+  kill(pid, SIGTERM);
+  if (wait_for(pid, 15) == -1) {
+    kill(pid, SIGKILL);
+    wait_for(pid, 5);
+  }
+  return -1;
+}
+
+// The tiny run these tests train, to 160 env steps without checkpoints, into the folder that
+// follows.
+std::string tiny_train() {
+  return std::string(ITORL_EXE) + " train" + kTiny +
+         " --set train.env_steps=160 --set train.checkpoint_every=0 --run ";
+}
+
+// The tiny run on 2 ranks of this host (`--ranks 2`) in `run`: the reference of these tests.
+void train_on_loopback(const std::string& run) {
+  const std::string log = run + ".log";
+  const int status = finish(start(tiny_train() + run + " --ranks 2", log), 240);
+  ASSERT_TRUE(status != -1 && WIFEXITED(status) && WEXITSTATUS(status) == 0)
+      << core::read_file(log);
+}
+
+// Two runs' metrics.csv without the time columns, equal value for value (NaN where both are).
+void expect_same_metrics(const std::string& run, const std::string& reference) {
+  const auto a = it::comparable_metrics(run + "/metrics.csv");
+  const auto b = it::comparable_metrics(reference + "/metrics.csv");
+  ASSERT_FALSE(b.empty()) << reference;
+  ASSERT_EQ(a.size(), b.size()) << run;
+  for (size_t r = 0; r < a.size(); ++r) {
+    ASSERT_EQ(a[r].size(), b[r].size()) << run;
+    for (size_t c = 0; c < a[r].size(); ++c) {
+      if (!(std::isnan(a[r][c]) && std::isnan(b[r][c]))) {
+        EXPECT_EQ(a[r][c], b[r][c]) << run << ": row " << r << ", column " << c;
+      }
+    }
+  }
+}
+
+// Waits for every process of `pids` (their output in `logs`): each must exit 0.
+void expect_all_finish(const std::vector<pid_t>& pids, const std::vector<std::string>& logs) {
+  for (size_t k = 0; k < pids.size(); ++k) {
+    const int status = finish(pids[k], 240);
+    EXPECT_TRUE(status != -1 && WIFEXITED(status) && WEXITSTATUS(status) == 0)
+        << logs[k] << ":\n"
+        << core::read_file(logs[k]);
+  }
+}
+
+}  // namespace
+
+// `torchrun --no_python itorl train ...` trains the run `--ranks 2` does, on one node of two
+// processes and on two nodes of one process meeting at one endpoint (both nodes on loopback
+// here). torchrun's agent hosts the store itself (TORCHELASTIC_USE_AGENT_STORE): rank 0 must
+// not serve one on the same port.
+TEST(Distributed, TorchrunTrainsTheRunRanks2DoesOnOneNodeAndOnTwo) {
+  std::string launcher = torchrun();
+  if (launcher.empty()) GTEST_SKIP() << "no torchrun (python3-torch: tools/setup.sh installs it)";
+  // Debian's torchrun 1.13 fails at its default --redirects/--tee 0 under Python 3.11 (an
+  // IntFlag's zero is no longer one of its members: AttributeError in to_map); 1 is the default's
+  // effect on the console.
+  launcher += " --redirects=1 --tee=1";
+  it::TempDir dir;
+  const std::string train = tiny_train(), reference = dir.file("ranks");
+  train_on_loopback(reference);
+
+  const std::string one = dir.file("one_node");
+  expect_all_finish({start(launcher + " --nproc_per_node=2 --master_port=" +
+                               std::to_string(free_port()) + " --no_python " + train + one,
+                           dir.file("one.log"))},
+                    {dir.file("one.log")});
+
+  const std::string two = dir.file("two_nodes");
+  const std::string endpoint = "127.0.0.1:" + std::to_string(free_port());
+  std::vector<pid_t> nodes;
+  std::vector<std::string> logs;
+  for (int node = 0; node < 2; ++node) {
+    logs.push_back(dir.file("node" + std::to_string(node) + ".log"));
+    nodes.push_back(start(launcher + " --nnodes=2 --node_rank=" + std::to_string(node) +
+                              " --nproc_per_node=1 --rdzv_endpoint=" + endpoint + " --no_python " +
+                              train + two,
+                          logs.back()));
+  }
+  expect_all_finish(nodes, logs);
+  for (const std::string& run : {one, two}) {
+    ASSERT_TRUE(std::filesystem::exists(run + "/final.json")) << run;
+    expect_same_metrics(run, reference);
+    const auto config = nlohmann::json::parse(core::read_file(run + "/config.json"));
+    EXPECT_EQ(config.at("ranks").get<int>(), 2) << run;
+  }
+}
+
+namespace {
+
+// Two network namespaces joined by a veth pair: two "hosts", 10.231.0.1 and 10.231.0.2, that
+// reach each other only over the pair. Removed with this object (deleting a namespace deletes
+// its end of the pair, and so the pair).
+class TwoHosts {
+ public:
+  TwoHosts() {
+    const std::string tag = std::to_string(getpid() % 100000);
+    for (int h = 0; h < 2; ++h) {
+      names_[h] = std::string("itorl") + "ab"[h] + tag;
+      links_[h] = std::string("itv") + "ab"[h] + tag;  // interface names have at most 15 bytes
+    }
+    const std::vector<std::string> steps = {
+        "ip netns add " + names_[0],
+        "ip netns add " + names_[1],
+        "ip link add " + links_[0] + " type veth peer name " + links_[1],
+        "ip link set " + links_[0] + " netns " + names_[0],
+        "ip link set " + links_[1] + " netns " + names_[1],
+        "ip -n " + names_[0] + " addr add " + address(0) + "/24 dev " + links_[0],
+        "ip -n " + names_[1] + " addr add " + address(1) + "/24 dev " + links_[1],
+        "ip -n " + names_[0] + " link set " + links_[0] + " up",
+        "ip -n " + names_[1] + " link set " + links_[1] + " up",
+        "ip -n " + names_[0] + " link set lo up",
+        "ip -n " + names_[1] + " link set lo up"};
+    for (const auto& step : steps)
+      if (std::system((step + " > /dev/null 2>&1").c_str()) != 0) {
+        why_not_ = "'" + step + "' failed (network namespaces need root and iproute2)";
+        return;
+      }
+  }
+  ~TwoHosts() {
+    for (const auto& n : names_) (void)std::system(("ip netns del " + n + " 2>/dev/null").c_str());
+  }
+  TwoHosts(const TwoHosts&) = delete;
+  TwoHosts& operator=(const TwoHosts&) = delete;
+
+  const std::string& why_not() const { return why_not_; }
+  static std::string address(int host) { return host == 0 ? "10.231.0.1" : "10.231.0.2"; }
+  // `command` run on host h, Gloo on its end of the pair.
+  std::string on(int host, const std::string& command) const {
+    return "ip netns exec " + names_[host] + " env GLOO_SOCKET_IFNAME=" + links_[host] + " " +
+           command;
+  }
+  // Bytes host h sent over the pair.
+  long long sent(int host) const {
+    const std::string file = "/tmp/itorl-sent-" + names_[host];
+    (void)std::system(
+        (on(host, "cat /sys/class/net/" + links_[host] + "/statistics/tx_bytes") + " > " + file)
+            .c_str());
+    const std::string text = core::read_file(file);
+    std::filesystem::remove(file);
+    return std::atoll(text.c_str());
+  }
+
+ private:
+  std::string names_[2], links_[2], why_not_;
+};
+
+}  // namespace
+
+// One rank on each of two hosts (network namespaces), MASTER_ADDR the first's address, the
+// sums over Gloo (ITORL_SHM=0: the hosts share /dev/shm here, as two machines would not): the
+// run's metrics equal the same run's on one host's loopback.
+TEST(Distributed, TwoRanksOnTwoHostsTrainTheRunOneHostDoes) {
+  const TwoHosts hosts;
+  if (!hosts.why_not().empty()) GTEST_SKIP() << hosts.why_not();
+  it::TempDir dir;
+  const std::string train = tiny_train(), reference = dir.file("loopback");
+  train_on_loopback(reference);
+
+  const std::string run = dir.file("two_hosts");
+  std::vector<pid_t> ranks;
+  std::vector<std::string> logs;
+  for (int r = 0; r < 2; ++r) {
+    logs.push_back(dir.file("host" + std::to_string(r) + ".log"));
+    ranks.push_back(start(hosts.on(r, "ITORL_SHM=0 RANK=" + std::to_string(r) +
+                                          " WORLD_SIZE=2 MASTER_ADDR=" + TwoHosts::address(0) +
+                                          " MASTER_PORT=29511 " + train + run),
+                          logs.back()));
+  }
+  expect_all_finish(ranks, logs);
+  ASSERT_TRUE(std::filesystem::exists(run + "/final.json"));
+  expect_same_metrics(run, reference);
+  // The gradients went over the pair (the store's traffic alone is a few kB).
+  EXPECT_GT(hosts.sent(1), 100000) << "host 1 sent little over the pair";
+}

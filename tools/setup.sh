@@ -8,6 +8,8 @@
 # TensorBoard's event files; python3-protobuf, protobuf-compiler and python3-crc32c: the
 # independent reader that tests them (tests/tensorboard/). pybind11-dev, python3-dev,
 # python3-numpy and python3-pytest: the Python module itorl (python/) and its tests.
+# python3-torch: torchrun, torch's launcher (the libtorch itorl links), which the many-machine
+# tests start ranks with.
 set -euo pipefail
 
 packages=(
@@ -18,7 +20,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libhdf5-dev libcairo2-dev zlib1g-dev
   libisal-dev python3-protobuf protobuf-compiler python3-crc32c
-  pybind11-dev python3-dev python3-numpy python3-pytest
+  pybind11-dev python3-dev python3-numpy python3-pytest python3-torch
 )
 # A real browser for the report page's test (Report.HeadlessChromiumRendersTheRunAndStudyPages,
 # skipped without it): when asked (tools/test.sh asks; the quickstart does not need it).
