@@ -4,11 +4,15 @@
 #include <zlib.h>
 
 #include <algorithm>
+#include <chrono>
+#include <csignal>
 #include <cstring>
 #include <filesystem>
+#include <thread>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/failpoint.h"
 
 namespace itorl::algos {
 
@@ -110,6 +114,12 @@ void save_archive(const std::string& path,
   put_le(header + 8, payload.size(), 8);
   put_le(header + 16, crc32_of(payload.data(), payload.size()), 4);
   out.write(header, kHeader);
+  if (core::failpoint("checkpoint.slow_write"))  // a slower machine's disk
+    std::this_thread::sleep_for(std::chrono::seconds(4));
+  if (core::failpoint("checkpoint.kill_mid_write")) {  // a crash halfway through the file
+    out.write(payload.data(), payload.size() / 2);
+    std::raise(SIGKILL);
+  }
   out.write(payload);
   out.commit();
 }

@@ -16,15 +16,31 @@
 #include <atomic>
 #include <cerrno>
 #include <chrono>
+#include <cmath>
+#include <condition_variable>
 #include <cstdlib>
 #include <cstring>
 #include <map>
+#include <mutex>
+#include <thread>
+#include <vector>
 
 #include "core/error.h"
 
 namespace itorl::algos {
 
 namespace {
+
+// Seconds > 0 from the variable `name`, or `fallback` where it is unset.
+double env_seconds(const char* name, double fallback) {
+  const char* t = std::getenv(name);
+  if (!t || !*t) return fallback;
+  char* end = nullptr;
+  const double seconds = std::strtod(t, &end);
+  if (*end != '\0' || !(seconds > 0))
+    throw core::Error("", name, std::string("is '") + t + "', expected seconds > 0");
+  return seconds;
+}
 
 std::optional<long> env_integer(const char* name, long low, long high) {
   const char* v = std::getenv(name);
@@ -62,13 +78,8 @@ std::optional<ProcessGroupSpec> ProcessGroupSpec::from_environment() {
         "/worker/attempt_" +
         std::to_string(env_integer("TORCHELASTIC_RESTART_COUNT", 0, 1 << 30).value_or(0));
   }
-  if (const char* t = std::getenv("ITORL_RANK_TIMEOUT"); t && *t) {
-    char* end = nullptr;
-    s.timeout_seconds = std::strtod(t, &end);
-    if (*end != '\0' || !(s.timeout_seconds > 0))
-      throw core::Error("", "ITORL_RANK_TIMEOUT",
-                        std::string("is '") + t + "', expected seconds > 0");
-  }
+  s.phase_timeout_seconds = env_seconds("ITORL_PHASE_TIMEOUT", s.phase_timeout_seconds);
+  s.timeout_seconds = env_seconds("ITORL_RANK_TIMEOUT", s.timeout_seconds);
   return s;
 }
 
@@ -155,6 +166,54 @@ class SharedSum {
   uint64_t calls_ = 0;
 };
 
+namespace {
+
+// A rank's heartbeat: a counter in the store this rank's own thread raises every kBeat, on a
+// connection of its own (the main one may be blocked in a wait). Others read it to tell a peer
+// that is slow (it beats) from one that is gone (it does not).
+constexpr auto kBeat = std::chrono::milliseconds(500);
+
+std::string beat_key(int rank) { return "itorl/beat/" + std::to_string(rank); }
+
+class Heartbeat {
+ public:
+  Heartbeat(c10::intrusive_ptr<c10d::Store> store, int rank)
+      : store_(std::move(store)), key_(beat_key(rank)), thread_([this] { loop(); }) {}
+  ~Heartbeat() {
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    wake_.notify_all();
+    thread_.join();
+  }
+  Heartbeat(const Heartbeat&) = delete;
+  Heartbeat& operator=(const Heartbeat&) = delete;
+
+ private:
+  void loop() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    while (!stop_) {
+      lock.unlock();
+      try {
+        store_->add(key_, 1);
+      } catch (const std::exception&) {
+        return;  // the store is gone (its host stopped): the main thread will find out
+      }
+      lock.lock();
+      wake_.wait_for(lock, kBeat, [&] { return stop_; });
+    }
+  }
+  c10::intrusive_ptr<c10d::Store> store_;
+  std::string key_;
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  bool stop_ = false;
+  std::thread thread_;  // last: started once the rest is ready
+};
+
+}  // namespace
+
 struct ProcessGroup::Impl {
   c10::intrusive_ptr<c10d::Store> store;
   c10::intrusive_ptr<c10d::ProcessGroupGloo> group;
@@ -162,6 +221,8 @@ struct ProcessGroup::Impl {
   bool check_pids = false;  // every rank in one pid namespace: a dead peer's pid is gone
   std::map<int64_t, std::unique_ptr<SharedSum>> sums;  // by size; null: Gloo for that size
   int64_t shared_reduces = 0;
+  int64_t phases = 0;                    // wait_for_peers calls so far (the same on every rank)
+  std::unique_ptr<Heartbeat> heartbeat;  // last: stopped first
 };
 
 namespace {
@@ -180,23 +241,70 @@ std::string namespace_of(const char* kind) {
   return n > 0 ? std::string(link, static_cast<size_t>(n)) : std::string();
 }
 
+// A connection to the group's store (rank 0 serves it unless a launcher does), under the
+// spec's prefix.
+c10::intrusive_ptr<c10d::Store> connect_store(const ProcessGroupSpec& spec, bool serve,
+                                              std::chrono::milliseconds timeout) {
+  c10d::TCPStoreOptions o;
+  o.port = static_cast<std::uint16_t>(spec.master_port);
+  o.isServer = serve;
+  o.numWorkers = static_cast<std::size_t>(spec.world_size);
+  o.waitWorkers = false;
+  o.timeout = timeout;
+  const auto tcp = c10::make_intrusive<c10d::TCPStore>(spec.master_addr, o);
+  if (spec.store_prefix.empty()) return tcp;
+  return c10::make_intrusive<c10d::PrefixStore>(spec.store_prefix, tcp);
+}
+
+std::string first_line(const std::string& message) { return message.substr(0, message.find('\n')); }
+
+std::string text_of(const std::vector<uint8_t>& v) { return std::string(v.begin(), v.end()); }
+std::vector<uint8_t> bytes_of(const std::string& s) {
+  return std::vector<uint8_t>(s.begin(), s.end());
+}
+
+std::vector<std::string> split_bars(const std::string& s) {
+  std::vector<std::string> out;
+  for (size_t begin = 0; begin <= s.size();) {
+    const size_t bar = std::min(s.find('|', begin), s.size());
+    out.push_back(s.substr(begin, bar - begin));
+    begin = bar + 1;
+  }
+  return out;
+}
+
 }  // namespace
 
 ProcessGroup::ProcessGroup(const ProcessGroupSpec& spec) : spec_(spec), impl_(new Impl) {
   const auto timeout = std::chrono::milliseconds(static_cast<int64_t>(spec.timeout_seconds * 1000));
   const std::string where = spec.master_addr + ":" + std::to_string(spec.master_port);
   try {
-    c10d::TCPStoreOptions o;
-    o.port = static_cast<std::uint16_t>(spec.master_port);
-    o.isServer = spec.rank == 0 && !spec.store_hosted;
-    o.numWorkers = static_cast<std::size_t>(spec.world_size);
-    o.waitWorkers = false;
-    o.timeout = timeout;
-    const auto tcp = c10::make_intrusive<c10d::TCPStore>(spec.master_addr, o);
-    if (spec.store_prefix.empty())
-      impl_->store = tcp;
-    else
-      impl_->store = c10::make_intrusive<c10d::PrefixStore>(spec.store_prefix, tcp);
+    impl_->store = connect_store(spec, spec.rank == 0 && !spec.store_hosted, timeout);
+    // Every rank's record before Gloo's mesh (which would only time out on a mismatch): its
+    // WORLD_SIZE, host, whether it wants shared memory (ITORL_SHM not 0) and pid namespace.
+    // Rank 0's is read first, so a rank told another WORLD_SIZE says so at once.
+    const char* shm = std::getenv("ITORL_SHM");
+    const std::string record = std::to_string(spec.world_size) + "|" + host_name() + "|" +
+                               (shm && std::string(shm) == "0" ? "0" : "1") + "|" +
+                               namespace_of("pid");
+    impl_->store->set("itorl/host/" + std::to_string(spec.rank), bytes_of(record));
+    const auto mine = split_bars(record);
+    bool same_host = true, wanted = true, same_pids = true;
+    for (int r = 0; r < spec.world_size; ++r) {
+      const auto other = split_bars(text_of(impl_->store->get("itorl/host/" + std::to_string(r))));
+      if (other.size() != 4)
+        throw std::runtime_error("a malformed record from rank " + std::to_string(r));
+      if (other[0] != mine[0])
+        throw core::Error("", "WORLD_SIZE",
+                          "is " + mine[0] + " at rank " + std::to_string(spec.rank) + " but " +
+                              other[0] + " at rank " + std::to_string(r) +
+                              ": every rank of a group needs the same WORLD_SIZE");
+      same_host = same_host && other[1] == mine[1];
+      wanted = wanted && other[2] == "1";
+      same_pids = same_pids && other[3] == mine[3];
+    }
+    impl_->one_host = same_host && wanted;
+    impl_->check_pids = same_pids;
     auto options = c10d::ProcessGroupGloo::Options::create(timeout);
     // The network device as torch.distributed picks it: GLOO_SOCKET_IFNAME's interfaces (a
     // comma-separated list) when given, loopback for a master on loopback, else the address
@@ -220,30 +328,97 @@ ProcessGroup::ProcessGroup(const ProcessGroupSpec& spec) : spec_(spec), impl_(ne
     options->threads = 1;
     impl_->group = c10::make_intrusive<c10d::ProcessGroupGloo>(impl_->store, spec.rank,
                                                                spec.world_size, options);
-    // Shared memory for the sums when every rank is on this host and wants it (ITORL_SHM not
-    // 0 on any of them); dead peers are found by pid when they share a pid namespace. Every
-    // rank reads every rank's record, so all decide alike.
-    const char* shm = std::getenv("ITORL_SHM");
-    const std::string record = host_name() + "|" + (shm && std::string(shm) == "0" ? "0" : "1") +
-                               "|" + namespace_of("pid");
-    impl_->store->set("itorl/host/" + std::to_string(spec.rank),
-                      std::vector<uint8_t>(record.begin(), record.end()));
-    bool same_host = true, wanted = true, same_pids = true;
-    for (int r = 0; r < spec.world_size; ++r) {
-      const std::vector<uint8_t> v = impl_->store->get("itorl/host/" + std::to_string(r));
-      const std::string other(v.begin(), v.end());
-      const size_t a = other.find('|'), b = other.rfind('|');
-      same_host = same_host && other.substr(0, a) == record.substr(0, record.find('|'));
-      wanted = wanted && a != std::string::npos && other.substr(a + 1, 1) == "1";
-      same_pids = same_pids && other.substr(b + 1) == record.substr(record.rfind('|') + 1);
-    }
-    impl_->one_host = same_host && wanted;
-    impl_->check_pids = same_pids;
+    impl_->heartbeat = std::make_unique<Heartbeat>(connect_store(spec, false, timeout), spec.rank);
+  } catch (const core::Error&) {
+    throw;
   } catch (const std::exception& e) {
     throw core::Error("", "ranks",
                       "rank " + std::to_string(spec.rank) + " of " +
                           std::to_string(spec.world_size) + " could not join the group at " +
-                          where + ": " + e.what());
+                          where + ": " + first_line(e.what()));
+  }
+}
+
+std::vector<int> ProcessGroup::lost_ranks(double seconds) {
+  // A rank is gone when its heartbeat does not move over `seconds` (several beats); the store
+  // itself gone (its host, rank 0 unless a launcher serves it, stopped) loses rank 0.
+  auto beats = [&] {
+    std::vector<int64_t> out(static_cast<size_t>(size()));
+    for (int r = 0; r < size(); ++r)
+      out[static_cast<size_t>(r)] = r == rank() ? 0 : impl_->store->add(beat_key(r), 0);
+    return out;
+  };
+  try {
+    const std::vector<int64_t> before = beats();
+    std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
+    const std::vector<int64_t> after = beats();
+    std::vector<int> lost;
+    for (int r = 0; r < size(); ++r)
+      if (r != rank() && after[static_cast<size_t>(r)] == before[static_cast<size_t>(r)])
+        lost.push_back(r);
+    return lost;
+  } catch (const std::exception&) {
+    return {spec_.store_hosted ? -1 : 0};
+  }
+}
+
+std::string ProcessGroup::describe_lost(const std::vector<int>& lost) const {
+  std::string out;
+  for (const int r : lost) {
+    if (!out.empty()) out += ", ";
+    out += r < 0 ? "the store at " + spec_.master_addr + ":" + std::to_string(spec_.master_port) +
+                       " is gone"
+                 : "rank " + std::to_string(r) + " is lost (its heartbeat stopped)";
+  }
+  return out;
+}
+
+void ProcessGroup::wait_for_peers(const std::string& phase) {
+  if (size() == 1) return;
+  const std::string base = "itorl/phase/" + std::to_string(impl_->phases++) + "/";
+  std::vector<std::string> keys;
+  for (int r = 0; r < size(); ++r) keys.push_back(base + std::to_string(r));
+  const auto start = std::chrono::steady_clock::now();
+  auto seconds = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  };
+  // A peer is waited for as long as it beats (up to the phase timeout); one whose heartbeat
+  // stands still for the beat timeout is lost.
+  const double beat_timeout = std::min(spec_.timeout_seconds, 15.0);
+  std::vector<int64_t> last(static_cast<size_t>(size()), -1);
+  std::vector<double> moved(static_cast<size_t>(size()), 0);
+  auto fail = [&](const std::string& why) {
+    throw core::Error("", "ranks",
+                      "rank " + std::to_string(rank()) + " waited " +
+                          core::format_number(std::round(seconds())) + " s for its peers to " +
+                          phase + ": " + why);
+  };
+  try {
+    impl_->store->set(keys[static_cast<size_t>(rank())], bytes_of("1"));
+    for (int64_t polls = 0;; ++polls) {
+      if (impl_->store->check(keys)) return;
+      if (polls % 25 == 0) {  // every half second: who still beats
+        for (int r = 0; r < size(); ++r) {
+          if (r == rank()) continue;
+          const int64_t beat = impl_->store->add(beat_key(r), 0);
+          if (beat != last[static_cast<size_t>(r)]) {
+            last[static_cast<size_t>(r)] = beat;
+            moved[static_cast<size_t>(r)] = seconds();
+          } else if (seconds() - moved[static_cast<size_t>(r)] > beat_timeout &&
+                     !impl_->store->check({keys[static_cast<size_t>(r)]})) {
+            fail(describe_lost({r}) + " (no beat for " + core::format_number(beat_timeout) + " s)");
+          }
+        }
+        if (seconds() > spec_.phase_timeout_seconds)
+          fail("they still beat, but did not arrive within ITORL_PHASE_TIMEOUT (" +
+               core::format_number(spec_.phase_timeout_seconds) + " s)");
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  } catch (const core::Error&) {
+    throw;
+  } catch (const std::exception&) {
+    fail(describe_lost({spec_.store_hosted ? -1 : 0}));
   }
 }
 
@@ -254,11 +429,14 @@ void ProcessGroup::collective(const char* what, const F& f) {
   try {
     f();
   } catch (const std::exception& e) {
-    std::string message = e.what();
-    if (const auto nl = message.find('\n'); nl != std::string::npos) message.resize(nl);
-    throw core::Error("", "ranks",
-                      std::string(what) + " failed on rank " + std::to_string(spec_.rank) +
-                          " (a peer rank stopped or is unreachable): " + message);
+    // Which peer: the one whose heartbeat stopped (a few beats' look), if one did.
+    const std::string lost =
+        describe_lost(lost_ranks(4 * std::chrono::duration<double>(kBeat).count()));
+    throw core::Error(
+        "", "ranks",
+        std::string(what) + " failed on rank " + std::to_string(spec_.rank) +
+            (lost.empty() ? " (a peer rank stopped or is unreachable)" : ": " + lost) + ": " +
+            first_line(e.what()));
   }
 }
 
@@ -356,9 +534,31 @@ void ProcessGroup::broadcast(const std::vector<torch::Tensor>& tensors, int root
   }
 }
 
-void ProcessGroup::barrier() {
-  if (size() == 1) return;
-  collective("barrier", [&] { impl_->group->barrier()->wait(); });
+void ProcessGroup::barrier(const std::string& phase) { wait_for_peers(phase); }
+
+std::vector<std::string> ProcessGroup::gather_text(const std::string& what,
+                                                   const std::string& text) {
+  if (size() == 1) return {text};
+  const std::string base = "itorl/gather/" + std::to_string(impl_->phases) + "/";
+  std::vector<std::string> out;
+  try {
+    impl_->store->set(base + std::to_string(rank()), bytes_of(text));
+  } catch (const std::exception& e) {
+    throw core::Error("", "ranks",
+                      "rank " + std::to_string(rank()) + " could not share its " + what + ": " +
+                          first_line(e.what()));
+  }
+  wait_for_peers("share their " + what);
+  for (int r = 0; r < size(); ++r) {
+    try {
+      out.push_back(text_of(impl_->store->get(base + std::to_string(r))));
+    } catch (const std::exception& e) {
+      throw core::Error("", "ranks",
+                        "rank " + std::to_string(rank()) + " could not read rank " +
+                            std::to_string(r) + "'s " + what + ": " + first_line(e.what()));
+    }
+  }
+  return out;
 }
 
 struct StoreHost::Impl {

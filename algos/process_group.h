@@ -24,10 +24,12 @@ struct ProcessGroupSpec {
   bool store_hosted = false;    ///< the TCPStore runs elsewhere (a launcher): rank 0 is a client
   std::string store_prefix;     ///< the group's keys under this prefix of the store ("": none)
   double timeout_seconds = 60;  ///< a collective (or joining) waits this long for a peer
+  /// wait_for_peers waits this long for peers that still beat (a slow machine's checkpoint).
+  double phase_timeout_seconds = 3600;
   /// From RANK, WORLD_SIZE, LOCAL_RANK, MASTER_ADDR, MASTER_PORT, ITORL_STORE_HOSTED,
-  /// ITORL_RANK_TIMEOUT (seconds) and torchrun's TORCHELASTIC_USE_AGENT_STORE and
-  /// TORCHELASTIC_RESTART_COUNT. Nothing if WORLD_SIZE is not set; an Error naming the variable
-  /// if one is malformed or out of range.
+  /// ITORL_RANK_TIMEOUT and ITORL_PHASE_TIMEOUT (seconds) and torchrun's
+  /// TORCHELASTIC_USE_AGENT_STORE and TORCHELASTIC_RESTART_COUNT. Nothing if WORLD_SIZE is not set;
+  /// an Error naming the variable if one is malformed or out of range.
   static std::optional<ProcessGroupSpec> from_environment();
 };
 
@@ -36,7 +38,9 @@ class SharedSum;  // process_group.cpp: the sums of ranks on one host, in shared
 class ProcessGroup {
  public:
   /// Joins the group: blocks until every rank has joined, or the timeout (an Error naming the
-  /// address and how many joined).
+  /// address); a rank told another WORLD_SIZE than rank 0 is an Error naming both. Then starts
+  /// this rank's heartbeat: a counter in the store raised every 0.5 s by a thread of its own,
+  /// which tells the others a slow peer (it beats) from a lost one (it does not).
   explicit ProcessGroup(const ProcessGroupSpec& spec);
   ~ProcessGroup();
   ProcessGroup(const ProcessGroup&) = delete;
@@ -58,11 +62,25 @@ class ProcessGroup {
   void broadcast(const torch::Tensor& t, int root = 0);
   /// Several tensors broadcast as one buffer (one collective).
   void broadcast(const std::vector<torch::Tensor>& tensors, int root = 0);
-  void barrier();
+  /// Waits until every rank has called it (the same calls in the same order on every rank),
+  /// however long a peer takes while its heartbeat goes on (up to phase_timeout_seconds): for
+  /// the work ranks do at different speeds (demos, evaluation episodes, checkpoint files). A
+  /// peer whose heartbeat stops for min(timeout, 15 s) is an Error naming it; `phase` says what
+  /// was waited for ("write their checkpoint files").
+  void wait_for_peers(const std::string& phase);
+  /// wait_for_peers: every rank has reached this point.
+  void barrier(const std::string& phase);
+  /// Every rank's `text` (rank order), through the store: what each rank was told (its config),
+  /// for checking that they agree.
+  std::vector<std::string> gather_text(const std::string& what, const std::string& text);
 
  private:
   template <class F>
   void collective(const char* what, const F& f);
+  // The peers whose heartbeat did not move over `seconds` (-1: the store, served elsewhere,
+  // is gone; 0 when rank 0 served it).
+  std::vector<int> lost_ranks(double seconds);
+  std::string describe_lost(const std::vector<int>& lost) const;
   std::unique_ptr<SharedSum> make_shared_sum(int64_t n);
   ProcessGroupSpec spec_;
   struct Impl;

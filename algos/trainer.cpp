@@ -197,6 +197,8 @@ Trainer::Trainer(const nlohmann::json& config, std::shared_ptr<const core::DemoS
                                    bounds, privileged);
   }
   if (s.group) {
+    // Each rank made its demos and networks at its own speed.
+    s.group->wait_for_peers("make their demos and networks");
     // One set of networks: rank 0's (the same seed built the same ones; this makes it so).
     s.group->broadcast(s.algo->state_buffers());
     // Policy noise and dropout differ by rank from here on.
@@ -316,6 +318,8 @@ void Trainer::State::update() {
     std::optional<models::FlopCounter> counter;
     if (++sitting_updates == 3) counter.emplace();
     const std::map<std::string, double> stats = algo->compute_gradients(batch);
+    // A rank that dies between its gradients and their sum (the others are in the sum).
+    if (core::failpoint("trainer.kill_mid_update")) std::raise(SIGKILL);
     if (group) reduce_gradients();
     if (gradient_hook) gradient_hook(*algo);
     check_finite(stats, batch, false);  // nothing non-finite reaches the parameters

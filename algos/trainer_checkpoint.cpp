@@ -77,9 +77,9 @@ void Trainer::checkpoint() {
   // (the commit: a crash before it leaves the previous set whole), then the old files go.
   ++s.generation;
   if (!s.lead()) save_archive(rank_file(s.run_dir, s.rank, s.generation), write);
-  s.group->barrier();
+  s.group->barrier("write their checkpoint files");
   if (s.lead()) save_archive(latest, write);
-  s.group->barrier();
+  s.group->barrier("see the checkpoint set committed (rank 0's latest.pt)");
   s.last_checkpoint = s.env_steps;
   if (!s.lead()) {
     const std::string prefix = "rank" + std::to_string(s.rank) + "-";
@@ -151,7 +151,10 @@ void Trainer::resume() {
     s.rng = rng_from(rng);
     set_generator_state(torch_rng);
   });
-  if (s.group) s.group->broadcast(s.algo->state_buffers());  // one set of networks, rank 0's
+  if (s.group) {
+    s.group->wait_for_peers("load their checkpoint files");
+    s.group->broadcast(s.algo->state_buffers());  // one set of networks, rank 0's
+  }
   s.policy->invalidate();
   s.resumed = true;
   // Rows logged after the checkpoint (a crash, not a clean stop) would repeat: drop them, and

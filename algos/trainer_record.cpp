@@ -177,6 +177,7 @@ nlohmann::json Trainer::State::evaluate_now() {
     // This rank's episodes, then every rank's sums: every rank holds the whole evaluation.
     auto sums = algos::evaluate_sums(*actor, policy_bounds(suite->spec(), config), *suite, *demos,
                                      eval, threads, "", {rank, ranks});
+    group->wait_for_peers("finish their evaluation episodes");
     std::vector<double> packed;
     for (const auto& [split, r] : sums)
       packed.insert(packed.end(),

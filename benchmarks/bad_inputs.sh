@@ -99,6 +99,9 @@ case_ "a checkpoint past the file-size limit (ulimit -f)" bash -c "ulimit -f 60;
 if mkdir -p full && mount -t tmpfs -o size=200k tmpfs full 2>/dev/null; then
   case_ "a full disk (a 200 kB tmpfs)" "$ITORL" train --run full/run "${tiny[@]}" --set train.env_steps=400
 fi
+python3 -c "print('{\"seed\": ' + '[' * 100000 + ']' * 100000 + '}')" > nested.json
+case_ "config file: 100 000 nested brackets" "$ITORL" train --config nested.json --run nested
+case_ "ITORL_FAILPOINTS that does not parse" env ITORL_FAILPOINTS=collector.nan_rewrd=3 "$ITORL" train --run fp "${tiny[@]}"
 case_ "a NaN reward from the env (failpoint)" env ITORL_FAILPOINTS=collector.nan_reward=100 "$ITORL" train --run nan1 "${tiny[@]}" --set train.env_steps=400
 case_ "a NaN loss (failpoint)" env ITORL_FAILPOINTS=replay.nan_reward=25 "$ITORL" train --run nan2 "${tiny[@]}" --set train.env_steps=400 --set train.checkpoint_every=80
 left=$(find "$work" -name '*.tmp.*' | wc -l)

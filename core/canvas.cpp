@@ -202,21 +202,29 @@ void Canvas::save(const std::string& path) const {
   if (cairo_status(cr_) != CAIRO_STATUS_SUCCESS)  // a drawing call failed: later ones were dropped
     throw Error(path, "",
                 std::string("drawing failed: ") + cairo_status_to_string(cairo_status(cr_)));
-  AtomicFile out(path);
+  // Drawn into memory, then written as every file is (AtomicFile): a full disk is then an error
+  // naming the cause, where cairo's own file writer says only "error while writing".
+  std::string bytes;
+  const auto append = [](void* to, const unsigned char* data, unsigned int size) {
+    static_cast<std::string*>(to)->append(reinterpret_cast<const char*>(data), size);
+    return CAIRO_STATUS_SUCCESS;
+  };
   cairo_surface_t* target =
       ext == "png" ? cairo_image_surface_create(CAIRO_FORMAT_ARGB32, width_, height_)
-                   : cairo_svg_surface_create(out.temp_path().c_str(), width_, height_);
+                   : cairo_svg_surface_create_for_stream(append, &bytes, width_, height_);
   cairo_t* cr = cairo_create(target);
   cairo_set_source_surface(cr, recording_, 0, 0);
   cairo_paint(cr);
   cairo_destroy(cr);
   cairo_status_t status = CAIRO_STATUS_SUCCESS;
-  if (ext == "png") status = cairo_surface_write_to_png(target, out.temp_path().c_str());
+  if (ext == "png") status = cairo_surface_write_to_png_stream(target, append, &bytes);
   cairo_surface_finish(target);
   if (status == CAIRO_STATUS_SUCCESS) status = cairo_surface_status(target);
   cairo_surface_destroy(target);
   if (status != CAIRO_STATUS_SUCCESS)
-    throw Error(path, "", std::string("cannot write picture: ") + cairo_status_to_string(status));
+    throw Error(path, "", std::string("cannot draw picture: ") + cairo_status_to_string(status));
+  AtomicFile out(path);
+  out.write(bytes);
   out.commit();
 }
 

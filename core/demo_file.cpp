@@ -2,6 +2,7 @@
 
 #include <hdf5.h>
 
+#include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -289,9 +290,13 @@ void write_demo_file(const std::string& path, const DemoSet& demos) {
   AtomicFile out(path);
   Writer w{path};
   {
+    errno = 0;
     Handle file(H5Fcreate(out.temp_path().c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT),
                 H5Fclose);
-    if (!file.ok()) throw Error(path, "", "cannot create HDF5 file");
+    if (!file.ok())  // libhdf5 keeps the system's errno: a full disk says so
+      throw Error(path, "",
+                  errno ? "cannot create HDF5 file: " + write_error(errno)
+                        : std::string("cannot create HDF5 file"));
     const hid_t root = file.get();
     const DemoSetSpec& s = demos.spec;
     w.attr_scalar<int>(root, "itorl_format", H5T_STD_I32LE, H5T_NATIVE_INT, kDemoFileFormat, "");

@@ -15,8 +15,10 @@ namespace itorl::core {
 namespace {
 
 // Every failpoint the code has (failpoint.h lists where each is).
-const char* const kNames[] = {"collector.nan_reward", "replay.nan_reward",
-                              "trainer.kill_after_evaluation", "trainer.hang"};
+const char* const kNames[] = {"collector.nan_reward",          "replay.nan_reward",
+                              "trainer.kill_after_evaluation", "trainer.hang",
+                              "trainer.kill_mid_update",       "checkpoint.kill_mid_write",
+                              "checkpoint.slow_write"};
 
 struct Point {
   int64_t threshold = 0;

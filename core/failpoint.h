@@ -6,7 +6,10 @@
 // Failpoints (grep for them): collector.nan_reward (a step's reward is NaN before it is stored),
 // replay.nan_reward (a sampled batch's first reward is NaN), trainer.kill_after_evaluation (the
 // process kills itself with SIGKILL right after an evaluation's metrics row and events),
-// trainer.hang (before an iteration the process ignores SIGTERM and sleeps for ever).
+// trainer.hang (before an iteration the process ignores SIGTERM and sleeps for ever),
+// trainer.kill_mid_update (SIGKILL between an update's gradients and their all-reduce),
+// checkpoint.kill_mid_write (SIGKILL with half of a checkpoint file written),
+// checkpoint.slow_write (a checkpoint file takes 4 s longer: a slower machine's disk).
 
 namespace itorl::core {
 

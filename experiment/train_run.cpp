@@ -1,5 +1,6 @@
 #include "experiment/train_run.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -140,6 +141,32 @@ algos::EvaluationHook tensorboard_pictures(const core::Config& config,
   };
 }
 
+// Every rank was told the same config (its `threads` aside: a machine's own cores), or an Error
+// names the first key where one differs from rank 0.
+void check_same_config(algos::ProcessGroup& group, nlohmann::json config) {
+  config.erase("threads");
+  const std::vector<std::string> all = group.gather_text("config", config.dump());
+  for (size_t r = 1; r < all.size(); ++r) {
+    if (all[r] == all[0]) continue;
+    const nlohmann::json first = nlohmann::json::parse(all[0]),
+                         other = nlohmann::json::parse(all[r]);
+    const nlohmann::json patch = nlohmann::json::diff(first, other);
+    std::string where = "(unknown)", detail;
+    if (!patch.empty()) {
+      const nlohmann::json::json_pointer at(patch[0].at("path").get<std::string>());
+      where = at.to_string().substr(1);
+      std::replace(where.begin(), where.end(), '/', '.');
+      detail = ": " + (first.contains(at) ? first.at(at).dump() : std::string("absent")) +
+               " at rank 0, " + (other.contains(at) ? other.at(at).dump() : std::string("absent")) +
+               " at rank " + std::to_string(r);
+    }
+    throw core::Error("", "ranks",
+                      "rank " + std::to_string(r) +
+                          " was given another config than rank 0, first at " + where + detail +
+                          ": start every rank with the same command");
+  }
+}
+
 }  // namespace
 
 void check_run_folder(const std::string& run, bool resume) {
@@ -238,6 +265,13 @@ TrainRunResult train_run(core::Config config, const std::string& run,
   }
   const bool lead = !group_spec || group_spec->rank == 0;
 
+  // The group is joined before the demos are made: a rank that makes them slower (another
+  // machine) is waited for (ProcessGroup::wait_for_peers), where joining would time out.
+  std::shared_ptr<algos::ProcessGroup> group;
+  if (group_spec && group_spec->world_size > 1) {
+    group = std::make_shared<algos::ProcessGroup>(*group_spec);
+    check_same_config(*group, config.values());
+  }
   fs::create_directories(run);
   // A resumed run trains on the demos it started with (its own demos.h5).
   const auto demos = resume
@@ -247,9 +281,6 @@ TrainRunResult train_run(core::Config config, const std::string& run,
     core::write_file_atomic(run + "/config.json", config.values().dump(2) + "\n");
     core::write_demo_file(run + "/demos.h5", *demos);
   }
-  std::shared_ptr<algos::ProcessGroup> group;
-  if (group_spec && group_spec->world_size > 1)
-    group = std::make_shared<algos::ProcessGroup>(*group_spec);
   algos::Trainer trainer(config.values(), demos, run, group);
   for (const auto& [name, hook] : options.replace) trainer.replace_hook(name, hook);
   for (const auto& hook : options.hooks) trainer.add_hook(hook);

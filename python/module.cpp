@@ -321,7 +321,16 @@ Made make_made(const std::string& name, const std::string& preset, uint64_t seed
   const envs::Domain& domain = envs::SuiteRegistry::global().domain_of(name);
   std::vector<std::string> sets = {"suite.name=" + name, "seed=" + std::to_string(seed)};
   if (!preset.empty()) sets.push_back("suite.preset=" + preset);
+  const size_t own = sets.size();
   for (const auto& [k, v] : options) add_sets(sets, py::str(k), v, domain.name);
+  // The suite, its preset and the seed are make's own arguments: a keyword setting one too
+  // would win without a word.
+  for (size_t i = own; i < sets.size(); ++i)
+    for (const std::string key : {"suite.name", "suite.preset", "seed"})
+      if (sets[i].rfind(key + "=", 0) == 0)
+        throw core::Error("", key,
+                          "is an argument of make (name, preset, seed): give it there, not as a "
+                          "keyword");
   Made made;
   py::gil_scoped_release unlocked;
   core::Config config = experiment::load_config("", sets);
@@ -460,7 +469,11 @@ class Env {
   }
 
   py::dict demo() const { return demo_dict(env_.demo(), env_.demo_index()); }
-  py::dict demos() const { return demo_set_dict(env_.demos()); }
+  // Made once (a large set is many arrays): the same dict at every access.
+  py::object demos() {
+    if (!demos_) demos_ = demo_set_dict(env_.demos());
+    return demos_;
+  }
   py::object config() const { return from_json(made_.config); }
   const std::string& suite() const { return made_.suite->name(); }
   const std::string& failure() const { return env_.spec().failure; }
@@ -476,6 +489,7 @@ class Env {
   python::GymEnv env_;
   std::optional<std::string> render_mode_;
   int render_width_;
+  py::object demos_;
   py::object observation_space_, action_space_;
 };
 
@@ -593,10 +607,13 @@ class VecEnv {
         std::memcpy(omega.mutable_data() + static_cast<ptrdiff_t>(i) * s.task_param_dim, w.data(),
                     sizeof(float) * w.size());
     }
+    py::list outcome;  // how each env's episode ended at this step ("" while it runs)
+    for (int i = 0; i < envs_.size(); ++i) outcome.append(envs_.env(i).outcome());
     py::dict out;
     out["demo"] = demo;
     out["features"] = features;
     out["task_param"] = omega;
+    out["outcome"] = outcome;
     if (reset) out["reset"] = *reset;
     return out;
   }
@@ -766,6 +783,8 @@ PYBIND11_MODULE(_itorl, m) {
            "Returns (observation, reward, terminated, truncated, info).")
       .def("render", &Env::render, "The current state as an RGB array (height, width, 3).")
       .def("close", [](Env&) {})
+      .def("__enter__", [](py::object self) { return self; })
+      .def("__exit__", [](Env&, py::args) { return false; })
       .def("_step_many", &Env::step_many, py::arg("actions"))
       .def_property_readonly("demo", &Env::demo, "The current episode's demo, as a dict.")
       .def_property_readonly("demos", &Env::demos, "The whole demo set, as itorl.read_demos.")
@@ -796,6 +815,8 @@ PYBIND11_MODULE(_itorl, m) {
            "How env i's last episode ended ('success', the failure word, 'time_limit', "
            "'ended'), until its next reset; '' while it runs.")
       .def("close", [](VecEnv&) {})
+      .def("__enter__", [](py::object self) { return self; })
+      .def("__exit__", [](VecEnv&, py::args) { return false; })
       .def("_step_many", &VecEnv::step_many, py::arg("actions"))
       .def_property_readonly("num_envs", &VecEnv::num_envs)
       .def_property_readonly("config", &VecEnv::config)

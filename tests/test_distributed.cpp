@@ -209,7 +209,7 @@ TEST(Distributed, SumsOnOneHostGoThroughSharedMemoryAndEqualTheExactSum) {
   group.all_reduce_sum(d);
   EXPECT_TRUE(torch::equal(d, torch::full({3}, 1.5, torch::kFloat64)));
   EXPECT_EQ(group.shared_memory_reduces(), 10);  // float64 went through Gloo
-  group.barrier();
+  group.barrier("finish the test");
   if (ranks.rank() == 0) {  // rank 0 names the segments after its process id
     const std::string mine = "itorl-" + std::to_string(getpid()) + "-";
     for (const auto& e : std::filesystem::directory_iterator("/dev/shm"))
@@ -249,7 +249,7 @@ TEST(Distributed, StoppedAndResumedTwoRankRunReproducesTheUninterruptedOne) {
     root = "/tmp/itorl-distributed-" + std::to_string(static_cast<long>(n.item<double>()));
   }
   if (ranks.rank() == 0) std::filesystem::create_directories(root);
-  group->barrier();
+  group->barrier("make the run folders");
   const auto set = it::config_demos(two_rank_config(240));
   {
     algos::Trainer whole(two_rank_config(240), set, root + "/whole", group);
@@ -269,7 +269,7 @@ TEST(Distributed, StoppedAndResumedTwoRankRunReproducesTheUninterruptedOne) {
     EXPECT_EQ(second.env_steps(), 120);
     second.run();
   }
-  group->barrier();
+  group->barrier("train both runs");
   if (ranks.rank() == 0) {
     const auto a = it::comparable_metrics(root + "/whole/metrics.csv");
     const auto b = it::comparable_metrics(root + "/split/metrics.csv");
@@ -692,4 +692,164 @@ TEST(Distributed, TwoRanksOnTwoHostsTrainTheRunOneHostDoes) {
   expect_same_metrics(run, reference);
   // The gradients went over the pair (the store's traffic alone is a few kB).
   EXPECT_GT(hosts.sent(1), 100000) << "host 1 sent little over the pair";
+}
+
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+bool exited_with(int status, int code) {
+  return status != -1 && WIFEXITED(status) && WEXITSTATUS(status) == code;
+}
+
+// `env` for rank `rank` of a group of `world` on loopback port `port`, with short timeouts.
+std::string rank_env(int rank, int world, int port, const std::string& more = "") {
+  return "env ITORL_RANK_TIMEOUT=5 RANK=" + std::to_string(rank) +
+         " WORLD_SIZE=" + std::to_string(world) +
+         " MASTER_ADDR=127.0.0.1 MASTER_PORT=" + std::to_string(port) + " " + more + " ";
+}
+
+// Waits for `doomed` to die of its SIGKILL failpoint, then for `lead` to exit 1 within 20 s of
+// it; `lead`'s output.
+std::string survivor_of(pid_t doomed, pid_t lead, const std::string& doomed_log,
+                        const std::string& lead_log) {
+  const int died = finish(doomed, 120);
+  const auto t = std::chrono::steady_clock::now();
+  EXPECT_TRUE(died != -1 && WIFSIGNALED(died) && WTERMSIG(died) == SIGKILL)
+      << core::read_file(doomed_log);
+  const int status = finish(lead, 60);
+  const std::string log = core::read_file(lead_log);
+  EXPECT_TRUE(exited_with(status, 1)) << log;
+  EXPECT_LT(seconds_since(t), 20) << log;
+  return log;
+}
+
+}  // namespace
+
+// A rank SIGKILLed between its gradients and their sum: the other exits within seconds with one
+// line naming it, over Gloo's sockets and over shared memory alike.
+TEST(Distributed, ARankKilledMidUpdateIsNamedByTheOtherWithinSeconds) {
+  for (const std::string shm : {"0", "1"}) {
+    it::TempDir dir;
+    const int port = free_port();
+    const std::string train = tiny_train() + dir.file("run") + " --set train.env_steps=4000";
+    const pid_t lead = start(rank_env(0, 2, port, "ITORL_SHM=" + shm) + train, dir.file("log0"));
+    const pid_t doomed = start(
+        rank_env(1, 2, port, "ITORL_SHM=" + shm + " ITORL_FAILPOINTS=trainer.kill_mid_update=20") +
+            train,
+        dir.file("log1"));
+    const std::string log = survivor_of(doomed, lead, dir.file("log1"), dir.file("log0"));
+    EXPECT_NE(log.find("itorl: error: ranks: all-reduce failed on rank 0: rank 1 is lost (its "
+                       "heartbeat stopped)"),
+              std::string::npos)
+        << "ITORL_SHM=" << shm << ":\n"
+        << log;
+  }
+}
+
+// A rank SIGKILLed halfway through its checkpoint file: the other names it within seconds, the
+// previous set stays the latest, and --resume goes on from it to the end.
+TEST(Distributed, ARankKilledWritingItsCheckpointLeavesThePreviousSetAndTheRunResumes) {
+  it::TempDir dir;
+  const std::string run = dir.file("run");
+  const std::string train = std::string(ITORL_EXE) + " train" + kTiny +
+                            " --set train.env_steps=320 --run " + run;  // checkpoints every 80
+  int port = free_port();
+  const pid_t lead = start(rank_env(0, 2, port) + train, dir.file("log0"));
+  const pid_t doomed =
+      start(rank_env(1, 2, port, "ITORL_FAILPOINTS=checkpoint.kill_mid_write=2") + train,
+            dir.file("log1"));  // its second checkpoint file, at 160 env steps
+  const std::string log = survivor_of(doomed, lead, dir.file("log1"), dir.file("log0"));
+  EXPECT_NE(log.find("for its peers to write their checkpoint files: rank 1 is lost"),
+            std::string::npos)
+      << log;
+  // Both go on from the set at 80 env steps; the half-written file is removed at the start.
+  port = free_port();
+  const pid_t again0 =
+      start(rank_env(0, 2, port) + ITORL_EXE + " train --resume --run " + run, dir.file("resume0"));
+  const pid_t again1 =
+      start(rank_env(1, 2, port) + ITORL_EXE + " train --resume --run " + run, dir.file("resume1"));
+  expect_all_finish({again0, again1}, {dir.file("resume0"), dir.file("resume1")});
+  const std::string resumed = core::read_file(dir.file("resume0"));
+  EXPECT_NE(resumed.find("resumed at 80 env steps"), std::string::npos) << resumed;
+  EXPECT_TRUE(std::filesystem::exists(run + "/final.json"));
+  for (const auto& e : std::filesystem::directory_iterator(run + "/checkpoints"))
+    EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos) << e.path();
+}
+
+// A rank whose disk is slower (each checkpoint file 4 s late) with a collective timeout of 2 s:
+// the other waits for it while its heartbeat goes on, and the run ends as it should.
+TEST(Distributed, ARankOnASlowerMachineIsWaitedForNotTimedOut) {
+  it::TempDir dir;
+  const std::string train = std::string(ITORL_EXE) + " train" + kTiny +
+                            " --set train.env_steps=160 --run " + dir.file("run");
+  const int port = free_port();
+  const std::string fast =
+      "env ITORL_RANK_TIMEOUT=2 RANK=0 WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 "
+      "MASTER_PORT=" +
+      std::to_string(port) + " ";
+  const std::string slow =
+      "env ITORL_RANK_TIMEOUT=2 ITORL_FAILPOINTS=checkpoint.slow_write RANK=1 "
+      "WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=" +
+      std::to_string(port) + " ";
+  expect_all_finish({start(fast + train, dir.file("log0")), start(slow + train, dir.file("log1"))},
+                    {dir.file("log0"), dir.file("log1")});
+  EXPECT_TRUE(std::filesystem::exists(dir.file("run") + "/final.json"));
+}
+
+// Faults at the rendezvous, each a one-line error within seconds: the port taken, a master that
+// never comes, ranks told different WORLD_SIZEs, ranks given different configs.
+TEST(Distributed, RendezvousFaultsAreClearErrorsWithinSeconds) {
+  struct Rank {
+    std::string env, extra, expect;
+  };
+  struct Case {
+    std::string name;
+    std::vector<Rank> ranks;
+  };
+  // A port someone else listens on.
+  const int taken_fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ASSERT_EQ(bind(taken_fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+  ASSERT_EQ(listen(taken_fd, 1), 0);
+  socklen_t n = sizeof a;
+  getsockname(taken_fd, reinterpret_cast<sockaddr*>(&a), &n);
+  const int taken = ntohs(a.sin_port);
+  const int p1 = free_port(), p2 = free_port(), p3 = free_port();
+  const std::vector<Case> cases = {
+      {"port in use",
+       {{rank_env(0, 2, taken), "",
+         "could not join the group at 127.0.0.1:" + std::to_string(taken)}}},
+      {"no master", {{rank_env(1, 2, p1), "", "rank 1 of 2 could not join the group at"}}},
+      {"world sizes",
+       {{rank_env(0, 2, p2), "", "WORLD_SIZE: is 2 at rank 0 but 3 at rank 1"},
+        {rank_env(1, 3, p2), "", "WORLD_SIZE: is 3 at rank 1 but 2 at rank 0"}}},
+      {"configs",
+       {{rank_env(0, 2, p3), "",
+         "rank 1 was given another config than rank 0, first at train.env_steps: 160 at rank 0, "
+         "200 at rank 1"},
+        {rank_env(1, 2, p3), " --set train.env_steps=200",
+         "rank 1 was given another config than rank 0"}}},
+  };
+  for (const auto& c : cases) {
+    it::TempDir dir;
+    std::vector<pid_t> pids;
+    for (size_t r = 0; r < c.ranks.size(); ++r)
+      pids.push_back(start(c.ranks[r].env + tiny_train() + dir.file("run") + c.ranks[r].extra,
+                           dir.file("log" + std::to_string(r))));
+    const auto t = std::chrono::steady_clock::now();
+    for (size_t r = 0; r < pids.size(); ++r) {
+      const int status = finish(pids[r], 60);
+      const std::string log = core::read_file(dir.file("log" + std::to_string(r)));
+      EXPECT_TRUE(exited_with(status, 1)) << c.name << ", rank " << r << ":\n" << log;
+      EXPECT_NE(log.find("itorl: error: "), std::string::npos) << c.name << ":\n" << log;
+      EXPECT_NE(log.find(c.ranks[r].expect), std::string::npos) << c.name << ":\n" << log;
+    }
+    EXPECT_LT(seconds_since(t), 30) << c.name;
+  }
+  close(taken_fd);
 }

@@ -37,10 +37,11 @@ class Box:
         return out.astype(self.dtype)
 
     def contains(self, x):
-        x = np.asarray(x)
+        """As gymnasium's: a list is taken in this dtype, an array only if it casts safely."""
+        x = x if isinstance(x, np.ndarray) else np.asarray(x, dtype=self.dtype)
         return (
             x.shape == self.shape
-            and np.can_cast(x.dtype, self.dtype, casting="same_kind")
+            and np.can_cast(x.dtype, self.dtype)
             and bool(np.all(x >= self.low))
             and bool(np.all(x <= self.high))
         )

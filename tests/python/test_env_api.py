@@ -152,3 +152,26 @@ def test_a_drawn_demo_is_one_long_enough_for_the_start_step():
         assert len(env.demo["actions"]) == longest
     with pytest.raises(itorl.Error, match="past the end of every demo"):
         env.reset(options={"start_step": longest + 1})
+
+
+def test_keywords_do_not_override_makes_own_arguments():
+    for keywords, key in [({"suite": {"name": "control/reacher"}}, "suite.name"),
+                          ({"suite": {"preset": "paper"}}, "suite.preset"),
+                          ({"suite.name": "control/reacher"}, "suite.name")]:
+        with pytest.raises(itorl.Error, match=key + ": is an argument of make"):
+            itorl.make("maze/single/noobs/coord", preset="tiny", **keywords)
+
+
+def test_an_env_is_a_context_manager_and_its_demos_are_made_once():
+    with itorl.make("maze/single/noobs/coord", preset="tiny") as env:
+        assert env.demos is env.demos
+    with itorl.make_vec("maze/single/noobs/coord", 2, preset="tiny") as vec:
+        _, info = vec.reset(seed=0)
+        assert info["outcome"] == ["", ""]
+
+
+def test_box_contains_casts_as_gymnasiums():
+    box = itorl.spaces.Box(-1.0, 1.0, (2,))
+    assert box.contains([0.5, 0.5])  # a list is taken in the box's dtype
+    assert not box.contains(np.array([0.5, 0.5], np.float64))  # float64 does not cast safely
+    assert box.contains(np.array([0.5, 0.5], np.float32))
