@@ -73,7 +73,7 @@ case_ "config: dropout 1" "$ITORL" train --run r16 --set actor.dropout=1
 case_ "--set without =" "$ITORL" train --run r17 --set train.env_steps
 case_ "--ranks 0" "$ITORL" train --run r18 --ranks 0
 case_ "eval --episodes 0" "$ITORL" eval --run good --episodes 0
-case_ "demos: missing file" "$ITORL" train --run r19 --set demos=nothing.h5
+case_ "demos: missing file" "$ITORL" train --run r19 --set demos=nothing.h5 --set suite.preset=tiny
 case_ "demos: not HDF5" "$ITORL" info text.h5
 case_ "demos: truncated" "$ITORL" info truncated.h5
 case_ "demos: output is a folder" "$ITORL" demos --suite maze/single/noobs/coord --preset tiny --out good
