@@ -211,3 +211,30 @@ TEST(FullDisk, EveryCommandAfterTrainingIsAnErrorNamingItsFileWhenTheDiskIsFull)
     EXPECT_FALSE(fs::exists(o.kept + "/grid.png")) << c.name;
   }
 }
+
+// A study's tables rewritten on a full disk (`itorl study --table`): an error naming the table it
+// could not write, the tables before it as they were, no temporary left.
+TEST(FullDisk, AStudysTablesAreAnErrorNamingTheFileWhenTheDiskIsFull) {
+  const std::string why = why_no_small_disk();
+  if (!why.empty()) GTEST_SKIP() << why;
+  TempDir dir;
+  const std::string study = dir.file("study.json"), out = dir.file("study");
+  itorl::core::write_file_atomic(
+      study, R"({"name": "full", "methods": ["track"], "tasks": ["maze/single/noobs/coord"],
+                 "seeds": [1], "config": {"suite": {"preset": "tiny"}, "threads": 1}})");
+  const auto r = itorl::testing::run_itorl("study " + study + " --out " + out);
+  ASSERT_EQ(r.code, 0) << r.out;
+  const std::string table = itorl::core::read_file(out + "/table.md");
+  // The run folders are copied in without their demo files (only the tables are rewritten).
+  const Outcome o = on_small_disk(
+      dir, "tables", 4096,
+      "cp -a " + out + " \"$DISK/study\" && find \"$DISK/study\" -name demos.h5 -delete", 0,
+      std::string(ITORL_EXE) + " study " + study + " --table --out \"$DISK/study\"");
+  ASSERT_NE(o.code, 97) << "the disk could not be mounted";
+  EXPECT_EQ(o.code, 1) << o.out;
+  EXPECT_NE(o.out.find("itorl: error: " + dir.file("tables.disk") + "/study/"), std::string::npos)
+      << o.out;
+  EXPECT_NE(o.out.find("the disk is full"), std::string::npos) << o.out;
+  expect_whole(o.kept, "tables");
+  EXPECT_EQ(itorl::core::read_file(o.kept + "/study/table.md"), table);
+}
