@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "core/metrics.h"
 
 namespace itorl::algos {
 
@@ -263,16 +264,6 @@ std::vector<uint8_t> bytes_of(const std::string& s) {
   return std::vector<uint8_t>(s.begin(), s.end());
 }
 
-std::vector<std::string> split_bars(const std::string& s) {
-  std::vector<std::string> out;
-  for (size_t begin = 0; begin <= s.size();) {
-    const size_t bar = std::min(s.find('|', begin), s.size());
-    out.push_back(s.substr(begin, bar - begin));
-    begin = bar + 1;
-  }
-  return out;
-}
-
 }  // namespace
 
 ProcessGroup::ProcessGroup(const ProcessGroupSpec& spec) : spec_(spec), impl_(new Impl) {
@@ -284,14 +275,15 @@ ProcessGroup::ProcessGroup(const ProcessGroupSpec& spec) : spec_(spec), impl_(ne
     // WORLD_SIZE, host, whether it wants shared memory (ITORL_SHM not 0) and pid namespace.
     // Rank 0's is read first, so a rank told another WORLD_SIZE says so at once.
     const char* shm = std::getenv("ITORL_SHM");
-    const std::string record = std::to_string(spec.world_size) + "|" + host_name() + "|" +
-                               (shm && std::string(shm) == "0" ? "0" : "1") + "|" +
+    const std::string record = std::to_string(spec.world_size) + "," + host_name() + "," +
+                               (shm && std::string(shm) == "0" ? "0" : "1") + "," +
                                namespace_of("pid");
     impl_->store->set("itorl/host/" + std::to_string(spec.rank), bytes_of(record));
-    const auto mine = split_bars(record);
+    const auto mine = core::split_csv(record);
     bool same_host = true, wanted = true, same_pids = true;
     for (int r = 0; r < spec.world_size; ++r) {
-      const auto other = split_bars(text_of(impl_->store->get("itorl/host/" + std::to_string(r))));
+      const auto other =
+          core::split_csv(text_of(impl_->store->get("itorl/host/" + std::to_string(r))));
       if (other.size() != 4)
         throw std::runtime_error("a malformed record from rank " + std::to_string(r));
       if (other[0] != mine[0])
@@ -312,14 +304,9 @@ ProcessGroup::ProcessGroup(const ProcessGroupSpec& spec) : spec_(spec), impl_(ne
     const bool loopback = spec.master_addr == "127.0.0.1" || spec.master_addr == "localhost";
     const char* interfaces = std::getenv("GLOO_SOCKET_IFNAME");
     if (interfaces && *interfaces) {
-      const std::string list = interfaces;
-      for (size_t begin = 0; begin <= list.size();) {
-        const size_t comma = std::min(list.find(',', begin), list.size());
-        if (comma > begin)
-          options->devices.push_back(
-              c10d::ProcessGroupGloo::createDeviceForInterface(list.substr(begin, comma - begin)));
-        begin = comma + 1;
-      }
+      for (const auto& name : core::split_csv(interfaces))
+        if (!name.empty())
+          options->devices.push_back(c10d::ProcessGroupGloo::createDeviceForInterface(name));
     } else {
       options->devices.push_back(loopback
                                      ? c10d::ProcessGroupGloo::createDeviceForHostname("127.0.0.1")
@@ -396,7 +383,7 @@ void ProcessGroup::wait_for_peers(const std::string& phase) {
   try {
     impl_->store->set(keys[static_cast<size_t>(rank())], bytes_of("1"));
     for (int64_t polls = 0;; ++polls) {
-      if (impl_->store->check(keys)) return;
+      if (impl_->store->check(keys)) break;
       if (polls % 25 == 0) {  // every half second: who still beats
         for (int r = 0; r < size(); ++r) {
           if (r == rank()) continue;
@@ -420,6 +407,9 @@ void ProcessGroup::wait_for_peers(const std::string& phase) {
   } catch (const std::exception&) {
     fail(describe_lost({spec_.store_hosted ? -1 : 0}));
   }
+  // Every rank has arrived; a Gloo barrier (at once now) keeps the first to see it from going on
+  // to tear the store down (rank 0 at its end) while another still polls it.
+  collective("barrier", [&] { impl_->group->barrier()->wait(); });
 }
 
 ProcessGroup::~ProcessGroup() = default;
@@ -533,8 +523,6 @@ void ProcessGroup::broadcast(const std::vector<torch::Tensor>& tensors, int root
     offset += t.numel();
   }
 }
-
-void ProcessGroup::barrier(const std::string& phase) { wait_for_peers(phase); }
 
 std::vector<std::string> ProcessGroup::gather_text(const std::string& what,
                                                    const std::string& text) {

@@ -68,8 +68,6 @@ class ProcessGroup {
   /// peer whose heartbeat stops for min(timeout, 15 s) is an Error naming it; `phase` says what
   /// was waited for ("write their checkpoint files").
   void wait_for_peers(const std::string& phase);
-  /// wait_for_peers: every rank has reached this point.
-  void barrier(const std::string& phase);
   /// Every rank's `text` (rank order), through the store: what each rank was told (its config),
   /// for checking that they agree.
   std::vector<std::string> gather_text(const std::string& what, const std::string& text);

@@ -77,9 +77,9 @@ void Trainer::checkpoint() {
   // (the commit: a crash before it leaves the previous set whole), then the old files go.
   ++s.generation;
   if (!s.lead()) save_archive(rank_file(s.run_dir, s.rank, s.generation), write);
-  s.group->barrier("write their checkpoint files");
+  s.group->wait_for_peers("write their checkpoint files");
   if (s.lead()) save_archive(latest, write);
-  s.group->barrier("see the checkpoint set committed (rank 0's latest.pt)");
+  s.group->wait_for_peers("see the checkpoint set committed (rank 0's latest.pt)");
   s.last_checkpoint = s.env_steps;
   if (!s.lead()) {
     const std::string prefix = "rank" + std::to_string(s.rank) + "-";

@@ -1,6 +1,5 @@
 #include "core/failpoint.h"
 
-#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <cstdint>
@@ -10,6 +9,7 @@
 #include <string>
 
 #include "core/error.h"
+#include "core/metrics.h"
 
 namespace itorl::core {
 namespace {
@@ -71,16 +71,12 @@ const Table& table() {
     auto* t = new Table;
     const char* env = std::getenv("ITORL_FAILPOINTS");
     if (!env || !*env) return t;
-    const std::string text = env;
-    for (size_t begin = 0; begin <= text.size();) {  // items between commas, empty ones too
-      const size_t comma = std::min(text.find(',', begin), text.size());
-      if (const std::string why = parse_item(text.substr(begin, comma - begin), *t); !why.empty()) {
+    for (const std::string& item : split_csv(env))  // empty items too: refused
+      if (const std::string why = parse_item(item, *t); !why.empty()) {
         t->error = why;
         t->points.clear();
         break;
       }
-      begin = comma + 1;
-    }
     return t;
   }();
   return *parsed;

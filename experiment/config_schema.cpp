@@ -209,11 +209,13 @@ const RunSize* run_size(const std::string& preset) {
   return nullptr;
 }
 
-void refuse_unchosen_run_size(const core::Config& config,
+void refuse_unchosen_run_size(const core::Config& config, const std::vector<std::string>& sets,
                               const std::function<std::string(const std::string&)>& set_preset,
                               const std::string& or_file) {
   const auto preset = config.get<std::string>("suite.preset");
   if (run_size(preset)) return;
+  for (const auto& s : sets)
+    if (s.rfind("suite.preset=", 0) == 0) return;  // asked for, whatever its size
   const auto suite = config.get<std::string>("suite.name");
   const auto& presets = envs::SuiteRegistry::global().domain_of(suite).presets;
   std::vector<std::string> offers;  // the smallest run first

@@ -39,10 +39,11 @@ const std::vector<RunSize>& run_sizes();
 const RunSize* run_size(const std::string& preset);
 /// Refuses a new run whose size nobody chose: `config` at its domain's default preset when that
 /// preset names no run size (the built-in domains' "paper": the paper's networks and budget,
-/// hours). Call it when neither a config file nor suite.preset was given. The error offers the
+/// hours), and none of the caller's `sets` ("key=value") names suite.preset. Call it when no
+/// config file was given. The error offers the
 /// domain's presets that are whole small runs, each in the caller's words (`set_preset(p)`:
 /// "--set suite.preset=p"), and `or_file` (the caller's way to give a config file).
-void refuse_unchosen_run_size(const core::Config& config,
+void refuse_unchosen_run_size(const core::Config& config, const std::vector<std::string>& sets,
                               const std::function<std::string(const std::string&)>& set_preset,
                               const std::string& or_file);
 /// The run-size overlay of `preset` for these architectures ("": none): the budget and the

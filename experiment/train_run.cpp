@@ -332,10 +332,11 @@ TrainRunResult train_run(core::Config config, const std::string& run,
     // A finished run resumed with its own budget: nothing to do, and nothing written (another
     // metrics row and final.json would only repeat its final evaluation).
     // final.json is of this checkpoint (not of an earlier end the run was trained past).
+    nlohmann::json final_eval;  // final.json, read once; null when absent or damaged
     bool final_here = false;
     if (fs::exists(run + "/final.json")) try {
-        final_here = core::read_json_file(run + "/final.json").value("env_steps", int64_t{-1}) ==
-                     trainer.env_steps();
+        final_eval = core::read_json_file(run + "/final.json");
+        final_here = final_eval.value("env_steps", int64_t{-1}) == trainer.env_steps();
       } catch (const std::exception&) {  // core::Error (not JSON), or a json::exception
         final_here = false;  // damaged: evaluated and written again, as before
       }
@@ -345,7 +346,6 @@ TrainRunResult train_run(core::Config config, const std::string& run,
           "train, nothing written. To train on, raise its budget: --set train.env_steps=N or "
           "--set train.max_minutes=M\n",
           static_cast<long long>(trainer.env_steps()), trainer.elapsed_seconds() / 60.0);
-      nlohmann::json final_eval = core::read_json_file(run + "/final.json");
       print_evaluation(final_eval);
       final_eval.erase("parameters");  // the evaluation, as a run that finishes now returns it
       return {0, true, trainer.env_steps(), final_eval};

@@ -22,9 +22,12 @@ GymEnv::GymEnv(std::shared_ptr<const envs::TaskSuite> suite,
     : suite_(std::move(suite)), demos_(std::move(demos)), env_(suite_->make_env()), rng_(seed) {
   if (demos_->demos.empty())
     throw core::Error("", "demos", "none: an env draws its tasks from a demo set");
-  for (const auto& name : core::split_names())
-    if (auto indices = demos_->indices(name); !indices.empty())
-      splits_.emplace(name, std::move(indices));
+  for (const auto& name : core::split_names()) {
+    Split split{demos_->indices(name), 0};
+    for (const int i : split.indices)
+      split.longest = std::max(split.longest, demos_->demos[static_cast<size_t>(i)].length());
+    if (!split.indices.empty()) splits_.emplace(name, std::move(split));
+  }
 }
 
 void GymEnv::check(const ResetOptions& options) const {
@@ -36,7 +39,7 @@ void GymEnv::check(const ResetOptions& options) const {
     throw core::Error(
         "", "split", "'" + options.split + "' has no demos here (splits with demos: " + have + ")");
   }
-  const std::vector<int>& indices = found->second;
+  const std::vector<int>& indices = found->second.indices;
   const auto size = static_cast<int>(indices.size());
   if (options.demo >= size)
     throw core::Error("", "demo",
@@ -57,9 +60,7 @@ void GymEnv::check(const ResetOptions& options) const {
       throw core::Error("", "start_step",
                         std::to_string(options.start_step) + " is past the demo's " +
                             std::to_string(d.length()) + " steps");
-  } else if (std::none_of(indices.begin(), indices.end(), [&](int i) {
-               return demos_->demos[static_cast<size_t>(i)].length() >= options.start_step;
-             })) {
+  } else if (options.start_step > found->second.longest) {
     throw core::Error(
         "", "start_step",
         std::to_string(options.start_step) + " is past the end of every demo of split " + split);
@@ -69,7 +70,7 @@ void GymEnv::check(const ResetOptions& options) const {
 Eigen::VectorXf GymEnv::reset(std::optional<uint64_t> seed, const ResetOptions& options) {
   check(options);
   if (seed) rng_ = core::Rng(*seed);
-  const std::vector<int>& indices = splits_.at(split_of(options.split));
+  const std::vector<int>& indices = splits_.at(split_of(options.split)).indices;
   int place = options.demo;
   if (place < 0 && options.start_step == 0) {
     place = static_cast<int>(rng_.below(indices.size()));

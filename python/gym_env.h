@@ -82,7 +82,11 @@ class GymEnv {
   std::unique_ptr<envs::Env> env_;
   core::Rng rng_;
   int demo_ = -1;
-  std::map<std::string, std::vector<int>> splits_;  // split → its demos' indices, made once
+  struct Split {
+    std::vector<int> indices;  // its demos' indices in the set
+    int longest = 0;           // the longest of its demos' lengths
+  };
+  std::map<std::string, Split> splits_;             // the splits with demos, made once
   std::vector<float> path_;                         // (steps + 1) × F features, row by row
   std::string outcome_;
 };

@@ -680,12 +680,9 @@ py::dict train(py::handle config, const std::string& run_dir, py::object callbac
                           : experiment::load_config(file, sets);
   experiment::check_config(c);
   // As `itorl train`: a paper-size run only when asked for.
-  const bool preset_set = std::any_of(sets.begin(), sets.end(), [](const std::string& s) {
-    return s.rfind("suite.preset=", 0) == 0;
-  });
-  if (!resume && file.empty() && !preset_set)
+  if (!resume && file.empty())
     experiment::refuse_unchosen_run_size(
-        c, [](const std::string& p) { return "'suite.preset': '" + p + "'"; },
+        c, sets, [](const std::string& p) { return "'suite.preset': '" + p + "'"; },
         "a config file's path (benchmarks/configs/quickstart.json: 15 minutes)");
 
   experiment::TrainRunOptions options;

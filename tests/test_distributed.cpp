@@ -209,7 +209,7 @@ TEST(Distributed, SumsOnOneHostGoThroughSharedMemoryAndEqualTheExactSum) {
   group.all_reduce_sum(d);
   EXPECT_TRUE(torch::equal(d, torch::full({3}, 1.5, torch::kFloat64)));
   EXPECT_EQ(group.shared_memory_reduces(), 10);  // float64 went through Gloo
-  group.barrier("finish the test");
+  group.wait_for_peers("finish the test");
   if (ranks.rank() == 0) {  // rank 0 names the segments after its process id
     const std::string mine = "itorl-" + std::to_string(getpid()) + "-";
     for (const auto& e : std::filesystem::directory_iterator("/dev/shm"))
@@ -249,7 +249,7 @@ TEST(Distributed, StoppedAndResumedTwoRankRunReproducesTheUninterruptedOne) {
     root = "/tmp/itorl-distributed-" + std::to_string(static_cast<long>(n.item<double>()));
   }
   if (ranks.rank() == 0) std::filesystem::create_directories(root);
-  group->barrier("make the run folders");
+  group->wait_for_peers("make the run folders");
   const auto set = it::config_demos(two_rank_config(240));
   {
     algos::Trainer whole(two_rank_config(240), set, root + "/whole", group);
@@ -269,7 +269,7 @@ TEST(Distributed, StoppedAndResumedTwoRankRunReproducesTheUninterruptedOne) {
     EXPECT_EQ(second.env_steps(), 120);
     second.run();
   }
-  group->barrier("train both runs");
+  group->wait_for_peers("train both runs");
   if (ranks.rank() == 0) {
     const auto a = it::comparable_metrics(root + "/whole/metrics.csv");
     const auto b = it::comparable_metrics(root + "/split/metrics.csv");

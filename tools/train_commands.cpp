@@ -102,12 +102,9 @@ int command_train(const std::vector<std::string>& args) {
              : load_config(r.count("config") ? r["config"].as<std::string>() : "", sets, plugins);
   check_config(config);  // the suite, its domain section and the networks, before any output
   // Neither a config nor a preset: the defaults may be a paper-size run nobody asked for.
-  const bool preset_set = std::any_of(sets.begin(), sets.end(), [](const std::string& s) {
-    return s.rfind("suite.preset=", 0) == 0;
-  });
-  if (!resume && !r.count("config") && !preset_set)
+  if (!resume && !r.count("config"))
     refuse_unchosen_run_size(
-        config, [](const std::string& p) { return "--set suite.preset=" + p; },
+        config, sets, [](const std::string& p) { return "--set suite.preset=" + p; },
         "--config FILE.json (benchmarks/configs/quickstart.json: 15 minutes)");
   TrainRunOptions run_options;
   run_options.resume = resume;
