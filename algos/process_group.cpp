@@ -55,19 +55,64 @@ std::optional<long> env_integer(const char* name, long low, long high) {
   return x;
 }
 
+// Slurm's srun, one task per rank (WORLD_SIZE unset): SLURM_PROCID, SLURM_STEP_NUM_TASKS (or
+// SLURM_NTASKS), SLURM_LOCALID. Read only inside a job step (SLURM_STEP_ID, which srun sets): a
+// batch script's own shell has SLURM_NTASKS too, and an `itorl train` run there is one process.
+// ITORL_SLURM=0 ignores them (srun's tasks as runs of their own). A step of one task is no group
+// (nullopt). MASTER_ADDR: loopback when the step has one node (SLURM_STEP_NUM_NODES 1), else it
+// must be set; MASTER_PORT when unset: 20000 + 10 (SLURM_JOB_ID % 1000) + SLURM_STEP_ID % 10, so
+// that jobs and steps sharing a node do not meet (and the keys are under the step's prefix).
+std::optional<ProcessGroupSpec> from_slurm() {
+  if (env_integer("ITORL_SLURM", 0, 1).value_or(1) == 0) return std::nullopt;
+  const auto step = env_integer("SLURM_STEP_ID", 0, 1L << 40);
+  if (!step) return std::nullopt;
+  const char* tasks_name =
+      std::getenv("SLURM_STEP_NUM_TASKS") ? "SLURM_STEP_NUM_TASKS" : "SLURM_NTASKS";
+  const auto tasks = env_integer(tasks_name, 1, 65536);
+  if (!tasks || *tasks == 1) return std::nullopt;
+  const auto rank = env_integer("SLURM_PROCID", 0, *tasks - 1);
+  if (!rank) return std::nullopt;
+  ProcessGroupSpec s;
+  s.world_size = static_cast<int>(*tasks);
+  s.world_size_from = tasks_name;
+  s.rank = static_cast<int>(*rank);
+  s.local_rank = static_cast<int>(env_integer("SLURM_LOCALID", 0, 65535).value_or(0));
+  auto nodes = env_integer("SLURM_STEP_NUM_NODES", 1, 1 << 20);
+  if (!nodes) nodes = env_integer("SLURM_NNODES", 1, 1 << 20);
+  if (const char* a = std::getenv("MASTER_ADDR"); a && *a)
+    s.master_addr = a;
+  else if (nodes.value_or(1) > 1)
+    throw core::Error("", "MASTER_ADDR",
+                      "is not set, and this Slurm step runs on " + std::to_string(*nodes) +
+                          " nodes: export MASTER_ADDR=<the step's first node> before srun (for a "
+                          "step over the whole job: $(scontrol show hostnames "
+                          "\"$SLURM_JOB_NODELIST\" | head -n 1)), or ITORL_SLURM=0 for tasks "
+                          "that are runs of their own");
+  const long job = env_integer("SLURM_JOB_ID", 0, 1L << 40).value_or(0);
+  s.master_port = static_cast<int>(
+      env_integer("MASTER_PORT", 1, 65535).value_or(20000 + 10 * (job % 1000) + *step % 10));
+  s.store_prefix = "/slurm/" + std::to_string(job) + "." + std::to_string(*step);
+  return s;
+}
+
 }  // namespace
 
 std::optional<ProcessGroupSpec> ProcessGroupSpec::from_environment() {
   const auto world = env_integer("WORLD_SIZE", 1, 65536);
-  if (!world) return std::nullopt;
   ProcessGroupSpec s;
-  s.world_size = static_cast<int>(*world);
-  const auto rank = env_integer("RANK", 0, s.world_size - 1);
-  if (!rank) throw core::Error("", "RANK", "must be set with WORLD_SIZE (0 .. WORLD_SIZE-1)");
-  s.rank = static_cast<int>(*rank);
-  s.local_rank = static_cast<int>(env_integer("LOCAL_RANK", 0, 65535).value_or(0));
-  if (const char* a = std::getenv("MASTER_ADDR"); a && *a) s.master_addr = a;
-  s.master_port = static_cast<int>(env_integer("MASTER_PORT", 1, 65535).value_or(29500));
+  if (world) {
+    s.world_size = static_cast<int>(*world);
+    const auto rank = env_integer("RANK", 0, s.world_size - 1);
+    if (!rank) throw core::Error("", "RANK", "must be set with WORLD_SIZE (0 .. WORLD_SIZE-1)");
+    s.rank = static_cast<int>(*rank);
+    s.local_rank = static_cast<int>(env_integer("LOCAL_RANK", 0, 65535).value_or(0));
+    if (const char* a = std::getenv("MASTER_ADDR"); a && *a) s.master_addr = a;
+    s.master_port = static_cast<int>(env_integer("MASTER_PORT", 1, 65535).value_or(29500));
+  } else if (auto slurm = from_slurm()) {
+    s = *slurm;
+  } else {
+    return std::nullopt;
+  }
   s.store_hosted = env_integer("ITORL_STORE_HOSTED", 0, 1).value_or(0) == 1;
   // torchrun's agent, at its default (static) rendezvous, hosts the store itself at
   // MASTER_ADDR:MASTER_PORT; its workers' keys go under /worker/attempt_<restart count>, as

@@ -18,6 +18,7 @@ namespace itorl::algos {
 struct ProcessGroupSpec {
   int rank = 0;
   int world_size = 1;
+  const char* world_size_from = "WORLD_SIZE";  ///< the variable that gave world_size
   int local_rank = 0;
   std::string master_addr = "127.0.0.1";
   int master_port = 29500;
@@ -28,8 +29,10 @@ struct ProcessGroupSpec {
   double phase_timeout_seconds = 3600;
   /// From RANK, WORLD_SIZE, LOCAL_RANK, MASTER_ADDR, MASTER_PORT, ITORL_STORE_HOSTED,
   /// ITORL_RANK_TIMEOUT and ITORL_PHASE_TIMEOUT (seconds) and torchrun's
-  /// TORCHELASTIC_USE_AGENT_STORE and TORCHELASTIC_RESTART_COUNT. Nothing if WORLD_SIZE is not set;
-  /// an Error naming the variable if one is malformed or out of range.
+  /// TORCHELASTIC_USE_AGENT_STORE and TORCHELASTIC_RESTART_COUNT; without WORLD_SIZE, from
+  /// Slurm's srun (SLURM_PROCID, SLURM_STEP_NUM_TASKS or SLURM_NTASKS, SLURM_LOCALID, inside a
+  /// job step). Nothing if neither says there is a group; an Error naming the variable if one is
+  /// malformed or out of range.
   static std::optional<ProcessGroupSpec> from_environment();
 };
 

@@ -23,6 +23,7 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/failpoint.h"
+#include "core/json_text.h"
 #include "core/metrics.h"
 #include "core/progress.h"
 #include "core/rng.h"
@@ -42,14 +43,16 @@ std::atomic<bool>& stop_requested() {
 namespace {
 
 // Calls `action` when the env steps cross a multiple of `every`, and once at the end: always
-// (kAlways), or when the run is over and the action did not just run at that step (kIfNew: a
+// (kAlways), or when the run is over and the action did not already run at that step (kIfNew: a
 // sitting that ends between evaluations, stopped or out of minutes, evaluates nothing, so its
 // resumed run logs exactly the rows of an uninterrupted one).
 class PeriodicHook : public TrainHook {
  public:
   enum class AtEnd { kAlways, kIfNew };
-  PeriodicHook(int64_t every, AtEnd at_end, std::function<void(const TrainStatus&)> action)
-      : every_(every), at_end_(at_end), action_(std::move(action)) {}
+  // `last`: the env steps at which the action last ran before this sitting (-1: never).
+  PeriodicHook(int64_t every, AtEnd at_end, std::function<void(const TrainStatus&)> action,
+               int64_t last = -1)
+      : every_(every), at_end_(at_end), action_(std::move(action)), last_(last) {}
   void after_iteration(const TrainStatus& s) override {
     if (crossed(s, every_)) run(s);
   }
@@ -66,7 +69,7 @@ class PeriodicHook : public TrainHook {
   int64_t every_;
   AtEnd at_end_;
   std::function<void(const TrainStatus&)> action_;
-  int64_t last_ = -1;
+  int64_t last_;
 };
 
 // The live progress line: steps, rates, ETA (the earlier of the step count and the time
@@ -297,6 +300,7 @@ std::pair<int64_t, int64_t> Trainer::parameter_counts() const {
 }
 
 void Trainer::State::iterate() {
+  checkpoint_current = false;
   if (algo->interacts()) {
     const int n = collector->collect(env_steps < train.warmup_steps);
     env_steps += ranks > 1 ? train.envs : n;  // every rank's envs took a step
@@ -363,6 +367,8 @@ nlohmann::json Trainer::run() {
            s.train.eval_every, PeriodicHook::AtEnd::kIfNew,
            [&](const TrainStatus& t) {
              s.last_eval = s.evaluate_and_record();
+             s.evaluated_at = s.env_steps;
+             s.checkpoint_current = false;     // the row took the sums, best/ may have moved
              TrainStatus now = t;              // rates over the sitting so far,
              now.sitting_seconds = seconds();  // evaluations included
              s.log_row(s.last_eval, now);
@@ -371,10 +377,15 @@ nlohmann::json Trainer::run() {
                s.evaluation_hook({s.env_steps, s.last_eval, *s.actor, s.events.get()});
              // A crash between an evaluation and the next checkpoint.
              if (core::failpoint("trainer.kill_after_evaluation")) std::raise(SIGKILL);
-           })},
+           },
+           s.evaluated_at)},
       {kCheckpointHook,
+       // At the end only if anything changed since the newest checkpoint: the final one is
+       // written once, and a resumed sitting that trains nothing writes none.
        std::make_shared<PeriodicHook>(s.train.checkpoint_every, PeriodicHook::AtEnd::kAlways,
-                                      [&](const TrainStatus&) { checkpoint(); })}};
+                                      [&](const TrainStatus&) {
+                                        if (!s.checkpoint_current) checkpoint();
+                                      })}};
   if (s.lead())  // one progress line for all ranks
     builtin.emplace_back(
         kProgressHook,
@@ -432,6 +443,9 @@ nlohmann::json Trainer::run() {
     s.iterate();
     const TrainStatus t = status(before);
     for (const auto& hook : hooks) hook->after_iteration(t);
+    // A hook of the user's may change what a checkpoint holds (it has the Trainer): the end's
+    // checkpoint is not skipped after one ran.
+    if (!s.user_hooks.empty() || !s.replaced.empty()) s.checkpoint_current = false;
     bool done = false;
     for (const auto& hook : hooks) done = hook->done(t) || done;
     if (done) {
@@ -444,6 +458,11 @@ nlohmann::json Trainer::run() {
   end.stopped = stopped;
   end.run_over = s.run_over;
   for (const auto& hook : hooks) hook->at_end(end);
+  // Over at a step evaluated before this sitting (killed between its final checkpoint and
+  // final.json): the run's last evaluation is that one, as rank 0 recorded it.
+  if (s.run_over && s.last_eval.empty() && s.lead() && s.evaluated_at == s.env_steps &&
+      fs::exists(eval_file(s.run_dir, s.env_steps)))
+    s.last_eval = core::read_json_file(eval_file(s.run_dir, s.env_steps));
   if (s.group && s.lead() && s.reduces > 0)
     std::printf(
         "ranks: the gradients' all-reduce took %.2f ms per update, %.1f %% of this "

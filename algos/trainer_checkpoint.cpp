@@ -11,6 +11,7 @@
 #include <fstream>
 #include <map>
 #include <optional>
+#include <sstream>
 #include <thread>
 #include <vector>
 
@@ -62,6 +63,8 @@ void Trainer::checkpoint() {
                                  static_cast<double>(tally.steps)},
                                 torch::kDouble));
     archive.write("trainer/elapsed", torch::tensor({s.elapsed()}, torch::kDouble));
+    // Whether this step's evaluation (its metrics row) came before this checkpoint.
+    archive.write("trainer/evaluated_at", torch::tensor({s.evaluated_at}, torch::kLong));
     archive.write("trainer/rng", rng_tensor(s.rng));
     archive.write("trainer/torch_rng", generator_state());
     archive.write("trainer/ranks", torch::tensor({int64_t{s.ranks}, s.generation}, torch::kLong));
@@ -71,6 +74,7 @@ void Trainer::checkpoint() {
   if (s.ranks == 1) {
     save_archive(latest, write);
     s.last_checkpoint = s.env_steps;
+    s.checkpoint_current = true;
     return;
   }
   // A set: the other ranks' files of the next generation, then rank 0's latest.pt naming it
@@ -81,6 +85,7 @@ void Trainer::checkpoint() {
   if (s.lead()) save_archive(latest, write);
   s.group->wait_for_peers("see the checkpoint set committed (rank 0's latest.pt)");
   s.last_checkpoint = s.env_steps;
+  s.checkpoint_current = true;
   if (!s.lead()) {
     const std::string prefix = "rank" + std::to_string(s.rank) + "-";
     const std::string keep = fs::path(rank_file(s.run_dir, s.rank, s.generation)).filename();
@@ -127,6 +132,10 @@ void Trainer::resume() {
     torch::Tensor counters, sums, elapsed, rng, torch_rng;
     archive.read("trainer/counters", counters);
     s.env_steps = counters[0].item<int64_t>();
+    // Checkpoints before it was written: unknown (-2), this step's row is kept as it was.
+    torch::Tensor evaluated;
+    s.evaluated_at =
+        archive.try_read("trainer/evaluated_at", evaluated) ? evaluated[0].item<int64_t>() : -2;
     s.last_checkpoint = s.env_steps;
     s.collector->set_counts(counters[1].item<int64_t>(), counters[2].item<int64_t>());
     s.stat_count = counters[3].item<int64_t>();
@@ -157,11 +166,15 @@ void Trainer::resume() {
   }
   s.policy->invalidate();
   s.resumed = true;
+  s.checkpoint_current = true;
   // Rows logged after the checkpoint (a crash, not a clean stop) would repeat: drop them, and
-  // any row cut short. The env_steps column decides (columns are in name order).
+  // any row cut short. The env_steps column decides (columns are in name order). A row at the
+  // checkpoint's own step was logged after it (the at-end evaluation of a run whose last
+  // iteration checkpointed without evaluating) unless the checkpoint says it was evaluated.
   const std::string metrics = s.run_dir + "/metrics.csv";
   if (s.lead() && fs::exists(metrics)) {
-    std::ifstream in(metrics);
+    const std::string before = core::read_file(metrics);
+    std::istringstream in(before);
     std::string header, line, kept;
     std::getline(in, header);
     const std::vector<std::string> names = core::split_csv(header);
@@ -170,15 +183,17 @@ void Trainer::resume() {
       throw core::Error(metrics, "env_steps", "no such column in the header");
     const auto column = static_cast<size_t>(found - names.begin());
     kept = header + "\n";
+    const auto last = static_cast<double>(s.env_steps);
+    const bool row_here_is_after = s.evaluated_at != -2 && s.evaluated_at != s.env_steps;
     while (std::getline(in, line)) {
       const std::vector<std::string> cells = core::split_csv(line);
       if (cells.size() != names.size()) continue;  // cut short
       char* end = nullptr;
       const double steps = std::strtod(cells[column].c_str(), &end);
-      if (end != cells[column].c_str() && steps <= static_cast<double>(s.env_steps))
+      if (end != cells[column].c_str() && (steps < last || (steps == last && !row_here_is_after)))
         kept += line + "\n";
     }
-    core::write_file_atomic(metrics, kept);
+    if (kept != before) core::write_file_atomic(metrics, kept);  // nothing to drop: untouched
   }
 }
 

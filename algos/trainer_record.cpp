@@ -210,8 +210,7 @@ nlohmann::json Trainer::State::evaluate_and_record() {
   const nlohmann::json j = evaluate_now();
   if (!lead()) return j;
   fs::create_directories(run_dir + "/eval");
-  core::write_file_atomic(run_dir + "/eval/" + std::to_string(env_steps) + ".json",
-                          j.dump(2) + "\n");
+  core::write_file_atomic(eval_file(run_dir, env_steps), j.dump(2) + "\n");
   return j;
 }
 

@@ -21,6 +21,11 @@
 
 namespace itorl::algos {
 
+/// The evaluation a run records at `env_steps`: <run_dir>/eval/<env_steps>.json.
+inline std::string eval_file(const std::string& run_dir, int64_t env_steps) {
+  return run_dir + "/eval/" + std::to_string(env_steps) + ".json";
+}
+
 struct Trainer::State {
   std::shared_ptr<const core::DemoSet> demos;
   std::string run_dir;
@@ -55,9 +60,14 @@ struct Trainer::State {
   std::optional<models::FlopCount> update_work;  // one update of this sitting, counted
   int64_t env_steps = 0;
   int64_t last_checkpoint = -1;  // env steps of the newest checkpoint on disk (-1: none)
+  bool checkpoint_current = false;  // the state is the newest checkpoint's (written or resumed)
   std::map<std::string, double> stat_sum;
   int64_t stat_count = 0;
   nlohmann::json last_eval;    // the latest evaluation of this sitting
+  // The env steps of the newest evaluation (-1: none; -2: resumed from a checkpoint written
+  // before it was kept): set by each evaluation, kept in each checkpoint, so that a run killed
+  // between its final checkpoint and final.json does not evaluate and log its last step twice.
+  int64_t evaluated_at = -1;
   double elapsed_before = 0;   // seconds of earlier sittings (resume) and finished run() calls
   double sitting_minutes = 0;  // limit_sitting(); 0: none
   bool run_over = false;       // the last run() ended the run (Trainer::finished)

@@ -289,14 +289,18 @@ void write_demo_file(const std::string& path, const DemoSet& demos) {
   demos.validate(path);
   AtomicFile out(path);
   Writer w{path};
+  // The file is made in memory (HDF5's core driver, no backing store) and written by AtomicFile:
+  // a full disk is then our write's error, naming the file and the cause. Written by libhdf5
+  // itself, a failed flush left a file it could not close, and its exit handler
+  // (H5_term_library) crashed on it with SIGSEGV.
+  std::string image;
   {
-    errno = 0;
-    Handle file(H5Fcreate(out.temp_path().c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT),
+    Handle access(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+    if (!access.ok() || H5Pset_fapl_core(access.get(), size_t{1} << 20, 0) < 0)
+      throw Error(path, "", "cannot set up an HDF5 file in memory");
+    Handle file(H5Fcreate(out.temp_path().c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, access.get()),
                 H5Fclose);
-    if (!file.ok())  // libhdf5 keeps the system's errno: a full disk says so
-      throw Error(path, "",
-                  errno ? "cannot create HDF5 file: " + write_error(errno)
-                        : std::string("cannot create HDF5 file"));
+    if (!file.ok()) throw Error(path, "", "cannot create an HDF5 file in memory");
     const hid_t root = file.get();
     const DemoSetSpec& s = demos.spec;
     w.attr_scalar<int>(root, "itorl_format", H5T_STD_I32LE, H5T_NATIVE_INT, kDemoFileFormat, "");
@@ -353,9 +357,15 @@ void write_demo_file(const std::string& path, const DemoSet& demos) {
         w.dataset(infos.get(), "env_states", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, d.env_states.data(),
                   T + 1, static_cast<hsize_t>(d.env_states.cols()), 2, where + "infos/");
     }
-    if (H5Fflush(root, H5F_SCOPE_GLOBAL) < 0 || file.close() < 0)
-      throw Error(path, "", "HDF5 flush failed (disk full?)");
+    if (H5Fflush(root, H5F_SCOPE_GLOBAL) < 0) throw Error(path, "", "HDF5 flush failed");
+    const ssize_t size = H5Fget_file_image(root, nullptr, 0);
+    if (size <= 0) throw Error(path, "", "cannot take the HDF5 file's image");
+    image.resize(static_cast<size_t>(size));
+    if (H5Fget_file_image(root, image.data(), image.size()) != size)
+      throw Error(path, "", "cannot take the HDF5 file's image");
+    if (file.close() < 0) throw Error(path, "", "cannot close the HDF5 file in memory");
   }
+  out.write(image);
   out.commit();
 }
 

@@ -18,7 +18,7 @@ namespace {
 const char* const kNames[] = {"collector.nan_reward",          "replay.nan_reward",
                               "trainer.kill_after_evaluation", "trainer.hang",
                               "trainer.kill_mid_update",       "checkpoint.kill_mid_write",
-                              "checkpoint.slow_write"};
+                              "checkpoint.slow_write",         "run.kill_before_final"};
 
 struct Point {
   int64_t threshold = 0;

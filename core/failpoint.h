@@ -9,7 +9,9 @@
 // trainer.hang (before an iteration the process ignores SIGTERM and sleeps for ever),
 // trainer.kill_mid_update (SIGKILL between an update's gradients and their all-reduce),
 // checkpoint.kill_mid_write (SIGKILL with half of a checkpoint file written),
-// checkpoint.slow_write (a checkpoint file takes 4 s longer: a slower machine's disk).
+// checkpoint.slow_write (a checkpoint file takes 4 s longer: a slower machine's disk),
+// run.kill_before_final (SIGKILL once a finished run's final checkpoint is written, before its
+// final.json).
 
 namespace itorl::core {
 

@@ -1,6 +1,7 @@
 #include "experiment/train_run.h"
 
 #include <algorithm>
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -16,6 +17,7 @@
 #include "core/config.h"
 #include "core/demo_file.h"
 #include "core/error.h"
+#include "core/failpoint.h"
 #include "core/file_lock.h"
 #include "core/json_text.h"
 #include "core/tfevents.h"
@@ -203,8 +205,12 @@ TrainRunResult train_run(core::Config config, const std::string& run,
   const int ranks = config.get<int>("ranks");
   if (group_spec && ranks != group_spec->world_size)
     throw core::Error("", "ranks",
-                      "is " + std::to_string(ranks) + ", but WORLD_SIZE is " +
-                          std::to_string(group_spec->world_size));
+                      "is " + std::to_string(ranks) + ", but " + group_spec->world_size_from +
+                          " is " + std::to_string(group_spec->world_size) +
+                          (std::string(group_spec->world_size_from).rfind("SLURM_", 0) == 0
+                               ? " (srun's tasks join one run; ITORL_SLURM=0 makes each a run of "
+                                 "its own)"
+                               : ""));
   const bool untrained = algos::method(config.get<std::string>("method")).algorithm == "none";
   if (untrained && (!options.hooks.empty() || !options.replace.empty()))
     throw core::Error("", "method",
@@ -378,6 +384,8 @@ TrainRunResult train_run(core::Config config, const std::string& run,
   if (!final_eval.contains("env_steps")) final_eval["env_steps"] = trainer.env_steps();
   final_eval["parameters"] = {
       {"actor", actor_params}, {"critic", critic_params}, {"total", actor_params + critic_params}};
+  // A crash between the final checkpoint and final.json (resume writes final.json alone).
+  if (core::failpoint("run.kill_before_final")) std::raise(SIGKILL);
   core::write_file_atomic(run + "/final.json", final_eval.dump(2) + "\n");
   std::printf("finished at %lld env steps\n", static_cast<long long>(trainer.env_steps()));
   print_evaluation(eval);

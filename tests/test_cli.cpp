@@ -19,6 +19,8 @@
 #include "core/atomic_file.h"
 #include "core/canvas.h"
 #include "core/demo_file.h"
+#include "core/json_text.h"
+#include "core/metrics.h"
 #include "tests/test_support.h"
 
 using itorl::testing::count_files;
@@ -534,6 +536,44 @@ TEST(Cli, ANonFiniteLossStopsTrainingWithADiagnosticAndKeepsTheLastGoodCheckpoin
   r = run_itorl("train --run " + run + " --resume --set train.env_steps=160");
   EXPECT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("resumed at 80 env steps"), std::string::npos) << r.out;
+}
+
+TEST(Cli, ARunKilledBeforeItsFinalJsonFinishesOnResumeWithTheRowsAnUninterruptedOneLogs) {
+  // Killed once its final checkpoint (at the final evaluation's step) is written and before
+  // final.json: the resumed sitting trained nothing, and used to evaluate that step again (a
+  // second metrics row at 160 with no losses; KillTest's rare failure).
+  TempDir dir;
+  const std::string args =
+      kTinyTrain + " --set train.env_steps=160 --set train.checkpoint_every=80";
+  const std::string ref = dir.file("ref"), run = dir.file("run");
+  ASSERT_EQ(run_itorl("train --run " + ref + args).code, 0);
+  auto r = run_with_failpoints("run.kill_before_final", "train --run " + run + args);
+  EXPECT_NE(r.code, 0) << r.out;
+  ASSERT_FALSE(std::filesystem::exists(run + "/final.json")) << r.out;
+  ASSERT_TRUE(std::filesystem::exists(run + "/eval/160.json")) << r.out;
+  r = run_itorl("train --run " + run + " --resume");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("finished at 160 env steps"), std::string::npos) << r.out;
+  const auto want = itorl::core::read_metrics_csv(ref + "/metrics.csv");
+  const auto got = itorl::core::read_metrics_csv(run + "/metrics.csv");
+  EXPECT_EQ(got.column("env_steps"), want.column("env_steps"));
+  EXPECT_EQ(got.column("updates"), want.column("updates"));
+  EXPECT_EQ(itorl::core::read_json_file(run + "/final.json"),
+            itorl::core::read_json_file(ref + "/final.json"));
+  EXPECT_EQ(itorl::core::read_file(run + "/eval/160.json"),
+            itorl::core::read_file(ref + "/eval/160.json"));
+}
+
+TEST(Cli, AFinishedRunWritesItsFinalCheckpointOnce) {
+  // Checkpoints at 80 and 160: a third write (the end's, of a state already on disk: it was
+  // written twice, replay and all) would be killed halfway by the failpoint.
+  TempDir dir;
+  const auto r =
+      run_with_failpoints("checkpoint.kill_mid_write=3",
+                          "train --run " + dir.file("run") + kTinyTrain +
+                              " --set train.env_steps=160 --set train.checkpoint_every=80");
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(std::filesystem::exists(dir.file("run/final.json"))) << r.out;
 }
 
 TEST(Cli, ANonFiniteRewardFromTheEnvIsRefusedBeforeItEntersTheReplay) {

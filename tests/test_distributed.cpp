@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -18,6 +19,7 @@
 #include "algos/sac.h"
 #include "algos/trainer.h"
 #include "core/atomic_file.h"
+#include "core/error.h"
 #include "models/registry.h"
 #include "tests/da_fixture.h"
 #include "tests/test_support.h"
@@ -42,6 +44,18 @@ int free_port() {
   getsockname(fd, reinterpret_cast<sockaddr*>(&a), &n);
   close(fd);
   return ntohs(a.sin_port);
+}
+
+// True if nothing listens on (or holds) loopback port `port` now.
+bool port_is_free(int port) {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  a.sin_port = htons(static_cast<uint16_t>(port));
+  const bool ok = bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
+  close(fd);
+  return ok;
 }
 
 // The ranks of the running test. In rank 0 (this process) it starts the others; join() waits
@@ -608,6 +622,189 @@ TEST(Distributed, TorchrunTrainsTheRunRanks2DoesOnOneNodeAndOnTwo) {
 
 namespace {
 
+// Sets variables for one scope, and unsets them (and every SLURM_/launcher variable) after.
+class ScopedEnv {
+ public:
+  explicit ScopedEnv(const std::vector<std::pair<std::string, std::string>>& vars) {
+    for (const auto& [k, v] : vars) {
+      setenv(k.c_str(), v.c_str(), 1);
+      names_.push_back(k);
+    }
+  }
+  ~ScopedEnv() {
+    for (const auto& k : names_) unsetenv(k.c_str());
+  }
+
+ private:
+  std::vector<std::string> names_;
+};
+
+}  // namespace
+
+// Slurm's variables make a group only inside a job step of more than one task, never over
+// WORLD_SIZE, and never with ITORL_SLURM=0; the port and the store's keys are the step's own.
+TEST(Distributed, SlurmVariablesAreReadOnlyInsideAStepOfManyTasks) {
+  using Spec = algos::ProcessGroupSpec;
+  const std::vector<std::pair<std::string, std::string>> step = {
+      {"SLURM_JOB_ID", "4242"}, {"SLURM_STEP_ID", "3"}, {"SLURM_NTASKS", "4"},
+      {"SLURM_PROCID", "2"},    {"SLURM_LOCALID", "0"}, {"SLURM_STEP_NUM_NODES", "1"}};
+  {
+    const ScopedEnv env(step);
+    const auto spec = Spec::from_environment();
+    ASSERT_TRUE(spec.has_value());
+    EXPECT_EQ(spec->world_size, 4);
+    EXPECT_EQ(spec->rank, 2);
+    EXPECT_STREQ(spec->world_size_from, "SLURM_NTASKS");
+    EXPECT_EQ(spec->master_addr, "127.0.0.1");
+    EXPECT_EQ(spec->master_port, 20000 + 10 * 242 + 3);
+    EXPECT_EQ(spec->store_prefix, "/slurm/4242.3");
+  }
+  {  // the step's own count wins over the job's
+    auto vars = step;
+    vars.push_back({"SLURM_STEP_NUM_TASKS", "3"});
+    const ScopedEnv env(vars);
+    const auto spec = Spec::from_environment();
+    ASSERT_TRUE(spec.has_value());
+    EXPECT_EQ(spec->world_size, 3);
+    EXPECT_STREQ(spec->world_size_from, "SLURM_STEP_NUM_TASKS");
+  }
+  {  // a batch script's shell: no SLURM_STEP_ID
+    auto vars = step;
+    vars.erase(vars.begin() + 1);
+    unsetenv("SLURM_STEP_ID");
+    const ScopedEnv env(vars);
+    EXPECT_FALSE(Spec::from_environment().has_value());
+  }
+  {  // one task
+    auto vars = step;
+    vars[2].second = "1";
+    vars[3].second = "0";
+    const ScopedEnv env(vars);
+    EXPECT_FALSE(Spec::from_environment().has_value());
+  }
+  {  // turned off
+    auto vars = step;
+    vars.push_back({"ITORL_SLURM", "0"});
+    const ScopedEnv env(vars);
+    EXPECT_FALSE(Spec::from_environment().has_value());
+  }
+  {  // torchrun's (or the launcher's) variables first
+    auto vars = step;
+    vars.push_back({"WORLD_SIZE", "2"});
+    vars.push_back({"RANK", "1"});
+    const ScopedEnv env(vars);
+    const auto spec = Spec::from_environment();
+    ASSERT_TRUE(spec.has_value());
+    EXPECT_EQ(spec->world_size, 2);
+    EXPECT_EQ(spec->rank, 1);
+    EXPECT_EQ(spec->master_port, 29500);
+    EXPECT_EQ(spec->store_prefix, "");
+  }
+  {  // many nodes and no MASTER_ADDR; a malformed SLURM_NNODES is not read beside the step's
+    auto vars = step;
+    vars[5].second = "2";
+    vars.push_back({"SLURM_NNODES", "x"});
+    const ScopedEnv env(vars);
+    try {
+      (void)Spec::from_environment();
+      ADD_FAILURE() << "no error without MASTER_ADDR on 2 nodes";
+    } catch (const core::Error& e) {
+      EXPECT_NE(
+          std::string(e.what()).find("MASTER_ADDR: is not set, and this Slurm step runs on 2"),
+          std::string::npos)
+          << e.what();
+    }
+  }
+}
+
+// Slurm's srun variables (no WORLD_SIZE) join two tasks into the run `--ranks 2` trains; the
+// port is the job's (20000 + SLURM_JOB_ID % 10000), the address loopback on one node. On two
+// nodes without MASTER_ADDR, each task says at once what to set.
+TEST(Distributed, SlurmVariablesJoinTwoTasksIntoTheRunRanks2Trains) {
+  it::TempDir dir;
+  const std::string reference = dir.file("ranks"), run = dir.file("slurm");
+  train_on_loopback(reference);
+  // A job id whose port (20000 + 10 (id % 1000) + step) is free now.
+  int job = 0;
+  for (int k = 1; k < 1000 && job == 0; ++k) {
+    const int id = (getpid() + 37 * k) % 1000;
+    if (port_is_free(20000 + 10 * id)) job = 1000 + id;
+  }
+  ASSERT_NE(job, 0) << "no free port in 20000-29990";
+  auto task = [job](int r, const std::string& more) {
+    return "env SLURM_JOB_ID=" + std::to_string(job) +
+           " SLURM_STEP_ID=0 SLURM_NTASKS=2 SLURM_STEP_NUM_TASKS=2 SLURM_PROCID=" +
+           std::to_string(r) + " SLURM_LOCALID=" + std::to_string(r) + " " + more + " ";
+  };
+  std::vector<pid_t> tasks;
+  std::vector<std::string> logs;
+  for (int r = 0; r < 2; ++r) {
+    logs.push_back(dir.file("task" + std::to_string(r) + ".log"));
+    tasks.push_back(start(task(r, "SLURM_STEP_NUM_NODES=1") + tiny_train() + run, logs.back()));
+  }
+  expect_all_finish(tasks, logs);
+  ASSERT_TRUE(std::filesystem::exists(run + "/final.json"));
+  expect_same_metrics(run, reference);
+  const std::string lead = core::read_file(logs[0]);
+  EXPECT_NE(lead.find("ranks: 2"), std::string::npos) << lead;
+
+  const auto t = std::chrono::steady_clock::now();
+  const pid_t alone = start(task(0, "SLURM_STEP_NUM_NODES=2") + tiny_train() + dir.file("two"),
+                            dir.file("two.log"));
+  const int status = finish(alone, 30);
+  const std::string log = core::read_file(dir.file("two.log"));
+  EXPECT_TRUE(status != -1 && WIFEXITED(status) && WEXITSTATUS(status) == 1) << log;
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count(), 10);
+  EXPECT_NE(log.find("itorl: error: MASTER_ADDR: is not set, and this Slurm step runs on 2 nodes"),
+            std::string::npos)
+      << log;
+}
+
+// A rank SIGKILLed mid-update under torchrun: the job ends within a bounded time, the lost rank
+// named (by rank 0, or by torchrun's summary of the failed worker), and `torchrun ... --resume`
+// goes on from the last whole checkpoint set to the end.
+TEST(Distributed, ARankKilledUnderTorchrunEndsTheJobNamingItAndTheRunResumes) {
+  std::string launcher = torchrun();
+  if (launcher.empty()) GTEST_SKIP() << "no torchrun (python3-torch: tools/setup.sh installs it)";
+  launcher += " --redirects=1 --tee=1 --nproc_per_node=2 --no_python ";
+  it::TempDir dir;
+  const std::string run = dir.file("run"), wrapper = dir.file("rank.sh");
+  // Rank 1 alone gets the failpoint: torchrun gives every worker the same environment.
+  core::write_file_atomic(wrapper, std::string("#!/bin/sh\n") +
+                                       "[ \"$RANK\" = 1 ] && export "
+                                       "ITORL_FAILPOINTS=trainer.kill_mid_update=60\n"
+                                       "exec " +
+                                       ITORL_EXE + " \"$@\"\n");
+  ASSERT_EQ(chmod(wrapper.c_str(), 0755), 0);
+  const std::string train =
+      std::string(" train") + kTiny + " --set train.env_steps=480 --run " + run;
+  const auto t = std::chrono::steady_clock::now();
+  const int status = finish(start("env ITORL_RANK_TIMEOUT=5 " + launcher + " --master_port=" +
+                                      std::to_string(free_port()) + " " + wrapper + train,
+                                  dir.file("killed.log")),
+                            240);
+  const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+  const std::string log = core::read_file(dir.file("killed.log"));
+  EXPECT_TRUE(status != -1 && !(WIFEXITED(status) && WEXITSTATUS(status) == 0)) << log;
+  EXPECT_LT(took, 120) << log;
+  EXPECT_TRUE(log.find("rank 1 is lost") != std::string::npos ||
+              log.find("local_rank: 1") != std::string::npos)
+      << log;
+  EXPECT_FALSE(std::filesystem::exists(run + "/final.json")) << log;
+  ASSERT_TRUE(std::filesystem::exists(run + "/checkpoints/latest.pt")) << log;
+  // Resumed by the same launcher, without the failpoint.
+  const std::string again = dir.file("resumed.log");
+  expect_all_finish({start(launcher + " --master_port=" + std::to_string(free_port()) + " " +
+                               ITORL_EXE + " train --resume --run " + run,
+                           again)},
+                    {again});
+  const std::string resumed = core::read_file(again);
+  EXPECT_NE(resumed.find("resumed at "), std::string::npos) << resumed;
+  EXPECT_TRUE(std::filesystem::exists(run + "/final.json")) << resumed;
+}
+
+namespace {
+
 // Two network namespaces joined by a veth pair: two "hosts", 10.231.0.1 and 10.231.0.2, that
 // reach each other only over the pair. Removed with this object (deleting a namespace deletes
 // its end of the pair, and so the pair).
@@ -692,6 +889,35 @@ TEST(Distributed, TwoRanksOnTwoHostsTrainTheRunOneHostDoes) {
   expect_same_metrics(run, reference);
   // The gradients went over the pair (the store's traffic alone is a few kB).
   EXPECT_GT(hosts.sent(1), 100000) << "host 1 sent little over the pair";
+}
+
+// A rank SIGKILLed mid-update on the other host: the survivor names it within seconds (its
+// heartbeat stops arriving over the pair).
+TEST(Distributed, ARankKilledOnTheOtherHostIsNamedWithinSeconds) {
+  const TwoHosts hosts;
+  if (!hosts.why_not().empty()) GTEST_SKIP() << hosts.why_not();
+  it::TempDir dir;
+  const std::string train = std::string(ITORL_EXE) + " train" + kTiny +
+                            " --set train.env_steps=4000 --run " + dir.file("run");
+  auto rank = [&](int r, const std::string& more) {
+    return hosts.on(r, "ITORL_SHM=0 ITORL_RANK_TIMEOUT=5 RANK=" + std::to_string(r) +
+                           " WORLD_SIZE=2 MASTER_ADDR=" + TwoHosts::address(0) +
+                           " MASTER_PORT=29512 " + more + " " + train);
+  };
+  const pid_t lead = start(rank(0, ""), dir.file("host0.log"));
+  const pid_t doomed =
+      start(rank(1, "ITORL_FAILPOINTS=trainer.kill_mid_update=20"), dir.file("host1.log"));
+  const int died = finish(doomed, 120);
+  const auto t = std::chrono::steady_clock::now();
+  // `ip netns exec` runs the rank as its child: the status is the shell's, 128 + SIGKILL.
+  EXPECT_TRUE(died != -1 && ((WIFSIGNALED(died) && WTERMSIG(died) == SIGKILL) ||
+                             (WIFEXITED(died) && WEXITSTATUS(died) == 128 + SIGKILL)))
+      << core::read_file(dir.file("host1.log"));
+  const int status = finish(lead, 60);
+  const std::string log = core::read_file(dir.file("host0.log"));
+  EXPECT_TRUE(status != -1 && WIFEXITED(status) && WEXITSTATUS(status) == 1) << log;
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count(), 20) << log;
+  EXPECT_NE(log.find("rank 1 is lost"), std::string::npos) << log;
 }
 
 namespace {

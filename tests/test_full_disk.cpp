@@ -143,25 +143,62 @@ TEST(FullDisk, EveryFileOfARunIsAnErrorNamingItWhenTheDiskFills) {
         << name;
   }
   EXPECT_TRUE(finished) << "the run never finished: the disk was too small";
-  // A new run: its config.json at no room, its demos.h5 at one page.
-  for (int pages = 0; pages <= 1; ++pages) {
+  // A new run, from no room up one page at a time: each file it creates in turn (config.json,
+  // demos.h5, metrics.csv, the event stream, its first evaluation...) is the first that does not
+  // fit, until its first checkpoint or best policy.
+  for (int pages = 0; pages <= 200; ++pages) {
     const std::string name = "new" + std::to_string(pages);
     const Outcome o = on_small_disk(dir, name, 4096, "", pages,
                                     std::string(ITORL_EXE) + " train --run \"$DISK/run\"" + kTiny +
                                         " --set train.env_steps=80");
-    EXPECT_EQ(o.code, 1) << name << ":\n" << o.out;
-    EXPECT_NE(o.out.find("the disk is full"), std::string::npos) << name << ":\n" << o.out;
+    ASSERT_NE(o.code, 97) << "the disk could not be mounted";
     expect_whole(o.kept, name);
+    ASSERT_EQ(o.code, 1) << name << ":\n" << o.out;
+    EXPECT_NE(o.out.find("the disk is full"), std::string::npos) << name << ":\n" << o.out;
     const std::string file = named_file(o.out, dir.file(name + ".disk") + "/run");
+    EXPECT_FALSE(file.empty()) << name << ": the error names no file of the run:\n" << o.out;
     if (!file.empty() && !named.count(file)) named[file] = pages;
+    if (file.rfind("checkpoints/", 0) == 0 || file.rfind("best.new/", 0) == 0) break;
   }
   std::string seen;
   for (const auto& [file, pages] : named) seen += " " + file + " (" + std::to_string(pages) + ")";
   RecordProperty("files_named", seen);
   std::printf("files named, with the free pages at which each first failed:%s\n", seen.c_str());
-  for (const std::string must :
-       {"config.json", "demos.h5", "metrics.csv", "best.new/policy.pt", "checkpoints/latest.pt"})
+  for (const std::string must : {"config.json", "demos.h5", "metrics.csv", "eval/160.json",
+                                 "best.new/policy.pt", "checkpoints/latest.pt"})
     EXPECT_TRUE(named.count(must)) << must << " never failed; named:" << seen;
+  bool events = false;  // tb/events.out.tfevents.<time>.<host>
+  for (const auto& [file, pages] : named) events = events || file.rfind("tb/events.out.", 0) == 0;
+  EXPECT_TRUE(events) << "the event stream never failed; named:" << seen;
+}
+
+// A run killed between its final checkpoint and final.json, resumed on a full disk: final.json is
+// the only file it writes (the evaluation is on record, nothing is trained), and the error names
+// it; with room again the same resume finishes it.
+TEST(FullDisk, AFinishedRunsFinalJsonIsAnErrorNamingItWhenTheDiskIsFull) {
+  const std::string why = why_no_small_disk();
+  if (!why.empty()) GTEST_SKIP() << why;
+  TempDir dir;
+  const std::string seed = dir.file("seed");
+  setenv("ITORL_FAILPOINTS", "run.kill_before_final", 1);
+  const auto killed =
+      itorl::testing::run_itorl("train --run " + seed + kTiny + " --set train.env_steps=80");
+  unsetenv("ITORL_FAILPOINTS");
+  ASSERT_NE(killed.code, 0) << killed.out;
+  ASSERT_FALSE(fs::exists(seed + "/final.json")) << killed.out;
+  const Outcome o = on_small_disk(dir, "final", 4096, "cp -a " + seed + " \"$DISK/run\"", 0,
+                                  std::string(ITORL_EXE) + " train --resume --run \"$DISK/run\"");
+  ASSERT_NE(o.code, 97) << "the disk could not be mounted";
+  EXPECT_EQ(o.code, 1) << o.out;
+  EXPECT_EQ(named_file(o.out, dir.file("final.disk") + "/run"), "final.json") << o.out;
+  EXPECT_NE(o.out.find("the disk is full"), std::string::npos) << o.out;
+  expect_whole(o.kept, "final");
+  EXPECT_FALSE(fs::exists(o.kept + "/run/final.json"));
+  EXPECT_EQ(itorl::core::read_file(o.kept + "/run/metrics.csv"),
+            itorl::core::read_file(seed + "/metrics.csv"));
+  const auto r = itorl::testing::run_itorl("train --resume --run " + seed);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(itorl::core::read_json_file(seed + "/final.json").at("env_steps").get<int>(), 80);
 }
 
 // The commands that read a trained run and write beside it, on a disk with no room left: each is
