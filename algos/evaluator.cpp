@@ -340,7 +340,9 @@ nlohmann::json to_json(const std::map<std::string, SplitResult>& results, int64_
       j[split]["skipped_starts"] = r.skipped_starts;
     }
     if (r.attention_steps > 0) {
-      const auto share = [&](int64_t k) { return static_cast<double>(k) / r.attention_steps; };
+      // (a structured binding cannot be captured before C++20: clang refuses it)
+      const auto steps = static_cast<double>(r.attention_steps);
+      const auto share = [steps](int64_t k) { return static_cast<double>(k) / steps; };
       j[split]["attention_at_observation"] = share(r.attention_at_observation);
       j[split]["attention_at_features"] = share(r.attention_at_features);
       j[split]["attention_steps"] = r.attention_steps;
