@@ -2,7 +2,6 @@
 
 #include <hdf5.h>
 
-#include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>

@@ -25,6 +25,7 @@
 
 using itorl::testing::count_files;
 using itorl::testing::run_itorl;
+using itorl::testing::run_with_failpoints;
 using itorl::testing::TempDir;
 
 namespace {
@@ -502,16 +503,6 @@ TEST(Cli, ASecondTrainInARunFolderInUseIsRefusedAndAKilledSittingsTemporariesAre
   EXPECT_NE(r.out.find("removed 2 temporary file(s)"), std::string::npos) << r.out;
   for (const auto& f : orphans) EXPECT_FALSE(std::filesystem::exists(f)) << f;
 }
-
-namespace {
-// Runs itorl with failpoints set (core/failpoint.h) in its environment.
-itorl::testing::Run run_with_failpoints(const std::string& points, const std::string& args) {
-  setenv("ITORL_FAILPOINTS", points.c_str(), 1);
-  auto r = run_itorl(args);
-  unsetenv("ITORL_FAILPOINTS");
-  return r;
-}
-}  // namespace
 
 TEST(Cli, ANonFiniteLossStopsTrainingWithADiagnosticAndKeepsTheLastGoodCheckpoint) {
   TempDir dir;

@@ -33,30 +33,24 @@ namespace it = itorl::testing;
 
 namespace {
 
-int free_port() {
-  const int fd = socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  a.sin_port = 0;
-  bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
-  socklen_t n = sizeof a;
-  getsockname(fd, reinterpret_cast<sockaddr*>(&a), &n);
-  close(fd);
-  return ntohs(a.sin_port);
-}
-
-// True if nothing listens on (or holds) loopback port `port` now.
-bool port_is_free(int port) {
+// Binds loopback port `port` (0: any) and lets it go: the port bound, or -1 if it was taken.
+int bind_loopback(int port) {
   const int fd = socket(AF_INET, SOCK_STREAM, 0);
   sockaddr_in a{};
   a.sin_family = AF_INET;
   a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
   a.sin_port = htons(static_cast<uint16_t>(port));
-  const bool ok = bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
+  int bound = -1;
+  if (bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0) {
+    socklen_t n = sizeof a;
+    getsockname(fd, reinterpret_cast<sockaddr*>(&a), &n);
+    bound = ntohs(a.sin_port);
+  }
   close(fd);
-  return ok;
+  return bound;
 }
+
+int free_port() { return bind_loopback(0); }
 
 // The ranks of the running test. In rank 0 (this process) it starts the others; join() waits
 // for them and fails the test if one failed.
@@ -622,7 +616,7 @@ TEST(Distributed, TorchrunTrainsTheRunRanks2DoesOnOneNodeAndOnTwo) {
 
 namespace {
 
-// Sets variables for one scope, and unsets them (and every SLURM_/launcher variable) after.
+// Sets variables for one scope, and unsets them after.
 class ScopedEnv {
  public:
   explicit ScopedEnv(const std::vector<std::pair<std::string, std::string>>& vars) {
@@ -671,7 +665,6 @@ TEST(Distributed, SlurmVariablesAreReadOnlyInsideAStepOfManyTasks) {
   {  // a batch script's shell: no SLURM_STEP_ID
     auto vars = step;
     vars.erase(vars.begin() + 1);
-    unsetenv("SLURM_STEP_ID");
     const ScopedEnv env(vars);
     EXPECT_FALSE(Spec::from_environment().has_value());
   }
@@ -718,7 +711,8 @@ TEST(Distributed, SlurmVariablesAreReadOnlyInsideAStepOfManyTasks) {
 }
 
 // Slurm's srun variables (no WORLD_SIZE) join two tasks into the run `--ranks 2` trains; the
-// port is the job's (20000 + SLURM_JOB_ID % 10000), the address loopback on one node. On two
+// port is the job step's (20000 + 10 (SLURM_JOB_ID % 1000) + SLURM_STEP_ID % 10), the address
+// loopback on one node. On two
 // nodes without MASTER_ADDR, each task says at once what to set.
 TEST(Distributed, SlurmVariablesJoinTwoTasksIntoTheRunRanks2Trains) {
   it::TempDir dir;
@@ -728,7 +722,7 @@ TEST(Distributed, SlurmVariablesJoinTwoTasksIntoTheRunRanks2Trains) {
   int job = 0;
   for (int k = 1; k < 1000 && job == 0; ++k) {
     const int id = (getpid() + 37 * k) % 1000;
-    if (port_is_free(20000 + 10 * id)) job = 1000 + id;
+    if (bind_loopback(20000 + 10 * id) > 0) job = 1000 + id;
   }
   ASSERT_NE(job, 0) << "no free port in 20000-29990";
   auto task = [job](int r, const std::string& more) {

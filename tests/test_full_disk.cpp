@@ -180,10 +180,8 @@ TEST(FullDisk, AFinishedRunsFinalJsonIsAnErrorNamingItWhenTheDiskIsFull) {
   if (!why.empty()) GTEST_SKIP() << why;
   TempDir dir;
   const std::string seed = dir.file("seed");
-  setenv("ITORL_FAILPOINTS", "run.kill_before_final", 1);
-  const auto killed =
-      itorl::testing::run_itorl("train --run " + seed + kTiny + " --set train.env_steps=80");
-  unsetenv("ITORL_FAILPOINTS");
+  const auto killed = itorl::testing::run_with_failpoints(
+      "run.kill_before_final", "train --run " + seed + kTiny + " --set train.env_steps=80");
   ASSERT_NE(killed.code, 0) << killed.out;
   ASSERT_FALSE(fs::exists(seed + "/final.json")) << killed.out;
   const Outcome o = on_small_disk(dir, "final", 4096, "cp -a " + seed + " \"$DISK/run\"", 0,
@@ -235,9 +233,8 @@ TEST(FullDisk, EveryCommandAfterTrainingIsAnErrorNamingItsFileWhenTheDiskIsFull)
     // The file it could not write: the output, or one of the pictures a page or grid is made of
     // (in a scratch folder beside it, removed again).
     const std::string disk = dir.file(c.name + ".disk");
-    const size_t at = o.out.find("itorl: error: " + disk + "/");
-    ASSERT_NE(at, std::string::npos) << c.name << ":\n" << o.out;
-    const std::string named_path = o.out.substr(at + 14 + disk.size() + 1);
+    const std::string named_path = named_file(o.out, disk);
+    ASSERT_FALSE(named_path.empty()) << c.name << ":\n" << o.out;
     EXPECT_TRUE(named_path.rfind(c.file, 0) == 0 || named_path.rfind(c.scratch, 0) == 0)
         << c.name << ":\n"
         << o.out;

@@ -53,6 +53,13 @@ Run run_itorl(const std::string& args) {
   return run;
 }
 
+Run run_with_failpoints(const std::string& points, const std::string& args) {
+  setenv("ITORL_FAILPOINTS", points.c_str(), 1);
+  Run r = run_itorl(args);
+  unsetenv("ITORL_FAILPOINTS");
+  return r;
+}
+
 int count_files(const std::string& dir) {
   int n = 0;
   for ([[maybe_unused]] const auto& entry : fs::directory_iterator(dir)) ++n;

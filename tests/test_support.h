@@ -43,6 +43,8 @@ struct Run {
 };
 /// Runs the built itorl executable with `args` (a shell-quoted string).
 Run run_itorl(const std::string& args);
+/// run_itorl with ITORL_FAILPOINTS=`points` (core/failpoint.h) in its environment.
+Run run_with_failpoints(const std::string& points, const std::string& args);
 /// Number of entries in a folder.
 int count_files(const std::string& dir);
 /// A demo of T steps on a plane: it starts at (x0, y0) and each action (ax, ay) moves it by
