@@ -12,6 +12,9 @@ Domain manip_domain() {
   const std::pair<const char*, const char*> suites[] = {
       {"grasp",
        "pick the target box out of clutter and bring it to a point, touching nothing else"},
+      {"grasp_blocked",
+       "grasp, the way blocked at execution: a clutter box moved onto the demo's low carry path, "
+       "to be carried over or around, touching nothing"},
       {"stack", "stack three boxes placed anywhere on the table"},
       {"collect", "put every box into the marked square"},
       {"multi", "grasp, stack and collect mixed: the demo alone says which"}};

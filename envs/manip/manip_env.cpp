@@ -86,7 +86,10 @@ EnvSpec manip_spec(const ManipOptions& o, const std::string& name) {
 }
 
 ManipEnv::ManipEnv(ManipOptions options, std::string name)
-    : options_(options), spec_(manip_spec(options, name)), world_(options) {}
+    : options_(options),
+      spec_(manip_spec(options, name)),
+      world_(options),
+      blocked_(name == kManipGraspBlocked) {}
 
 void ManipEnv::perturb(std::vector<Eigen::Vector2d>& objects, const ManipGoal& goal, double scale,
                        const std::function<bool(int, const Eigen::Vector2d&)>& allowed,
@@ -110,6 +113,25 @@ void ManipEnv::perturb(std::vector<Eigen::Vector2d>& objects, const ManipGoal& g
       if (j != i && (objects[j] - to).lpNorm<Eigen::Infinity>() < 1.2 * s) clear = false;
     if (clear && (!allowed || allowed(static_cast<int>(i), to))) objects[i] = to;
   }
+  if (!blocked_ || goal.kind != ManipKind::kGrasp || objects.size() < 2) return;
+  // The way blocked: one clutter object onto the carry path, from the target to the point below
+  // the goal, 10 cm or more from the target (clear of the fingers descending on it) and 8 cm or
+  // more from the goal (clear of the rise to it). Not on a path too short for both, nor onto the
+  // other clutter. A training start's noise scales the chance, not the place.
+  const bool block = rng.uniform() < p.block_path * scale;
+  const double u = rng.uniform();
+  const size_t pick = rng.below(objects.size() - 1);
+  const size_t target = static_cast<size_t>(goal.object);
+  const size_t which = pick < target ? pick : pick + 1;
+  const Eigen::Vector2d from = objects[target], path = goal.target.head<2>() - from;
+  if (!block || path.norm() < kManipBlockedMinPath) return;
+  const double along =
+      kManipBlockerFromTarget + u * (path.norm() - kManipBlockerFromTarget - kManipBlockerFromGoal);
+  const Eigen::Vector2d to = from + along * path.normalized();
+  for (size_t j = 0; j < objects.size(); ++j)
+    if (j != which && (objects[j] - to).lpNorm<Eigen::Infinity>() < 1.2 * s) return;
+  if (std::abs(to.x()) > hx || std::abs(to.y()) > hy) return;
+  if (!allowed || allowed(static_cast<int>(which), to)) objects[which] = to;
 }
 
 Eigen::VectorXf ManipEnv::reset(const Task& task, uint64_t seed) {
@@ -174,7 +196,8 @@ bool ManipEnv::failed(const ManipContacts& contacts) const {
     // Below the table's top: it went over an edge (a cube on the table has its centre at s / 2).
     if (world_.object(i).z() < 0) return true;
     if (goal_.kind == ManipKind::kGrasp && i != goal_.object &&
-        contacts.gripper_touched[static_cast<size_t>(i)])
+        (contacts.gripper_touched[static_cast<size_t>(i)] ||
+         (blocked_ && contacts.touched(goal_.object, i))))
       return true;
   }
   return false;

@@ -21,6 +21,12 @@
 // kind, named object): grasp's goal point and object, stack's base position (object 0), collect's
 // square centre (named object -1: all). When an episode of a demo's task starts at its beginning
 // the world differs from the recording (ManipPerturbation): objects are displaced, clutter moved.
+//
+// manip/grasp_blocked is grasp with the way blocked at execution: the expert carries the target
+// low (ManipOptions::blocked_carry, its bottom 1 cm over the table) along a path the recorded
+// world keeps clear, and the world at execution moves a clutter object onto the middle of that
+// path (ManipPerturbation::block_path). Following the demo runs into it; the target or the
+// gripper touching clutter fails. Carrying it over (or around) succeeds.
 
 #include <functional>
 #include <memory>
@@ -33,6 +39,15 @@
 #include "envs/manip/manip_world.h"
 
 namespace itorl::envs {
+
+/// The suite whose grasp tasks have their way blocked at execution.
+inline constexpr char kManipGraspBlocked[] = "manip/grasp_blocked";
+/// Its blocker goes onto the carry path (target to goal, x-y) at least kManipBlockerFromTarget
+/// from the target (clear of the fingers descending on it) and kManipBlockerFromGoal from the goal
+/// (clear of the rise to it), on a path at least kManipBlockedMinPath long at execution; the suite
+/// draws paths at least kManipBlockedDrawPath long.
+inline constexpr double kManipBlockerFromTarget = 0.1, kManipBlockerFromGoal = 0.08;
+inline constexpr double kManipBlockedMinPath = 0.2, kManipBlockedDrawPath = 0.22;
 
 /// The three manipulation tasks, in ω's one-hot order.
 enum class ManipKind { kGrasp = 0, kStack = 1, kCollect = 2 };
@@ -90,12 +105,16 @@ class ManipEnv : public Env {
   const ManipOptions& options() const { return options_; }
   const ManipGoal& goal() const { return goal_; }
   int time_limit() const { return time_limit_; }
+  /// manip/grasp_blocked: the carry path is blocked at execution, and the target touching clutter
+  /// fails.
+  bool blocked() const { return blocked_; }
   /// Whether the task is done in the current state, without a contact this step (the expert's
   /// check). Failure is judged by step().
   bool succeeded(const ManipContacts& contacts) const;
 
  private:
-  /// An object fell off the table, or (grasp) the gripper touched another object.
+  /// An object fell off the table, or (grasp) the gripper touched another object, or
+  /// (grasp_blocked) the target did.
   bool failed(const ManipContacts& contacts) const;
   /// Moves the objects' (x, y) as the world at execution differs from the demo (ManipPerturbation
   /// times `scale`) for `goal`'s task; a move `allowed` refuses (if given) is dropped.
@@ -114,6 +133,7 @@ class ManipEnv : public Env {
   int steps_ = 0;
   int time_limit_ = 0;
   bool done_ = true;
+  bool blocked_ = false;
 };
 
 }  // namespace itorl::envs

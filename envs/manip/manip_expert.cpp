@@ -10,13 +10,18 @@ constexpr double kReached = 1e-4;   // metres: a waypoint is reached this close
 constexpr double kRelease = 0.002;  // a placed object is let go this far above its rest
 constexpr int kCloseSteps = 6, kOpenSteps = 4;
 
-/// Picks the object at `at` (on the table or a stack) and carries it at `carry` height.
-void pick(std::vector<ManipWaypoint>& plan, const Eigen::Vector3d& at, double carry) {
+/// Picks the object at `at` (on the table or a stack), coming in at `approach` height, and lifts
+/// it to `carry` height.
+void pick(std::vector<ManipWaypoint>& plan, const Eigen::Vector3d& at, double approach,
+          double carry) {
   const double grasp_z = at.z() + ManipWorld::kGraspHeight;
-  plan.push_back({{at.x(), at.y(), carry}, true, 0});
+  plan.push_back({{at.x(), at.y(), approach}, true, 0});
   plan.push_back({{at.x(), at.y(), grasp_z}, true, 0});
   plan.push_back({{at.x(), at.y(), grasp_z}, false, kCloseSteps});
   plan.push_back({{at.x(), at.y(), carry}, false, 0});
+}
+void pick(std::vector<ManipWaypoint>& plan, const Eigen::Vector3d& at, double carry) {
+  pick(plan, at, carry, carry);
 }
 
 /// Carries the held object over `to` (its centre's resting place), lowers, opens and rises.
@@ -38,6 +43,23 @@ bool manip_fingers_clear(const Eigen::Vector2d& a, const Eigen::Vector2d& b, dou
          d.y() >= ManipWorld::kFingerOpen + 0.005 + size / 2 + 0.01;
 }
 
+bool manip_carry_clear(const Eigen::Vector2d& from, const Eigen::Vector2d& to,
+                       const Eigen::Vector2d& object, double size) {
+  // Carried low, the held cube (size / 2 around the palm) and the fingers closed on it (±1 cm
+  // along x, out to size / 2 + 1 cm along y) lead; a cube reaches size / √2 from its centre
+  // whatever its yaw; 1 cm to spare. Swept in 5 mm steps.
+  const double reach = size / std::sqrt(2.0) + 0.01;
+  const double rx = std::max(ManipWorld::kPalmHalfX, size / 2) + reach,
+               ry = size / 2 + 0.01 + reach;
+  const int n = 1 + static_cast<int>(std::ceil((to - from).norm() / 0.005));
+  for (int k = 0; k <= n; ++k) {
+    const Eigen::Vector2d d =
+        (object - (from + (to - from) * (static_cast<double>(k) / n))).cwiseAbs();
+    if (d.x() < rx && d.y() < ry) return false;
+  }
+  return true;
+}
+
 std::vector<ManipWaypoint> manip_expert_plan(const ManipEnv& env) {
   const ManipWorld& w = env.world();
   const ManipGoal& g = env.goal();
@@ -45,9 +67,29 @@ std::vector<ManipWaypoint> manip_expert_plan(const ManipEnv& env) {
   std::vector<ManipWaypoint> plan;
   switch (g.kind) {
     case ManipKind::kGrasp: {
-      const double carry = env.options().hover;
-      pick(plan, w.object(g.object), carry);
+      const double hover = env.options().hover;
+      const Eigen::Vector3d at = w.object(g.object);
       const Eigen::Vector3d t = g.target + Eigen::Vector3d(0, 0, ManipWorld::kGraspHeight);
+      // grasp_blocked: carried low where the way is clear, over the clutter where it is not.
+      double carry = hover;
+      if (env.blocked()) {
+        bool clear = true;
+        for (int i = 0; i < w.objects(); ++i)
+          if (i != g.object &&
+              !manip_carry_clear(at.head<2>(), t.head<2>(), w.object(i).head<2>(), s))
+            clear = false;
+        if (clear) carry = env.options().blocked_carry;
+      }
+      pick(plan, at, hover, carry);
+      if (env.blocked()) {
+        // Along the straight line (act() moves each axis at most one unit: a far waypoint would
+        // be reached at 45° first): waypoints at most one step apart on every axis.
+        const Eigen::Vector3d from(at.x(), at.y(), carry), to(t.x(), t.y(), carry);
+        const int n =
+            static_cast<int>(std::ceil((to - from).lpNorm<Eigen::Infinity>() / env.options().step));
+        for (int k = 1; k < n; ++k)
+          plan.push_back({from + (to - from) * (static_cast<double>(k) / n), false, 0});
+      }
       plan.push_back({{t.x(), t.y(), carry}, false, 0});
       plan.push_back({t, false, 2});
       break;

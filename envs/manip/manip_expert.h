@@ -2,7 +2,8 @@
 // The scripted manipulation expert (paper App. D.2: "predefined primitives in sequence"): a plan
 // of palm waypoints with the fingers open or closed, from the scene as the episode starts (move
 // above an object, descend, close, lift, move, lower, open, rise), followed in moves of at most
-// one action unit per axis.
+// one action unit per axis. In manip/grasp_blocked it carries the target low where the way from
+// the target to its point is clear, and over the clutter where it is not.
 
 #include <vector>
 
@@ -36,6 +37,11 @@ class ManipExpert {
   size_t next_ = 0;
   int held_ = 0;
 };
+
+/// True if a cube carried low (its bottom below other cubes' tops) in a straight line from `from`
+/// to `to` keeps itself and the fingers clear of a cube at `object`.
+bool manip_carry_clear(const Eigen::Vector2d& from, const Eigen::Vector2d& to,
+                       const Eigen::Vector2d& object, double size);
 
 /// True if the open fingers, descending on a cube at `a`, stay clear of a cube at `b`.
 bool manip_fingers_clear(const Eigen::Vector2d& a, const Eigen::Vector2d& b, double size);

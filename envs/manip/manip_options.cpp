@@ -4,6 +4,7 @@
 #include <string>
 
 #include "core/error.h"
+#include "envs/manip/manip_world.h"
 
 namespace itorl::envs {
 namespace {
@@ -35,6 +36,12 @@ void validate(const ManipOptions& o) {
   require(o.control_period / o.substeps <= 0.0100001, "substeps",
           "enough that a physics step is at most 0.01 s (control_period / substeps)", o.substeps);
   require(in(o.hover, 0.08, 0.3), "hover", "in [0.08, 0.3] m", o.hover);
+  // Low enough that the carried cube's bottom is 5 mm below the clutter's tops.
+  const double carry_max = ManipWorld::kGraspHeight + 1.5 * o.object_size - 0.005;
+  require(in(o.blocked_carry, ManipWorld::kPalmMinZ, carry_max), "blocked_carry",
+          "in [0.055 m (the palm's lowest), " + core::format_number(carry_max) +
+              " m (the carried cube's bottom below the clutter's tops)]",
+          o.blocked_carry);
   require(in(o.reward, 0, 1e6), "reward", "in [0, 1e6]", o.reward);
   require(in(o.target_tolerance, 0.001, 0.2), "target_tolerance", "in [0.001, 0.2] m",
           o.target_tolerance);
@@ -52,6 +59,7 @@ void validate(const ManipOptions& o) {
   require(in(p.clutter_move, 0, 1), "perturbation.clutter_move", "in [0, 1]", p.clutter_move);
   require(in(p.clutter_distance, 0, 0.3), "perturbation.clutter_distance", "in [0, 0.3] m",
           p.clutter_distance);
+  require(in(p.block_path, 0, 1), "perturbation.block_path", "in [0, 1]", p.block_path);
 }
 
 }  // namespace itorl::envs

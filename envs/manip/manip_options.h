@@ -15,9 +15,13 @@ struct ManipPerturbation {
   double object_noise = 0.01;      ///< every object moves by N(0, σ²) on x and y (metres)
   double clutter_move = 0.2;       ///< chance that each object the task does not name is moved
   double clutter_distance = 0.05;  ///< ... by this far, in a random direction (metres)
+  /// manip/grasp_blocked only: the chance that a clutter object is moved onto the middle of the
+  /// demo's carry path (from the target to the goal point, low over the table), so that
+  /// following the demo runs the target into it.
+  double block_path = 1.0;
 };
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(ManipPerturbation, object_noise, clutter_move,
-                                                clutter_distance)
+                                                clutter_distance, block_path)
 
 struct ManipOptions {
   // The scene (metres, kilograms, seconds).
@@ -35,6 +39,10 @@ struct ManipOptions {
   double control_period = 0.05;  ///< seconds per env step
   int substeps = 5;              ///< physics steps per env step (dWorldStep, dt = 0.01 s)
   double hover = 0.12;           ///< palm height of the expert's moves above the objects
+  /// manip/grasp_blocked: the palm's height while the expert carries the target to its point
+  /// where the way is clear (6.5 cm: the target's bottom 1 cm over the table, below the
+  /// clutter's tops); where it is not, the expert carries at `hover`.
+  double blocked_carry = 0.065;
   // The tasks.
   double reward = 1.0;              ///< c: +c on success, -c on failure, 0 otherwise
   double target_tolerance = 0.025;  ///< grasp: the object's centre this close to the target
@@ -48,9 +56,10 @@ struct ManipOptions {
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(ManipOptions, table_x, table_y, objects,
                                                 object_size, object_mass, friction, object_friction,
                                                 finger_force, finger_speed, step, control_period,
-                                                substeps, hover, reward, target_tolerance,
-                                                stack_tolerance, area_half, time_limit_factor,
-                                                time_limit_margin, record_time_limit, perturbation)
+                                                substeps, hover, blocked_carry, reward,
+                                                target_tolerance, stack_tolerance, area_half,
+                                                time_limit_factor, time_limit_margin,
+                                                record_time_limit, perturbation)
 
 /// Checks every option's range; an Error names the key (e.g. "manip.step").
 void validate(const ManipOptions& o);

@@ -31,10 +31,15 @@ double chebyshev(const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
 
 }  // namespace
 
-bool parse_manip_name(const std::string& name, ManipKind* kind, bool* multi) {
+bool parse_manip_name(const std::string& name, ManipKind* kind, bool* multi, bool* blocked) {
   if (name.rfind("manip/", 0) != 0) return false;
   const std::string task = name.substr(6);
   *multi = task == "multi";
+  if (blocked) *blocked = name == kManipGraspBlocked;
+  if (name == kManipGraspBlocked) {
+    *kind = ManipKind::kGrasp;
+    return true;
+  }
   if (*multi) {
     *kind = ManipKind::kGrasp;
     return true;
@@ -51,7 +56,7 @@ ManipSuite::ManipSuite(const SuiteOptions& suite, ManipOptions options)
     : suite_(suite), options_(options) {
   ManipKind kind = ManipKind::kGrasp;
   bool multi = false;
-  if (!parse_manip_name(suite.name, &kind, &multi))
+  if (!parse_manip_name(suite.name, &kind, &multi, &blocked_))
     throw core::Error("", "suite.name", "not a manipulation suite: '" + suite.name + "'");
   validate(options_);
   envs::validate(suite);
@@ -99,6 +104,15 @@ core::TaskInfo ManipSuite::draw_task(ManipKind kind, core::Rng& rng) const {
       // The target, then clutter 6-11 cm around it, clear of the fingers descending on it.
       objects.push_back(sample(-hx + 0.1, hx - 0.1, -hy + 0.1, hy - 0.1,
                                [](const Eigen::Vector2d&) { return true; }));
+      // grasp_blocked: the point first, far enough for a blocker on the way, and the clutter
+      // clear of the low carry path to it as well.
+      if (blocked_) {
+        const Eigen::Vector2d p =
+            sample(-hx + 0.05, hx - 0.05, -hy + 0.05, hy - 0.05, [&](const Eigen::Vector2d& q) {
+              return (q - objects[0]).norm() >= kManipBlockedDrawPath;
+            });
+        goal.target = {p.x(), p.y(), rng.uniform(0.08, 0.16)};
+      }
       for (int i = 1; i < n; ++i) {
         const Eigen::Vector2d centre = objects[0];
         for (int k = 0;; ++k) {
@@ -108,6 +122,7 @@ core::TaskInfo ManipSuite::draw_task(ManipKind kind, core::Rng& rng) const {
           bool ok = std::abs(p.x()) <= hx && std::abs(p.y()) <= hy;
           for (const auto& o : objects) ok = ok && chebyshev(o, p) >= 1.5 * s;
           ok = ok && manip_fingers_clear(centre, p, s);
+          ok = ok && (!blocked_ || manip_carry_clear(centre, goal.target.head<2>(), p, s));
           if (ok) {
             objects.push_back(p);
             break;
@@ -115,8 +130,9 @@ core::TaskInfo ManipSuite::draw_task(ManipKind kind, core::Rng& rng) const {
         }
       }
       goal.object = 0;
-      goal.target = {rng.uniform(-hx + 0.05, hx - 0.05), rng.uniform(-hy + 0.05, hy - 0.05),
-                     rng.uniform(0.08, 0.16)};
+      if (!blocked_)
+        goal.target = {rng.uniform(-hx + 0.05, hx - 0.05), rng.uniform(-hy + 0.05, hy - 0.05),
+                       rng.uniform(0.08, 0.16)};
       break;
     }
     case ManipKind::kStack: {

@@ -1,6 +1,7 @@
 #pragma once
-// envs::ManipSuite: the manipulation suites manip/grasp, manip/stack, manip/collect and
-// manip/multi (the three tasks mixed, one state size). Tasks are drawn from the suite's seed,
+// envs::ManipSuite: the manipulation suites manip/grasp, manip/grasp_blocked (grasp with the way
+// blocked at execution), manip/stack, manip/collect and manip/multi (the three tasks mixed, one
+// state size). Tasks are drawn from the suite's seed,
 // the scripted expert records each; a task the expert fails is redrawn, and the rate it
 // succeeded at is reported (DemoSet::notes).
 
@@ -38,10 +39,12 @@ class ManipSuite : public TaskSuite {
   ManipOptions options_;
   EnvSpec spec_;
   std::vector<ManipKind> kinds_;
+  bool blocked_ = false;  ///< manip/grasp_blocked
 };
 
-/// The kind of "manip/<grasp|stack|collect|multi>"; false if it is not a manipulation suite
-/// (multi: *multi set).
-bool parse_manip_name(const std::string& name, ManipKind* kind, bool* multi);
+/// The kind of "manip/<grasp|grasp_blocked|stack|collect|multi>"; false if it is not a
+/// manipulation suite (multi: *multi set; grasp_blocked: *blocked set, if given).
+bool parse_manip_name(const std::string& name, ManipKind* kind, bool* multi,
+                      bool* blocked = nullptr);
 
 }  // namespace itorl::envs

@@ -32,7 +32,12 @@ int64_t ode_solver_messages();
 
 /// What happened during one env step of the world.
 struct ManipContacts {
+  size_t objects = 0;
   std::vector<bool> gripper_touched;  ///< (objects) an object touched the palm or a finger
+  std::vector<bool> objects_touched;  ///< (objects × objects, row-major, symmetric) i touched j
+  bool touched(int i, int j) const {
+    return objects_touched[static_cast<size_t>(i) * objects + static_cast<size_t>(j)];
+  }
 };
 
 class ManipWorld {

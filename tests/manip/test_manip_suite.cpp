@@ -1,9 +1,11 @@
 // The manipulation suites: every scripted expert succeeds on at least 95 % of the tasks drawn,
 // generation is a pure function of the seed and reports the experts' rates, the multi suite mixes
-// the three tasks with one state size, and the world at execution differs from the demo's.
+// the three tasks with one state size, the world at execution differs from the demo's, and
+// grasp_blocked's execution blocks the demo's carry path.
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <vector>
@@ -33,23 +35,26 @@ envs::ManipSuite suite(const std::string& name, int train = 3, int held_out = 2)
 }  // namespace
 
 TEST(ManipSuite, EveryExpertSucceedsOnAtLeast95PercentOfItsTasks) {
-  const auto s = suite("manip/multi");
-  envs::ManipEnv env(envs::ManipOptions{}, s.name());
-  for (const ManipKind kind : s.kinds()) {
-    core::Rng rng(7 + static_cast<uint64_t>(kind));
-    const int tasks = 40;
-    int ok = 0, steps = 0;
-    for (int i = 0; i < tasks; ++i) {
-      core::Demo demo;
-      if (s.record_expert(env, s.draw_task(kind, rng), &demo)) {
-        ++ok;
-        steps += demo.length();
+  for (const char* name : {"manip/multi", envs::kManipGraspBlocked}) {
+    const auto s = suite(name);
+    envs::ManipEnv env(envs::ManipOptions{}, s.name());
+    for (const ManipKind kind : s.kinds()) {
+      core::Rng rng(7 + static_cast<uint64_t>(kind));
+      const int tasks = 40;
+      int ok = 0, steps = 0;
+      for (int i = 0; i < tasks; ++i) {
+        core::Demo demo;
+        if (s.record_expert(env, s.draw_task(kind, rng), &demo)) {
+          ++ok;
+          steps += demo.length();
+        }
       }
+      EXPECT_GE(ok, 38) << name << " " << envs::manip_kind_name(kind) << ": " << ok << " of "
+                        << tasks;
+      if (ok > 0)
+        std::printf("%s %s expert: %d of %d, %.0f steps on average\n", name,
+                    envs::manip_kind_name(kind), ok, tasks, static_cast<double>(steps) / ok);
     }
-    EXPECT_GE(ok, 38) << envs::manip_kind_name(kind) << ": " << ok << " of " << tasks;
-    if (ok > 0)
-      std::printf("%s expert: %d of %d, %.0f steps on average\n", envs::manip_kind_name(kind), ok,
-                  tasks, static_cast<double>(steps) / ok);
   }
 }
 
@@ -116,6 +121,23 @@ TEST(ManipSuite, BadOptionsAndTasksAreRefusedNamingTheKey) {
   } catch (const core::Error& e) {
     EXPECT_NE(std::string(e.what()).find("manip.step"), std::string::npos) << e.what();
   }
+  o = envs::ManipOptions{};
+  o.blocked_carry = 0.04;  // below the palm's lowest
+  try {
+    envs::validate(o);
+    FAIL();
+  } catch (const core::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("manip.blocked_carry"), std::string::npos) << e.what();
+  }
+  o = envs::ManipOptions{};
+  o.perturbation.block_path = 1.5;
+  try {
+    envs::validate(o);
+    FAIL();
+  } catch (const core::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("manip.perturbation.block_path"), std::string::npos)
+        << e.what();
+  }
   envs::ManipEnv env{envs::ManipOptions{}};
   envs::Task t;
   t.info.start = {0, 0, 0.1};
@@ -126,8 +148,9 @@ TEST(ManipSuite, BadOptionsAndTasksAreRefusedNamingTheKey) {
   EXPECT_THROW(env.reset(t, 0), core::Error);  // an unknown kind
 }
 
-TEST(ManipSuite, TheDomainIsRegisteredWithItsFourSuitesAndPresets) {
-  for (const char* name : {"manip/grasp", "manip/stack", "manip/collect", "manip/multi"}) {
+TEST(ManipSuite, TheDomainIsRegisteredWithItsSuitesAndPresets) {
+  for (const char* name :
+       {"manip/grasp", "manip/grasp_blocked", "manip/stack", "manip/collect", "manip/multi"}) {
     EXPECT_TRUE(envs::is_suite(name)) << name;
     const auto paper = envs::suite_preset(name, "paper");
     EXPECT_EQ(paper["suite"]["train_demos_per_map"], 60) << name;
@@ -246,4 +269,150 @@ TEST(ManipSuite, EnvsSteppedTogetherOnTwoThreadsGiveWhatTheyGiveAlone) {
   };
   const std::vector<float> alone = trace(1);
   EXPECT_EQ(trace(2), alone);
+}
+
+namespace {
+
+/// Plays `demo`'s actions blind in the world `env` was reset to; true on success.
+bool replay(envs::ManipEnv& env, const core::Demo& demo, bool* failed) {
+  *failed = false;
+  for (int k = 0; k < demo.length(); ++k) {
+    const envs::StepResult r = env.step(demo.actions.row(k).transpose());
+    if (r.terminated || r.truncated) {
+      *failed = r.info.failed;
+      return r.info.success;
+    }
+  }
+  return false;
+}
+
+/// The scripted expert, planning from the world `env` was reset to; true on success.
+bool replan(envs::ManipEnv& env) {
+  envs::ManipExpert expert(envs::manip_expert_plan(env));
+  for (int k = 0; k < 400; ++k) {
+    const envs::StepResult r = env.step(expert.act(env));
+    if (r.terminated || r.truncated) return r.info.success;
+  }
+  return false;
+}
+
+/// The least distance (x-y) from a clutter cube to the segment from the target to the goal.
+double clutter_to_path(const Eigen::VectorXf& obs, const envs::ManipGoal& goal) {
+  const Eigen::Vector2d from(obs[3 + 3 * goal.object], obs[4 + 3 * goal.object]),
+      to = goal.target.head<2>();
+  double best = 1e9;
+  for (int i = 0; i < 3; ++i) {
+    if (i == goal.object) continue;
+    const Eigen::Vector2d p(obs[3 + 3 * i], obs[4 + 3 * i]);
+    const double u = std::clamp((p - from).dot(to - from) / (to - from).squaredNorm(), 0.0, 1.0);
+    best = std::min(best, (p - (from + u * (to - from))).norm());
+  }
+  return best;
+}
+
+}  // namespace
+
+// manip/grasp_blocked (issue 45's last point): blind replay solves our grasp 9 times in 10, so
+// the variant carries the target low on a path the recorded world keeps clear and blocks that
+// path at execution. Replaying the demo then runs into the blocker and fails; the expert planning
+// from the world as it is (over the top) still succeeds, so the task stays solvable.
+TEST(ManipSuite, GraspBlockedDefeatsBlindReplayButNotAnExpertPlanningFromTheWorldAsItIs) {
+  const auto blocked = suite(envs::kManipGraspBlocked, 12, 0), plain = suite("manip/grasp", 12, 0);
+  const envs::ManipOptions o;
+  int on_path = 0, replayed = 0, replay_failed = 0, replanned = 0, plain_replayed = 0;
+  for (const auto* s : {&blocked, &plain}) {
+    const core::DemoSet set = s->generate(9, nullptr);
+    envs::ManipEnv env(o, s->name());
+    EXPECT_EQ(env.blocked(), s == &blocked);
+    for (size_t i = 0; i < set.demos.size(); ++i) {
+      const core::Demo& demo = set.demos[i];
+      const envs::ManipGoal goal = envs::manip_goal(demo.task, 3);
+      envs::Task executed;
+      executed.info = demo.task;
+      executed.demo = &demo;
+      bool failed = false;
+      if (s == &plain) {
+        env.reset(executed, i);
+        plain_replayed += replay(env, demo, &failed);
+        continue;
+      }
+      // The demo: the recorded path was clear and the target went low along it.
+      EXPECT_GE((goal.target.head<2>() -
+                 Eigen::Vector2d(demo.observations(0, 3), demo.observations(0, 4)))
+                    .norm(),
+                envs::kManipBlockedDrawPath - 1e-6);
+      EXPECT_GT(clutter_to_path(demo.observations.row(0).transpose(), goal), 0.05) << "demo " << i;
+      double carried_max = 0;
+      for (int k = 0; k < demo.length(); ++k) {
+        const Eigen::Vector2d palm(demo.observations(k, 0), demo.observations(k, 1));
+        const bool lifted = demo.observations(k, 5 + 3 * goal.object) > o.object_size / 2 + 0.005;
+        const bool away =
+            (palm - Eigen::Vector2d(demo.observations(0, 3), demo.observations(0, 4))).norm() >
+                0.05 &&
+            (palm - goal.target.head<2>()).norm() > 0.05;
+        if (lifted && away) carried_max = std::max<double>(carried_max, demo.observations(k, 2));
+      }
+      EXPECT_GT(carried_max, 0) << "demo " << i << " never carries its target";
+      EXPECT_LE(carried_max, o.blocked_carry + 1e-3) << "demo " << i << " carries high";
+      // Execution: a clutter cube on the path.
+      const Eigen::VectorXf start = env.reset(executed, i);
+      on_path += clutter_to_path(start, goal) < 1e-3;
+      const bool ok = replay(env, demo, &failed);
+      replayed += ok;
+      replay_failed += failed;
+      env.reset(executed, i);
+      replanned += replan(env);
+    }
+  }
+  EXPECT_GE(on_path, 11) << "executions with a clutter cube on the carry path";
+  EXPECT_GE(plain_replayed, 9) << "blind replay on plain grasp";
+  EXPECT_LE(replayed, 1) << "blind replay on grasp_blocked";
+  EXPECT_GE(replay_failed, 10) << "replays should fail by touching the blocker";
+  EXPECT_GE(replanned, 11) << "the expert planning from the world as it is";
+  std::printf(
+      "blocked starts %d of 12; blind replay: grasp %d of 12, grasp_blocked %d of 12 (%d "
+      "touched clutter); the expert replanned on grasp_blocked %d of 12\n",
+      on_path, plain_replayed, replayed, replay_failed, replanned);
+}
+
+// In grasp_blocked the target touching clutter fails the task, as the gripper touching it does in
+// every grasp ("without colliding with other objects", App. D.2); in plain grasp the carried
+// target may push clutter aside.
+TEST(ManipSuite, GraspBlockedFailsWhenTheCarriedTargetTouchesClutter) {
+  const envs::ManipOptions o;
+  core::TaskInfo task;
+  // Target at (-0.1, 0); a clutter cube 12 cm along +x, in the way; another far off.
+  task.start = {-0.1, 0.0, o.hover, -0.1, 0.0, 0.02, 0.0, 0.0, 0.25};
+  envs::ManipGoal goal;
+  goal.target = {0.15, 0.0, 0.1};
+  goal.object = 0;
+  task.goal = envs::manip_goal_values(goal);
+  const auto carry_into = [&](const std::string& name) {
+    envs::ManipEnv env(o, name);
+    envs::Task t;
+    t.info = task;
+    t.time_limit = 400;
+    env.reset(t, 0);
+    const double grasp_z = o.object_size / 2 + envs::ManipWorld::kGraspHeight;
+    envs::ManipExpert carry({{{-0.1, 0.0, o.hover}, true, 0},
+                             {{-0.1, 0.0, grasp_z}, true, 0},
+                             {{-0.1, 0.0, grasp_z}, false, 6},
+                             {{-0.1, 0.0, o.blocked_carry}, false, 0},
+                             {{0.15, 0.0, o.blocked_carry}, false, 0}});
+    for (int k = 0; k < 200; ++k) {
+      const envs::StepResult r = env.step(carry.act(env));
+      if (r.terminated || r.truncated) return std::make_pair(r.info.failed, env.world().palm().x());
+      if (carry.done()) break;
+    }
+    return std::make_pair(false, env.world().palm().x());
+  };
+  const auto [blocked_failed, blocked_x] = carry_into(envs::kManipGraspBlocked);
+  const auto [plain_failed, plain_x] = carry_into("manip/grasp");
+  EXPECT_TRUE(blocked_failed);
+  // The target's leading face meets the clutter's when the palm is 8 cm on (12 cm less a cube).
+  // Contacts are seen at the start of each physics step, so the failure may come a step later.
+  EXPECT_GE(blocked_x, -0.1 + 0.08 - 0.01);
+  EXPECT_LE(blocked_x, -0.1 + 0.08 + 0.025);
+  EXPECT_GT(plain_x, blocked_x + 0.02)
+      << "plain grasp failed as soon (failed: " << plain_failed << ")";
 }
