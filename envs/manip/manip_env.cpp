@@ -97,6 +97,14 @@ void ManipEnv::perturb(std::vector<Eigen::Vector2d>& objects, const ManipGoal& g
   const ManipPerturbation& p = options_.perturbation;
   const double s = options_.object_size;
   const double hx = options_.table_x / 2 - s, hy = options_.table_y / 2 - s;
+  // Object i to `to`, kept on the table; dropped if cubes would start inside one another or
+  // `allowed` refuses it.
+  const auto move_to = [&](size_t i, Eigen::Vector2d to) {
+    to = {std::clamp(to.x(), -hx, hx), std::clamp(to.y(), -hy, hy)};
+    for (size_t j = 0; j < objects.size(); ++j)
+      if (j != i && (objects[j] - to).lpNorm<Eigen::Infinity>() < 1.2 * s) return;
+    if (!allowed || allowed(static_cast<int>(i), to)) objects[i] = to;
+  };
   for (size_t i = 0; i < objects.size(); ++i) {
     // Every draw is made, used or not, so that one object's draws never shift another's.
     const double nx = rng.normal() * p.object_noise * scale,
@@ -107,11 +115,7 @@ void ManipEnv::perturb(std::vector<Eigen::Vector2d>& objects, const ManipGoal& g
     Eigen::Vector2d to = objects[i] + Eigen::Vector2d(nx, ny);
     if (clutter && move)
       to += p.clutter_distance * scale * Eigen::Vector2d(std::cos(angle), std::sin(angle));
-    to = {std::clamp(to.x(), -hx, hx), std::clamp(to.y(), -hy, hy)};
-    bool clear = true;  // cubes may not start inside one another: such a move is dropped
-    for (size_t j = 0; j < objects.size(); ++j)
-      if (j != i && (objects[j] - to).lpNorm<Eigen::Infinity>() < 1.2 * s) clear = false;
-    if (clear && (!allowed || allowed(static_cast<int>(i), to))) objects[i] = to;
+    move_to(i, to);
   }
   if (!blocked_ || goal.kind != ManipKind::kGrasp || objects.size() < 2) return;
   // The way blocked: one clutter object onto the carry path, from the target to the point below
@@ -127,11 +131,7 @@ void ManipEnv::perturb(std::vector<Eigen::Vector2d>& objects, const ManipGoal& g
   if (!block || path.norm() < kManipBlockedMinPath) return;
   const double along =
       kManipBlockerFromTarget + u * (path.norm() - kManipBlockerFromTarget - kManipBlockerFromGoal);
-  const Eigen::Vector2d to = from + along * path.normalized();
-  for (size_t j = 0; j < objects.size(); ++j)
-    if (j != which && (objects[j] - to).lpNorm<Eigen::Infinity>() < 1.2 * s) return;
-  if (std::abs(to.x()) > hx || std::abs(to.y()) > hy) return;
-  if (!allowed || allowed(static_cast<int>(which), to)) objects[which] = to;
+  move_to(which, from + along * path.normalized());
 }
 
 Eigen::VectorXf ManipEnv::reset(const Task& task, uint64_t seed) {

@@ -24,8 +24,8 @@
 //
 // manip/grasp_blocked is grasp with the way blocked at execution: the expert carries the target
 // low (ManipOptions::blocked_carry, its bottom 1 cm over the table) along a path the recorded
-// world keeps clear, and the world at execution moves a clutter object onto the middle of that
-// path (ManipPerturbation::block_path). Following the demo runs into it; the target or the
+// world keeps clear, and the world at execution moves a clutter object onto that path
+// (ManipPerturbation::block_path). Following the demo runs into it; the target or the
 // gripper touching clutter fails. Carrying it over (or around) succeeds.
 
 #include <functional>

@@ -70,27 +70,28 @@ std::vector<ManipWaypoint> manip_expert_plan(const ManipEnv& env) {
       const double hover = env.options().hover;
       const Eigen::Vector3d at = w.object(g.object);
       const Eigen::Vector3d t = g.target + Eigen::Vector3d(0, 0, ManipWorld::kGraspHeight);
-      // grasp_blocked: carried low where the way is clear, over the clutter where it is not.
-      double carry = hover;
-      if (env.blocked()) {
-        bool clear = true;
-        for (int i = 0; i < w.objects(); ++i)
-          if (i != g.object &&
-              !manip_carry_clear(at.head<2>(), t.head<2>(), w.object(i).head<2>(), s))
-            clear = false;
-        if (clear) carry = env.options().blocked_carry;
+      if (!env.blocked()) {
+        pick(plan, at, hover);
+        plan.push_back({{t.x(), t.y(), hover}, false, 0});
+        plan.push_back({t, false, 2});
+        break;
       }
+      // grasp_blocked: carried low where the way is clear, over the clutter where it is not, in
+      // a straight line (act() moves each axis at most one unit, so a far waypoint would be
+      // reached at 45° first): waypoints at most one step apart on every axis.
+      bool clear = true;
+      for (int i = 0; i < w.objects(); ++i)
+        if (i != g.object &&
+            !manip_carry_clear(at.head<2>(), t.head<2>(), w.object(i).head<2>(), s))
+          clear = false;
+      const double carry = clear ? env.options().blocked_carry : hover;
       pick(plan, at, hover, carry);
-      if (env.blocked()) {
-        // Along the straight line (act() moves each axis at most one unit: a far waypoint would
-        // be reached at 45° first): waypoints at most one step apart on every axis.
-        const Eigen::Vector3d from(at.x(), at.y(), carry), to(t.x(), t.y(), carry);
-        const int n =
-            static_cast<int>(std::ceil((to - from).lpNorm<Eigen::Infinity>() / env.options().step));
-        for (int k = 1; k < n; ++k)
-          plan.push_back({from + (to - from) * (static_cast<double>(k) / n), false, 0});
-      }
-      plan.push_back({{t.x(), t.y(), carry}, false, 0});
+      const Eigen::Vector3d from(at.x(), at.y(), carry), to(t.x(), t.y(), carry);
+      const int n =
+          static_cast<int>(std::ceil((to - from).lpNorm<Eigen::Infinity>() / env.options().step));
+      for (int k = 1; k < n; ++k)
+        plan.push_back({from + (to - from) * (static_cast<double>(k) / n), false, 0});
+      plan.push_back({to, false, 0});
       plan.push_back({t, false, 2});
       break;
     }

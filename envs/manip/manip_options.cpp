@@ -39,7 +39,8 @@ void validate(const ManipOptions& o) {
   // Low enough that the carried cube's bottom is 5 mm below the clutter's tops.
   const double carry_max = ManipWorld::kGraspHeight + 1.5 * o.object_size - 0.005;
   require(in(o.blocked_carry, ManipWorld::kPalmMinZ, carry_max), "blocked_carry",
-          "in [0.055 m (the palm's lowest), " + core::format_number(carry_max) +
+          "in [" + core::format_number(ManipWorld::kPalmMinZ) + " m (the palm's lowest), " +
+              core::format_number(carry_max) +
               " m (the carried cube's bottom below the clutter's tops)]",
           o.blocked_carry);
   require(in(o.reward, 0, 1e6), "reward", "in [0, 1e6]", o.reward);

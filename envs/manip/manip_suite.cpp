@@ -35,12 +35,9 @@ bool parse_manip_name(const std::string& name, ManipKind* kind, bool* multi, boo
   if (name.rfind("manip/", 0) != 0) return false;
   const std::string task = name.substr(6);
   *multi = task == "multi";
-  if (blocked) *blocked = name == kManipGraspBlocked;
-  if (name == kManipGraspBlocked) {
-    *kind = ManipKind::kGrasp;
-    return true;
-  }
-  if (*multi) {
+  const bool is_blocked = name == kManipGraspBlocked;
+  if (blocked) *blocked = is_blocked;
+  if (*multi || is_blocked) {
     *kind = ManipKind::kGrasp;
     return true;
   }

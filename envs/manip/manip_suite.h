@@ -1,9 +1,8 @@
 #pragma once
 // envs::ManipSuite: the manipulation suites manip/grasp, manip/grasp_blocked (grasp with the way
 // blocked at execution), manip/stack, manip/collect and manip/multi (the three tasks mixed, one
-// state size). Tasks are drawn from the suite's seed,
-// the scripted expert records each; a task the expert fails is redrawn, and the rate it
-// succeeded at is reported (DemoSet::notes).
+// state size). Tasks are drawn from the suite's seed, the scripted expert records each; a task the
+// expert fails is redrawn, and the rate it succeeded at is reported (DemoSet::notes).
 
 #include "envs/manip/manip_env.h"
 #include "envs/task_suite.h"

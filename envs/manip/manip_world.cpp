@@ -116,10 +116,8 @@ struct ManipWorld::Ode {
       const intptr_t obj = is_gripper(pa) ? pb : pa;
       if (obj >= kObject0) o->touched->gripper_touched[static_cast<size_t>(obj - kObject0)] = true;
     } else if (o->touched && pa >= kObject0 && pb >= kObject0) {
-      const size_t i = static_cast<size_t>(pa - kObject0), j = static_cast<size_t>(pb - kObject0),
-                   objects = o->touched->objects;
-      o->touched->objects_touched[i * objects + j] = o->touched->objects_touched[j * objects + i] =
-          true;
+      const intptr_t i = pa - kObject0, j = pb - kObject0;
+      o->touched->object_pairs |= (uint64_t{1} << (8 * i + j)) | (uint64_t{1} << (8 * j + i));
     }
     const double mu = grip ? o->options->friction : o->options->object_friction;
     for (int i = 0; i < n; ++i) {
@@ -259,9 +257,7 @@ ManipContacts ManipWorld::advance(const Eigen::Vector3d& delta, bool open) {
   ensure_ode_thread();
   Ode& o = *ode_;
   ManipContacts contacts;
-  contacts.objects = static_cast<size_t>(options_.objects);
   contacts.gripper_touched.assign(static_cast<size_t>(options_.objects), false);
-  contacts.objects_touched.assign(static_cast<size_t>(options_.objects * options_.objects), false);
   const Eigen::Vector3d from = palm(), to = clamp_palm(from + delta);
   const Eigen::Vector3d v = (to - from) / options_.control_period;
   // Each finger at finger_speed: the gap at twice it.

@@ -32,12 +32,9 @@ int64_t ode_solver_messages();
 
 /// What happened during one env step of the world.
 struct ManipContacts {
-  size_t objects = 0;
   std::vector<bool> gripper_touched;  ///< (objects) an object touched the palm or a finger
-  std::vector<bool> objects_touched;  ///< (objects × objects, row-major, symmetric) i touched j
-  bool touched(int i, int j) const {
-    return objects_touched[static_cast<size_t>(i) * objects + static_cast<size_t>(j)];
-  }
+  uint64_t object_pairs = 0;          ///< bit 8 i + j: objects i and j touched (at most 8 objects)
+  bool touched(int i, int j) const { return (object_pairs >> (8 * i + j)) & 1u; }
 };
 
 class ManipWorld {

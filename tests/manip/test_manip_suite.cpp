@@ -113,31 +113,23 @@ TEST(ManipSuite, TheWorldAtExecutionDiffersFromTheDemosAndIsDrawnFromTheSeed) {
 }
 
 TEST(ManipSuite, BadOptionsAndTasksAreRefusedNamingTheKey) {
-  envs::ManipOptions o;
-  o.step = 0.5;
-  try {
-    envs::validate(o);
-    FAIL();
-  } catch (const core::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("manip.step"), std::string::npos) << e.what();
-  }
-  o = envs::ManipOptions{};
-  o.blocked_carry = 0.04;  // below the palm's lowest
-  try {
-    envs::validate(o);
-    FAIL();
-  } catch (const core::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("manip.blocked_carry"), std::string::npos) << e.what();
-  }
-  o = envs::ManipOptions{};
-  o.perturbation.block_path = 1.5;
-  try {
-    envs::validate(o);
-    FAIL();
-  } catch (const core::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("manip.perturbation.block_path"), std::string::npos)
-        << e.what();
-  }
+  // One option set wrong: validate() refuses it, naming `key`.
+  const auto expect_refused = [](const auto& set, const std::string& key) {
+    envs::ManipOptions o;
+    set(o);
+    try {
+      envs::validate(o);
+      ADD_FAILURE() << key << " was accepted";
+    } catch (const core::Error& e) {
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+    }
+  };
+  expect_refused([](envs::ManipOptions& o) { o.step = 0.5; }, "manip.step");
+  // Below the palm's lowest, and so high that the carried cube clears the clutter.
+  expect_refused([](envs::ManipOptions& o) { o.blocked_carry = 0.04; }, "manip.blocked_carry");
+  expect_refused([](envs::ManipOptions& o) { o.blocked_carry = 0.12; }, "manip.blocked_carry");
+  expect_refused([](envs::ManipOptions& o) { o.perturbation.block_path = 1.5; },
+                 "manip.perturbation.block_path");
   envs::ManipEnv env{envs::ManipOptions{}};
   envs::Task t;
   t.info.start = {0, 0, 0.1};
