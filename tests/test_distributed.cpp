@@ -1023,10 +1023,12 @@ TEST(Distributed, ARankOnASlowerMachineIsWaitedForNotTimedOut) {
 // never comes, ranks told different WORLD_SIZEs, ranks given different configs.
 TEST(Distributed, RendezvousFaultsAreClearErrorsWithinSeconds) {
   struct Rank {
-    std::string env, extra, expect;
+    int rank, world;
+    std::string extra, expect;
   };
   struct Case {
     std::string name;
+    bool taken_port;  ///< the port someone else listens on; else a free one drawn at its turn
     std::vector<Rank> ranks;
   };
   // A port someone else listens on.
@@ -1039,27 +1041,30 @@ TEST(Distributed, RendezvousFaultsAreClearErrorsWithinSeconds) {
   socklen_t n = sizeof a;
   getsockname(taken_fd, reinterpret_cast<sockaddr*>(&a), &n);
   const int taken = ntohs(a.sin_port);
-  const int p1 = free_port(), p2 = free_port(), p3 = free_port();
   const std::vector<Case> cases = {
       {"port in use",
-       {{rank_env(0, 2, taken), "",
-         "could not join the group at 127.0.0.1:" + std::to_string(taken)}}},
-      {"no master", {{rank_env(1, 2, p1), "", "rank 1 of 2 could not join the group at"}}},
+       true,
+       {{0, 2, "", "could not join the group at 127.0.0.1:" + std::to_string(taken)}}},
+      {"no master", false, {{1, 2, "", "rank 1 of 2 could not join the group at"}}},
       {"world sizes",
-       {{rank_env(0, 2, p2), "", "WORLD_SIZE: is 2 at rank 0 but 3 at rank 1"},
-        {rank_env(1, 3, p2), "", "WORLD_SIZE: is 3 at rank 1 but 2 at rank 0"}}},
+       false,
+       {{0, 2, "", "WORLD_SIZE: is 2 at rank 0 but 3 at rank 1"},
+        {1, 3, "", "WORLD_SIZE: is 3 at rank 1 but 2 at rank 0"}}},
       {"configs",
-       {{rank_env(0, 2, p3), "",
+       false,
+       {{0, 2, "",
          "rank 1 was given another config than rank 0, first at train.env_steps: 160 at rank 0, "
          "200 at rank 1"},
-        {rank_env(1, 2, p3), " --set train.env_steps=200",
-         "rank 1 was given another config than rank 0"}}},
+        {1, 2, " --set train.env_steps=200", "rank 1 was given another config than rank 0"}}},
   };
   for (const auto& c : cases) {
     it::TempDir dir;
+    // Drawn just before its ranks start, so that no other test (ctest -j) can take it between.
+    const int port = c.taken_port ? taken : free_port();
     std::vector<pid_t> pids;
     for (size_t r = 0; r < c.ranks.size(); ++r)
-      pids.push_back(start(c.ranks[r].env + tiny_train() + dir.file("run") + c.ranks[r].extra,
+      pids.push_back(start(rank_env(c.ranks[r].rank, c.ranks[r].world, port) + tiny_train() +
+                               dir.file("run") + c.ranks[r].extra,
                            dir.file("log" + std::to_string(r))));
     const auto t = std::chrono::steady_clock::now();
     for (size_t r = 0; r < pids.size(); ++r) {
@@ -1069,7 +1074,7 @@ TEST(Distributed, RendezvousFaultsAreClearErrorsWithinSeconds) {
       EXPECT_NE(log.find("itorl: error: "), std::string::npos) << c.name << ":\n" << log;
       EXPECT_NE(log.find(c.ranks[r].expect), std::string::npos) << c.name << ":\n" << log;
     }
-    EXPECT_LT(seconds_since(t), 30) << c.name;
+    EXPECT_LT(seconds_since(t), 30) << c.name << " (port " << port << ")";
   }
   close(taken_fd);
 }
