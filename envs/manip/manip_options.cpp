@@ -20,7 +20,8 @@ bool in(double v, double lo, double hi) { return std::isfinite(v) && v >= lo && 
 void validate(const ManipOptions& o) {
   require(in(o.table_x, 0.2, 5), "table_x", "in [0.2, 5] m", o.table_x);
   require(in(o.table_y, 0.2, 5), "table_y", "in [0.2, 5] m", o.table_y);
-  require(o.objects >= 3 && o.objects <= 8, "objects", "in [3, 8] (stacking needs 3)", o.objects);
+  require(o.objects >= 3 && o.objects <= kManipMaxObjects, "objects",
+          "in [3, " + std::to_string(kManipMaxObjects) + "] (stacking needs 3)", o.objects);
   require(in(o.object_size, 0.02, 0.06), "object_size",
           "in [0.02, 0.06] m (the open fingers span 8 cm)", o.object_size);
   require(in(o.object_mass, 0.01, 1), "object_mass", "in [0.01, 1] kg", o.object_mass);

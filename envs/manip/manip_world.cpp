@@ -116,8 +116,8 @@ struct ManipWorld::Ode {
       const intptr_t obj = is_gripper(pa) ? pb : pa;
       if (obj >= kObject0) o->touched->gripper_touched[static_cast<size_t>(obj - kObject0)] = true;
     } else if (o->touched && pa >= kObject0 && pb >= kObject0) {
-      const intptr_t i = pa - kObject0, j = pb - kObject0;
-      o->touched->object_pairs |= (uint64_t{1} << (8 * i + j)) | (uint64_t{1} << (8 * j + i));
+      const int i = static_cast<int>(pa - kObject0), j = static_cast<int>(pb - kObject0);
+      o->touched->object_pairs |= ManipContacts::pair_bit(i, j) | ManipContacts::pair_bit(j, i);
     }
     const double mu = grip ? o->options->friction : o->options->object_friction;
     for (int i = 0; i < n; ++i) {

@@ -30,11 +30,17 @@ void ensure_ode_thread();
 /// How many warnings ODE's solver has given in this process (it recovers from each).
 int64_t ode_solver_messages();
 
+/// The most objects a world holds (ManipOptions::objects): every pair fits one 64-bit mask.
+constexpr int kManipMaxObjects = 8;
+static_assert(kManipMaxObjects * kManipMaxObjects <= 64, "ManipContacts::object_pairs");
+
 /// What happened during one env step of the world.
 struct ManipContacts {
   std::vector<bool> gripper_touched;  ///< (objects) an object touched the palm or a finger
-  uint64_t object_pairs = 0;          ///< bit 8 i + j: objects i and j touched (at most 8 objects)
-  bool touched(int i, int j) const { return (object_pairs >> (8 * i + j)) & 1u; }
+  /// Bit kManipMaxObjects i + j: objects i and j touched (symmetric).
+  uint64_t object_pairs = 0;
+  static uint64_t pair_bit(int i, int j) { return uint64_t{1} << (kManipMaxObjects * i + j); }
+  bool touched(int i, int j) const { return (object_pairs & pair_bit(i, j)) != 0; }
 };
 
 class ManipWorld {
